@@ -1,0 +1,29 @@
+//! The lightprop scene model, shared by the GPU renderer and the CPU reference.
+//!
+//! A [`Scene`] is read from a RON file ([`Scene::load`]) or built in code. It holds physical
+//! quantities (irradiance, intensity, radiance, extinction per world unit) so that the same
+//! file renders the same picture in every renderer. [`Medium`] is the evaluated form of the
+//! scene's volumes: one trilinearly sampled extinction/albedo field over the union of boxes.
+
+mod camera;
+mod error;
+mod grid;
+mod light;
+mod medium;
+mod mesh;
+mod noise;
+mod phase;
+mod procedural;
+mod spec;
+mod transfer;
+
+pub use camera::{Camera, CameraRay};
+pub use error::SceneError;
+pub use grid::{BRICK_SIZE, BrickGrid, DensityGrid, GridData};
+pub use light::{Light, LightSample};
+pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};
+pub use mesh::{Material, MeshSource, MeshSpec, Transform, TriMesh};
+pub use phase::henyey_greenstein;
+pub use procedural::{ProceduralKind, ProceduralSpec, SlabAxis};
+pub use spec::{Aabb, DEFAULT_SCENE_NAME, DEFAULT_SCENE_RON, Scene, VolumeData, VolumeSpec};
+pub use transfer::TransferFunction;

@@ -1,0 +1,350 @@
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::f32::consts::PI;
+
+/// A light source. Quantities are physical: directional lights give irradiance, point and
+/// spot lights intensity (W/sr), area lights radiance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Light {
+    /// Parallel light travelling along `direction`.
+    Directional { direction: Vec3, irradiance: Vec3 },
+    /// Isotropic point light; `falloff` (default true) applies the inverse-square law.
+    Point {
+        position: Vec3,
+        intensity: Vec3,
+        #[serde(default = "yes")]
+        falloff: bool,
+    },
+    /// Spot light pointing along `direction`, full intensity inside `inner_deg`, fading to zero
+    /// at `outer_deg` (half-angles). `texture` is an image projected through the cone
+    /// (a projective textured light), relative to the scene file.
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        intensity: Vec3,
+        outer_deg: f32,
+        #[serde(default)]
+        inner_deg: f32,
+        #[serde(default = "yes")]
+        falloff: bool,
+        #[serde(default)]
+        texture: Option<String>,
+    },
+    /// One-sided rectangular emitter facing `direction`, `size` = (width, height) along
+    /// axes built from `up`.
+    RectArea {
+        center: Vec3,
+        direction: Vec3,
+        #[serde(default = "up_y")]
+        up: Vec3,
+        size: (f32, f32),
+        radiance: Vec3,
+    },
+    /// One-sided disk emitter facing `direction`.
+    DiskArea {
+        center: Vec3,
+        direction: Vec3,
+        radius: f32,
+        radiance: Vec3,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn up_y() -> Vec3 {
+    Vec3::Y
+}
+
+/// Unoccluded light arriving at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    /// Unit direction the light travels at the point (from the light toward the point).
+    pub propagation: Vec3,
+    /// Distance to the light (infinite for directional lights).
+    pub distance: f32,
+    /// Irradiance on a surface facing the light, before any occlusion (W/m^2 per channel).
+    pub irradiance: Vec3,
+}
+
+impl Light {
+    /// Light position, or `None` for directional lights.
+    pub fn position(&self) -> Option<Vec3> {
+        match self {
+            Light::Directional { .. } => None,
+            Light::Point { position, .. } | Light::Spot { position, .. } => Some(*position),
+            Light::RectArea { center, .. } | Light::DiskArea { center, .. } => Some(*center),
+        }
+    }
+
+    /// The propagation direction used to choose the slice axis: the light's direction, or
+    /// from its position toward `target` (the volume centre).
+    pub fn propagation_toward(&self, target: Vec3) -> Vec3 {
+        match self {
+            Light::Directional { direction, .. } => direction.normalize(),
+            _ => (target - self.position().unwrap_or(Vec3::ZERO)).normalize_or(Vec3::NEG_Y),
+        }
+    }
+
+    /// Area of an area light's emitting surface (zero for other lights).
+    pub fn area(&self) -> f32 {
+        match self {
+            Light::RectArea { size, .. } => size.0 * size.1,
+            Light::DiskArea { radius, .. } => PI * radius * radius,
+            _ => 0.0,
+        }
+    }
+
+    /// Rectangle light frame: (centre, normal, half-width axis, half-height axis).
+    pub fn rect_frame(&self) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
+        match self {
+            Light::RectArea {
+                center,
+                direction,
+                up,
+                size,
+                ..
+            } => {
+                let n = direction.normalize();
+                let u = n.cross(*up).normalize_or(n.any_orthonormal_vector());
+                let v = u.cross(n);
+                Some((*center, n, u * (0.5 * size.0), v * (0.5 * size.1)))
+            }
+            _ => None,
+        }
+    }
+
+    /// Light arriving at `p`, unoccluded. Area lights are treated as a point at their centre
+    /// with intensity L * A * cos(emission angle); the soft-shadow passes sample their size.
+    /// `texture` is the projected texture for spot lights (value in [0,1] per channel at
+    /// uv), if one is loaded.
+    pub fn sample_at(&self, p: Vec3, texture: Option<&dyn Fn(f32, f32) -> Vec3>) -> LightSample {
+        match self {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => LightSample {
+                propagation: direction.normalize(),
+                distance: f32::INFINITY,
+                irradiance: *irradiance,
+            },
+            Light::Point {
+                position,
+                intensity,
+                falloff,
+            } => {
+                let d = p - *position;
+                let r2 = d.length_squared().max(1e-12);
+                let scale = if *falloff { 1.0 / r2 } else { 1.0 };
+                LightSample {
+                    propagation: d / r2.sqrt(),
+                    distance: r2.sqrt(),
+                    irradiance: *intensity * scale,
+                }
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                outer_deg,
+                inner_deg,
+                falloff,
+                ..
+            } => {
+                let d = p - *position;
+                let r2 = d.length_squared().max(1e-12);
+                let w = d / r2.sqrt();
+                let scale = if *falloff { 1.0 / r2 } else { 1.0 };
+                let cone = spot_cone(direction.normalize(), w, *inner_deg, *outer_deg);
+                let tex = match texture {
+                    Some(f) if cone > 0.0 => {
+                        let (u, v) = spot_uv(direction.normalize(), w, *outer_deg);
+                        f(u, v)
+                    }
+                    _ => Vec3::ONE,
+                };
+                LightSample {
+                    propagation: w,
+                    distance: r2.sqrt(),
+                    irradiance: *intensity * (scale * cone) * tex,
+                }
+            }
+            Light::RectArea {
+                center,
+                direction,
+                radiance,
+                ..
+            }
+            | Light::DiskArea {
+                center,
+                direction,
+                radiance,
+                ..
+            } => {
+                let d = p - *center;
+                let r2 = d.length_squared().max(1e-12);
+                let w = d / r2.sqrt();
+                let cos_e = direction.normalize().dot(w).max(0.0);
+                LightSample {
+                    propagation: w,
+                    distance: r2.sqrt(),
+                    irradiance: *radiance * (self.area() * cos_e / r2),
+                }
+            }
+        }
+    }
+
+    pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
+        let bad_dir = |d: &Vec3| !d.is_finite() || d.length() < 1e-6;
+        let bad_col = |c: &Vec3| !c.is_finite() || c.min_element() < 0.0;
+        let err = |f: &str, m: &str| Err((format!("{field}.{f}"), m.to_string()));
+        match self {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => {
+                if bad_dir(direction) {
+                    return err("direction", "must be a finite, non-zero vector");
+                }
+                if bad_col(irradiance) {
+                    return err("irradiance", "must be finite and non-negative");
+                }
+            }
+            Light::Point {
+                position,
+                intensity,
+                ..
+            } => {
+                if !position.is_finite() {
+                    return err("position", "must be finite");
+                }
+                if bad_col(intensity) {
+                    return err("intensity", "must be finite and non-negative");
+                }
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                outer_deg,
+                inner_deg,
+                ..
+            } => {
+                if !position.is_finite() {
+                    return err("position", "must be finite");
+                }
+                if bad_dir(direction) {
+                    return err("direction", "must be a finite, non-zero vector");
+                }
+                if bad_col(intensity) {
+                    return err("intensity", "must be finite and non-negative");
+                }
+                if !(*outer_deg > 0.0 && *outer_deg < 89.0) {
+                    return err("outer_deg", "must be in (0, 89) degrees");
+                }
+                if !(*inner_deg >= 0.0 && inner_deg <= outer_deg) {
+                    return err("inner_deg", "must be in [0, outer_deg]");
+                }
+            }
+            Light::RectArea {
+                center,
+                direction,
+                size,
+                radiance,
+                ..
+            } => {
+                if !center.is_finite() {
+                    return err("center", "must be finite");
+                }
+                if bad_dir(direction) {
+                    return err("direction", "must be a finite, non-zero vector");
+                }
+                if !(size.0 > 0.0 && size.1 > 0.0 && size.0.is_finite() && size.1.is_finite()) {
+                    return err("size", "width and height must be positive");
+                }
+                if bad_col(radiance) {
+                    return err("radiance", "must be finite and non-negative");
+                }
+            }
+            Light::DiskArea {
+                center,
+                direction,
+                radius,
+                radiance,
+            } => {
+                if !center.is_finite() {
+                    return err("center", "must be finite");
+                }
+                if bad_dir(direction) {
+                    return err("direction", "must be a finite, non-zero vector");
+                }
+                if !(*radius > 0.0 && radius.is_finite()) {
+                    return err("radius", "must be positive");
+                }
+                if bad_col(radiance) {
+                    return err("radiance", "must be finite and non-negative");
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Smooth spot cone factor in [0, 1] for a unit direction `w` from the light.
+pub(crate) fn spot_cone(axis: Vec3, w: Vec3, inner_deg: f32, outer_deg: f32) -> f32 {
+    let c = axis.dot(w);
+    let co = outer_deg.to_radians().cos();
+    let ci = inner_deg.to_radians().cos();
+    if c <= co {
+        0.0
+    } else if c >= ci || (ci - co) < 1e-6 {
+        1.0
+    } else {
+        let t = (c - co) / (ci - co);
+        t * t * (3.0 - 2.0 * t)
+    }
+}
+
+/// Projective texture coordinates of direction `w` inside a spot cone: the cone's
+/// outer angle maps to the texture's inscribed circle.
+pub(crate) fn spot_uv(axis: Vec3, w: Vec3, outer_deg: f32) -> (f32, f32) {
+    let right = axis
+        .cross(if axis.y.abs() < 0.99 {
+            Vec3::Y
+        } else {
+            Vec3::X
+        })
+        .normalize();
+    let up = right.cross(axis);
+    let z = axis.dot(w).max(1e-6);
+    let t = outer_deg.to_radians().tan();
+    (
+        0.5 + 0.5 * right.dot(w) / z / t,
+        0.5 - 0.5 * up.dot(w) / z / t,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_light_inverse_square() {
+        let l = Light::Point {
+            position: Vec3::ZERO,
+            intensity: Vec3::splat(4.0),
+            falloff: true,
+        };
+        let s = l.sample_at(Vec3::new(0.0, -2.0, 0.0), None);
+        assert!((s.irradiance.x - 1.0).abs() < 1e-6);
+        assert!((s.propagation - Vec3::NEG_Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn spot_cone_edges() {
+        assert_eq!(spot_cone(Vec3::Z, Vec3::Z, 10.0, 20.0), 1.0);
+        assert_eq!(spot_cone(Vec3::Z, Vec3::X, 10.0, 20.0), 0.0);
+    }
+}

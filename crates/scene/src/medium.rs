@@ -1,0 +1,242 @@
+use crate::error::SceneError;
+use crate::grid::{BrickGrid, DensityGrid};
+use crate::spec::{Aabb, Scene, VolumeData};
+use crate::transfer::TransferFunction;
+use glam::Vec3;
+use std::sync::Arc;
+
+/// Most volumes one scene may hold; they are rendered together as one medium.
+pub const MAX_VOLUMES: usize = 4;
+
+/// One volume with its grid loaded.
+#[derive(Clone, Debug)]
+pub struct VolumeInstance {
+    pub bounds: Aabb,
+    pub grid: Arc<DensityGrid>,
+    pub bricks: Arc<BrickGrid>,
+    pub transfer: TransferFunction,
+}
+
+/// The medium at a point: total extinction and the extinction-weighted albedo.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MediumSample {
+    pub sigma_t: f32,
+    pub albedo: Vec3,
+}
+
+/// All of a scene's volumes evaluated as one participating medium. Overlapping volumes add
+/// their extinction; albedo is weighted by each volume's share of it. GPU shaders and the
+/// reference both sample this exact model: trilinear density, then the transfer function.
+#[derive(Clone, Debug, Default)]
+pub struct Medium {
+    pub volumes: Vec<VolumeInstance>,
+}
+
+impl VolumeInstance {
+    /// Build from a grid already in memory.
+    pub fn new(bounds: Aabb, grid: DensityGrid, transfer: TransferFunction) -> Self {
+        let bricks = Arc::new(BrickGrid::new(&grid));
+        VolumeInstance {
+            bounds,
+            grid: Arc::new(grid),
+            bricks,
+            transfer,
+        }
+    }
+
+    /// Normalized grid coordinates of world point `p`.
+    pub fn uvw(&self, p: Vec3) -> Vec3 {
+        (p - self.bounds.min) / self.bounds.size()
+    }
+
+    /// Extinction and albedo at `p` (zero outside the box).
+    pub fn sample(&self, p: Vec3) -> MediumSample {
+        if !self.bounds.contains(p) {
+            return MediumSample {
+                sigma_t: 0.0,
+                albedo: Vec3::ZERO,
+            };
+        }
+        let rho = self.grid.sample(self.uvw(p));
+        MediumSample {
+            sigma_t: self.transfer.sigma_t(rho),
+            albedo: self.transfer.albedo(rho),
+        }
+    }
+
+    /// An upper bound of extinction inside the world box `b` (from the brick ranges).
+    pub fn max_sigma_t_in(&self, b: &Aabb) -> f32 {
+        let lo = b.min.max(self.bounds.min);
+        let hi = b.max.min(self.bounds.max);
+        if lo.cmpgt(hi).any() {
+            return 0.0;
+        }
+        let (blo, bhi) = self.bricks.bricks_in(self.uvw(lo), self.uvw(hi));
+        let mut m = 0.0f32;
+        for z in blo.z..bhi.z {
+            for y in blo.y..bhi.y {
+                for x in blo.x..bhi.x {
+                    let (a, b) = self.bricks.range(x, y, z);
+                    m = m.max(self.transfer.max_sigma_t(a, b));
+                }
+            }
+        }
+        m
+    }
+
+    /// World box of the bricks whose extinction can be non-zero, or `None` when empty.
+    pub fn nonempty_bounds(&self) -> Option<Aabb> {
+        let br = &self.bricks;
+        let mut out: Option<Aabb> = None;
+        for z in 0..br.bricks.z {
+            for y in 0..br.bricks.y {
+                for x in 0..br.bricks.x {
+                    let (a, b) = br.range(x, y, z);
+                    if self.transfer.max_sigma_t(a, b) <= 0.0 {
+                        continue;
+                    }
+                    let (lo, hi) = br.brick_box(x, y, z);
+                    // Extend by one voxel: trilinear filtering reaches half a voxel beyond
+                    // the voxels a brick holds.
+                    let voxel = self.bounds.size() / self.grid.dims.as_vec3();
+                    let w = Aabb {
+                        min: (self.bounds.min + lo * self.bounds.size() - voxel)
+                            .max(self.bounds.min),
+                        max: (self.bounds.min + hi * self.bounds.size() + voxel)
+                            .min(self.bounds.max),
+                    };
+                    out = Some(out.map_or(w, |o| o.union(&w)));
+                }
+            }
+        }
+        out
+    }
+
+    /// World-space voxel edge lengths.
+    pub fn voxel_size(&self) -> Vec3 {
+        self.bounds.size() / self.grid.dims.as_vec3()
+    }
+}
+
+impl Medium {
+    /// Generate or load every volume of the scene.
+    pub fn from_scene(scene: &Scene) -> Result<Medium, SceneError> {
+        let volumes = scene
+            .volumes
+            .iter()
+            .map(|v| {
+                let grid = match &v.data {
+                    VolumeData::Procedural(p) => p.generate(),
+                };
+                Ok(VolumeInstance::new(v.bounds, grid, v.transfer.clone()))
+            })
+            .collect::<Result<Vec<_>, SceneError>>()?;
+        Ok(Medium { volumes })
+    }
+
+    /// Extinction and albedo at `p`.
+    pub fn sample(&self, p: Vec3) -> MediumSample {
+        let mut sigma = 0.0f32;
+        let mut weighted = Vec3::ZERO;
+        for v in &self.volumes {
+            let s = v.sample(p);
+            sigma += s.sigma_t;
+            weighted += s.albedo * s.sigma_t;
+        }
+        let albedo = if sigma > 0.0 {
+            weighted / sigma
+        } else {
+            Vec3::ZERO
+        };
+        MediumSample {
+            sigma_t: sigma,
+            albedo,
+        }
+    }
+
+    /// Union of the volumes' boxes, or `None` without volumes.
+    pub fn bounds(&self) -> Option<Aabb> {
+        self.volumes
+            .iter()
+            .map(|v| v.bounds)
+            .reduce(|a, b| a.union(&b))
+    }
+
+    /// Union of the volumes' non-empty extents, or `None` if nothing can scatter or absorb.
+    pub fn nonempty_bounds(&self) -> Option<Aabb> {
+        self.volumes
+            .iter()
+            .filter_map(VolumeInstance::nonempty_bounds)
+            .reduce(|a, b| a.union(&b))
+    }
+
+    /// An upper bound of extinction inside the world box `b`.
+    pub fn max_sigma_t_in(&self, b: &Aabb) -> f32 {
+        self.volumes.iter().map(|v| v.max_sigma_t_in(b)).sum()
+    }
+
+    /// Smallest voxel edge length over all volumes (the default slice spacing scale).
+    pub fn min_voxel_size(&self) -> Option<Vec3> {
+        self.volumes
+            .iter()
+            .map(VolumeInstance::voxel_size)
+            .reduce(|a, b| a.min(b))
+    }
+
+    /// Optical depth along the segment a -> b, by midpoint quadrature with `steps` steps.
+    pub fn optical_depth(&self, a: Vec3, b: Vec3, steps: u32) -> f32 {
+        let d = b - a;
+        let dt = d.length() / steps as f32;
+        (0..steps)
+            .map(|i| {
+                self.sample(a + d * ((i as f32 + 0.5) / steps as f32))
+                    .sigma_t
+                    * dt
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::UVec3;
+
+    #[test]
+    fn homogeneous_optical_depth() {
+        let grid = DensityGrid::from_fn(UVec3::splat(8), |_| 1.0);
+        let v = VolumeInstance::new(
+            Aabb {
+                min: Vec3::ZERO,
+                max: Vec3::ONE,
+            },
+            grid,
+            TransferFunction::linear(2.0, Vec3::ONE),
+        );
+        let m = Medium { volumes: vec![v] };
+        let tau = m.optical_depth(Vec3::new(0.5, 0.5, -1.0), Vec3::new(0.5, 0.5, 2.0), 3000);
+        assert!((tau - 2.0).abs() < 1e-2, "{tau}");
+        assert_eq!(
+            m.max_sigma_t_in(&Aabb {
+                min: Vec3::splat(0.2),
+                max: Vec3::splat(0.4)
+            }),
+            2.0
+        );
+    }
+
+    #[test]
+    fn nonempty_bounds_shrink_to_content() {
+        let grid = DensityGrid::from_fn(UVec3::splat(64), |p| if p.x < 0.25 { 1.0 } else { 0.0 });
+        let v = VolumeInstance::new(
+            Aabb {
+                min: Vec3::ZERO,
+                max: Vec3::ONE,
+            },
+            grid,
+            TransferFunction::linear(1.0, Vec3::ONE),
+        );
+        let b = v.nonempty_bounds().unwrap();
+        assert!(b.max.x < 0.4 && b.max.x >= 0.25, "{b:?}");
+    }
+}

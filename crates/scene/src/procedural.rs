@@ -1,0 +1,249 @@
+//! Procedural volumes, deterministic from their parameters and seed. Shapes are defined in
+//! the volume's unit cube [0,1]^3 and rasterized at `resolution`.
+use crate::grid::DensityGrid;
+use crate::noise::{Perlin, SplitMix};
+use glam::{UVec3, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A procedural density grid: what to generate and at what voxel resolution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralSpec {
+    pub kind: ProceduralKind,
+    #[serde(default = "default_resolution")]
+    pub resolution: (u32, u32, u32),
+}
+
+fn default_resolution() -> (u32, u32, u32) {
+    (64, 64, 64)
+}
+
+/// Axis of a slab.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SlabAxis {
+    X,
+    Y,
+    Z,
+}
+
+/// The procedural shapes. Densities are in [0, 1]; the transfer function gives extinction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ProceduralKind {
+    /// Cumulus-like clouds: a union of random ellipsoids whose density is disturbed by
+    /// Perlin fBm.
+    Clouds {
+        seed: u64,
+        #[serde(default = "default_ellipsoids")]
+        ellipsoids: u32,
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+        /// How strongly the fBm erodes the ellipsoids' edges (0 = smooth blobs).
+        #[serde(default = "default_disturbance")]
+        disturbance: f32,
+    },
+    /// Rising smoke: a wavering plume modulated by Perlin turbulence.
+    Smoke {
+        seed: u64,
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+    },
+    /// Density 1 everywhere in the box.
+    Homogeneous,
+    /// A ball of density 1 (unit-cube coordinates).
+    Sphere { center: Vec3, radius: f32 },
+    /// A box of density 1 (unit-cube coordinates).
+    Box { min: Vec3, max: Vec3 },
+    /// A slab of density 1 between `from` and `to` along `axis` (unit-cube coordinates).
+    Slab { axis: SlabAxis, from: f32, to: f32 },
+    /// A torus of density 1 around the y axis through `center`.
+    Torus {
+        center: Vec3,
+        major: f32,
+        minor: f32,
+    },
+}
+
+fn default_ellipsoids() -> u32 {
+    10
+}
+fn default_octaves() -> u32 {
+    5
+}
+fn default_disturbance() -> f32 {
+    0.6
+}
+
+/// Anti-aliased inside test: 1 inside, 0 outside, linear across one voxel of signed distance.
+fn coverage(signed_distance: f32, voxel: f32) -> f32 {
+    (0.5 - signed_distance / voxel).clamp(0.0, 1.0)
+}
+
+impl ProceduralSpec {
+    /// Rasterize the shape into a grid.
+    pub fn generate(&self) -> DensityGrid {
+        let dims = UVec3::new(self.resolution.0, self.resolution.1, self.resolution.2);
+        let voxel = 1.0 / dims.max_element() as f32;
+        match &self.kind {
+            ProceduralKind::Homogeneous => DensityGrid::from_fn(dims, |_| 1.0),
+            ProceduralKind::Sphere { center, radius } => {
+                DensityGrid::from_fn(dims, |p| coverage((p - *center).length() - radius, voxel))
+            }
+            ProceduralKind::Box { min, max } => DensityGrid::from_fn(dims, |p| {
+                let d = (*min - p).max(p - *max);
+                coverage(d.max_element(), voxel)
+            }),
+            ProceduralKind::Slab { axis, from, to } => DensityGrid::from_fn(dims, |p| {
+                let x = match axis {
+                    SlabAxis::X => p.x,
+                    SlabAxis::Y => p.y,
+                    SlabAxis::Z => p.z,
+                };
+                coverage((from - x).max(x - to), voxel)
+            }),
+            ProceduralKind::Torus {
+                center,
+                major,
+                minor,
+            } => DensityGrid::from_fn(dims, |p| {
+                let q = p - *center;
+                let ring = (Vec3::new(q.x, 0.0, q.z).length() - major).hypot(q.y);
+                coverage(ring - minor, voxel)
+            }),
+            ProceduralKind::Clouds {
+                seed,
+                ellipsoids,
+                octaves,
+                disturbance,
+            } => clouds(dims, *seed, *ellipsoids, *octaves, *disturbance),
+            ProceduralKind::Smoke { seed, octaves } => smoke(dims, *seed, *octaves),
+        }
+    }
+
+    pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
+        let (x, y, z) = self.resolution;
+        if x == 0 || y == 0 || z == 0 || x > 1024 || y > 1024 || z > 1024 {
+            return Err((
+                format!("{field}.resolution"),
+                format!("({x}, {y}, {z}) must lie in 1..=1024 per axis"),
+            ));
+        }
+        match &self.kind {
+            ProceduralKind::Clouds {
+                ellipsoids,
+                octaves,
+                ..
+            } if *ellipsoids == 0 || *octaves > 12 => Err((
+                format!("{field}.kind"),
+                "clouds need at least one ellipsoid and at most 12 octaves".into(),
+            )),
+            ProceduralKind::Smoke { octaves, .. } if *octaves > 12 => {
+                Err((format!("{field}.kind.octaves"), "at most 12 octaves".into()))
+            }
+            ProceduralKind::Sphere { radius, .. } if *radius <= 0.0 => {
+                Err((format!("{field}.kind.radius"), "must be positive".into()))
+            }
+            ProceduralKind::Torus { major, minor, .. } if *major <= 0.0 || *minor <= 0.0 => Err((
+                format!("{field}.kind"),
+                "major and minor radii must be positive".into(),
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Ellipsoid clouds (paper section 3): each ellipsoid contributes a smooth falloff from its
+/// centre; fBm displaces the falloff so edges become billowy.
+fn clouds(dims: UVec3, seed: u64, count: u32, octaves: u32, disturbance: f32) -> DensityGrid {
+    let mut rng = SplitMix::new(seed);
+    let blobs: Vec<(Vec3, Vec3)> = (0..count)
+        .map(|_| {
+            let radii = Vec3::new(
+                rng.range(0.14, 0.26),
+                rng.range(0.16, 0.3),
+                rng.range(0.14, 0.26),
+            );
+            let c = Vec3::new(
+                rng.range(0.1 + radii.x, 0.9 - radii.x),
+                rng.range(0.12 + radii.y * 0.6, 0.62 - radii.y * 0.3)
+                    .max(0.05 + radii.y),
+                rng.range(0.1 + radii.z, 0.9 - radii.z),
+            );
+            (c, radii)
+        })
+        .collect();
+    let noise = Perlin::new(seed.wrapping_add(1));
+    let aspect = dims.as_vec3() / dims.max_element() as f32;
+    DensityGrid::from_fn(dims, |p| {
+        let mut field = 0.0f32;
+        for (c, r) in &blobs {
+            let q = (p - *c) / *r;
+            field = field.max(1.0 - q.length());
+        }
+        if field < -disturbance {
+            return 0.0;
+        }
+        let n = noise.fbm(p * aspect * 6.0, octaves);
+        let d = field + disturbance * n * 0.5;
+        (d * 3.0).clamp(0.0, 1.0)
+    })
+}
+
+/// A plume rising along +y, swaying with height, broken up by turbulence.
+fn smoke(dims: UVec3, seed: u64, octaves: u32) -> DensityGrid {
+    let noise = Perlin::new(seed);
+    let sway = Perlin::new(seed.wrapping_add(17));
+    DensityGrid::from_fn(dims, |p| {
+        let h = p.y;
+        let cx = 0.5 + 0.18 * sway.noise(Vec3::new(h * 2.5, 0.3, 0.7));
+        let cz = 0.5 + 0.18 * sway.noise(Vec3::new(0.9, h * 2.5, 0.1));
+        let radius = 0.08 + 0.3 * h;
+        let r = Vec3::new(p.x - cx, 0.0, p.z - cz).length() / radius;
+        let t = noise.turbulence(p * 5.0 + Vec3::new(0.0, -2.0 * h, 0.0), octaves);
+        let plume = (1.0 - r).max(0.0) * (1.0 - h).powf(0.7) * (h * 10.0).min(1.0);
+        (plume * (0.3 + 2.2 * t)).clamp(0.0, 1.0)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clouds_are_deterministic_and_nonempty() {
+        let spec = ProceduralSpec {
+            kind: ProceduralKind::Clouds {
+                seed: 7,
+                ellipsoids: 8,
+                octaves: 4,
+                disturbance: 0.6,
+            },
+            resolution: (32, 16, 32),
+        };
+        let a = spec.generate();
+        let b = spec.generate();
+        assert_eq!(a, b);
+        let (lo, hi) = a.value_range();
+        assert_eq!(lo, 0.0);
+        assert!(hi > 0.9);
+    }
+
+    #[test]
+    fn sphere_volume_fraction() {
+        let spec = ProceduralSpec {
+            kind: ProceduralKind::Sphere {
+                center: Vec3::splat(0.5),
+                radius: 0.4,
+            },
+            resolution: (48, 48, 48),
+        };
+        let g = spec.generate();
+        let sum: f32 = (0..g.data.len()).map(|i| g.data.value(i)).sum();
+        let frac = sum / g.data.len() as f32;
+        let expected = 4.0 / 3.0 * std::f32::consts::PI * 0.4f32.powi(3);
+        assert!(
+            (frac - expected).abs() / expected < 0.02,
+            "{frac} vs {expected}"
+        );
+    }
+}
