@@ -1,0 +1,295 @@
+//! `compile`: from a parsed pipeline to a `CompiledGraph` without a device: instantiate passes,
+//! resolve bindings, validate, order, prune, compute lifetimes and physical allocation.
+
+use std::collections::BTreeMap;
+
+use crate::alloc::{StepInfo, assign_physical, set_lifetimes};
+use crate::compiled::{
+    Binding, Carried, CarryRole, CompiledGraph, CompiledLoop, CompiledNode, CompiledResource,
+    Lifetime, OrderEntry, ResourceScope,
+};
+use crate::draft::{Draft, DraftNode, NodeLevel};
+use crate::error::GraphError;
+use crate::order::{Order, Unit, order};
+use crate::pass::{PassKind, PipelineSettings};
+use crate::prune::{keep_set, unread};
+use crate::resource::{Access, BaseSizes, GraphConfig, PhysicalDesc, ResourceDesc};
+use crate::spec::{PipelineSpec, Source};
+use crate::validate::{check_carries, check_reads, writers};
+
+/// Compiles a parsed pipeline: `source` is the file it came from (for error positions),
+/// `requested_prunes` are `(node, reason)` pairs the caller removes before validation.
+pub fn compile<K: PassKind>(
+    spec: &PipelineSpec<K>,
+    source: &Source,
+    config: &GraphConfig,
+    requested_prunes: &[(String, String)],
+) -> Result<CompiledGraph, GraphError> {
+    compile_keeping(spec, source, config, requested_prunes, &[])
+}
+
+/// Like [`compile`], and the resources named in `keep_alive` live to the frame's end, so their
+/// final values can be read back after `execute` (tests and debugging read the light buffer);
+/// names that are not resources of the graph are ignored.
+pub fn compile_keeping<K: PassKind>(
+    spec: &PipelineSpec<K>,
+    source: &Source,
+    config: &GraphConfig,
+    requested_prunes: &[(String, String)],
+    keep_alive: &[&str],
+) -> Result<CompiledGraph, GraphError> {
+    let light = spec
+        .light_buffer
+        .resolve(config.light_size)
+        .map_err(|message| GraphError::InvalidParam {
+            location: source.key_location("light_buffer"),
+            node: "pipeline".into(),
+            field: "light_buffer".into(),
+            message: message.into(),
+        })?;
+    let sizes = BaseSizes {
+        image: config.image_size,
+        light,
+    };
+    let settings = PipelineSettings {
+        light_format: spec.light_buffer.format.into(),
+        eye_format: spec.eye_buffer.format.into(),
+    };
+    let mut draft = Draft::build(spec, source, &settings, &sizes)?;
+    let mut pruned = draft.apply_prunes(requested_prunes, source)?;
+    let writers = writers(&draft)?;
+    let carries = check_carries(&draft, &writers)?;
+    let kept = keep_set(&draft, &writers, &carries, source)?;
+    check_reads(&draft, &writers, &kept)?;
+    let order = order(&draft, &writers, &carries, source)?;
+    pruned.extend(unread(&draft, &kept));
+    for (node, reason) in &pruned {
+        log::info!("{}: pruned node `{node}`: {reason}", source.file);
+    }
+    let mut graph = CompiledGraph {
+        name: spec.name.clone(),
+        file: source.file.clone(),
+        settings,
+        nodes: Vec::new(),
+        order: Vec::new(),
+        slice_loop: None,
+        resources: Vec::new(),
+        physical: Vec::new(),
+        pruned,
+    };
+    assemble(&mut graph, draft, &kept, &order, &carries, keep_alive);
+    Ok(graph)
+}
+
+/// Fills `graph` with the kept nodes in order, their resources, lifetimes and physical
+/// allocation, and the loop.
+fn assemble(
+    graph: &mut CompiledGraph,
+    draft: Draft,
+    kept: &[bool],
+    order: &Order,
+    carries: &[(String, String)],
+    keep_alive: &[&str],
+) {
+    // Linearize: frame nodes and the loop's per-slice nodes, one step each.
+    let mut steps: Vec<usize> = Vec::new();
+    let mut entries: Vec<OrderEntry> = Vec::new();
+    let mut loop_steps: Option<Lifetime> = None;
+    for unit in &order.frame {
+        match *unit {
+            Unit::Node(i) if kept[i] => {
+                entries.push(OrderEntry::Node(steps.len()));
+                steps.push(i);
+            }
+            Unit::Node(_) => {}
+            Unit::Loop => {
+                let first = steps.len();
+                steps.extend(order.per_slice.iter().copied().filter(|&i| kept[i]));
+                if steps.len() > first {
+                    loop_steps = Some(Lifetime {
+                        first,
+                        last: steps.len() - 1,
+                    });
+                    entries.push(OrderEntry::SliceLoop);
+                }
+            }
+        }
+    }
+
+    // Resources in order of first use.
+    let mut index: BTreeMap<String, usize> = BTreeMap::new();
+    let mut resources: Vec<CompiledResource> = Vec::new();
+    let mut accumulated: Vec<bool> = Vec::new();
+    for (step, &i) in steps.iter().enumerate() {
+        for binding in &draft.nodes[i].bindings {
+            let r = *index.entry(binding.resource.clone()).or_insert_with(|| {
+                resources.push(CompiledResource {
+                    name: binding.resource.clone(),
+                    desc: ResourceDesc::External,
+                    resolved: None,
+                    bytes: 0,
+                    physical: None,
+                    lifetime: None,
+                    scope: ResourceScope::External,
+                    carried: None,
+                    writer: None,
+                    readers: Vec::new(),
+                    sink: false,
+                });
+                accumulated.push(false);
+                resources.len() - 1
+            });
+            let res = &mut resources[r];
+            if binding.access.writes() {
+                res.writer = Some(step);
+                res.desc = binding.desc;
+                res.sink |= binding.sink;
+                accumulated[r] = matches!(binding.access, Access::Accumulate { .. });
+            } else if !res.readers.contains(&step) {
+                res.readers.push(step);
+            }
+            res.resolved = merge_resolved(res.resolved, binding.resolved);
+        }
+    }
+
+    let levels: Vec<NodeLevel> = steps.iter().map(|&i| draft.nodes[i].level).collect();
+    let carry_pairs: Vec<(usize, usize)> = carries
+        .iter()
+        .filter_map(|(state, next)| Some((*index.get(state)?, *index.get(next)?)))
+        .collect();
+    for (r, res) in resources.iter_mut().enumerate() {
+        res.bytes = res.resolved.map_or(0, |d| d.bytes());
+        let carried = carry_pairs.iter().any(|&(s, n)| s == r || n == r);
+        res.scope = match res.writer.map(|w| levels[w]) {
+            None => ResourceScope::External,
+            Some(NodeLevel::Frame) => ResourceScope::Frame,
+            Some(NodeLevel::PerSlice)
+                if res.sink
+                    || carried
+                    || res.readers.iter().any(|&s| levels[s] == NodeLevel::Frame) =>
+            {
+                ResourceScope::Frame
+            }
+            Some(NodeLevel::PerSlice) => ResourceScope::PerSlice,
+        };
+    }
+    for &(state, next) in &carry_pairs {
+        let role = |role, partner: &CompiledResource| Carried {
+            role,
+            partner: partner.name.clone(),
+            physical: [0, 0],
+        };
+        resources[state].carried = Some(role(CarryRole::State, &resources[next]));
+        resources[next].carried = Some(role(CarryRole::Next, &resources[state]));
+    }
+
+    let info = StepInfo {
+        levels: &levels,
+        loop_steps,
+        last_step: steps.len().saturating_sub(1),
+    };
+    set_lifetimes(&mut resources, &accumulated, &carry_pairs, &info);
+    // A carried resource's final value sits in either of its pair's textures: keep both.
+    let partners: Vec<String> = resources
+        .iter()
+        .filter(|r| keep_alive.contains(&r.name.as_ref()))
+        .filter_map(|r| r.carried.as_ref().map(|c| c.partner.to_string()))
+        .collect();
+    for res in resources
+        .iter_mut()
+        .filter(|r| keep_alive.contains(&r.name.as_ref()) || partners.iter().any(|p| *p == *r.name))
+    {
+        if let Some(l) = &mut res.lifetime {
+            l.last = info.last_step;
+        }
+    }
+    let physical = assign_physical(&mut resources);
+    for &(state, next) in &carry_pairs {
+        let pair = [
+            resources[state].physical.unwrap_or(0),
+            resources[next].physical.unwrap_or(0),
+        ];
+        for r in [state, next] {
+            if let Some(carried) = resources[r].carried.as_mut() {
+                carried.physical = pair;
+            }
+        }
+    }
+
+    let slice_loop = match (draft.live_loop(), loop_steps) {
+        (Some(lp), Some(range)) => {
+            let in_loop = |s: usize| levels[s] == NodeLevel::PerSlice;
+            let reads = (0..resources.len())
+                .filter(|&r| {
+                    let res = &resources[r];
+                    res.readers.iter().any(|&s| in_loop(s)) && !res.writer.is_some_and(in_loop)
+                })
+                .collect();
+            let writes = (0..resources.len())
+                .filter(|&r| {
+                    let res = &resources[r];
+                    res.writer.is_some_and(in_loop) && res.scope == ResourceScope::Frame
+                })
+                .collect();
+            Some(CompiledLoop {
+                name: lp.name.clone(),
+                location: lp.location.clone(),
+                spacing: lp.spacing,
+                nodes: (range.first..=range.last).collect(),
+                steps: range,
+                carries: carry_pairs.clone(),
+                reads,
+                writes,
+            })
+        }
+        _ => None,
+    };
+
+    let mut slots: Vec<Option<DraftNode>> = draft.nodes.into_iter().map(Some).collect();
+    let nodes = steps
+        .iter()
+        .enumerate()
+        .filter_map(|(step, &i)| {
+            let node = slots[i].take()?;
+            let bindings = node
+                .bindings
+                .iter()
+                .map(|b| Binding {
+                    slot: b.slot,
+                    access: b.access,
+                    resource: index[&b.resource],
+                })
+                .collect();
+            Some(CompiledNode {
+                name: node.name,
+                kind: node.kind,
+                location: node.location,
+                level: node.level,
+                step,
+                bindings,
+                pass: node.pass,
+            })
+        })
+        .collect();
+
+    graph.nodes = nodes;
+    graph.order = entries;
+    graph.slice_loop = slice_loop;
+    graph.resources = resources;
+    graph.physical = physical;
+}
+
+/// The descriptor of a resource over all its bindings: buffers take the union of usages.
+fn merge_resolved(have: Option<PhysicalDesc>, add: Option<PhysicalDesc>) -> Option<PhysicalDesc> {
+    match (have, add) {
+        (
+            Some(PhysicalDesc::Buffer { size, usage }),
+            Some(PhysicalDesc::Buffer { usage: more, .. }),
+        ) => Some(PhysicalDesc::Buffer {
+            size,
+            usage: usage | more,
+        }),
+        (Some(have), _) => Some(have),
+        (None, add) => add,
+    }
+}

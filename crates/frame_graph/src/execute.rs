@@ -1,0 +1,399 @@
+//! Execute: clear accumulators, run the frame nodes and `slice_count` slices with ping-pong,
+//! submit in chunks, wait, and time every node.
+
+use std::any::Any;
+use std::time::{Duration, Instant};
+
+use crate::compiled::{CompiledGraph, CompiledNode, OrderEntry, Phase};
+use crate::context::{Externals, RecordContext, SliceIndex};
+use crate::draft::NodeLevel;
+use crate::error::{GraphError, Location};
+use crate::prepare::{ErrorScopes, GpuResource};
+use crate::resource::Access;
+use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, TimingSource};
+
+/// Slices recorded per command buffer before it is submitted, to bound command memory.
+const SLICES_PER_SUBMIT: u32 = 64;
+const FRAME_LABEL: &str = "lightprop-frame-graph frame";
+
+/// What `execute` needs from the caller each frame.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInputs<'a> {
+    /// How many times the per-slice subgraph runs (ignored without a slice loop).
+    pub slice_count: u32,
+    /// Per-frame data for the passes (`RecordContext::frame_data`), e.g. uniforms.
+    pub data: &'a dyn Any,
+    /// Bind groups and buffers for the graph's External resources.
+    pub externals: &'a Externals,
+}
+
+/// A compiled graph with its GPU resources and prepared passes; executes frames.
+#[derive(Debug)]
+pub struct PreparedGraph {
+    pub(crate) graph: CompiledGraph,
+    pub(crate) gpu: Vec<GpuResource>,
+    pub(crate) timer: GpuTimer,
+    /// Slices of the last execute: which ping-pong texture holds a carried resource's final value.
+    pub(crate) last_slice_count: u32,
+}
+
+impl PreparedGraph {
+    /// The compiled graph (order, resources, memory).
+    pub fn graph(&self) -> &CompiledGraph {
+        &self.graph
+    }
+
+    /// Runs one frame: clears Accumulate resources before their first use, runs the frame nodes
+    /// in order and the per-slice nodes `slice_count` times with ping-pong swaps (submitting
+    /// every 64 slices), waits for the GPU, and reports per-node times.
+    pub fn execute(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        inputs: &FrameInputs<'_>,
+    ) -> Result<FrameReport, GraphError> {
+        let started = Instant::now();
+        self.check_externals(inputs.externals)?;
+        let slices = if self.graph.slice_loop.is_some() {
+            inputs.slice_count
+        } else {
+            0
+        };
+        let gpu_timing = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let capacity = self.query_capacity(slices);
+        if gpu_timing {
+            self.timer.reserve(device, capacity);
+        }
+        let file = Location::in_file(&self.graph.file);
+        let scopes = ErrorScopes::push(device);
+        let mut run = Run {
+            device,
+            queue,
+            graph: &self.graph,
+            gpu: &self.gpu,
+            inputs,
+            queries: gpu_timing.then(|| self.timer.allocator(capacity)),
+            encoder: None,
+            record: Duration::ZERO,
+            wait: Duration::ZERO,
+            node_wall: vec![Duration::ZERO; self.graph.nodes.len()],
+            invocations: vec![0; self.graph.nodes.len()],
+        };
+        let ran = run.frame(slices);
+        let captured = scopes.pop(&file, "executing the frame");
+        let node_ms = ran?;
+        captured?;
+        self.last_slice_count = slices;
+
+        let frame = started.elapsed();
+        let frame_ms = frame.as_secs_f64() * 1e3;
+        let record_ms = run.record.as_secs_f64() * 1e3;
+        let wait_ms = run.wait.as_secs_f64() * 1e3;
+        let timings = self
+            .graph
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, node)| NodeTiming {
+                node: node.name.clone(),
+                gpu_ms: node_ms[i],
+                invocations: run.invocations[i],
+            })
+            .collect();
+        Ok(FrameReport {
+            timings,
+            timing_source: if gpu_timing {
+                TimingSource::Gpu
+            } else {
+                TimingSource::WallClock
+            },
+            frame_ms,
+            record_ms,
+            overhead_ms: (frame_ms - record_ms - wait_ms).max(0.0),
+            memory_bytes: self.graph.memory_bytes(),
+        })
+    }
+
+    /// The physical texture holding `resource`'s final value after the last `execute` (for a
+    /// carried resource, the final state); `None` for unknown names, buffers and externals, and
+    /// when a later resource shares (and so overwrote) the texture.
+    pub fn texture(&self, resource: &str) -> Option<&wgpu::Texture> {
+        let graph = &self.graph;
+        let index = graph.resources.iter().position(|r| r.name == resource)?;
+        let physical = graph.physical_for(index, Phase::AfterLoop(self.last_slice_count))?;
+        let lifetime = graph.resources[index].lifetime?;
+        let overwritten = graph.physical[physical].residents.iter().any(|&other| {
+            other != index
+                && graph.resources[other]
+                    .lifetime
+                    .is_some_and(|l| l.first > lifetime.last)
+        });
+        match &self.gpu[physical] {
+            GpuResource::Texture { texture, .. } if !overwritten => Some(texture),
+            _ => None,
+        }
+    }
+
+    /// Every External resource needs an entry in `externals`.
+    fn check_externals(&self, externals: &Externals) -> Result<(), GraphError> {
+        let graph = &self.graph;
+        for res in graph.resources.iter().filter(|r| r.resolved.is_none()) {
+            if externals.get(&res.name).is_none() {
+                let readers: Vec<Box<str>> = res
+                    .readers
+                    .iter()
+                    .map(|&n| graph.nodes[n].name.as_str().into())
+                    .collect();
+                let location = res.readers.first().map_or_else(
+                    || Location::in_file(&graph.file),
+                    |&n| graph.nodes[n].location.clone(),
+                );
+                return Err(GraphError::MissingExternal {
+                    location,
+                    resource: res.name.as_str().into(),
+                    readers,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Timestamp queries one frame of `slices` slices may use.
+    fn query_capacity(&self, slices: u32) -> u32 {
+        let per_slice = self
+            .graph
+            .nodes
+            .iter()
+            .filter(|n| n.level == NodeLevel::PerSlice)
+            .count() as u64;
+        let frame = self.graph.nodes.len() as u64 - per_slice;
+        let invocations = frame + per_slice * u64::from(slices);
+        GpuTimer::capacity(invocations, u64::from(slices / SLICES_PER_SUBMIT) + 1)
+    }
+}
+
+/// The state of one `execute`.
+struct Run<'a> {
+    device: &'a wgpu::Device,
+    queue: &'a wgpu::Queue,
+    graph: &'a CompiledGraph,
+    gpu: &'a [GpuResource],
+    inputs: &'a FrameInputs<'a>,
+    /// Some with GPU timing: then all work goes into `encoder`, submitted in chunks.
+    queries: Option<QueryAllocator<'a>>,
+    encoder: Option<wgpu::CommandEncoder>,
+    record: Duration,
+    /// Time in `queue.submit` and waiting for the device.
+    wait: Duration,
+    node_wall: Vec<Duration>,
+    invocations: Vec<u32>,
+}
+
+impl Run<'_> {
+    /// Runs the frame; returns milliseconds per node.
+    fn frame(&mut self, slices: u32) -> Result<Vec<f64>, GraphError> {
+        let graph = self.graph;
+        let mut after_loop = false;
+        for entry in &graph.order {
+            match *entry {
+                OrderEntry::Node(i) => {
+                    let phase = if after_loop {
+                        Phase::AfterLoop(slices)
+                    } else {
+                        Phase::BeforeLoop
+                    };
+                    self.invoke(i, phase, None)?;
+                }
+                OrderEntry::SliceLoop => {
+                    let Some(lp) = &graph.slice_loop else {
+                        continue;
+                    };
+                    self.clear_loop_accumulators(&lp.nodes);
+                    for k in 0..slices {
+                        let slice = SliceIndex {
+                            index: k,
+                            count: slices,
+                        };
+                        for &i in &lp.nodes {
+                            self.invoke(i, Phase::Slice(k), Some(slice))?;
+                        }
+                        if (k + 1) % SLICES_PER_SUBMIT == 0 && k + 1 < slices {
+                            self.submit_chunk();
+                        }
+                    }
+                    after_loop = true;
+                }
+            }
+        }
+        self.finish()
+    }
+
+    /// Records one invocation of node `i`; with wall-clock timing, submits and waits for it.
+    fn invoke(
+        &mut self,
+        i: usize,
+        phase: Phase,
+        slice: Option<SliceIndex>,
+    ) -> Result<(), GraphError> {
+        let graph = self.graph;
+        let node = &graph.nodes[i];
+        let mut own = None;
+        let device = self.device;
+        let (queries, gpu, inputs) = (self.queries.as_ref(), self.gpu, self.inputs);
+        let encoder = match queries {
+            Some(_) => self
+                .encoder
+                .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
+            None => own.insert(new_encoder(device, &node.name)),
+        };
+        if node.level == NodeLevel::Frame {
+            clear_accumulators(encoder, graph, gpu, node, phase);
+        }
+        let mut ctx = RecordContext {
+            device,
+            queue: self.queue,
+            encoder,
+            graph,
+            node: i,
+            gpu,
+            phase,
+            slice,
+            data: inputs.data,
+            externals: inputs.externals,
+            queries,
+        };
+        let recording = Instant::now();
+        node.pass.record(&mut ctx);
+        self.record += recording.elapsed();
+        self.invocations[i] += 1;
+        if let Some(encoder) = own {
+            let submitted = Instant::now();
+            self.submit(encoder);
+            self.wait_idle()?;
+            self.node_wall[i] += submitted.elapsed();
+        }
+        Ok(())
+    }
+
+    /// Clears the per-slice Accumulate resources once, before the first slice (also when there
+    /// are no slices, so frame readers after the loop see the clear colour).
+    fn clear_loop_accumulators(&mut self, nodes: &[usize]) {
+        let (graph, gpu, device) = (self.graph, self.gpu, self.device);
+        let mut own = None;
+        let encoder = match self.queries {
+            Some(_) => self
+                .encoder
+                .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
+            None => own.insert(new_encoder(device, "lightprop-frame-graph clear")),
+        };
+        for &i in nodes {
+            clear_accumulators(encoder, graph, gpu, &graph.nodes[i], Phase::Slice(0));
+        }
+        if let Some(encoder) = own {
+            self.submit(encoder);
+        }
+    }
+
+    /// With GPU timing: resolves this chunk's queries and submits the open encoder.
+    fn submit_chunk(&mut self) {
+        if let (Some(mut encoder), Some(queries)) = (self.encoder.take(), &self.queries) {
+            queries.resolve_chunk(&mut encoder);
+            self.submit(encoder);
+        }
+    }
+
+    /// Submits `encoder`; the time counts as GPU time (software drivers work inside submit).
+    fn submit(&mut self, encoder: wgpu::CommandEncoder) {
+        let command_buffer = encoder.finish();
+        let submitting = Instant::now();
+        self.queue.submit([command_buffer]);
+        self.wait += submitting.elapsed();
+    }
+
+    fn wait_idle(&mut self) -> Result<(), GraphError> {
+        let waiting = Instant::now();
+        let polled = self.device.poll(wgpu::PollType::wait_indefinitely());
+        self.wait += waiting.elapsed();
+        polled.map(|_| ()).map_err(|error| GraphError::Device {
+            location: Location::in_file(&self.graph.file),
+            context: "waiting for the frame".into(),
+            message: error.to_string().into(),
+        })
+    }
+
+    /// Submits the rest, waits, and returns milliseconds per node.
+    fn finish(&mut self) -> Result<Vec<f64>, GraphError> {
+        let Some(queries) = &self.queries else {
+            self.wait_idle()?;
+            return Ok(self
+                .node_wall
+                .iter()
+                .map(|d| d.as_secs_f64() * 1e3)
+                .collect());
+        };
+        let device = self.device;
+        let mut encoder = self
+            .encoder
+            .take()
+            .unwrap_or_else(|| new_encoder(device, FRAME_LABEL));
+        queries.resolve_chunk(&mut encoder);
+        queries.copy_for_readback(&mut encoder);
+        let command_buffer = encoder.finish();
+        let waiting = Instant::now();
+        self.queue.submit([command_buffer]);
+        let period = self.queue.get_timestamp_period();
+        let ms = queries.read_ms(self.device, period, self.graph.nodes.len());
+        self.wait += waiting.elapsed();
+        ms.map_err(|message| GraphError::Device {
+            location: Location::in_file(&self.graph.file),
+            context: "reading back timestamps".into(),
+            message: message.into(),
+        })
+    }
+}
+
+fn new_encoder(device: &wgpu::Device, label: &str) -> wgpu::CommandEncoder {
+    device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+}
+
+/// Clears `node`'s Accumulate resources (as resolved in `phase`) to their clear colours.
+fn clear_accumulators(
+    encoder: &mut wgpu::CommandEncoder,
+    graph: &CompiledGraph,
+    gpu: &[GpuResource],
+    node: &CompiledNode,
+    phase: Phase,
+) {
+    for binding in &node.bindings {
+        let Access::Accumulate { clear } = binding.access else {
+            continue;
+        };
+        let Some(physical) = graph.physical_for(binding.resource, phase) else {
+            continue;
+        };
+        match &gpu[physical] {
+            GpuResource::Buffer(buffer) => encoder.clear_buffer(buffer, 0, None),
+            GpuResource::Texture { texture, view } => {
+                let depth = match texture.dimension() {
+                    wgpu::TextureDimension::D3 => Some(texture.depth_or_array_layers()),
+                    _ => None,
+                };
+                for depth_slice in depth.map_or(vec![None], |d| (0..d).map(Some).collect()) {
+                    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                        label: Some("lightprop-frame-graph clear"),
+                        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                            view,
+                            depth_slice,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(clear),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        })],
+                        ..Default::default()
+                    });
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,282 @@
+//! Execution on a real adapter (lavapipe in CI): a per-slice pass adds 1.0 to a carried
+//! Rgba16Float texture (reading the state, writing the next) for N slices; the result must be N.
+//! (Rgba16Float rather than R32Float: GL adapters cannot render to R32Float.)
+
+use lightprop_frame_graph::{
+    External, ExternalLayouts, Externals, FrameInputs, GraphError, TimingSource,
+};
+
+use crate::mock::compile_text;
+
+const PIPELINE: &str = r#"
+Pipeline(
+    name: "add one per slice",
+    light_buffer: (size: (4, 4), format: Rgba16Float),
+    frame: [
+        Node(name: "resolve", pass: Resolve()),
+        Node(name: "slices", pass: SliceLoop(
+            spacing: Count(70),
+            per_slice: [
+                Node(name: "eye", pass: Accum()),
+                Node(name: "add", pass: AddOne(), bind: {"light_out": "light_next"}),
+            ],
+        )),
+        Node(name: "seed", pass: Seed()),
+    ],
+)
+"#;
+
+fn assert_mentions(error: &GraphError, parts: &[&str]) {
+    let message = error.to_string();
+    for part in parts {
+        assert!(
+            message.contains(part),
+            "message should mention `{part}`:\n{message}"
+        );
+    }
+}
+
+/// A device on the first adapter, with timestamp queries when `timestamps` and available;
+/// `None` when the run asked to skip GPU tests.
+fn device(timestamps: bool) -> Option<(wgpu::Device, wgpu::Queue)> {
+    let skip = std::env::var("LIGHTPROP_SKIP_GPU_TESTS").as_deref() == Ok("1");
+    if skip {
+        eprintln!("skipping GPU test: LIGHTPROP_SKIP_GPU_TESTS=1");
+        return None;
+    }
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let options = wgpu::RequestAdapterOptions::default();
+    let adapter = match pollster::block_on(instance.request_adapter(&options)) {
+        Ok(adapter) => adapter,
+        Err(error) => panic!(
+            "no GPU adapter found ({error}); install a software one with \
+             `apt-get install mesa-vulkan-drivers` (lavapipe), or set LIGHTPROP_SKIP_GPU_TESTS=1 \
+             to skip GPU tests"
+        ),
+    };
+    let features = match timestamps {
+        true => adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+        false => wgpu::Features::empty(),
+    };
+    let info = adapter.get_info();
+    eprintln!(
+        "adapter: {} ({:?}), timestamps requested: {timestamps}",
+        info.name, info.backend
+    );
+    let descriptor = wgpu::DeviceDescriptor {
+        required_features: features,
+        ..Default::default()
+    };
+    Some(pollster::block_on(adapter.request_device(&descriptor)).expect("device"))
+}
+
+fn f16_to_f32(bits: u16) -> f32 {
+    let sign = if bits & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exponent = i32::from((bits >> 10) & 0x1f);
+    let fraction = f32::from(bits & 0x3ff);
+    match exponent {
+        0 => sign * fraction * 2f32.powi(-24),
+        31 => f32::NAN,
+        e => sign * (1.0 + fraction / 1024.0) * 2f32.powi(e - 15),
+    }
+}
+
+/// The first channel of texel (0, 0) of an R32Float or Rgba16Float texture.
+fn read_texel(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> f32 {
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: 256,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(256),
+                rows_per_image: None,
+            },
+        },
+        wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+    );
+    queue.submit([encoder.finish()]);
+    buffer.map_async(wgpu::MapMode::Read, .., |result| result.expect("map"));
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .expect("poll");
+    let bytes = buffer.get_mapped_range(..).expect("mapped").to_vec();
+    match texture.format() {
+        wgpu::TextureFormat::R32Float => {
+            f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]])
+        }
+        wgpu::TextureFormat::Rgba16Float => f16_to_f32(u16::from_le_bytes([bytes[0], bytes[1]])),
+        other => panic!("unexpected format {other:?}"),
+    }
+}
+
+#[test]
+fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
+    for timestamps in [true, false] {
+        let Some((device, queue)) = device(timestamps) else {
+            return;
+        };
+        let graph = compile_text(PIPELINE, &[]).expect("compiles");
+        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        match graph.prepare(&device, &queue, &ExternalLayouts::new()) {
+            Err(e @ GraphError::Prepare { .. }) => {
+                assert_mentions(&e, &["test.ron:6:", "`resolve`", "`scene`"])
+            }
+            other => panic!(
+                "expected a Prepare error without the scene layout, got {:?}",
+                other.err()
+            ),
+        }
+        let broken = PIPELINE.replace(
+            "        Node(name: \"seed\", pass: Seed()),",
+            "        Node(name: \"seed\", pass: Seed()),\n        Node(name: \"broken\", pass: BadShader()),",
+        );
+        let mut layouts = ExternalLayouts::new();
+        layouts.insert("scene", scene_layout.clone());
+        let graph = compile_text(&broken, &[]).expect("compiles");
+        match graph.prepare(&device, &queue, &layouts) {
+            Err(e @ GraphError::Device { .. }) => {
+                assert_mentions(&e, &["test.ron:15:", "`broken`"])
+            }
+            other => panic!(
+                "expected a Device error from the broken shader, got {:?}",
+                other.err()
+            ),
+        }
+
+        let graph = compile_text(PIPELINE, &[]).expect("compiles");
+        let mut prepared = graph.prepare(&device, &queue, &layouts).expect("prepares");
+
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("scene"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        queue.write_buffer(&uniform, 0, bytemuck::cast_slice(&[100.0f32; 4]));
+        let scene = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene"),
+            layout: &scene_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            }],
+        });
+        let mut externals = Externals::new();
+        externals.insert("scene", External::bind_group(scene));
+
+        let missing = Externals::new();
+        let inputs = FrameInputs {
+            slice_count: 3,
+            data: &(),
+            externals: &missing,
+        };
+        match prepared.execute(&device, &queue, &inputs) {
+            Err(e @ GraphError::MissingExternal { .. }) => {
+                assert_mentions(&e, &["test.ron:6:", "`scene`", "resolve"]);
+            }
+            other => panic!("expected MissingExternal, got {other:?}"),
+        }
+
+        // 70 slices cross the 64-slice submit boundary; 5 ends on the other ping-pong texture.
+        for slices in [70u32, 5] {
+            let inputs = FrameInputs {
+                slice_count: slices,
+                data: &(),
+                externals: &externals,
+            };
+            let report = prepared
+                .execute(&device, &queue, &inputs)
+                .expect("executes");
+            let n = slices as f32;
+            let value = |name: &str| {
+                let texture = prepared
+                    .texture(name)
+                    .unwrap_or_else(|| panic!("no texture {name}"));
+                read_texel(&device, &queue, texture)
+            };
+            assert_eq!(value("light_next"), n, "final state after {slices} slices");
+            assert_eq!(
+                value("light_buffer"),
+                n,
+                "a carried state reads back as its final value"
+            );
+            assert_eq!(
+                value("output"),
+                n + 100.0,
+                "resolve adds the external's offset"
+            );
+            assert_eq!(
+                value("eye_buffer"),
+                0.5 + n,
+                "accumulated onto the clear colour 0.5"
+            );
+
+            let expected = if device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+                TimingSource::Gpu
+            } else {
+                TimingSource::WallClock
+            };
+            assert_eq!(report.timing_source, expected);
+            let calls: Vec<(&str, u32)> = report
+                .timings
+                .iter()
+                .map(|t| (t.node.as_str(), t.invocations))
+                .collect();
+            let mut sorted = calls.clone();
+            sorted.sort();
+            assert_eq!(
+                sorted,
+                [
+                    ("add", slices),
+                    ("eye", slices),
+                    ("resolve", 1),
+                    ("seed", 1)
+                ]
+            );
+            assert_eq!(
+                calls.first().map(|c| c.0),
+                Some("seed"),
+                "timings are in execution order"
+            );
+            assert!(
+                report
+                    .timings
+                    .iter()
+                    .all(|t| t.gpu_ms >= 0.0 && t.gpu_ms.is_finite())
+            );
+            assert!(report.frame_ms >= report.record_ms);
+            assert_eq!(report.memory_bytes, prepared.graph().memory_bytes());
+            eprintln!("{report}");
+        }
+    }
+}

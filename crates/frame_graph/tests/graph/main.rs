@@ -1,0 +1,8 @@
+//! Integration tests of the frame graph, in one binary (wgpu style): compile (order, pruning,
+//! aliasing, ping-pong), one test per error kind, DOT output, and execution on a real adapter.
+
+mod compile;
+mod dot;
+mod errors;
+mod gpu;
+mod mock;
