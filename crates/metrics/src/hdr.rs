@@ -1,0 +1,113 @@
+use crate::error::MetricsError;
+use image::{ImageFormat, ImageReader, Rgb32FImage};
+use std::path::Path;
+
+/// A linear RGB image in f32, row-major from the top-left pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HdrImage {
+    pub width: u32,
+    pub height: u32,
+    pub data: Vec<[f32; 3]>,
+}
+
+impl HdrImage {
+    /// A black image.
+    pub fn new(width: u32, height: u32) -> Self {
+        HdrImage {
+            width,
+            height,
+            data: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    /// An image of one colour.
+    pub fn filled(width: u32, height: u32, rgb: [f32; 3]) -> Self {
+        HdrImage {
+            width,
+            height,
+            data: vec![rgb; width as usize * height as usize],
+        }
+    }
+
+    /// Build from tightly packed RGBA f32 (e.g. a GPU readback); alpha is dropped.
+    pub fn from_rgba_f32(width: u32, height: u32, rgba: &[f32]) -> Result<Self, MetricsError> {
+        let expected = width as usize * height as usize * 4;
+        if rgba.len() != expected {
+            return Err(MetricsError::BufferLength {
+                width,
+                height,
+                expected,
+                actual: rgba.len(),
+            });
+        }
+        let data = rgba.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect();
+        Ok(HdrImage {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Pixel (x, y).
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        self.data[y as usize * self.width as usize + x as usize]
+    }
+
+    /// Set pixel (x, y).
+    pub fn set(&mut self, x: u32, y: u32, rgb: [f32; 3]) {
+        let i = y as usize * self.width as usize + x as usize;
+        self.data[i] = rgb;
+    }
+
+    /// Mean over all pixels, per channel.
+    pub fn mean(&self) -> [f64; 3] {
+        let n = self.data.len().max(1) as f64;
+        let mut s = [0.0f64; 3];
+        for p in &self.data {
+            for c in 0..3 {
+                s[c] += p[c] as f64;
+            }
+        }
+        s.map(|v| v / n)
+    }
+
+    /// Read an OpenEXR (or any format `image` decodes) as linear f32 RGB.
+    pub fn read_exr(path: &Path) -> Result<Self, MetricsError> {
+        let read = |source| MetricsError::Read {
+            path: path.to_path_buf(),
+            source,
+        };
+        let img = ImageReader::open(path)
+            .map_err(|e| read(image::ImageError::IoError(e)))?
+            .with_guessed_format()
+            .map_err(|e| read(image::ImageError::IoError(e)))?
+            .decode()
+            .map_err(read)?
+            .into_rgb32f();
+        let (width, height) = img.dimensions();
+        let data = img.pixels().map(|p| p.0).collect();
+        Ok(HdrImage {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Write as a 32-bit float RGB OpenEXR file.
+    pub fn write_exr(&self, path: &Path) -> Result<(), MetricsError> {
+        let flat: Vec<f32> = self.data.iter().flatten().copied().collect();
+        let img = Rgb32FImage::from_raw(self.width, self.height, flat).ok_or_else(|| {
+            MetricsError::BufferLength {
+                width: self.width,
+                height: self.height,
+                expected: self.width as usize * self.height as usize * 3,
+                actual: self.data.len() * 3,
+            }
+        })?;
+        img.save_with_format(path, ImageFormat::OpenExr)
+            .map_err(|source| MetricsError::Write {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+}

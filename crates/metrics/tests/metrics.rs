@@ -1,0 +1,214 @@
+//! Metric sanity checks on images whose errors are known by construction.
+
+use lightprop_metrics::{
+    HdrImage, MetricsError, Tonemap, compare, flip, rel_mse, rmse, srgb_oetf, ssim, to_srgb8,
+    tonemap_pixel,
+};
+
+/// SplitMix64 plus Box-Muller: deterministic Gaussian noise for the tests.
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn gaussian(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// A smooth, varied test picture in [0.05, 1.5].
+fn gradient(w: u32, h: u32) -> HdrImage {
+    let mut img = HdrImage::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = (x as f32 / w as f32, y as f32 / h as f32);
+            img.set(x, y, [0.05 + 1.2 * u, 0.1 + 0.8 * v, 0.05 + 1.4 * u * v]);
+        }
+    }
+    img
+}
+
+/// Black on the left of column `edge`, white from it on.
+fn edge(w: u32, h: u32, edge: u32) -> image::RgbImage {
+    image::RgbImage::from_fn(w, h, |x, _| {
+        if x < edge {
+            image::Rgb([0, 0, 0])
+        } else {
+            image::Rgb([255, 255, 255])
+        }
+    })
+}
+
+#[test]
+fn identical_images_have_zero_error() {
+    let a = gradient(64, 48);
+    let r = compare(&a, &a, Tonemap::Aces, 0.0).unwrap();
+    assert_eq!(r.rmse, 0.0);
+    assert_eq!(r.rel_mse, 0.0);
+    assert_eq!(r.flip_mean, 0.0);
+    assert!((r.ssim - 1.0).abs() < 1e-12, "{}", r.ssim);
+    let text = r.to_string();
+    assert_eq!(text.lines().count(), 4, "{text}");
+}
+
+#[test]
+fn gaussian_noise_rmse_matches_its_sigma() {
+    // 128*128*3 = 49152 samples: the sample std of N(0, s) has relative error ~1/sqrt(2N)
+    // = 0.3%, so 5% is a loose bound that still fails if RMSE forgets the square root or
+    // averages over pixels instead of channels.
+    let reference = HdrImage::filled(128, 128, [0.5; 3]);
+    for s in [0.01f64, 0.1, 0.3] {
+        let mut noise = Noise(42);
+        let mut test = reference.clone();
+        for p in &mut test.data {
+            for c in p.iter_mut() {
+                *c += (s * noise.gaussian()) as f32;
+            }
+        }
+        let e = rmse(&test, &reference).unwrap();
+        assert!((e - s).abs() < 0.05 * s, "sigma {s}: rmse {e}");
+    }
+}
+
+#[test]
+fn constant_offset_gives_exact_rmse_and_rel_mse() {
+    // Values chosen exactly representable in f32 so the expected numbers are exact.
+    let reference = HdrImage::filled(16, 8, [0.5, 0.25, 1.0]);
+    let test = HdrImage::filled(16, 8, [0.75, 0.5, 1.25]);
+    let d = 0.25f64;
+    assert!((rmse(&test, &reference).unwrap() - d).abs() < 1e-12);
+    let expected = (d * d / (0.25 + 0.01) + d * d / (0.0625 + 0.01) + d * d / (1.0 + 0.01)) / 3.0;
+    let got = rel_mse(&test, &reference).unwrap();
+    assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+    // relMSE is normalized by the reference, so swapping the arguments changes it.
+    assert!((rel_mse(&reference, &test).unwrap() - expected).abs() > 1e-3);
+}
+
+#[test]
+fn one_pixel_edge_shift_gives_bounded_flip() {
+    // A full-contrast vertical edge moved by one column: every row has exactly one pixel
+    // that flips black <-> white (1/64 of the image at error ~1) plus FLIP's spatial
+    // spread of a few pixels (measured: 0.052). So the mean must be clearly above 0 (> 0.02)
+    // and well below 0.15,
+    // the error of ~10 fully wrong columns.
+    let reference = edge(64, 64, 32);
+    let test = edge(64, 64, 33);
+    let r = flip(&test, &reference).unwrap();
+    println!("FLIP mean of a one-pixel edge shift: {}", r.mean);
+    assert!(r.mean > 0.02, "{}", r.mean);
+    assert!(r.mean < 0.15, "{}", r.mean);
+    assert_eq!(r.error_map.dimensions(), (64, 64));
+    // The error map is brightest on the changed column.
+    let on = r
+        .error_map
+        .get_pixel(32, 32)
+        .0
+        .iter()
+        .map(|&v| v as u32)
+        .sum::<u32>();
+    let off = r
+        .error_map
+        .get_pixel(5, 32)
+        .0
+        .iter()
+        .map(|&v| v as u32)
+        .sum::<u32>();
+    assert!(on > off, "{on} vs {off}");
+}
+
+#[test]
+fn ssim_drops_for_a_shifted_image() {
+    let reference = to_srgb8(&gradient(64, 64), Tonemap::Aces, 0.0);
+    let mut shifted = image::RgbImage::new(64, 64);
+    for y in 0..64 {
+        for x in 0..64 {
+            shifted.put_pixel(x, y, *reference.get_pixel(x.saturating_sub(3), y));
+        }
+    }
+    let sharp_ref = edge(64, 64, 32);
+    let sharp_test = edge(64, 64, 33);
+    let s_smooth = ssim(&shifted, &reference).unwrap();
+    let s_edge = ssim(&sharp_test, &sharp_ref).unwrap();
+    println!("SSIM: 3-pixel shift of a gradient {s_smooth}, 1-pixel edge shift {s_edge}");
+    assert!(s_smooth < 0.999 && s_smooth > 0.5, "{s_smooth}");
+    assert!(s_edge < 0.99, "{s_edge}");
+    assert!((ssim(&reference, &reference).unwrap() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn size_mismatch_names_both_sizes() {
+    let a = HdrImage::new(4, 3);
+    let b = HdrImage::new(5, 3);
+    let msg = rmse(&a, &b).unwrap_err().to_string();
+    assert!(msg.contains("4x3") && msg.contains("5x3"), "{msg}");
+    let msg = ssim(&image::RgbImage::new(2, 2), &image::RgbImage::new(3, 2))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("2x2") && msg.contains("3x2"), "{msg}");
+}
+
+#[test]
+fn exr_round_trip_keeps_f32_and_bad_path_is_named() {
+    let dir = std::env::temp_dir().join(format!("lightprop-metrics-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("round_trip.exr");
+    let mut img = gradient(7, 5);
+    img.set(3, 2, [1234.5678, 1e-5, 0.0]);
+    img.write_exr(&path).unwrap();
+    let back = HdrImage::read_exr(&path).unwrap();
+    assert_eq!(back, img);
+    let missing = dir.join("does-not-exist.exr");
+    let err = HdrImage::read_exr(&missing).unwrap_err();
+    assert!(matches!(err, MetricsError::Read { .. }));
+    assert!(err.to_string().contains("does-not-exist.exr"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn rgba_buffer_drops_alpha_and_checks_length() {
+    let img = HdrImage::from_rgba_f32(2, 1, &[1.0, 2.0, 3.0, 9.0, 4.0, 5.0, 6.0, 9.0]).unwrap();
+    assert_eq!(img.data, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+    assert!(matches!(
+        HdrImage::from_rgba_f32(2, 2, &[0.0; 8]),
+        Err(MetricsError::BufferLength { .. })
+    ));
+}
+
+#[test]
+fn tonemaps_match_their_formulas() {
+    // sRGB OETF at its two branches and the 8-bit rounding.
+    assert!((srgb_oetf(0.001) - 0.012_92).abs() < 1e-7);
+    assert!((srgb_oetf(0.5) - 0.735_356_6).abs() < 1e-5);
+    let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6);
+    assert!(close(
+        tonemap_pixel([1.0, 0.0, 4.0], Tonemap::Linear, 0.0),
+        [1.0, 0.0, 1.0]
+    ));
+    let r = tonemap_pixel([1.0; 3], Tonemap::Reinhard, 1.0)[0];
+    assert!((r - srgb_oetf(2.0 / 3.0)).abs() < 1e-6, "{r}");
+    let c = 0.8f32;
+    let aces = (c * (2.51 * c + 0.03)) / (c * (2.43 * c + 0.59) + 0.14);
+    assert!((tonemap_pixel([c; 3], Tonemap::Aces, 0.0)[1] - srgb_oetf(aces)).abs() < 1e-6);
+    assert!(close(
+        tonemap_pixel([100.0; 3], Tonemap::Aces, 0.0),
+        [1.0; 3]
+    ));
+    assert!(close(
+        tonemap_pixel([f32::NAN, -1.0, f32::INFINITY], Tonemap::Aces, 0.0),
+        [0.0, 0.0, 1.0]
+    ));
+    let img = to_srgb8(
+        &HdrImage::filled(1, 1, [0.5, 0.0, 1.0]),
+        Tonemap::Linear,
+        0.0,
+    );
+    assert_eq!(img.get_pixel(0, 0).0, [188, 0, 255]);
+    assert_eq!(Tonemap::default(), Tonemap::Aces);
+}
