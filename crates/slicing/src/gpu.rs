@@ -1,0 +1,569 @@
+//! GPU form of the frame: uniforms and bind groups every pass shares. Keep in sync with
+//! `shaders/slicing/frame.wgsl`.
+use crate::plan::{SliceOrder, SlicePlan};
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+use lightprop_gpu::{VolumeTexel, upload_2d_rgba8, upload_3d};
+use lightprop_scene::{Camera, GridData, Light, MAX_VOLUMES, Medium, Scene};
+
+/// Most transfer-function control points per curve on the GPU.
+pub const GPU_TF_POINTS: usize = 16;
+
+/// Camera, light, slicing and light-buffer constants for one frame.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct FrameUniforms {
+    /// xyz camera position; w = 1 for orthographic.
+    pub cam_pos: [f32; 4],
+    /// Camera right axis scaled by the image plane's half width.
+    pub cam_right: [f32; 4],
+    /// Camera up axis scaled by the image plane's half height.
+    pub cam_up: [f32; 4],
+    pub cam_fwd: [f32; 4],
+    /// Slice axis s; w = slab spacing D.
+    pub axis: [f32; 4],
+    /// z of slice 0, slice count, order (+1 front to back, -1 back to front), light-plane z_ref.
+    pub slices: [f32; 4],
+    /// Light position; w = kind (0 directional, 1 point, 2 spot, 3 area as its centre).
+    pub light_pos: [f32; 4],
+    /// Propagation direction (directional), spot axis or emitter normal; w = 1 for 1/r^2.
+    pub light_dir: [f32; 4],
+    /// Irradiance, intensity, or radiance times area.
+    pub light_color: [f32; 4],
+    /// cos(outer), cos(inner), tan(outer), 1 when a projected texture is bound.
+    pub spot: [f32; 4],
+    pub spot_right: [f32; 4],
+    pub spot_up: [f32; 4],
+    pub light_e1: [f32; 4],
+    pub light_e2: [f32; 4],
+    /// Light-plane rectangle: uv_min.xy, 1 / (uv_max - uv_min).xy.
+    pub light_rect: [f32; 4],
+    /// Light-buffer texels: w, h, 1/w, 1/h.
+    pub light_size: [f32; 4],
+    /// Image pixels: w, h, 1/w, 1/h.
+    pub image: [f32; 4],
+    pub background: [f32; 4],
+    /// Ambient radiance; w = Henyey-Greenstein g.
+    pub ambient: [f32; 4],
+}
+
+/// One volume's box and transfer function.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct VolumeUniform {
+    /// Box minimum; w = density scale.
+    pub box_min: [f32; 4],
+    pub box_max: [f32; 4],
+    /// Extinction and albedo control-point counts.
+    pub counts: [u32; 4],
+    /// (density, extinction, 0, 0).
+    pub extinction: [[f32; 4]; GPU_TF_POINTS],
+    /// (density, r, g, b).
+    pub albedo: [[f32; 4]; GPU_TF_POINTS],
+}
+
+/// All volumes of the medium.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct MediumUniforms {
+    /// x = number of volumes.
+    pub count: [u32; 4],
+    pub volumes: [VolumeUniform; MAX_VOLUMES],
+}
+
+/// Per-slice constants, one 256-byte-aligned record per slice in one buffer.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct SliceUniforms {
+    /// Plane offset s.x of this slice.
+    pub z: f32,
+    pub index: u32,
+    pub _pad: [u32; 2],
+}
+
+fn v4(v: Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+impl FrameUniforms {
+    /// Pack the frame.
+    pub fn new(scene: &Scene, plan: &SlicePlan, image: (u32, u32), light_size: (u32, u32)) -> Self {
+        let cam = &scene.camera;
+        let aspect = image.0 as f32 / image.1 as f32;
+        let (r, u, f) = cam.basis();
+        let (hx, hy) = cam.half_extent(aspect);
+        let light = scene.key_light();
+        let (kind, pos, dir, color, falloff) = match light {
+            Light::Directional {
+                direction,
+                irradiance,
+            } => (0.0, Vec3::ZERO, direction.normalize(), *irradiance, 0.0),
+            Light::Point {
+                position,
+                intensity,
+                falloff,
+            } => (
+                1.0,
+                *position,
+                Vec3::ZERO,
+                *intensity,
+                if *falloff { 1.0 } else { 0.0 },
+            ),
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                falloff,
+                ..
+            } => (
+                2.0,
+                *position,
+                direction.normalize(),
+                *intensity,
+                if *falloff { 1.0 } else { 0.0 },
+            ),
+            Light::RectArea {
+                center,
+                direction,
+                radiance,
+                ..
+            }
+            | Light::DiskArea {
+                center,
+                direction,
+                radiance,
+                ..
+            } => (
+                3.0,
+                *center,
+                direction.normalize(),
+                *radiance * light.area(),
+                1.0,
+            ),
+        };
+        let mut spot = [0.0; 4];
+        let (mut sr, mut su) = (Vec3::ZERO, Vec3::ZERO);
+        if let Light::Spot {
+            direction,
+            outer_deg,
+            inner_deg,
+            texture,
+            ..
+        } = light
+        {
+            let axis = direction.normalize();
+            sr = axis
+                .cross(if axis.y.abs() < 0.99 {
+                    Vec3::Y
+                } else {
+                    Vec3::X
+                })
+                .normalize();
+            su = sr.cross(axis);
+            spot = [
+                outer_deg.to_radians().cos(),
+                inner_deg.to_radians().cos(),
+                outer_deg.to_radians().tan(),
+                if texture.is_some() { 1.0 } else { 0.0 },
+            ];
+        }
+        let lf = &plan.light_frame;
+        let ext = lf.uv_max - lf.uv_min;
+        let order = if plan.order == SliceOrder::FrontToBack {
+            1.0
+        } else {
+            -1.0
+        };
+        FrameUniforms {
+            cam_pos: v4(
+                cam.eye(),
+                if matches!(cam, Camera::Orthographic { .. }) {
+                    1.0
+                } else {
+                    0.0
+                },
+            ),
+            cam_right: v4(r * hx, 0.0),
+            cam_up: v4(u * hy, 0.0),
+            cam_fwd: v4(f, 0.0),
+            axis: v4(plan.axis, plan.spacing),
+            slices: [plan.z0, plan.count as f32, order, lf.z_ref],
+            light_pos: v4(pos, kind),
+            light_dir: v4(if kind == 0.0 { plan.light_dir } else { dir }, falloff),
+            light_color: v4(color, 0.0),
+            spot,
+            spot_right: v4(sr, 0.0),
+            spot_up: v4(su, 0.0),
+            light_e1: v4(lf.e1, 0.0),
+            light_e2: v4(lf.e2, 0.0),
+            light_rect: [lf.uv_min.x, lf.uv_min.y, 1.0 / ext.x, 1.0 / ext.y],
+            light_size: [
+                light_size.0 as f32,
+                light_size.1 as f32,
+                1.0 / light_size.0 as f32,
+                1.0 / light_size.1 as f32,
+            ],
+            image: [
+                image.0 as f32,
+                image.1 as f32,
+                1.0 / image.0 as f32,
+                1.0 / image.1 as f32,
+            ],
+            background: v4(scene.background, 0.0),
+            ambient: v4(scene.ambient, scene.phase_g),
+        }
+    }
+}
+
+impl MediumUniforms {
+    /// Pack every volume's box and transfer function.
+    pub fn new(medium: &Medium) -> Self {
+        let mut m = MediumUniforms::zeroed();
+        m.count[0] = medium.volumes.len().min(MAX_VOLUMES) as u32;
+        for (slot, v) in m.volumes.iter_mut().zip(&medium.volumes) {
+            let tf = &v.transfer;
+            slot.box_min = v4(v.bounds.min, tf.density_scale);
+            slot.box_max = v4(v.bounds.max, 0.0);
+            slot.counts = [tf.extinction.len() as u32, tf.albedo.len() as u32, 0, 0];
+            for (d, (k, e)) in slot.extinction.iter_mut().zip(&tf.extinction) {
+                *d = [*k, *e, 0.0, 0.0];
+            }
+            for (d, (k, a)) in slot.albedo.iter_mut().zip(&tf.albedo) {
+                *d = [*k, a.x, a.y, a.z];
+            }
+        }
+        m
+    }
+}
+
+/// How a volume grid was stored on the GPU, for the render summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeUpload {
+    pub format: wgpu::TextureFormat,
+    pub bytes: u64,
+    /// Set when the grid's native type could not be kept (e.g. f32 without FLOAT32_FILTERABLE).
+    pub converted: Option<String>,
+}
+
+/// GPU resources of a scene: uniforms, volume textures, sampler, projected-light texture,
+/// and the bind group passes use as the external `scene` (group 0). The per-slice buffer is
+/// the external `slice` (group 1, dynamic offset).
+pub struct SceneGpu {
+    pub frame_buffer: wgpu::Buffer,
+    pub medium_buffer: wgpu::Buffer,
+    pub slice_buffer: wgpu::Buffer,
+    pub slice_stride: u32,
+    pub slice_capacity: u32,
+    pub scene_layout: wgpu::BindGroupLayout,
+    pub slice_layout: wgpu::BindGroupLayout,
+    pub scene_group: wgpu::BindGroup,
+    pub slice_group: wgpu::BindGroup,
+    pub uploads: Vec<VolumeUpload>,
+    _textures: Vec<wgpu::Texture>,
+}
+
+impl std::fmt::Debug for SceneGpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SceneGpu")
+            .field("uploads", &self.uploads)
+            .finish()
+    }
+}
+
+/// Layout of the `scene` bind group.
+pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let vis =
+        wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE;
+    let uniform = |binding| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    };
+    let tex = |binding, dim| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: dim,
+            multisampled: false,
+        },
+        count: None,
+    };
+    let mut entries = vec![
+        uniform(0),
+        uniform(1),
+        wgpu::BindGroupLayoutEntry {
+            binding: 2,
+            visibility: vis,
+            ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+            count: None,
+        },
+    ];
+    for i in 0..MAX_VOLUMES as u32 {
+        entries.push(tex(3 + i, wgpu::TextureViewDimension::D3));
+    }
+    entries.push(tex(3 + MAX_VOLUMES as u32, wgpu::TextureViewDimension::D2));
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("scene"),
+        entries: &entries,
+    })
+}
+
+/// Layout of the `slice` bind group.
+pub fn slice_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("slice"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: true,
+                min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SliceUniforms>() as u64),
+            },
+            count: None,
+        }],
+    })
+}
+
+fn volume_texel<'a>(
+    data: &'a GridData,
+    features: wgpu::Features,
+    tmp: &'a mut Vec<f32>,
+) -> (VolumeTexel<'a>, Option<String>) {
+    match data {
+        GridData::U8(v) => (VolumeTexel::R8(v), None),
+        GridData::U16(v) if features.contains(wgpu::Features::TEXTURE_FORMAT_16BIT_NORM) => {
+            (VolumeTexel::R16Unorm(v), None)
+        }
+        GridData::U16(v) => {
+            tmp.extend(v.iter().map(|&x| x as f32 / 65535.0));
+            (
+                VolumeTexel::R16Float(tmp.iter().map(|&x| half::f16::from_f32(x)).collect()),
+                Some("u16 stored as R16Float (adapter lacks TEXTURE_FORMAT_16BIT_NORM)".into()),
+            )
+        }
+        GridData::F32(v) if features.contains(wgpu::Features::FLOAT32_FILTERABLE) => {
+            (VolumeTexel::R32Float(v), None)
+        }
+        GridData::F32(v) => (
+            VolumeTexel::R16Float(v.iter().map(|&x| half::f16::from_f32(x)).collect()),
+            Some("f32 stored as R16Float (adapter lacks FLOAT32_FILTERABLE)".into()),
+        ),
+    }
+}
+
+impl SceneGpu {
+    /// Upload a scene's medium and projected-light texture, with room for `slice_capacity`
+    /// slices (grown by [`SceneGpu::write_frame`] when needed).
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scene: &Scene,
+        medium: &Medium,
+        spot_texture: Option<(u32, u32, &[u8])>,
+    ) -> SceneGpu {
+        let features = device.features();
+        let mut textures = Vec::new();
+        let mut uploads = Vec::new();
+        for (i, v) in medium.volumes.iter().enumerate() {
+            let mut tmp = Vec::new();
+            let (texel, converted) = volume_texel(&v.grid.data, features, &mut tmp);
+            let d = v.grid.dims;
+            let tex = upload_3d(
+                device,
+                queue,
+                &format!("volume{i}"),
+                [d.x, d.y, d.z],
+                &texel,
+            );
+            let bytes = d.x as u64
+                * d.y as u64
+                * d.z as u64
+                * lightprop_gpu::bytes_per_texel(tex.format()).unwrap_or(4) as u64;
+            uploads.push(VolumeUpload {
+                format: tex.format(),
+                bytes,
+                converted,
+            });
+            textures.push(tex);
+        }
+        let dummy3 = upload_3d(
+            device,
+            queue,
+            "empty volume",
+            [1, 1, 1],
+            &VolumeTexel::R8(&[0]),
+        );
+        let (sw, sh, spix) = spot_texture.unwrap_or((1, 1, &[255, 255, 255, 255]));
+        let spot = upload_2d_rgba8(device, queue, "spot texture", sw, sh, spix);
+        let buffer = |label, size, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let uni = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
+        let frame_buffer = buffer("frame", std::mem::size_of::<FrameUniforms>() as u64, uni);
+        let medium_buffer = buffer("medium", std::mem::size_of::<MediumUniforms>() as u64, uni);
+        queue.write_buffer(
+            &medium_buffer,
+            0,
+            bytemuck::bytes_of(&MediumUniforms::new(medium)),
+        );
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("linear clamp"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let scene_layout = scene_layout(device);
+        let slice_layout = slice_layout(device);
+        let views: Vec<wgpu::TextureView> = (0..MAX_VOLUMES)
+            .map(|i| {
+                textures
+                    .get(i)
+                    .unwrap_or(&dummy3)
+                    .create_view(&Default::default())
+            })
+            .collect();
+        let spot_view = spot.create_view(&Default::default());
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: medium_buffer.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ];
+        for (i, v) in views.iter().enumerate() {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 3 + i as u32,
+                resource: wgpu::BindingResource::TextureView(v),
+            });
+        }
+        entries.push(wgpu::BindGroupEntry {
+            binding: 3 + MAX_VOLUMES as u32,
+            resource: wgpu::BindingResource::TextureView(&spot_view),
+        });
+        let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene"),
+            layout: &scene_layout,
+            entries: &entries,
+        });
+        let _ = scene;
+        textures.push(dummy3);
+        textures.push(spot);
+        let align = device
+            .limits()
+            .min_uniform_buffer_offset_alignment
+            .max(std::mem::size_of::<SliceUniforms>() as u32);
+        let (slice_buffer, slice_group) = Self::slice_resources(device, &slice_layout, align, 1);
+        SceneGpu {
+            frame_buffer,
+            medium_buffer,
+            slice_buffer,
+            slice_stride: align,
+            slice_capacity: 1,
+            scene_layout,
+            slice_layout,
+            scene_group,
+            slice_group,
+            uploads,
+            _textures: textures,
+        }
+    }
+
+    fn slice_resources(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        stride: u32,
+        n: u32,
+    ) -> (wgpu::Buffer, wgpu::BindGroup) {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("slices"),
+            size: stride as u64 * n as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("slices"),
+            layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<SliceUniforms>() as u64),
+                }),
+            }],
+        });
+        (buffer, group)
+    }
+
+    /// Write this frame's constants and every slice's record.
+    pub fn write_frame(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &FrameUniforms,
+        plan: &SlicePlan,
+    ) {
+        queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(frame));
+        if plan.count > self.slice_capacity {
+            let cap = plan.count.next_power_of_two();
+            let (b, g) = Self::slice_resources(device, &self.slice_layout, self.slice_stride, cap);
+            self.slice_buffer = b;
+            self.slice_group = g;
+            self.slice_capacity = cap;
+        }
+        let stride = self.slice_stride as usize;
+        let mut bytes = vec![0u8; stride * plan.count as usize];
+        for k in 0..plan.count {
+            let rec = SliceUniforms {
+                z: plan.z(k),
+                index: k,
+                _pad: [0; 2],
+            };
+            bytes[k as usize * stride..k as usize * stride + std::mem::size_of::<SliceUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&rec));
+        }
+        queue.write_buffer(&self.slice_buffer, 0, &bytes);
+    }
+
+    /// Dynamic offset of slice `k` in the `slice` bind group.
+    pub fn slice_offset(&self, k: u32) -> u32 {
+        k * self.slice_stride
+    }
+}
+
+/// What per-slice passes need from the caller each frame (the frame graph's frame data).
+#[derive(Clone, Debug)]
+pub struct FrameData {
+    pub plan: SlicePlan,
+    /// Byte stride between slice records in the `slice` bind group.
+    pub slice_stride: u32,
+}
+
+impl FrameData {
+    /// Dynamic offset of slice `k`'s record.
+    pub fn slice_offset(&self, k: u32) -> u32 {
+        k * self.slice_stride
+    }
+}

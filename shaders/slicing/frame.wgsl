@@ -1,0 +1,276 @@
+// Frame constants shared by every lightprop pass. Keep in sync with
+// crates/slicing/src/gpu.rs (FrameUniforms, MediumUniforms, SliceUniforms).
+
+struct Frame {
+    cam_pos: vec4f,      // w = 1 orthographic
+    cam_right: vec4f,    // scaled by half width
+    cam_up: vec4f,       // scaled by half height
+    cam_fwd: vec4f,
+    axis: vec4f,         // slice axis s, w = slab spacing D
+    slices: vec4f,       // z0, count, order (+1 front to back), light plane z_ref
+    light_pos: vec4f,    // w = kind: 0 directional, 1 point, 2 spot, 3 area (as centre)
+    light_dir: vec4f,    // w = 1 for inverse-square falloff
+    light_color: vec4f,
+    spot: vec4f,         // cos outer, cos inner, tan outer, has texture
+    spot_right: vec4f,
+    spot_up: vec4f,
+    light_e1: vec4f,
+    light_e2: vec4f,
+    light_rect: vec4f,   // uv_min.xy, 1 / extent.xy
+    light_size: vec4f,   // w, h, 1/w, 1/h
+    image: vec4f,        // w, h, 1/w, 1/h
+    background: vec4f,
+    ambient: vec4f,      // w = Henyey-Greenstein g
+}
+
+struct VolumeParams {
+    box_min: vec4f,      // w = density scale
+    box_max: vec4f,
+    counts: vec4u,       // extinction points, albedo points
+    extinction: array<vec4f, 16>,
+    albedo: array<vec4f, 16>,
+}
+
+struct MediumParams {
+    count: vec4u,
+    volumes: array<VolumeParams, 4>,
+}
+
+struct Slice {
+    z: f32,
+    index: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> medium: MediumParams;
+@group(0) @binding(2) var linear_clamp: sampler;
+@group(0) @binding(3) var volume0: texture_3d<f32>;
+@group(0) @binding(4) var volume1: texture_3d<f32>;
+@group(0) @binding(5) var volume2: texture_3d<f32>;
+@group(0) @binding(6) var volume3: texture_3d<f32>;
+@group(0) @binding(7) var spot_texture: texture_2d<f32>;
+@group(1) @binding(0) var<uniform> slice: Slice;
+
+const PI: f32 = 3.14159265358979;
+
+struct Ray {
+    origin: vec3f,
+    dir: vec3f,
+}
+
+// The eye ray through a framebuffer position (pixels, y down); same formula as
+// lightprop_scene::Camera::ray_pixel.
+fn eye_ray(frag: vec2f) -> Ray {
+    let ndc = vec2f(frag.x * frame.image.z * 2.0 - 1.0, 1.0 - frag.y * frame.image.w * 2.0);
+    let offset = frame.cam_right.xyz * ndc.x + frame.cam_up.xyz * ndc.y;
+    if (frame.cam_pos.w > 0.5) {
+        return Ray(frame.cam_pos.xyz + offset, frame.cam_fwd.xyz);
+    }
+    return Ray(frame.cam_pos.xyz, normalize(frame.cam_fwd.xyz + offset));
+}
+
+// Light-plane point (on z_ref) of the light buffer coordinate uv in [0,1]^2.
+fn light_plane_point(uv: vec2f) -> vec3f {
+    let q = frame.light_rect.xy + uv / frame.light_rect.zw;
+    return frame.axis.xyz * frame.slices.w + frame.light_e1.xyz * q.x + frame.light_e2.xyz * q.y;
+}
+
+fn is_directional() -> bool {
+    return frame.light_pos.w < 0.5;
+}
+
+// Propagation direction of the light ray through light-buffer coordinate uv.
+fn light_ray_dir(uv: vec2f) -> vec3f {
+    if (is_directional()) {
+        return frame.light_dir.xyz;
+    }
+    return normalize(light_plane_point(uv) - frame.light_pos.xyz);
+}
+
+// Where the light ray of texel uv crosses the plane s.x = z.
+fn light_ray_at(uv: vec2f, z: f32) -> vec3f {
+    let y = light_plane_point(uv);
+    let s = frame.axis.xyz;
+    if (is_directional()) {
+        let l = frame.light_dir.xyz;
+        return y + l * ((z - frame.slices.w) / dot(s, l));
+    }
+    let p = frame.light_pos.xyz;
+    return p + (y - p) * ((z - dot(s, p)) / (frame.slices.w - dot(s, p)));
+}
+
+// Light-buffer coordinate of world point x (inverse of light_ray_at).
+fn light_uv(x: vec3f) -> vec2f {
+    let s = frame.axis.xyz;
+    var y: vec3f;
+    if (is_directional()) {
+        let l = frame.light_dir.xyz;
+        y = x - l * ((dot(s, x) - frame.slices.w) / dot(s, l));
+    } else {
+        let p = frame.light_pos.xyz;
+        y = p + (x - p) * ((frame.slices.w - dot(s, p)) / dot(s, x - p));
+    }
+    let q = vec2f(dot(frame.light_e1.xyz, y), dot(frame.light_e2.xyz, y));
+    return (q - frame.light_rect.xy) * frame.light_rect.zw;
+}
+
+// Unoccluded irradiance of the key light at x, and its propagation direction there.
+struct LightAt {
+    irradiance: vec3f,
+    dir: vec3f,
+}
+
+fn light_at(x: vec3f) -> LightAt {
+    let kind = frame.light_pos.w;
+    if (kind < 0.5) {
+        return LightAt(frame.light_color.rgb, frame.light_dir.xyz);
+    }
+    let d = x - frame.light_pos.xyz;
+    let r2 = max(dot(d, d), 1e-12);
+    let w = d * inverseSqrt(r2);
+    var scale = 1.0;
+    if (frame.light_dir.w > 0.5) {
+        scale = 1.0 / r2;
+    }
+    var e = frame.light_color.rgb * scale;
+    if (kind > 1.5 && kind < 2.5) {
+        let axis = frame.light_dir.xyz;
+        let c = dot(axis, w);
+        let co = frame.spot.x;
+        let ci = frame.spot.y;
+        var cone = 0.0;
+        if (c >= ci || ci - co < 1e-6) {
+            cone = 1.0;
+        } else if (c > co) {
+            let t = (c - co) / (ci - co);
+            cone = t * t * (3.0 - 2.0 * t);
+        }
+        if (c <= co) {
+            cone = 0.0;
+        }
+        e = e * cone;
+        if (frame.spot.w > 0.5 && cone > 0.0) {
+            let z = max(c, 1e-6);
+            let uv = vec2f(0.5 + 0.5 * dot(frame.spot_right.xyz, w) / z / frame.spot.z,
+                           0.5 - 0.5 * dot(frame.spot_up.xyz, w) / z / frame.spot.z);
+            e = e * textureSampleLevel(spot_texture, linear_clamp, uv, 0.0).rgb;
+        }
+    } else if (kind > 2.5) {
+        e = e * max(dot(frame.light_dir.xyz, w), 0.0);
+    }
+    return LightAt(e, w);
+}
+
+// Henyey-Greenstein phase function; cos_theta between propagation directions.
+fn phase_hg(g: f32, cos_theta: f32) -> f32 {
+    let g2 = g * g;
+    let denom = max(1.0 + g2 - 2.0 * g * cos_theta, 1e-6);
+    return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
+}
+
+fn sample_volume(i: u32, uvw: vec3f) -> f32 {
+    switch i {
+        case 0u: { return textureSampleLevel(volume0, linear_clamp, uvw, 0.0).r; }
+        case 1u: { return textureSampleLevel(volume1, linear_clamp, uvw, 0.0).r; }
+        case 2u: { return textureSampleLevel(volume2, linear_clamp, uvw, 0.0).r; }
+        default: { return textureSampleLevel(volume3, linear_clamp, uvw, 0.0).r; }
+    }
+}
+
+// Piecewise-linear transfer function lookups (clamped at the end points), as
+// lightprop_scene::TransferFunction.
+fn tf_extinction(v: u32, rho: f32) -> f32 {
+    let n = medium.volumes[v].counts.x;
+    var prev = medium.volumes[v].extinction[0];
+    if (rho <= prev.x) {
+        return prev.y;
+    }
+    for (var i = 1u; i < n; i++) {
+        let p = medium.volumes[v].extinction[i];
+        if (rho <= p.x) {
+            let span = p.x - prev.x;
+            var t = 1.0;
+            if (span > 0.0) {
+                t = (rho - prev.x) / span;
+            }
+            return mix(prev.y, p.y, t);
+        }
+        prev = p;
+    }
+    return prev.y;
+}
+
+fn tf_albedo(v: u32, rho: f32) -> vec3f {
+    let n = medium.volumes[v].counts.y;
+    var prev = medium.volumes[v].albedo[0];
+    if (rho <= prev.x) {
+        return prev.yzw;
+    }
+    for (var i = 1u; i < n; i++) {
+        let p = medium.volumes[v].albedo[i];
+        if (rho <= p.x) {
+            let span = p.x - prev.x;
+            var t = 1.0;
+            if (span > 0.0) {
+                t = (rho - prev.x) / span;
+            }
+            return mix(prev.yzw, p.yzw, t);
+        }
+        prev = p;
+    }
+    return prev.yzw;
+}
+
+// Extinction (x) and extinction-weighted albedo (yzw) of all volumes at x, as
+// lightprop_scene::Medium::sample.
+fn sample_medium(x: vec3f) -> vec4f {
+    var sigma = 0.0;
+    var weighted = vec3f(0.0);
+    for (var v = 0u; v < medium.count.x; v++) {
+        let lo = medium.volumes[v].box_min.xyz;
+        let hi = medium.volumes[v].box_max.xyz;
+        if (any(x < lo) || any(x > hi)) {
+            continue;
+        }
+        let rho = sample_volume(v, (x - lo) / (hi - lo));
+        let s = tf_extinction(v, rho) * medium.volumes[v].box_min.w;
+        sigma += s;
+        weighted += tf_albedo(v, rho) * s;
+    }
+    if (sigma <= 0.0) {
+        return vec4f(0.0);
+    }
+    return vec4f(sigma, weighted / sigma);
+}
+
+// Bilinear light-buffer lookup with textureLoad, so any float format works (Rgba32Float
+// is not filterable everywhere). Outside the buffer, light passes unattenuated.
+fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
+    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
+        return vec3f(1.0);
+    }
+    let size = vec2i(textureDimensions(tex));
+    let t = uv * vec2f(size) - 0.5;
+    let f = floor(t);
+    let w = t - f;
+    let i0 = clamp(vec2i(f), vec2i(0), size - 1);
+    let i1 = clamp(vec2i(f) + 1, vec2i(0), size - 1);
+    let a = textureLoad(tex, vec2i(i0.x, i0.y), 0).rgb;
+    let b = textureLoad(tex, vec2i(i1.x, i0.y), 0).rgb;
+    let c = textureLoad(tex, vec2i(i0.x, i1.y), 0).rgb;
+    let d = textureLoad(tex, vec2i(i1.x, i1.y), 0).rgb;
+    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
+}
+
+struct FullscreenOut {
+    @builtin(position) pos: vec4f,
+}
+
+// One triangle covering the viewport.
+fn fullscreen_position(vi: u32) -> vec4f {
+    let x = f32((vi << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(vi & 2u) * 2.0 - 1.0;
+    return vec4f(x, y, 0.0, 1.0);
+}
