@@ -185,7 +185,10 @@ fn clouds(dims: UVec3, seed: u64, count: u32, octaves: u32, disturbance: f32) ->
         }
         let n = noise.fbm(p * aspect * 6.0, octaves);
         let d = field + disturbance * n * 0.5;
-        (d * 3.0).clamp(0.0, 1.0)
+        // Fade to zero near the box so no cloud is cut flat by a face.
+        let edge = p.min(Vec3::ONE - p).min_element();
+        let fade = (edge / 0.15).clamp(0.0, 1.0);
+        (d * 3.0).clamp(0.0, 1.0) * fade * fade * (3.0 - 2.0 * fade)
     })
 }
 
