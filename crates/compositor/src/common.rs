@@ -1,0 +1,149 @@
+//! Pieces every compositor pass uses: the fullscreen pipeline builder and texture bind groups.
+use lightprop_frame_graph::{PassError, PrepareContext, RecordContext};
+
+/// Layouts of groups 0 (external `scene`) and 1 (external `slice`, left empty for frame-level
+/// passes); the pass's own inputs are group 2.
+pub(crate) fn scene_layouts<'a>(
+    ctx: &PrepareContext<'a>,
+    with_slice: bool,
+) -> Result<Vec<Option<&'a wgpu::BindGroupLayout>>, PassError> {
+    let scene = ctx
+        .external_layout("scene")
+        .ok_or_else(|| PassError::new("the caller supplied no layout for external `scene`"))?;
+    let slice =
+        if with_slice {
+            Some(ctx.external_layout("slice").ok_or_else(|| {
+                PassError::new("the caller supplied no layout for external `slice`")
+            })?)
+        } else {
+            None
+        };
+    Ok(vec![Some(scene), slice])
+}
+
+/// Group-2 layout of `n` unfilterable-float 2D textures, then optionally one uniform buffer.
+pub(crate) fn texture_layout(
+    device: &wgpu::Device,
+    label: &str,
+    n: u32,
+    uniform: bool,
+) -> wgpu::BindGroupLayout {
+    let mut entries: Vec<wgpu::BindGroupLayoutEntry> = (0..n)
+        .map(|binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        })
+        .collect();
+    if uniform {
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding: n,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        });
+    }
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &entries,
+    })
+}
+
+/// A fullscreen-triangle pipeline from `shader` (entry points `vs` and `fs`).
+pub(crate) fn fullscreen_pipeline(
+    ctx: &PrepareContext<'_>,
+    shader: &str,
+    layouts: &[Option<&wgpu::BindGroupLayout>],
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> Result<wgpu::RenderPipeline, PassError> {
+    let device = ctx.device();
+    let module = crate::shader_library()
+        .module(device, shader)
+        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(ctx.node()),
+        bind_group_layouts: layouts,
+        immediate_size: 0,
+    });
+    Ok(
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(ctx.node()),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        }),
+    )
+}
+
+/// A group-2 bind group of the views of `slots` (and an optional uniform buffer after them).
+pub(crate) fn texture_group(
+    ctx: &RecordContext<'_>,
+    layout: &wgpu::BindGroupLayout,
+    slots: &[&str],
+    uniform: Option<&wgpu::Buffer>,
+) -> wgpu::BindGroup {
+    let mut entries: Vec<wgpu::BindGroupEntry> = slots
+        .iter()
+        .enumerate()
+        .map(|(i, s)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: wgpu::BindingResource::TextureView(ctx.view(s)),
+        })
+        .collect();
+    if let Some(b) = uniform {
+        entries.push(wgpu::BindGroupEntry {
+            binding: slots.len() as u32,
+            resource: b.as_entire_binding(),
+        });
+    }
+    ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(ctx.node()),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// The `scene` and `slice` bind groups of this invocation, and the slice's dynamic offset.
+pub(crate) fn scene_groups<'a>(
+    ctx: &RecordContext<'a>,
+) -> (&'a wgpu::BindGroup, Option<(&'a wgpu::BindGroup, u32)>) {
+    let scene = ctx
+        .external("scene")
+        .bind_group
+        .as_ref()
+        .unwrap_or_else(|| panic!("external `scene` has no bind group"));
+    let slice = ctx.slice().map(|s| {
+        let data: &lightprop_slicing::gpu::FrameData = ctx.frame_data();
+        let group = ctx
+            .external("slice")
+            .bind_group
+            .as_ref()
+            .unwrap_or_else(|| panic!("external `slice` has no bind group"));
+        (group, data.slice_offset(s.index))
+    });
+    (scene, slice)
+}

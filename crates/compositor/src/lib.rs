@@ -1,0 +1,37 @@
+//! Compositing passes of the slice loop and the frame's end.
+//!
+//! - [`LightSeed`] (frame): fills the light buffer with full transmittance before slice 0.
+//! - [`EyeComposite`] (per slice): composites slab k into the eye buffer with opacity
+//!   correction and in-scattering `a * alpha * (p * E * T + ambient)`.
+//! - [`LightAttenuate`] (per slice): `T_next = T * exp(-sigma_t * D / |l.s|)` per light ray.
+//! - [`Resolve`] (frame): background, exposure, tonemap; writes `output` (sRGB8) and `hdr`.
+
+mod common;
+mod eye;
+mod light;
+mod resolve;
+
+pub use eye::{EyeComposite, EyeCompositeParams};
+pub use light::{LightAttenuate, LightAttenuateParams, LightSeed, LightSeedParams};
+pub use resolve::{Resolve, ResolveParams};
+
+/// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
+pub const SHADERS: &[(&str, &str)] = &[
+    (
+        "compositor/eye_composite.wgsl",
+        include_str!("../../../shaders/compositor/eye_composite.wgsl"),
+    ),
+    (
+        "compositor/light_attenuate.wgsl",
+        include_str!("../../../shaders/compositor/light_attenuate.wgsl"),
+    ),
+    (
+        "compositor/resolve.wgsl",
+        include_str!("../../../shaders/compositor/resolve.wgsl"),
+    ),
+];
+
+/// The shader library the compositor's passes compile from.
+pub fn shader_library() -> lightprop_gpu::ShaderLibrary {
+    lightprop_gpu::ShaderLibrary::new(&[lightprop_slicing::SHADERS, SHADERS])
+}

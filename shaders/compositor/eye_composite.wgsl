@@ -1,0 +1,36 @@
+// Per slice: composite the slab's in-scattered light into the eye buffer.
+// alpha = 1 - exp(-sigma_t D / |d.s|); colour = albedo * alpha * (p * E * T_light + ambient),
+// premultiplied; the blend state gives front-to-back or back-to-front "over".
+#include "slicing/frame.wgsl"
+
+@group(2) @binding(0) var light_in: texture_2d<f32>;
+
+@vertex
+fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    return FullscreenOut(fullscreen_position(vi));
+}
+
+@fragment
+fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    let ray = eye_ray(pos.xy);
+    let s = frame.axis.xyz;
+    let ds = dot(s, ray.dir);
+    if (abs(ds) < 1e-6) {
+        discard;
+    }
+    let t = (slice.z - dot(s, ray.origin)) / ds;
+    if (t <= 0.0) {
+        discard;
+    }
+    let x = ray.origin + ray.dir * t;
+    let m = sample_medium(x);
+    if (m.x <= 0.0) {
+        discard;
+    }
+    let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
+    let light = light_at(x);
+    let transmittance = light_buffer_lookup(light_in, light_uv(x));
+    let p = phase_hg(frame.ambient.w, dot(light.dir, -ray.dir));
+    let colour = m.yzw * alpha * (p * light.irradiance * transmittance + frame.ambient.rgb);
+    return vec4f(colour, alpha);
+}

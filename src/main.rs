@@ -1,0 +1,264 @@
+//! The `lightprop` command line: render, inspect and validate pipelines, reference renders and
+//! image comparison.
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use lightprop::frame_graph::{GraphConfig, compile};
+use lightprop::gpu::{AdapterChoice, GpuContext};
+use lightprop::scene::Scene;
+use lightprop::{PipelineFile, RenderOptions, Renderer};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "lightprop",
+    version,
+    about = "Renders mixed volume and polygon scenes with light transport between them"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (the embedded default scene when none is given).
+    Render {
+        /// Scene file (RON).
+        scene: Option<PathBuf>,
+        /// Pipeline file (RON); default: the embedded pipelines/volume_hard.ron.
+        #[arg(long)]
+        pipeline: Option<PathBuf>,
+        /// Output image: .png (tonemapped sRGB) or .exr (linear HDR).
+        #[arg(short, long, default_value = "lightprop.png")]
+        output: PathBuf,
+        /// Image size, WxH.
+        #[arg(long, default_value = "512x512", value_parser = parse_size)]
+        size: (u32, u32),
+        /// auto, gpu, cpu, or part of an adapter's name.
+        #[arg(long, default_value = "auto")]
+        adapter: AdapterChoice,
+        /// Overwrite the output if it exists.
+        #[arg(long)]
+        force: bool,
+        /// Treat slicing-validity warnings as errors.
+        #[arg(long)]
+        strict: bool,
+    },
+    /// Print a compiled pipeline: nodes, resources with sizes, order.
+    Graph {
+        pipeline: PathBuf,
+        /// Emit Graphviz DOT instead.
+        #[arg(long)]
+        dot: bool,
+        /// Image size the resource sizes are computed for.
+        #[arg(long, default_value = "512x512", value_parser = parse_size)]
+        size: (u32, u32),
+    },
+    /// Check a pipeline (and optionally a scene) without rendering; non-zero exit on error.
+    Validate {
+        pipeline: PathBuf,
+        scene: Option<PathBuf>,
+    },
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not WxH, e.g. 512x512"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("width `{w}` is not a positive integer"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("height `{h}` is not a positive integer"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("{w}x{h}: each side must be in 1..=16384"));
+    }
+    Ok((w, h))
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    Ok(match path {
+        Some(p) => Scene::load(p)?,
+        None => Scene::default_scene(),
+    })
+}
+
+fn load_pipeline(path: Option<&Path>) -> Result<PipelineFile> {
+    Ok(match path {
+        Some(p) => PipelineFile::load(p)?,
+        None => PipelineFile::default_pipeline(),
+    })
+}
+
+fn refuse_overwrite(path: &Path, force: bool) -> Result<()> {
+    if path.exists() && !force {
+        bail!("{} exists; pass --force to overwrite it", path.display());
+    }
+    Ok(())
+}
+
+fn render(
+    scene: Option<&Path>,
+    pipeline: Option<&Path>,
+    output: &Path,
+    size: (u32, u32),
+    adapter: &AdapterChoice,
+    force: bool,
+    strict: bool,
+) -> Result<()> {
+    let ext = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("png") | Some("exr")) {
+        bail!("{}: the output must end in .png or .exr", output.display());
+    }
+    refuse_overwrite(output, force)?;
+    let scene = load_scene(scene)?;
+    let pipeline = load_pipeline(pipeline)?;
+    let gpu = GpuContext::new(adapter)?;
+    let scene_name = scene.source_name.clone();
+    let mut renderer = Renderer::new(
+        &gpu,
+        scene,
+        &pipeline,
+        RenderOptions {
+            size,
+            strict,
+            keep_alive: Vec::new(),
+        },
+    )?;
+    let out = renderer.render(&gpu)?;
+    match ext.as_deref() {
+        Some("exr") => out
+            .hdr
+            .write_exr(output)
+            .with_context(|| format!("writing {}", output.display()))?,
+        _ => out
+            .display
+            .save(output)
+            .with_context(|| format!("writing {}", output.display()))?,
+    }
+    println!("lightprop render");
+    println!("  scene     {scene_name}");
+    println!(
+        "  pipeline  {} ({})",
+        pipeline.spec.name, pipeline.source.file
+    );
+    println!("  adapter   {}", gpu.describe());
+    println!(
+        "  size      {}x{}, light buffer {}x{}",
+        size.0,
+        size.1,
+        renderer.light_size().0,
+        renderer.light_size().1
+    );
+    println!(
+        "  slices    {} ({:?}, spacing {:.4}, axis {:.3?})",
+        out.plan.count, out.plan.order, out.plan.spacing, out.plan.axis
+    );
+    println!("  medium    generated in {:.2} s", renderer.medium_seconds);
+    for (i, u) in renderer.uploads().iter().enumerate() {
+        let note = u
+            .converted
+            .as_deref()
+            .map(|c| format!(" ({c})"))
+            .unwrap_or_default();
+        println!(
+            "  volume {i}  {:?}, {:.1} MiB{note}",
+            u.format,
+            u.bytes as f64 / (1 << 20) as f64
+        );
+    }
+    print!("{}", out.report);
+    if out.plan.warnings.is_empty() {
+        println!("  warnings  none");
+    }
+    for w in &out.plan.warnings {
+        println!("  warning   {w}");
+    }
+    println!("  wrote     {}", output.display());
+    Ok(())
+}
+
+fn graph(pipeline: &Path, dot: bool, size: (u32, u32)) -> Result<()> {
+    let p = PipelineFile::load(pipeline)?;
+    let compiled = compile(
+        &p.spec,
+        &p.source,
+        &GraphConfig {
+            image_size: size,
+            light_size: size,
+        },
+        &[],
+    )?;
+    if dot {
+        print!("{}", compiled.to_dot());
+    } else {
+        print!("{compiled}");
+    }
+    Ok(())
+}
+
+fn validate(pipeline: &Path, scene: Option<&Path>) -> Result<()> {
+    let p = PipelineFile::load(pipeline)?;
+    compile(
+        &p.spec,
+        &p.source,
+        &GraphConfig {
+            image_size: (512, 512),
+            light_size: (512, 512),
+        },
+        &[],
+    )?;
+    println!("{}: ok ({})", p.source.file, p.spec.name);
+    if let Some(s) = scene {
+        let scene = Scene::load(s)?;
+        if !scene.meshes.is_empty() {
+            bail!(
+                "{}: the scene has meshes, which pipeline `{}` does not render",
+                s.display(),
+                p.spec.name
+            );
+        }
+        println!("{}: ok", s.display());
+    }
+    Ok(())
+}
+
+fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Render {
+            scene,
+            pipeline,
+            output,
+            size,
+            adapter,
+            force,
+            strict,
+        } => render(
+            scene.as_deref(),
+            pipeline.as_deref(),
+            output,
+            *size,
+            adapter,
+            *force,
+            *strict,
+        ),
+        Command::Graph {
+            pipeline,
+            dot,
+            size,
+        } => graph(pipeline, *dot, *size),
+        Command::Validate { pipeline, scene } => validate(pipeline, scene.as_deref()),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
