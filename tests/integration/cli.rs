@@ -1,0 +1,99 @@
+//! The `lightprop` binary: default render, overwrite refusal, graph and validate.
+use crate::harness::{gpu, gpu_lock, root};
+use std::process::Command;
+
+fn lightprop() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lightprop"))
+}
+
+#[test]
+fn render_refuses_to_overwrite_without_force() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("frame.png");
+    std::fs::write(&out, b"precious").unwrap();
+    let r = lightprop()
+        .args(["render", "--size", "32x32", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("--force"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+    let r = lightprop()
+        .args(["render", "--size", "48x32", "--force", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    for key in [
+        "adapter", "slices", "eye", "light", "resolve", "memory", "warnings",
+    ] {
+        assert!(stdout.contains(key), "summary lacks `{key}`:\n{stdout}");
+    }
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (48, 32));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn graph_prints_order_and_dot() {
+    let p = root().join("pipelines/volume_hard.ron");
+    let r = lightprop().arg("graph").arg(&p).output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.contains("light_buffer") && text.contains("eye_buffer"),
+        "{text}"
+    );
+    let r = lightprop()
+        .arg("graph")
+        .arg(&p)
+        .arg("--dot")
+        .output()
+        .unwrap();
+    let dot = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        dot.trim_start().starts_with("digraph") && dot.contains("cluster"),
+        "{dot}"
+    );
+}
+
+#[test]
+fn validate_reports_errors_with_position_and_exit_code() {
+    let dir = std::env::temp_dir().join(format!("lightprop-validate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.ron");
+    let text = std::fs::read_to_string(root().join("pipelines/volume_hard.ron"))
+        .unwrap()
+        .replace("LightAttenuate()", "LightAtenuate()");
+    std::fs::write(&bad, text).unwrap();
+    let r = lightprop().arg("validate").arg(&bad).output().unwrap();
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("bad.ron:") && err.contains("LightAtenuate"),
+        "{err}"
+    );
+    let ok = lightprop()
+        .arg("validate")
+        .arg(root().join("pipelines/volume_hard.ron"))
+        .arg(root().join("scenes/smoke.ron"))
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,10 @@
+//! lightprop's integration tests, in one binary (modules per topic). GPU tests run on whatever
+//! adapter the machine has (lavapipe in CI) and fail loudly without one, unless
+//! LIGHTPROP_SKIP_GPU_TESTS=1 asks to skip them.
+
+mod cli;
+mod harness;
+mod images;
+mod pipelines;
+mod shaders;
+mod volume;
