@@ -119,6 +119,16 @@ impl Renderer {
                 what: format!("{} mesh(es)", scene.meshes.len()),
             });
         }
+        if scene.lights.len() > 1 {
+            return Err(RendererError::Unsupported {
+                scene: scene.source_name.clone(),
+                pipeline: pipeline.spec.name.clone(),
+                what: format!(
+                    "{} lights (the slicer renders lights[0] only)",
+                    scene.lights.len()
+                ),
+            });
+        }
         let started = Instant::now();
         let medium = Medium::from_scene(&scene)?;
         let medium_seconds = started.elapsed().as_secs_f64();
@@ -151,7 +161,11 @@ impl Renderer {
             })
             .unwrap_or(options.size);
         let spacing = compiled.slice_loop().map(|l| l.spacing).unwrap_or_default();
-        let scene_gpu = SceneGpu::new(&gpu.device, &gpu.queue, &scene, &medium, None);
+        let spot = scene.spot_texture()?;
+        let spot_data = spot
+            .as_ref()
+            .map(|t| (t.width, t.height, t.rgba.as_slice()));
+        let scene_gpu = SceneGpu::new(&gpu.device, &gpu.queue, &medium, spot_data);
         let mut layouts = ExternalLayouts::new();
         layouts
             .insert("scene", scene_gpu.scene_layout.clone())

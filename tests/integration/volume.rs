@@ -281,3 +281,43 @@ fn empty_and_extremely_dense_media_stay_finite() {
         }
     }
 }
+
+#[test]
+fn spot_light_projects_its_texture() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    // Left half of the gobo black, right half white. Looking down the spot's axis (-y), the
+    // texture's u axis is world +z (image rows grow with +z here), so only rows of +z are lit.
+    let dir = std::env::temp_dir().join(format!("lightprop-gobo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gobo = image::RgbaImage::from_fn(16, 16, |x, _| {
+        if x < 8 {
+            image::Rgba([0, 0, 0, 255])
+        } else {
+            image::Rgba([255; 4])
+        }
+    });
+    gobo.save(dir.join("gobo.png")).unwrap();
+    let text = format!(
+        "Scene(camera: Orthographic(eye: (0.0, 5.0, 0.0), target: (0.0, 0.0, 0.0), up: (0.0, 0.0, -1.0), height: 3.0),
+            lights: [Spot(position: (0.0, 3.0, 0.0), direction: (0.0, -1.0, 0.0), intensity: (9.0, 9.0, 9.0),
+                outer_deg: 40.0, inner_deg: 35.0, texture: Some(\"gobo.png\"))],
+            volumes: [{}])",
+        slab_volume(0.1, 4.0)
+    );
+    let s = lightprop::scene::Scene::parse(&text, "<spot test>", &dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (_, out) = render(gpu, s, &pipeline("volume_hard.ron", "Count(16)"), (64, 64));
+    let lum = |x: u32, y: u32| out.hdr.get(x, y).iter().sum::<f32>();
+    let (left, right) = (lum(32, 20), lum(32, 44));
+    println!("black half {left}, white half {right}");
+    assert!(
+        right > 0.01,
+        "the white half of the gobo lights the slab ({right})"
+    );
+    assert!(
+        left < 0.02 * right,
+        "the black half of the gobo must block the light ({left} vs {right})"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

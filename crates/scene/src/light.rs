@@ -348,3 +348,50 @@ mod tests {
         assert_eq!(spot_cone(Vec3::Z, Vec3::X, 10.0, 20.0), 0.0);
     }
 }
+
+/// An image projected through a spot light's cone, RGBA8, rows top first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpotTexture {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+impl SpotTexture {
+    /// Load a PNG (or any format the `image` crate reads).
+    pub fn load(path: &std::path::Path) -> Result<SpotTexture, crate::SceneError> {
+        let img = image::open(path)
+            .map_err(|e| crate::SceneError::Asset {
+                path: path.to_path_buf(),
+                message: format!("cannot load the spot texture: {e}"),
+            })?
+            .to_rgba8();
+        Ok(SpotTexture {
+            width: img.width(),
+            height: img.height(),
+            rgba: img.into_raw(),
+        })
+    }
+
+    /// Bilinear sample at uv in [0,1]^2 with clamp-to-edge, linear 0..1 per channel (as the
+    /// GPU's Rgba8Unorm sampler).
+    pub fn sample(&self, u: f32, v: f32) -> Vec3 {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let x = u * w as f32 - 0.5;
+        let y = v * h as f32 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let texel = |xi: i64, yi: i64| {
+            let i = 4 * (yi.clamp(0, h - 1) * w + xi.clamp(0, w - 1)) as usize;
+            Vec3::new(
+                self.rgba[i] as f32,
+                self.rgba[i + 1] as f32,
+                self.rgba[i + 2] as f32,
+            ) / 255.0
+        };
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let top = texel(x0, y0).lerp(texel(x0 + 1, y0), fx);
+        let bottom = texel(x0, y0 + 1).lerp(texel(x0 + 1, y0 + 1), fx);
+        top.lerp(bottom, fy)
+    }
+}

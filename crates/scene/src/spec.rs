@@ -218,6 +218,18 @@ impl Scene {
     pub fn key_light(&self) -> &Light {
         &self.lights[0]
     }
+
+    /// The key light's projected texture, if it is a spot light with one (paths resolve
+    /// against the scene file's folder).
+    pub fn spot_texture(&self) -> Result<Option<crate::SpotTexture>, SceneError> {
+        match self.key_light() {
+            Light::Spot {
+                texture: Some(path),
+                ..
+            } => crate::SpotTexture::load(&self.base_dir.join(path)).map(Some),
+            _ => Ok(None),
+        }
+    }
 }
 
 #[cfg(test)]

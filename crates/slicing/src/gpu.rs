@@ -364,7 +364,6 @@ impl SceneGpu {
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        scene: &Scene,
         medium: &Medium,
         spot_texture: Option<(u32, u32, &[u8])>,
     ) -> SceneGpu {
@@ -467,7 +466,6 @@ impl SceneGpu {
             layout: &scene_layout,
             entries: &entries,
         });
-        let _ = scene;
         textures.push(dummy3);
         textures.push(spot);
         let align = device
