@@ -229,9 +229,11 @@ impl Renderer {
                 "slice",
                 External::bind_group(self.scene_gpu.slice_group.clone()),
             );
+        let eye_rects = plan.eye_rects(&self.scene.camera, &self.extent(), self.options.size);
         let data = FrameData {
             plan: plan.clone(),
             slice_stride: self.scene_gpu.slice_stride,
+            eye_rects,
         };
         let slice_count = if empty { 0 } else { plan.count };
         let report = self.graph.execute(

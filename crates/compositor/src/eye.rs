@@ -123,6 +123,9 @@ impl Pass for EyeComposite {
         let inputs = texture_group(ctx, &gpu.inputs, &["light"], None);
         let (scene, slice) = scene_groups(ctx);
         let view = ctx.view("eye");
+        let rect = ctx
+            .slice()
+            .and_then(|s| data.eye_rects.get(s.index as usize).copied());
         let timestamps = ctx.timestamp_writes();
         let mut pass = ctx
             .encoder()
@@ -142,6 +145,13 @@ impl Pass for EyeComposite {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+        // Only the pixels slice k's polygon covers can composite anything.
+        if let Some([x, y, w, h]) = rect {
+            if w == 0 || h == 0 {
+                return;
+            }
+            pass.set_scissor_rect(x, y, w, h);
+        }
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, scene, &[]);
         if let Some((group, offset)) = slice {

@@ -95,6 +95,28 @@ impl Camera {
         self.ray_ndc(ndc_x, ndc_y, aspect)
     }
 
+    /// Pixel position (x right, y down) of world point `p`, the inverse of
+    /// [`Camera::ray_pixel`]; `None` when `p` is not in front of a perspective camera.
+    pub fn project_pixel(&self, p: Vec3, width: u32, height: u32) -> Option<(f32, f32)> {
+        let (r, u, f) = self.basis();
+        let (hx, hy) = self.half_extent(width as f32 / height as f32);
+        let d = p - self.eye();
+        let (x, y) = match self {
+            Camera::Perspective { .. } => {
+                let z = d.dot(f);
+                if z <= 1e-6 {
+                    return None;
+                }
+                (d.dot(r) / (z * hx), d.dot(u) / (z * hy))
+            }
+            Camera::Orthographic { .. } => (d.dot(r) / hx, d.dot(u) / hy),
+        };
+        Some((
+            (x + 1.0) * 0.5 * width as f32,
+            (1.0 - y) * 0.5 * height as f32,
+        ))
+    }
+
     /// Whether this is an orthographic camera.
     pub fn is_orthographic(&self) -> bool {
         matches!(self, Camera::Orthographic { .. })
@@ -158,5 +180,13 @@ mod tests {
         assert!((ray.dir - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-5);
         let top = cam.ray_pixel(50.0, 0.0, 100, 100);
         assert!(top.dir.y > 0.0, "pixel row 0 is the top of the image");
+        let ray = cam.ray_pixel(13.5, 71.25, 100, 100);
+        let (x, y) = cam
+            .project_pixel(ray.origin + ray.dir * 3.0, 100, 100)
+            .unwrap();
+        assert!(
+            (x - 13.5).abs() < 1e-3 && (y - 71.25).abs() < 1e-3,
+            "{x} {y}"
+        );
     }
 }

@@ -557,6 +557,8 @@ pub struct FrameData {
     pub plan: SlicePlan,
     /// Byte stride between slice records in the `slice` bind group.
     pub slice_stride: u32,
+    /// Per slice, the image rectangle (x, y, w, h) its polygon covers ([`SlicePlan::eye_rects`]).
+    pub eye_rects: Vec<[u32; 4]>,
 }
 
 impl FrameData {

@@ -190,6 +190,66 @@ impl SlicePlan {
         self.z0 + k as f32 * self.spacing
     }
 
+    /// Corners of slice `k`'s polygon: its plane cut by the box `extent` (empty if the plane
+    /// misses it).
+    pub fn slice_polygon(&self, k: u32, extent: &Aabb) -> Vec<Vec3> {
+        let z = self.z(k);
+        let c = extent.corners();
+        const EDGES: [(usize, usize); 12] = [
+            (0, 1),
+            (2, 3),
+            (4, 5),
+            (6, 7),
+            (0, 2),
+            (1, 3),
+            (4, 6),
+            (5, 7),
+            (0, 4),
+            (1, 5),
+            (2, 6),
+            (3, 7),
+        ];
+        EDGES
+            .iter()
+            .filter_map(|&(a, b)| {
+                let (za, zb) = (self.axis.dot(c[a]), self.axis.dot(c[b]));
+                if (za - z) * (zb - z) > 0.0 || za == zb {
+                    return None;
+                }
+                Some(c[a] + (c[b] - c[a]) * ((z - za) / (zb - za)))
+            })
+            .collect()
+    }
+
+    /// Per slice, the pixel rectangle (x, y, width, height) of the image that slice `k`'s
+    /// polygon covers, padded by a pixel; the whole image where a corner is behind the eye.
+    /// The eye pass draws only there.
+    pub fn eye_rects(&self, camera: &Camera, extent: &Aabb, image: (u32, u32)) -> Vec<[u32; 4]> {
+        let full = [0, 0, image.0, image.1];
+        (0..self.count)
+            .map(|k| {
+                let poly = self.slice_polygon(k, extent);
+                if poly.is_empty() {
+                    return [0, 0, 0, 0];
+                }
+                let mut lo = (f32::INFINITY, f32::INFINITY);
+                let mut hi = (f32::NEG_INFINITY, f32::NEG_INFINITY);
+                for p in &poly {
+                    let Some((x, y)) = camera.project_pixel(*p, image.0, image.1) else {
+                        return full;
+                    };
+                    lo = (lo.0.min(x), lo.1.min(y));
+                    hi = (hi.0.max(x), hi.1.max(y));
+                }
+                let x0 = (lo.0.floor() - 1.0).clamp(0.0, image.0 as f32) as u32;
+                let y0 = (lo.1.floor() - 1.0).clamp(0.0, image.1 as f32) as u32;
+                let x1 = (hi.0.ceil() + 1.0).clamp(0.0, image.0 as f32) as u32;
+                let y1 = (hi.1.ceil() + 1.0).clamp(0.0, image.1 as f32) as u32;
+                [x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0)]
+            })
+            .collect()
+    }
+
     /// Fail on the first warning (for `--strict`).
     pub fn strict(&self) -> Result<(), SlicePlanError> {
         match self.warnings.first() {
@@ -409,6 +469,38 @@ mod tests {
         let a = Vec3::new(0.2, 0.3, -0.1);
         let b = light.position().unwrap() + (a - light.position().unwrap()) * 1.3;
         assert!((p.light_frame.uv_of(p.axis, a) - p.light_frame.uv_of(p.axis, b)).length() < 1e-5);
+    }
+
+    #[test]
+    fn eye_rects_cover_the_slice_polygons() {
+        let cam = Camera::Perspective {
+            eye: Vec3::new(0.5, 1.0, 6.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 30.0,
+        };
+        let light = Light::Directional {
+            direction: Vec3::new(0.2, -1.0, -0.4),
+            irradiance: Vec3::ONE,
+        };
+        let p = plan(&cam, &light, SliceSpacing::Count(16));
+        let rects = p.eye_rects(&cam, &cube(), (200, 100));
+        assert_eq!(rects.len(), 16);
+        for (k, r) in rects.iter().enumerate() {
+            assert!(
+                r[2] > 0 && r[3] > 0 && r[0] + r[2] <= 200 && r[1] + r[3] <= 100,
+                "{r:?}"
+            );
+            for q in p.slice_polygon(k as u32, &cube()) {
+                assert!((q.dot(p.axis) - p.z(k as u32)).abs() < 1e-4);
+                let (x, y) = cam.project_pixel(q, 200, 100).unwrap();
+                let inside = |v: f32, lo: u32, len: u32| v >= lo as f32 && v <= (lo + len) as f32;
+                assert!(
+                    inside(x.clamp(0.0, 200.0), r[0], r[2])
+                        && inside(y.clamp(0.0, 100.0), r[1], r[3])
+                );
+            }
+        }
     }
 
     #[test]
