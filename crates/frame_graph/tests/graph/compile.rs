@@ -265,3 +265,29 @@ fn loads_pipeline_files_and_reports_missing_ones() {
         other => panic!("expected an Io error, got {:?}", other.err()),
     }
 }
+
+#[test]
+fn kept_resources_outlive_their_readers_and_are_not_aliased() {
+    let spec = lightprop_frame_graph::parse_pipeline::<MockKind>("test.ron", ALIASED).unwrap();
+    let source = lightprop_frame_graph::Source::new("test.ron", ALIASED);
+    let graph =
+        lightprop_frame_graph::compile_keeping(&spec, &source, &CONFIG, &[], &["ta"]).unwrap();
+    let res = |name: &str| graph.resource(name).unwrap_or_else(|| panic!("no {name}"));
+    let last = graph
+        .resources()
+        .iter()
+        .filter_map(|r| r.lifetime)
+        .map(|l| l.last)
+        .max()
+        .unwrap();
+    assert_eq!(
+        res("ta").lifetime.map(|l| l.last),
+        Some(last),
+        "kept to the frame's end"
+    );
+    assert_ne!(
+        res("ta").physical,
+        res("tc").physical,
+        "a kept resource's texture is not reused"
+    );
+}
