@@ -1,5 +1,5 @@
 use crate::common::{
-    fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
+    begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
 };
 use lightprop_frame_graph::{
     Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
@@ -127,24 +127,12 @@ impl Pass for EyeComposite {
             .slice()
             .and_then(|s| data.eye_rects.get(s.index as usize).copied());
         let timestamps = ctx.timestamp_writes();
-        let mut pass = ctx
-            .encoder()
-            .begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("eye composite"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: timestamps,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+        let mut pass = begin_pass(
+            ctx.encoder(),
+            "eye composite",
+            &[(view, wgpu::LoadOp::Load)],
+            timestamps,
+        );
         // Only the pixels slice k's polygon covers can composite anything.
         if let Some([x, y, w, h]) = rect {
             if w == 0 || h == 0 {

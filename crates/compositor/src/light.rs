@@ -1,5 +1,5 @@
 use crate::common::{
-    fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
+    begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
 };
 use lightprop_frame_graph::{
     Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
@@ -44,23 +44,12 @@ impl Pass for LightSeed {
     fn record(&self, ctx: &mut RecordContext<'_>) {
         let view = ctx.view("light");
         let timestamps = ctx.timestamp_writes();
-        ctx.encoder()
-            .begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("light seed"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: timestamps,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+        begin_pass(
+            ctx.encoder(),
+            "light seed",
+            &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
+            timestamps,
+        );
     }
 }
 
@@ -122,24 +111,12 @@ impl Pass for LightAttenuate {
         let (scene, slice) = scene_groups(ctx);
         let view = ctx.view("light_out");
         let timestamps = ctx.timestamp_writes();
-        let mut pass = ctx
-            .encoder()
-            .begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("light attenuate"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: timestamps,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+        let mut pass = begin_pass(
+            ctx.encoder(),
+            "light attenuate",
+            &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
+            timestamps,
+        );
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, scene, &[]);
         if let Some((group, offset)) = slice {

@@ -1,5 +1,5 @@
 use crate::common::{
-    fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
+    begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
 };
 use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
@@ -136,27 +136,13 @@ impl Pass for Resolve {
         let (scene, _) = scene_groups(ctx);
         let (output, hdr) = (ctx.view("output"), ctx.view("hdr"));
         let timestamps = ctx.timestamp_writes();
-        let attach = |view| {
-            Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
-        let mut pass = ctx
-            .encoder()
-            .begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("resolve"),
-                color_attachments: &[attach(output), attach(hdr)],
-                depth_stencil_attachment: None,
-                timestamp_writes: timestamps,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+        let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
+        let mut pass = begin_pass(
+            ctx.encoder(),
+            "resolve",
+            &[(output, clear), (hdr, clear)],
+            timestamps,
+        );
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, scene, &[]);
         pass.set_bind_group(2, &inputs, &[]);

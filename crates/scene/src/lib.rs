@@ -20,7 +20,7 @@ mod transfer;
 pub use camera::{Camera, CameraRay};
 pub use error::SceneError;
 pub use grid::{BRICK_SIZE, BrickGrid, DensityGrid, GridData};
-pub use light::{Light, LightSample, SpotTexture};
+pub use light::{Light, LightSample, SpotTexture, spot_frame};
 pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};
 pub use mesh::{Material, MeshSource, MeshSpec, Transform, TriMesh};
 pub use phase::henyey_greenstein;

@@ -307,9 +307,9 @@ pub(crate) fn spot_cone(axis: Vec3, w: Vec3, inner_deg: f32, outer_deg: f32) -> 
     }
 }
 
-/// Projective texture coordinates of direction `w` inside a spot cone: the cone's
-/// outer angle maps to the texture's inscribed circle.
-pub(crate) fn spot_uv(axis: Vec3, w: Vec3, outer_deg: f32) -> (f32, f32) {
+/// The spot texture's frame around a unit `axis`: (right, up), both perpendicular to it.
+/// The GPU uniforms carry the same frame.
+pub fn spot_frame(axis: Vec3) -> (Vec3, Vec3) {
     let right = axis
         .cross(if axis.y.abs() < 0.99 {
             Vec3::Y
@@ -317,7 +317,13 @@ pub(crate) fn spot_uv(axis: Vec3, w: Vec3, outer_deg: f32) -> (f32, f32) {
             Vec3::X
         })
         .normalize();
-    let up = right.cross(axis);
+    (right, right.cross(axis))
+}
+
+/// Projective texture coordinates of direction `w` inside a spot cone: the cone's
+/// outer angle maps to the texture's inscribed circle.
+pub(crate) fn spot_uv(axis: Vec3, w: Vec3, outer_deg: f32) -> (f32, f32) {
+    let (right, up) = spot_frame(axis);
     let z = axis.dot(w).max(1e-6);
     let t = outer_deg.to_radians().tan();
     (

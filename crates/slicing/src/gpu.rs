@@ -152,14 +152,7 @@ impl FrameUniforms {
         } = light
         {
             let axis = direction.normalize();
-            sr = axis
-                .cross(if axis.y.abs() < 0.99 {
-                    Vec3::Y
-                } else {
-                    Vec3::X
-                })
-                .normalize();
-            su = sr.cross(axis);
+            (sr, su) = lightprop_scene::spot_frame(axis);
             spot = [
                 outer_deg.to_radians().cos(),
                 inner_deg.to_radians().cos(),
