@@ -1,0 +1,252 @@
+//! Reference images cached on disk by a content hash of everything that determines them.
+use crate::error::ReferenceError;
+use crate::integrator::Mode;
+use crate::render::{RenderSettings, StopReason, render};
+use indicatif::ProgressBar;
+use lightprop_metrics::HdrImage;
+use lightprop_scene::{Light, Medium, MeshSource, Scene};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Bump when the renderer's output for the same input changes (estimators, sampling,
+/// file layout), so stale images are not reused.
+pub const CACHE_FORMAT_VERSION: u32 = 1;
+
+/// 64-bit FNV-1a: stable across Rust versions and platforms, unlike std's DefaultHasher.
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Feed bytes.
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    /// Feed one field: its length, then its bytes, so field boundaries are unambiguous.
+    pub fn field(&mut self, bytes: &[u8]) {
+        self.write(&(bytes.len() as u64).to_le_bytes());
+        self.write(bytes);
+    }
+    /// The hash so far.
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// What a cached reference was rendered from and how good it is (the `<hash>.ron` file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CacheEntry {
+    pub format_version: u32,
+    pub key: String,
+    pub scene: String,
+    pub mode: Mode,
+    pub width: u32,
+    pub height: u32,
+    pub spp_requested: u32,
+    pub spp_done: u32,
+    pub seed: u64,
+    pub max_depth: u32,
+    pub target_rel_error: Option<f32>,
+    pub stopped_by: StopReason,
+    pub mean_rel_std_error: f32,
+    pub elapsed_s: f64,
+    pub paths_per_sec: f64,
+}
+
+/// A reference image with its metadata; `from_cache` says whether it was read back.
+#[derive(Clone, Debug)]
+pub struct CachedReference {
+    pub image: HdrImage,
+    pub entry: CacheEntry,
+    pub from_cache: bool,
+}
+
+/// A folder of `<hash>.exr` + `<hash>.ron` reference images.
+#[derive(Clone, Debug)]
+pub struct ReferenceCache {
+    dir: PathBuf,
+}
+
+impl ReferenceCache {
+    /// A cache in `dir` (created on first write).
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        ReferenceCache { dir: dir.into() }
+    }
+
+    /// `$LIGHTPROP_CACHE` if set, else `target/lightprop-cache/reference` under the current
+    /// directory.
+    pub fn default_dir() -> PathBuf {
+        std::env::var_os("LIGHTPROP_CACHE")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("target/lightprop-cache/reference"))
+    }
+
+    /// The cache in [`ReferenceCache::default_dir`].
+    pub fn with_default_dir() -> Self {
+        ReferenceCache::new(Self::default_dir())
+    }
+
+    /// The cache folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The content hash of a scene and the settings that determine the image: the scene
+    /// as RON, the bytes of every OBJ and spot texture it uses, mode, size, spp, seed, max depth, error
+    /// target and [`CACHE_FORMAT_VERSION`]. The time budget is not part of it: renders that
+    /// stop on time are not cached.
+    pub fn key(scene: &Scene, settings: &RenderSettings) -> Result<String, ReferenceError> {
+        let mut h = Fnv1a::default();
+        h.field(b"lightprop-reference");
+        h.field(&CACHE_FORMAT_VERSION.to_le_bytes());
+        let ron = ron::to_string(scene).map_err(|e| ReferenceError::InvalidSettings {
+            field: "scene",
+            message: format!("cannot serialize the scene for hashing: {e}"),
+        })?;
+        h.field(ron.as_bytes());
+        for m in &scene.meshes {
+            if let MeshSource::Obj(rel) = &m.source {
+                let path = scene.base_dir.join(rel);
+                let bytes = std::fs::read(&path).map_err(|e| ReferenceError::io(path, e))?;
+                h.field(&bytes);
+            }
+        }
+        for l in &scene.lights {
+            if let Light::Spot {
+                texture: Some(rel), ..
+            } = l
+            {
+                let path = scene.base_dir.join(rel);
+                let bytes = std::fs::read(&path).map_err(|e| ReferenceError::io(path, e))?;
+                h.field(&bytes);
+            }
+        }
+        h.field(settings.mode.to_string().as_bytes());
+        h.field(&settings.width.to_le_bytes());
+        h.field(&settings.height.to_le_bytes());
+        h.field(&settings.spp.to_le_bytes());
+        h.field(&settings.seed.to_le_bytes());
+        h.field(&settings.max_depth.to_le_bytes());
+        h.field(
+            &settings
+                .target_rel_error
+                .map_or(u32::MAX, f32::to_bits)
+                .to_le_bytes(),
+        );
+        Ok(format!("{:016x}", h.finish()))
+    }
+
+    fn paths(&self, key: &str) -> (PathBuf, PathBuf) {
+        (
+            self.dir.join(format!("{key}.exr")),
+            self.dir.join(format!("{key}.ron")),
+        )
+    }
+
+    /// The cached entry for this key, if both files are present and readable.
+    pub fn get(&self, key: &str) -> Option<CachedReference> {
+        let (exr, meta) = self.paths(key);
+        let entry: CacheEntry = ron::from_str(&std::fs::read_to_string(&meta).ok()?).ok()?;
+        if entry.format_version != CACHE_FORMAT_VERSION || entry.key != key {
+            return None;
+        }
+        let image = HdrImage::read_exr(&exr).ok()?;
+        (image.width == entry.width && image.height == entry.height).then_some(CachedReference {
+            image,
+            entry,
+            from_cache: true,
+        })
+    }
+
+    /// Read the reference from the cache, or render and store it. Unreadable or stale cache
+    /// files count as a miss and are overwritten.
+    pub fn get_or_render(
+        &self,
+        scene: &Scene,
+        settings: &RenderSettings,
+        progress: Option<&ProgressBar>,
+    ) -> Result<CachedReference, ReferenceError> {
+        settings.validate()?;
+        let key = Self::key(scene, settings)?;
+        if let Some(hit) = self.get(&key) {
+            return Ok(hit);
+        }
+        let medium = Medium::from_scene(scene)?;
+        let out = render(scene, &medium, settings, progress)?;
+        let entry = CacheEntry {
+            format_version: CACHE_FORMAT_VERSION,
+            key: key.clone(),
+            scene: scene.source_name.clone(),
+            mode: settings.mode,
+            width: settings.width,
+            height: settings.height,
+            spp_requested: settings.spp,
+            spp_done: out.spp_done,
+            seed: settings.seed,
+            max_depth: settings.max_depth,
+            target_rel_error: settings.target_rel_error,
+            stopped_by: out.stopped_by,
+            mean_rel_std_error: out.mean_rel_std_error,
+            elapsed_s: out.elapsed.as_secs_f64(),
+            paths_per_sec: out.paths_per_sec,
+        };
+        if out.stopped_by != StopReason::TimeBudget {
+            self.store(&key, &out.image, &entry)?;
+        }
+        Ok(CachedReference {
+            image: out.image,
+            entry,
+            from_cache: false,
+        })
+    }
+
+    fn store(&self, key: &str, image: &HdrImage, entry: &CacheEntry) -> Result<(), ReferenceError> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| ReferenceError::io(&self.dir, e))?;
+        let (exr, meta) = self.paths(key);
+        // Write to temporary names, then rename: a crash never leaves a half-written entry
+        // under the real name.
+        let tmp_exr = self
+            .dir
+            .join(format!("{key}.{}.tmp.exr", std::process::id()));
+        image.write_exr(&tmp_exr)?;
+        std::fs::rename(&tmp_exr, &exr).map_err(|e| ReferenceError::io(&exr, e))?;
+        let text =
+            ron::ser::to_string_pretty(entry, ron::ser::PrettyConfig::default()).map_err(|e| {
+                ReferenceError::CacheEntry {
+                    path: meta.clone(),
+                    message: e.to_string(),
+                }
+            })?;
+        let tmp_meta = self
+            .dir
+            .join(format!("{key}.{}.tmp.ron", std::process::id()));
+        std::fs::write(&tmp_meta, text).map_err(|e| ReferenceError::io(&tmp_meta, e))?;
+        std::fs::rename(&tmp_meta, &meta).map_err(|e| ReferenceError::io(&meta, e))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a_matches_the_published_test_vectors() {
+        let hash = |s: &[u8]| {
+            let mut h = Fnv1a::default();
+            h.write(s);
+            h.finish()
+        };
+        assert_eq!(hash(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(hash(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(hash(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+}
