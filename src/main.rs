@@ -59,6 +59,51 @@ enum Command {
         pipeline: PathBuf,
         scene: Option<PathBuf>,
     },
+    /// Render the ground truth with the CPU path tracer (same optical model).
+    Reference {
+        scene: PathBuf,
+        /// single: one medium scattering event (what the single-scattering pipelines converge
+        /// to); multiple: full transport.
+        #[arg(long, default_value = "single")]
+        mode: lightprop_reference::Mode,
+        /// Samples per pixel (at most).
+        #[arg(long, default_value_t = 256)]
+        spp: u32,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        time: Option<f64>,
+        /// Stop once the mean relative standard error is below this fraction (e.g. 0.01).
+        #[arg(long)]
+        target_error: Option<f32>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value = "256x256", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Output: .exr (linear HDR) or .png.
+        #[arg(short, long, default_value = "reference.exr")]
+        output: PathBuf,
+        /// Reuse and fill the reference cache ($LIGHTPROP_CACHE or target/lightprop-cache/reference).
+        #[arg(long)]
+        cache: bool,
+        #[arg(long)]
+        force: bool,
+    },
+    /// Compare two linear HDR images (test first, reference second): RMSE, relMSE, SSIM, FLIP.
+    Compare {
+        test: PathBuf,
+        reference: PathBuf,
+        /// Write the FLIP error map (magma) here.
+        #[arg(long)]
+        map: Option<PathBuf>,
+        /// Display transform for SSIM and FLIP: linear, reinhard or aces.
+        #[arg(long, default_value = "aces")]
+        tonemap: String,
+        /// Exposure in stops before the tonemap.
+        #[arg(long, default_value_t = 0.0)]
+        exposure: f32,
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -229,6 +274,74 @@ fn validate(pipeline: &Path, scene: Option<&Path>) -> Result<()> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
+fn reference(
+    scene: &Path,
+    mode: lightprop_reference::Mode,
+    spp: u32,
+    time: Option<f64>,
+    target_error: Option<f32>,
+    seed: u64,
+    size: (u32, u32),
+    output: &Path,
+    cache: bool,
+    force: bool,
+) -> Result<()> {
+    let mut cmd = lightprop_reference::RenderCommand::new(scene, output);
+    cmd.mode = mode;
+    cmd.spp = spp;
+    cmd.time_budget = time.map(std::time::Duration::from_secs_f64);
+    cmd.target_rel_error = target_error;
+    cmd.seed = seed;
+    (cmd.width, cmd.height) = size;
+    cmd.force = force;
+    cmd.cache = cache.then(lightprop_reference::ReferenceCache::with_default_dir);
+    let summary = lightprop_reference::render_command(&cmd)?;
+    println!("lightprop reference ({mode}): {summary}");
+    Ok(())
+}
+
+fn compare(
+    test: &Path,
+    reference: &Path,
+    map: Option<&Path>,
+    tonemap: &str,
+    exposure: f32,
+    force: bool,
+) -> Result<()> {
+    use lightprop::metrics::{HdrImage, Tonemap};
+    let tonemap = match tonemap.to_ascii_lowercase().as_str() {
+        "linear" => Tonemap::Linear,
+        "reinhard" => Tonemap::Reinhard,
+        "aces" => Tonemap::Aces,
+        other => bail!("--tonemap {other}: use linear, reinhard or aces"),
+    };
+    if let Some(m) = map {
+        refuse_overwrite(m, force)?;
+    }
+    let a = HdrImage::read_exr(test)?;
+    let b = HdrImage::read_exr(reference)?;
+    let report = lightprop::metrics::compare(&a, &b, tonemap, exposure)?;
+    println!(
+        "{} vs {} ({}x{}):",
+        test.display(),
+        reference.display(),
+        a.width,
+        a.height
+    );
+    println!("{report}");
+    if let Some(m) = map {
+        let t8 = lightprop::metrics::to_srgb8(&a, tonemap, exposure);
+        let r8 = lightprop::metrics::to_srgb8(&b, tonemap, exposure);
+        lightprop::metrics::flip(&t8, &r8)?
+            .error_map
+            .save(m)
+            .with_context(|| format!("writing {}", m.display()))?;
+        println!("FLIP error map: {}", m.display());
+    }
+    Ok(())
+}
+
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
@@ -256,6 +369,37 @@ fn main() {
             size,
         } => graph(pipeline, *dot, *size),
         Command::Validate { pipeline, scene } => validate(pipeline, scene.as_deref()),
+        Command::Reference {
+            scene,
+            mode,
+            spp,
+            time,
+            target_error,
+            seed,
+            size,
+            output,
+            cache,
+            force,
+        } => reference(
+            scene,
+            *mode,
+            *spp,
+            *time,
+            *target_error,
+            *seed,
+            *size,
+            output,
+            *cache,
+            *force,
+        ),
+        Command::Compare {
+            test,
+            reference,
+            map,
+            tonemap,
+            exposure,
+            force,
+        } => compare(test, reference, map.as_deref(), tonemap, *exposure, *force),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

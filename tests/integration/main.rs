@@ -3,6 +3,7 @@
 //! LIGHTPROP_SKIP_GPU_TESTS=1 asks to skip them.
 
 mod cli;
+mod convergence;
 mod harness;
 mod images;
 mod pipelines;
