@@ -175,13 +175,21 @@ impl TrackedMedium {
         }
     }
 
-    /// Delta tracking: sample the first real collision along o + t d, t in (0, t_max).
-    pub fn sample_free_path(&self, o: Vec3, d: Vec3, t_max: f32, rng: &mut Rng) -> FreePath {
-        let Some(grid) = &self.majorants else {
-            return FreePath::Passed;
-        };
-        let mut out = FreePath::Passed;
+    /// Walk the tentative collisions of o + t d for t in (0, t_max), each drawn from its
+    /// cell's majorant, calling `visit(t, medium there, majorant, rng)` until it returns false.
+    /// Returns false when the walk hit [`MAX_TRACKING_STEPS`]. Shared by delta and ratio
+    /// tracking, which differ only in what they do at a tentative collision.
+    fn track(
+        &self,
+        grid: &MajorantGrid,
+        o: Vec3,
+        d: Vec3,
+        t_max: f32,
+        rng: &mut Rng,
+        mut visit: impl FnMut(f32, MediumSample, f32, &mut Rng) -> bool,
+    ) -> bool {
         let mut steps = 0u32;
+        let mut within_cap = true;
         grid.march(o, d, 0.0, t_max, |ta, tb, m| {
             if m <= 0.0 {
                 return true;
@@ -194,17 +202,32 @@ impl TrackedMedium {
                 }
                 steps += 1;
                 if steps > MAX_TRACKING_STEPS {
-                    out = FreePath::Cut;
+                    within_cap = false;
                     return false;
                 }
                 let s = self.medium.sample(o + d * t);
-                if rng.next_f32() * m < s.sigma_t {
-                    out = FreePath::Collision { t, medium: s };
+                if !visit(t, s, m, rng) {
                     return false;
                 }
             }
         });
-        out
+        within_cap
+    }
+
+    /// Delta tracking: sample the first real collision along o + t d, t in (0, t_max).
+    pub fn sample_free_path(&self, o: Vec3, d: Vec3, t_max: f32, rng: &mut Rng) -> FreePath {
+        let Some(grid) = &self.majorants else {
+            return FreePath::Passed;
+        };
+        let mut out = FreePath::Passed;
+        let within_cap = self.track(grid, o, d, t_max, rng, |t, s, m, rng| {
+            if rng.next_f32() * m < s.sigma_t {
+                out = FreePath::Collision { t, medium: s };
+                return false;
+            }
+            true
+        });
+        if within_cap { out } else { FreePath::Cut }
     }
 
     /// Ratio tracking: an unbiased estimate (up to the 1e-6 cut) of exp(-optical depth)
@@ -214,31 +237,15 @@ impl TrackedMedium {
             return 1.0;
         };
         let mut tr = 1.0f32;
-        let mut steps = 0u32;
-        grid.march(o, d, 0.0, t_max, |ta, tb, m| {
-            if m <= 0.0 {
-                return true;
+        let within_cap = self.track(grid, o, d, t_max, rng, |_, s, m, _| {
+            tr *= (1.0 - s.sigma_t / m).max(0.0);
+            if tr < TRANSMITTANCE_CUTOFF {
+                tr = 0.0;
+                return false;
             }
-            let mut t = ta;
-            loop {
-                t += rng.exponential(m);
-                if t >= tb {
-                    return true;
-                }
-                steps += 1;
-                if steps > MAX_TRACKING_STEPS {
-                    tr = 0.0;
-                    return false;
-                }
-                let s = self.medium.sample(o + d * t);
-                tr *= (1.0 - s.sigma_t / m).max(0.0);
-                if tr < TRANSMITTANCE_CUTOFF {
-                    tr = 0.0;
-                    return false;
-                }
-            }
+            true
         });
-        tr
+        if within_cap { tr } else { 0.0 }
     }
 }
 
