@@ -7,7 +7,7 @@ use lightprop_gpu::GpuContext;
 use lightprop_metrics::HdrImage;
 use lightprop_scene::{Aabb, Medium, Scene, SceneError};
 use lightprop_slicing::gpu::{FrameData, FrameUniforms, SceneGpu};
-use lightprop_slicing::{PlanInputs, SlicePlan, SlicePlanError, SliceSpacing, SliceWarning};
+use lightprop_slicing::{PlanInputs, SlicePlan, SlicePlanError, SliceSpacing};
 use std::time::Instant;
 
 /// What a render is asked for beyond the scene and pipeline.
@@ -79,6 +79,9 @@ pub struct RenderOutput {
 pub struct Renderer {
     scene: Scene,
     medium: Medium,
+    /// The medium's non-empty extent (from its brick grid), found once: the medium does not
+    /// change while the renderer lives.
+    nonempty: Option<Aabb>,
     graph: PreparedGraph,
     scene_gpu: SceneGpu,
     options: RenderOptions,
@@ -173,6 +176,7 @@ impl Renderer {
         let graph = compiled.prepare(&gpu.device, &gpu.queue, &layouts)?;
         Ok(Renderer {
             scene,
+            nonempty: medium.nonempty_bounds(),
             medium,
             graph,
             scene_gpu,
@@ -183,10 +187,10 @@ impl Renderer {
         })
     }
 
-    /// The medium's non-empty extent, or its whole box when empty (then nothing is drawn).
+    /// The box slices cover: the medium's non-empty extent, or its whole box when it is
+    /// empty (then no slice runs).
     fn extent(&self) -> Aabb {
-        self.medium
-            .nonempty_bounds()
+        self.nonempty
             .or_else(|| self.medium.bounds())
             .unwrap_or(Aabb {
                 min: glam::Vec3::splat(-0.5),
@@ -215,7 +219,6 @@ impl Renderer {
     /// Render one frame.
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
         let plan = self.plan()?;
-        let empty = self.medium.nonempty_bounds().is_none();
         let frame = FrameUniforms::new(&self.scene, &plan, self.options.size, self.light_size);
         self.scene_gpu
             .write_frame(&gpu.device, &gpu.queue, &frame, &plan);
@@ -235,7 +238,11 @@ impl Renderer {
             slice_stride: self.scene_gpu.slice_stride,
             eye_rects,
         };
-        let slice_count = if empty { 0 } else { plan.count };
+        let slice_count = if self.nonempty.is_some() {
+            plan.count
+        } else {
+            0
+        };
         let report = self.graph.execute(
             &gpu.device,
             &gpu.queue,
@@ -300,11 +307,6 @@ impl Renderer {
     /// The scene's evaluated medium.
     pub fn medium(&self) -> &Medium {
         &self.medium
-    }
-
-    /// Warnings of the last plan.
-    pub fn warnings(&self) -> Result<Vec<SliceWarning>, RendererError> {
-        Ok(self.plan()?.warnings)
     }
 
     /// How each volume was stored on the GPU.
