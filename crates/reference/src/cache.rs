@@ -100,8 +100,8 @@ impl ReferenceCache {
     }
 
     /// The content hash of a scene and the settings that determine the image: the scene
-    /// as RON, the bytes of every OBJ and spot texture it uses, mode, size, spp, seed, max depth, error
-    /// target and [`CACHE_FORMAT_VERSION`]. The time budget is not part of it: renders that
+    /// as RON, the bytes of every OBJ, volume file and spot texture it uses, mode, size, spp,
+    /// seed, max depth, error target and [`CACHE_FORMAT_VERSION`]. The time budget is not part of it: renders that
     /// stop on time are not cached.
     pub fn key(scene: &Scene, settings: &RenderSettings) -> Result<String, ReferenceError> {
         let mut h = Fnv1a::default();
@@ -115,6 +115,12 @@ impl ReferenceCache {
         for m in &scene.meshes {
             if let MeshSource::Obj(rel) = &m.source {
                 let path = scene.base_dir.join(rel);
+                let bytes = std::fs::read(&path).map_err(|e| ReferenceError::io(path, e))?;
+                h.field(&bytes);
+            }
+        }
+        for v in &scene.volumes {
+            for path in v.data.files(&scene.base_dir, &scene.source_name)? {
                 let bytes = std::fs::read(&path).map_err(|e| ReferenceError::io(path, e))?;
                 h.field(&bytes);
             }

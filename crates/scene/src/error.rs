@@ -30,6 +30,38 @@ pub enum SceneError {
     /// A mesh or texture file exists but its content is unusable.
     #[error("{path}: {message}")]
     Asset { path: PathBuf, message: String },
+    /// An OBJ file is missing or malformed: names the file, the offending line when there
+    /// is one, and what was expected.
+    #[error("{}: {message}", location(path, *line))]
+    ObjFile {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
+    /// A mesh of the scene could not be built: names the scene file and the mesh's field,
+    /// then says what is wrong (`error` is part of the message, not a separate cause).
+    #[error("{file}: field `{field}`: {error}")]
+    Mesh {
+        file: String,
+        field: String,
+        error: Box<SceneError>,
+    },
+    /// A volume file's header or data is unusable: names the file, the header field (with
+    /// its line in `file` when known) and what was expected.
+    #[error("{}: field `{field}`: {message}", location(file, *line))]
+    VolumeFile {
+        file: PathBuf,
+        line: Option<usize>,
+        field: String,
+        message: String,
+    },
+}
+
+fn location(file: &std::path::Path, line: Option<usize>) -> String {
+    match line {
+        Some(l) => format!("{}:{l}", file.display()),
+        None => file.display().to_string(),
+    }
 }
 
 impl SceneError {
@@ -40,6 +72,20 @@ impl SceneError {
     ) -> Self {
         SceneError::Invalid {
             file: file.to_string(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn volume_file(
+        file: &std::path::Path,
+        line: Option<usize>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        SceneError::VolumeFile {
+            file: file.to_path_buf(),
+            line,
             field: field.into(),
             message: message.into(),
         }

@@ -6,16 +6,21 @@
 //! scene's volumes: one trilinearly sampled extinction/albedo field over the union of boxes.
 
 mod camera;
+mod composite_meshes;
 mod error;
 mod grid;
 mod light;
 mod medium;
 mod mesh;
 mod noise;
+mod obj;
 mod phase;
 mod procedural;
+mod shading;
+mod shapes;
 mod spec;
 mod transfer;
+mod volume_file;
 
 pub use camera::{Camera, CameraRay};
 pub use error::SceneError;
@@ -25,5 +30,11 @@ pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};
 pub use mesh::{Material, MeshSource, MeshSpec, Transform, TriMesh};
 pub use phase::henyey_greenstein;
 pub use procedural::{ProceduralKind, ProceduralSpec, SlabAxis};
+pub use shading::Shading;
+pub use shapes::revolve;
 pub use spec::{Aabb, DEFAULT_SCENE_NAME, DEFAULT_SCENE_RON, Scene, VolumeData, VolumeSpec};
 pub use transfer::TransferFunction;
+pub use volume_file::{
+    Endian, LoadedVolume, Normalize, RawLayout, ScalarType, VolumeFormat, read_raw_volume,
+    read_volume_file, volume_file_parts,
+};

@@ -1,7 +1,9 @@
 use crate::error::SceneError;
 use crate::grid::{BrickGrid, DensityGrid};
-use crate::spec::{Aabb, Scene, VolumeData};
+use crate::shading::Shading;
+use crate::spec::{Aabb, Scene, VolumeData, VolumeSpec};
 use crate::transfer::TransferFunction;
+use crate::volume_file::LoadedVolume;
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -14,7 +16,15 @@ pub struct VolumeInstance {
     pub bounds: Aabb,
     pub grid: Arc<DensityGrid>,
     pub bricks: Arc<BrickGrid>,
+    /// Applied to the grid's normalized value; a file volume's normalization window is
+    /// folded in ([`TransferFunction::windowed`]), so every renderer uses this as it is.
     pub transfer: TransferFunction,
+    /// Gradient shading (GPU slicer only); its gain is per unit of the grid's normalized
+    /// value, i.e. the scene's gain divided by the normalization window's width.
+    pub shading: Option<Shading>,
+    /// What loading changed about the data (type conversions, the `Auto` range), for the
+    /// render summary.
+    pub source_note: Option<String>,
 }
 
 /// The medium at a point: total extinction and the extinction-weighted albedo.
@@ -41,7 +51,29 @@ impl VolumeInstance {
             grid: Arc::new(grid),
             bricks,
             transfer,
+            shading: None,
+            source_note: None,
         }
+    }
+
+    /// The same volume with gradient shading.
+    pub fn with_shading(mut self, shading: Option<Shading>) -> Self {
+        self.shading = shading;
+        self
+    }
+
+    /// Place a volume read from a file: its box (the spec's, else the file's times
+    /// `scale`), its normalization window folded into the transfer function and the
+    /// shading gain.
+    pub fn from_loaded(spec: &VolumeSpec, loaded: LoadedVolume) -> Self {
+        let bounds = spec
+            .bounds
+            .unwrap_or_else(|| loaded.bounds(spec.data.scale()));
+        let (lo, hi) = loaded.window;
+        let mut v = VolumeInstance::new(bounds, loaded.grid, spec.transfer.windowed(lo, hi));
+        v.shading = spec.shading.map(|s| s.scaled_gain(1.0 / (hi - lo)));
+        v.source_note = loaded.note;
+        v
     }
 
     /// Normalized grid coordinates of world point `p`.
@@ -119,16 +151,30 @@ impl VolumeInstance {
 }
 
 impl Medium {
-    /// Generate or load every volume of the scene.
+    /// Generate or read every volume of the scene.
     pub fn from_scene(scene: &Scene) -> Result<Medium, SceneError> {
         let volumes = scene
             .volumes
             .iter()
-            .map(|v| {
-                let grid = match &v.data {
-                    VolumeData::Procedural(p) => p.generate(),
+            .enumerate()
+            .map(|(i, v)| {
+                if let Some(loaded) = v.data.read(&scene.base_dir, &scene.source_name)? {
+                    return Ok(VolumeInstance::from_loaded(v, loaded));
+                }
+                let VolumeData::Procedural(p) = &v.data else {
+                    unreachable!("only procedural data is generated")
                 };
-                Ok(VolumeInstance::new(v.bounds, grid, v.transfer.clone()))
+                let bounds = v.bounds.ok_or_else(|| {
+                    SceneError::invalid(
+                        &scene.source_name,
+                        format!("volumes[{i}].bounds"),
+                        "missing: a procedural volume needs its world box",
+                    )
+                })?;
+                Ok(
+                    VolumeInstance::new(bounds, p.generate(), v.transfer.clone())
+                        .with_shading(v.shading),
+                )
             })
             .collect::<Result<Vec<_>, SceneError>>()?;
         Ok(Medium { volumes })

@@ -1,4 +1,8 @@
+//! Meshes in the scene: where the triangles come from ([`MeshSource`]), their placement and
+//! material, and the world-space triangles the renderers consume.
 use crate::error::SceneError;
+use crate::spec::Scene;
+use crate::{composite_meshes, obj, shapes};
 use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -56,18 +60,96 @@ impl Transform {
     }
 }
 
-/// Where a mesh's triangles come from.
+/// Where a mesh's triangles come from. Procedural shapes are built in their local frame,
+/// y up; solids are closed and wound counter-clockwise seen from outside. Every field of
+/// the newer shapes has a default, so `Mushroom()` or `Torus(minor: 0.1)` is enough.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum MeshSource {
-    /// A square in the xz plane centred at the origin, facing +y.
+    /// A rectangle in the xz plane centred at the origin, facing +y (one-sided, open).
     Plane { size: (f32, f32) },
     /// An axis-aligned box centred at the origin.
     Box { size: Vec3 },
-    /// A UV sphere centred at the origin.
+    /// A sphere centred at the origin: `segments` around y, half as many pole to pole.
     Sphere {
         radius: f32,
         #[serde(default = "segments")]
         segments: u32,
+    },
+    /// A capped cylinder around the y axis, centred at the origin.
+    Cylinder {
+        #[serde(default = "half")]
+        radius: f32,
+        #[serde(default = "one")]
+        height: f32,
+        #[serde(default = "segments")]
+        segments: u32,
+    },
+    /// A cone around the y axis, centred at the origin: base at -height/2, apex at +height/2.
+    Cone {
+        #[serde(default = "half")]
+        radius: f32,
+        #[serde(default = "one")]
+        height: f32,
+        #[serde(default = "segments")]
+        segments: u32,
+    },
+    /// A torus around the y axis, centred at the origin: tube radius `minor` around the
+    /// circle of radius `major`; `segments` steps around y, `rings` around the tube.
+    Torus {
+        #[serde(default = "half")]
+        major: f32,
+        #[serde(default = "torus_minor")]
+        minor: f32,
+        #[serde(default = "torus_segments")]
+        segments: u32,
+        #[serde(default = "torus_rings")]
+        rings: u32,
+    },
+    /// A disk in the xz plane centred at the origin, facing +y (one-sided, open).
+    Disk {
+        #[serde(default = "half")]
+        radius: f32,
+        #[serde(default = "segments")]
+        segments: u32,
+    },
+    /// A mushroom revolved around the y axis, resting on y = 0, `height` tall.
+    Mushroom {
+        #[serde(default = "half")]
+        cap_radius: f32,
+        #[serde(default = "stem_radius")]
+        stem_radius: f32,
+        #[serde(default = "mushroom_height")]
+        height: f32,
+        #[serde(default = "segments")]
+        segments: u32,
+    },
+    /// A dart pointing along +z, centred at the origin: body, point and `fins` flights.
+    Dart {
+        #[serde(default = "one")]
+        length: f32,
+        #[serde(default = "dart_fins")]
+        fins: u32,
+        #[serde(default = "dart_segments")]
+        segments: u32,
+    },
+    /// An airliner, nose toward +z, centred at the origin, wings along x: fuselage, wings,
+    /// engine pods, tail plane and fin.
+    Airplane {
+        #[serde(default = "airplane_span")]
+        span: f32,
+        #[serde(default = "airplane_length")]
+        length: f32,
+        #[serde(default = "airplane_segments")]
+        segments: u32,
+    },
+    /// A desk resting on y = 0, centred in x and z, front toward +z; `size` = (width,
+    /// depth, height). A top, four legs and optionally a drawer with a handle.
+    Desk {
+        #[serde(default = "desk_size")]
+        size: (f32, f32, f32),
+        #[serde(default = "yes")]
+        drawer: bool,
     },
     /// A Wavefront OBJ file, relative to the scene file.
     Obj(String),
@@ -75,6 +157,209 @@ pub enum MeshSource {
 
 fn segments() -> u32 {
     32
+}
+fn half() -> f32 {
+    0.5
+}
+fn torus_minor() -> f32 {
+    0.15
+}
+fn torus_segments() -> u32 {
+    48
+}
+fn torus_rings() -> u32 {
+    24
+}
+fn stem_radius() -> f32 {
+    0.14
+}
+fn mushroom_height() -> f32 {
+    0.8
+}
+fn dart_fins() -> u32 {
+    4
+}
+fn dart_segments() -> u32 {
+    16
+}
+fn airplane_span() -> f32 {
+    2.0
+}
+fn airplane_length() -> f32 {
+    1.8
+}
+fn airplane_segments() -> u32 {
+    24
+}
+fn desk_size() -> (f32, f32, f32) {
+    (1.2, 0.6, 0.75)
+}
+fn yes() -> bool {
+    true
+}
+
+impl MeshSource {
+    /// The shape in its local frame; OBJ paths resolve against `base_dir`.
+    pub fn local_mesh(&self, base_dir: &Path) -> Result<TriMesh, SceneError> {
+        Ok(match self {
+            MeshSource::Plane { size } => shapes::plane(*size),
+            MeshSource::Box { size } => shapes::cuboid(Vec3::ZERO, *size),
+            MeshSource::Sphere { radius, segments } => shapes::sphere(*radius, *segments),
+            MeshSource::Cylinder {
+                radius,
+                height,
+                segments,
+            } => shapes::cylinder(*radius, *height, *segments),
+            MeshSource::Cone {
+                radius,
+                height,
+                segments,
+            } => shapes::cone(*radius, *height, *segments),
+            MeshSource::Torus {
+                major,
+                minor,
+                segments,
+                rings,
+            } => shapes::torus(*major, *minor, *segments, *rings),
+            MeshSource::Disk { radius, segments } => shapes::disk(*radius, *segments),
+            MeshSource::Mushroom {
+                cap_radius,
+                stem_radius,
+                height,
+                segments,
+            } => composite_meshes::mushroom(*cap_radius, *stem_radius, *height, *segments),
+            MeshSource::Dart {
+                length,
+                fins,
+                segments,
+            } => composite_meshes::dart(*length, *fins, *segments),
+            MeshSource::Airplane {
+                span,
+                length,
+                segments,
+            } => composite_meshes::airplane(*span, *length, *segments),
+            MeshSource::Desk { size, drawer } => composite_meshes::desk(*size, *drawer),
+            MeshSource::Obj(path) => obj::load_obj(&base_dir.join(path))?,
+        })
+    }
+
+    /// Check the shape's parameters; `field` names the source in messages.
+    pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
+        let positive = |name: &str, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((
+                    format!("{field}.{name}"),
+                    format!("{v} must be a positive finite size"),
+                ))
+            }
+        };
+        let at_least = |name: &str, v: u32, min: u32, max: u32| {
+            if (min..=max).contains(&v) {
+                Ok(())
+            } else {
+                Err((
+                    format!("{field}.{name}"),
+                    format!("{v} must lie in {min}..={max}"),
+                ))
+            }
+        };
+        const MAX_SEGMENTS: u32 = 1024;
+        match self {
+            MeshSource::Plane { size } => {
+                positive("size.0", size.0)?;
+                positive("size.1", size.1)
+            }
+            MeshSource::Box { size } => {
+                positive("size.x", size.x)?;
+                positive("size.y", size.y)?;
+                positive("size.z", size.z)
+            }
+            MeshSource::Sphere { radius, segments } | MeshSource::Disk { radius, segments } => {
+                positive("radius", *radius)?;
+                at_least("segments", *segments, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Cylinder {
+                radius,
+                height,
+                segments,
+            }
+            | MeshSource::Cone {
+                radius,
+                height,
+                segments,
+            } => {
+                positive("radius", *radius)?;
+                positive("height", *height)?;
+                at_least("segments", *segments, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Torus {
+                major,
+                minor,
+                segments,
+                rings,
+            } => {
+                positive("major", *major)?;
+                positive("minor", *minor)?;
+                if minor >= major {
+                    return Err((
+                        format!("{field}.minor"),
+                        format!(
+                            "{minor} must be smaller than major ({major}) so the hole stays open"
+                        ),
+                    ));
+                }
+                at_least("segments", *segments, 3, MAX_SEGMENTS)?;
+                at_least("rings", *rings, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Mushroom {
+                cap_radius,
+                stem_radius,
+                height,
+                segments,
+            } => {
+                positive("cap_radius", *cap_radius)?;
+                positive("stem_radius", *stem_radius)?;
+                positive("height", *height)?;
+                if stem_radius >= cap_radius {
+                    return Err((
+                        format!("{field}.stem_radius"),
+                        format!("{stem_radius} must be smaller than cap_radius ({cap_radius})"),
+                    ));
+                }
+                at_least("segments", *segments, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Dart {
+                length,
+                fins,
+                segments,
+            } => {
+                positive("length", *length)?;
+                at_least("fins", *fins, 0, 8)?;
+                at_least("segments", *segments, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Airplane {
+                span,
+                length,
+                segments,
+            } => {
+                positive("span", *span)?;
+                positive("length", *length)?;
+                at_least("segments", *segments, 3, MAX_SEGMENTS)
+            }
+            MeshSource::Desk { size, .. } => {
+                positive("size.0", size.0)?;
+                positive("size.1", size.1)?;
+                positive("size.2", size.2)
+            }
+            MeshSource::Obj(path) if path.trim().is_empty() => Err((
+                field.to_string(),
+                "the OBJ path is empty; give a file relative to the scene file".into(),
+            )),
+            MeshSource::Obj(_) => Ok(()),
+        }
+    }
 }
 
 /// A mesh in the scene.
@@ -87,7 +372,8 @@ pub struct MeshSpec {
     pub material: Material,
 }
 
-/// Triangles in world space with per-vertex normals.
+/// Triangles with per-vertex unit normals, counter-clockwise seen from outside (in world
+/// space once [`MeshSpec::triangulate`] has placed them).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
     pub positions: Vec<Vec3>,
@@ -96,7 +382,9 @@ pub struct TriMesh {
 }
 
 impl TriMesh {
-    fn push_quad(&mut self, corners: [Vec3; 4], n: Vec3) {
+    /// Append a quad `corners` (counter-clockwise seen from where `n` points) as two
+    /// triangles with the flat normal `n`.
+    pub(crate) fn push_quad(&mut self, corners: [Vec3; 4], n: Vec3) {
         let base = self.positions.len() as u32;
         self.positions.extend(corners);
         self.normals.extend([n; 4]);
@@ -104,8 +392,34 @@ impl TriMesh {
         self.indices.push([base, base + 2, base + 3]);
     }
 
-    /// Apply a model matrix to positions and normals.
+    /// Append one triangle of (position, unit normal) corners.
+    pub(crate) fn push_triangle(&mut self, corners: [(Vec3, Vec3); 3]) {
+        let base = self.positions.len() as u32;
+        for (p, n) in corners {
+            self.positions.push(p);
+            self.normals.push(n);
+        }
+        self.indices.push([base, base + 1, base + 2]);
+    }
+
+    /// Add another mesh's triangles (a part of a composite).
+    pub fn append(&mut self, other: TriMesh) {
+        let base = self.positions.len() as u32;
+        self.positions.extend(other.positions);
+        self.normals.extend(other.normals);
+        self.indices
+            .extend(other.indices.iter().map(|t| t.map(|i| i + base)));
+    }
+
+    /// Apply a model matrix to positions and normals. A mirroring matrix (negative
+    /// determinant) also reverses the winding, so triangles stay counter-clockwise seen
+    /// from outside.
     pub fn transformed(mut self, m: Mat4) -> TriMesh {
+        if m.determinant() < 0.0 {
+            for t in &mut self.indices {
+                t.swap(1, 2);
+            }
+        }
         let nm = m.inverse().transpose();
         for p in &mut self.positions {
             *p = m.transform_point3(*p);
@@ -130,53 +444,14 @@ impl TriMesh {
 impl MeshSpec {
     /// Build the world-space triangles; OBJ paths resolve against `base_dir`.
     pub fn triangulate(&self, base_dir: &Path) -> Result<TriMesh, SceneError> {
-        let local = match &self.source {
-            MeshSource::Plane { size } => {
-                let (hx, hz) = (size.0 * 0.5, size.1 * 0.5);
-                let mut m = TriMesh::default();
-                m.push_quad(
-                    [
-                        Vec3::new(-hx, 0.0, -hz),
-                        Vec3::new(-hx, 0.0, hz),
-                        Vec3::new(hx, 0.0, hz),
-                        Vec3::new(hx, 0.0, -hz),
-                    ],
-                    Vec3::Y,
-                );
-                m
-            }
-            MeshSource::Box { size } => {
-                let h = *size * 0.5;
-                let mut m = TriMesh::default();
-                for axis in 0..3 {
-                    for sign in [-1.0f32, 1.0] {
-                        let mut n = Vec3::ZERO;
-                        n[axis] = sign;
-                        let a = (axis + 1) % 3;
-                        let b = (axis + 2) % 3;
-                        let mut c = [Vec3::ZERO; 4];
-                        for (k, (su, sv)) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                            .iter()
-                            .enumerate()
-                        {
-                            let mut p = Vec3::ZERO;
-                            p[axis] = sign * h[axis];
-                            p[a] = su * h[a];
-                            p[b] = sv * h[b] * sign;
-                            c[k] = p;
-                        }
-                        m.push_quad(c, n);
-                    }
-                }
-                m
-            }
-            MeshSource::Sphere { radius, segments } => uv_sphere(*radius, (*segments).max(3)),
-            MeshSource::Obj(path) => load_obj(&base_dir.join(path))?,
-        };
-        Ok(local.transformed(self.transform.matrix()))
+        Ok(self
+            .source
+            .local_mesh(base_dir)?
+            .transformed(self.transform.matrix()))
     }
 
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
+        self.source.validate(&format!("{field}.source"))?;
         let m = &self.material;
         if !(m.albedo.min_element() >= 0.0 && m.albedo.max_element() <= 1.0) {
             return Err((
@@ -200,100 +475,26 @@ impl MeshSpec {
     }
 }
 
-fn uv_sphere(radius: f32, seg: u32) -> TriMesh {
-    let mut m = TriMesh::default();
-    let rings = seg / 2;
-    for r in 0..=rings {
-        let theta = std::f32::consts::PI * r as f32 / rings as f32;
-        for s in 0..=seg {
-            let phi = std::f32::consts::TAU * s as f32 / seg as f32;
-            let n = Vec3::new(
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                theta.sin() * phi.sin(),
-            );
-            m.positions.push(n * radius);
-            m.normals.push(n);
-        }
+impl Scene {
+    /// Every mesh in world space with its material, in `meshes` order. A mesh that cannot
+    /// be built (a missing or malformed OBJ) is reported as [`SceneError::Mesh`], naming the
+    /// scene file and the field (`meshes[2].source`) around the OBJ's own file:line error.
+    pub fn meshes_world(&self) -> Result<Vec<(TriMesh, Material)>, SceneError> {
+        self.meshes
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let tri = m
+                    .triangulate(&self.base_dir)
+                    .map_err(|error| SceneError::Mesh {
+                        file: self.source_name.clone(),
+                        field: format!("meshes[{i}].source"),
+                        error: Box::new(error),
+                    })?;
+                Ok((tri, m.material.clone()))
+            })
+            .collect()
     }
-    let row = seg + 1;
-    for r in 0..rings {
-        for s in 0..seg {
-            let a = r * row + s;
-            let b = a + row;
-            m.indices.push([a, a + 1, b]);
-            m.indices.push([a + 1, b + 1, b]);
-        }
-    }
-    m
-}
-
-fn load_obj(path: &Path) -> Result<TriMesh, SceneError> {
-    let asset = |message: String| SceneError::Asset {
-        path: path.to_path_buf(),
-        message,
-    };
-    let (models, _) = tobj::load_obj(
-        path,
-        &tobj::LoadOptions {
-            triangulate: true,
-            single_index: true,
-            ..Default::default()
-        },
-    )
-    .map_err(|e| asset(format!("cannot load OBJ: {e}")))?;
-    let mut out = TriMesh::default();
-    for model in models {
-        let mesh = model.mesh;
-        let base = out.positions.len() as u32;
-        let nverts = mesh.positions.len() / 3;
-        for (i, p) in mesh.positions.chunks_exact(3).enumerate() {
-            let v = Vec3::new(p[0], p[1], p[2]);
-            if !v.is_finite() {
-                return Err(asset(format!(
-                    "vertex {} of object `{}` is not finite: {v}",
-                    i + 1,
-                    model.name
-                )));
-            }
-            out.positions.push(v);
-        }
-        for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
-            if let Some(bad) = tri.iter().find(|&&i| i as usize >= nverts) {
-                return Err(asset(format!(
-                    "face {} of object `{}` uses vertex {} but the object has {nverts}",
-                    t + 1,
-                    model.name,
-                    bad + 1
-                )));
-            }
-            out.indices
-                .push([base + tri[0], base + tri[1], base + tri[2]]);
-        }
-        out.normals.resize(out.positions.len(), Vec3::ZERO);
-        if mesh.normals.len() == mesh.positions.len() {
-            for (i, n) in mesh.normals.chunks_exact(3).enumerate() {
-                out.normals[base as usize + i] = Vec3::new(n[0], n[1], n[2]).normalize_or_zero();
-            }
-        } else {
-            for tri in &out.indices[out.indices.len() - mesh.indices.len() / 3..] {
-                let [a, b, c] = tri.map(|i| out.positions[i as usize]);
-                let n = (b - a).cross(c - a);
-                for &i in tri {
-                    out.normals[i as usize] += n;
-                }
-            }
-            for n in &mut out.normals[base as usize..] {
-                *n = n.normalize_or_zero();
-            }
-        }
-    }
-    if out.indices.is_empty() {
-        return Err(asset(
-            "the OBJ has no faces; give a mesh with at least one triangle".into(),
-        ));
-    }
-    Ok(out)
 }
 
 #[cfg(test)]

@@ -62,6 +62,18 @@ pub enum ProceduralKind {
         major: f32,
         minor: f32,
     },
+    /// A small tree standing on the bottom face (a stand-in for the paper's bonsai CT
+    /// scan): wood of density 1 (a tapering trunk and `branches` branches, each with a
+    /// twig, as capsules) and foliage of density 0.5 (fBm-disturbed blobs at the branch
+    /// tips), so a transfer function can give wood and leaves their own extinction and
+    /// albedo.
+    Tree {
+        seed: u64,
+        #[serde(default = "default_branches")]
+        branches: u32,
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+    },
 }
 
 fn default_ellipsoids() -> u32 {
@@ -72,6 +84,9 @@ fn default_octaves() -> u32 {
 }
 fn default_disturbance() -> f32 {
     0.6
+}
+fn default_branches() -> u32 {
+    7
 }
 
 /// Anti-aliased inside test: 1 inside, 0 outside, linear across one voxel of signed distance.
@@ -117,6 +132,11 @@ impl ProceduralSpec {
                 disturbance,
             } => clouds(dims, *seed, *ellipsoids, *octaves, *disturbance),
             ProceduralKind::Smoke { seed, octaves } => smoke(dims, *seed, *octaves),
+            ProceduralKind::Tree {
+                seed,
+                branches,
+                octaves,
+            } => tree(dims, *seed, *branches, *octaves),
         }
     }
 
@@ -140,6 +160,12 @@ impl ProceduralSpec {
             ProceduralKind::Smoke { octaves, .. } if *octaves > 12 => {
                 Err((format!("{field}.kind.octaves"), "at most 12 octaves".into()))
             }
+            ProceduralKind::Tree {
+                branches, octaves, ..
+            } if *branches > 16 || *octaves > 12 => Err((
+                format!("{field}.kind"),
+                "a tree takes at most 16 branches and 12 octaves".into(),
+            )),
             ProceduralKind::Sphere { radius, .. } if *radius <= 0.0 => {
                 Err((format!("{field}.kind.radius"), "must be positive".into()))
             }
@@ -208,6 +234,97 @@ fn smoke(dims: UVec3, seed: u64, octaves: u32) -> DensityGrid {
     })
 }
 
+/// A tapered capsule: the segment `a`-`b` with radius `ra` at `a` and `rb` at `b`.
+struct Limb {
+    a: Vec3,
+    b: Vec3,
+    ra: f32,
+    rb: f32,
+}
+
+impl Limb {
+    /// Approximate signed distance (exact for equal radii).
+    fn distance(&self, p: Vec3) -> f32 {
+        let ab = self.b - self.a;
+        let t = ((p - self.a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        (p - (self.a + ab * t)).length() - (self.ra + (self.rb - self.ra) * t)
+    }
+}
+
+/// Trunk, branches with twigs, and foliage blobs at the tips, all from `seed`.
+fn tree(dims: UVec3, seed: u64, branches: u32, octaves: u32) -> DensityGrid {
+    let mut rng = SplitMix::new(seed);
+    let base = Vec3::new(0.5, 0.0, 0.5);
+    let top = base + Vec3::new(rng.range(-0.04, 0.04), 0.5, rng.range(-0.04, 0.04));
+    let mut wood = vec![Limb {
+        a: base,
+        b: top,
+        ra: 0.06,
+        rb: 0.03,
+    }];
+    let mut blobs = vec![(top + Vec3::Y * 0.1, 0.17)];
+    let keep_inside = |c: Vec3, r: f32| {
+        let lo = Vec3::splat(r + 0.04);
+        let hi = Vec3::splat(0.96 - r);
+        c.clamp(lo, hi)
+    };
+    for k in 0..branches {
+        let azimuth = std::f32::consts::TAU * (k as f32 + rng.range(-0.25, 0.25)) / branches as f32;
+        let elevation = rng.range(0.5, 0.95);
+        let dir = Vec3::new(
+            azimuth.cos() * elevation.cos(),
+            elevation.sin(),
+            azimuth.sin() * elevation.cos(),
+        );
+        let start = base.lerp(top, rng.range(0.55, 0.95));
+        let r = rng.range(0.1, 0.15);
+        let end = keep_inside(start + dir * rng.range(0.22, 0.32), r);
+        wood.push(Limb {
+            a: start,
+            b: end,
+            ra: 0.025,
+            rb: 0.012,
+        });
+        // A twig leaves the branch two thirds along, bending upward.
+        let fork = start.lerp(end, 0.65);
+        let twig_dir =
+            (dir + Vec3::new(rng.range(-0.5, 0.5), 0.6, rng.range(-0.5, 0.5))).normalize();
+        let twig_r = rng.range(0.08, 0.12);
+        let twig_end = keep_inside(fork + twig_dir * rng.range(0.1, 0.15), twig_r);
+        wood.push(Limb {
+            a: fork,
+            b: twig_end,
+            ra: 0.013,
+            rb: 0.008,
+        });
+        blobs.push((keep_inside(end, r), r));
+        blobs.push((twig_end, twig_r));
+    }
+    let noise = Perlin::new(seed.wrapping_add(3));
+    let voxel = 1.0 / dims.max_element() as f32;
+    let aspect = dims.as_vec3() / dims.max_element() as f32;
+    DensityGrid::from_fn(dims, |p| {
+        let bark = wood
+            .iter()
+            .map(|l| coverage(l.distance(p), voxel))
+            .fold(0.0f32, f32::max);
+        if bark >= 1.0 {
+            return 1.0;
+        }
+        let field = blobs
+            .iter()
+            .map(|(c, r)| 1.0 - (p - *c).length() / r)
+            .fold(f32::NEG_INFINITY, f32::max);
+        let leaves = if field > -0.6 {
+            let n = noise.fbm(p * aspect * 9.0, octaves);
+            ((field + 0.6 * n) * 4.0).clamp(0.0, 1.0) * 0.5
+        } else {
+            0.0
+        };
+        bark.max(leaves)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,5 +365,28 @@ mod tests {
             (frac - expected).abs() / expected < 0.02,
             "{frac} vs {expected}"
         );
+    }
+
+    #[test]
+    fn tree_has_wood_and_leaves_and_is_deterministic() {
+        let spec = ProceduralSpec {
+            kind: ProceduralKind::Tree {
+                seed: 4,
+                branches: 6,
+                octaves: 4,
+            },
+            resolution: (40, 40, 40),
+        };
+        let g = spec.generate();
+        assert_eq!(g, spec.generate());
+        let values: Vec<f32> = (0..g.data.len()).map(|i| g.data.value(i)).collect();
+        let wood = values.iter().filter(|&&v| v > 0.99).count();
+        let leaves = values.iter().filter(|&&v| (v - 0.5).abs() < 1e-3).count();
+        assert!(wood > 50 && leaves > wood, "wood {wood}, leaves {leaves}");
+        // The trunk stands on the bottom face's centre; the corners are empty.
+        let at = |x: u32, y: u32, z: u32| values[((z * 40 + y) * 40 + x) as usize];
+        assert_eq!(at(20, 0, 20), 1.0);
+        assert_eq!(at(0, 0, 0), 0.0);
+        assert_eq!(at(39, 39, 39), 0.0);
     }
 }

@@ -4,8 +4,13 @@ use crate::light::Light;
 use crate::medium::MAX_VOLUMES;
 use crate::mesh::MeshSpec;
 use crate::procedural::ProceduralSpec;
+use crate::shading::Shading;
 use crate::transfer::TransferFunction;
-use glam::Vec3;
+use crate::volume_file::{
+    EXTENSIONS, Endian, LoadedVolume, Normalize, RawLayout, ScalarType, VolumeFormat,
+    read_raw_volume_for, read_volume_file_for, volume_file_parts,
+};
+use glam::{UVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -71,19 +76,173 @@ impl Aabb {
 
 /// Where a volume's densities come from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum VolumeData {
     /// Generated deterministically at load time.
     Procedural(ProceduralSpec),
+    /// A NRRD (`.nrrd`, `.nhdr`) or MetaImage (`.mha`, `.mhd`) file, chosen by extension;
+    /// a relative path resolves against the scene file's folder.
+    File {
+        path: PathBuf,
+        /// How values map onto density; default: the type range for integer data, `Auto`
+        /// for float data.
+        #[serde(default)]
+        normalize: Option<Normalize>,
+        /// World units per file unit, for the box derived from spacing and origin.
+        #[serde(default = "unit_scale")]
+        scale: f32,
+    },
+    /// A headerless grid (x fastest) with the layout given here.
+    Raw {
+        path: PathBuf,
+        dims: (u32, u32, u32),
+        r#type: ScalarType,
+        #[serde(default)]
+        endian: Endian,
+        /// Voxel spacing, file units.
+        #[serde(default = "unit_spacing")]
+        spacing: Vec3,
+        /// Centre of the first voxel, file units.
+        #[serde(default)]
+        origin: Vec3,
+        /// Bytes before the voxels.
+        #[serde(default)]
+        header_bytes: u64,
+        #[serde(default)]
+        normalize: Option<Normalize>,
+        #[serde(default = "unit_scale")]
+        scale: f32,
+    },
+}
+
+fn unit_scale() -> f32 {
+    1.0
+}
+
+fn unit_spacing() -> Vec3 {
+    Vec3::ONE
+}
+
+impl VolumeData {
+    /// The files the data is read from (header and data files), for content hashing;
+    /// empty for procedural data.
+    pub fn files(&self, base_dir: &Path, scene: &str) -> Result<Vec<PathBuf>, SceneError> {
+        match self {
+            VolumeData::Procedural(_) => Ok(Vec::new()),
+            VolumeData::File { path, .. } => volume_file_parts(&base_dir.join(path), scene),
+            VolumeData::Raw { path, .. } => Ok(vec![base_dir.join(path)]),
+        }
+    }
+
+    /// Read file or raw data (`None` for procedural data).
+    pub fn read(&self, base_dir: &Path, scene: &str) -> Result<Option<LoadedVolume>, SceneError> {
+        Ok(Some(match self {
+            VolumeData::Procedural(_) => return Ok(None),
+            VolumeData::File {
+                path, normalize, ..
+            } => read_volume_file_for(&base_dir.join(path), *normalize, scene)?,
+            VolumeData::Raw {
+                path,
+                dims,
+                r#type,
+                endian,
+                spacing,
+                origin,
+                header_bytes,
+                normalize,
+                ..
+            } => {
+                let layout = RawLayout {
+                    dims: UVec3::new(dims.0, dims.1, dims.2),
+                    scalar: *r#type,
+                    endian: *endian,
+                    spacing: *spacing,
+                    origin: *origin,
+                    header_bytes: *header_bytes,
+                };
+                read_raw_volume_for(&base_dir.join(path), &layout, *normalize, scene)?
+            }
+        }))
+    }
+
+    /// World units per file unit (1 for procedural data).
+    pub fn scale(&self) -> f32 {
+        match self {
+            VolumeData::Procedural(_) => 1.0,
+            VolumeData::File { scale, .. } | VolumeData::Raw { scale, .. } => *scale,
+        }
+    }
+
+    fn validate(&self, field: &str) -> Result<(), (String, String)> {
+        let (normalize, scale) = match self {
+            VolumeData::Procedural(p) => return p.validate(field),
+            VolumeData::File {
+                path,
+                normalize,
+                scale,
+            } => {
+                if VolumeFormat::of(path).is_none() {
+                    return Err((
+                        format!("{field}.path"),
+                        format!(
+                            "`{}`: unknown volume file extension; expected {EXTENSIONS}, or \
+                             describe a headerless file with Raw(...)",
+                            path.display()
+                        ),
+                    ));
+                }
+                (normalize, scale)
+            }
+            VolumeData::Raw {
+                dims,
+                spacing,
+                normalize,
+                scale,
+                ..
+            } => {
+                if dims.0 == 0 || dims.1 == 0 || dims.2 == 0 {
+                    return Err((
+                        format!("{field}.dims"),
+                        format!("{dims:?}: every size must be positive"),
+                    ));
+                }
+                if !(spacing.is_finite() && spacing.min_element() > 0.0) {
+                    return Err((
+                        format!("{field}.spacing"),
+                        format!("{spacing}: spacings must be finite and positive"),
+                    ));
+                }
+                (normalize, scale)
+            }
+        };
+        if let Some(n) = normalize {
+            n.validate()
+                .map_err(|m| (format!("{field}.normalize"), m))?;
+        }
+        if !(scale.is_finite() && *scale > 0.0) {
+            return Err((
+                format!("{field}.scale"),
+                format!("{scale}: must be finite and positive"),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A density grid placed in an axis-aligned world box, with its transfer function.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Volume")]
 pub struct VolumeSpec {
-    pub bounds: Aabb,
+    /// World box. Procedural data needs one; file data defaults to the box its spacing and
+    /// origin give (times `scale`), and a box given here wins over the file's.
+    #[serde(default)]
+    pub bounds: Option<Aabb>,
     pub data: VolumeData,
     #[serde(default)]
     pub transfer: TransferFunction,
+    /// Optional gradient shading (GPU slicer only; off by default).
+    #[serde(default)]
+    pub shading: Option<Shading>,
 }
 
 /// A whole scene as written in a RON scene file.
@@ -179,17 +338,31 @@ impl Scene {
         }
         for (i, v) in self.volumes.iter().enumerate() {
             let f = format!("volumes[{i}]");
-            let b = v.bounds;
-            if !(b.min.is_finite() && b.max.is_finite()) || b.size().min_element() <= 0.0 {
-                return Err(SceneError::invalid(
-                    file,
-                    format!("{f}.bounds"),
-                    "max must exceed min on every axis",
-                ));
+            match v.bounds {
+                Some(b)
+                    if !(b.min.is_finite() && b.max.is_finite())
+                        || b.size().min_element() <= 0.0 =>
+                {
+                    return Err(SceneError::invalid(
+                        file,
+                        format!("{f}.bounds"),
+                        "max must exceed min on every axis",
+                    ));
+                }
+                None if matches!(v.data, VolumeData::Procedural(_)) => {
+                    return Err(SceneError::invalid(
+                        file,
+                        format!("{f}.bounds"),
+                        "missing: a procedural volume needs its world box, e.g. \
+                         `bounds: (min: (-1, -1, -1), max: (1, 1, 1))`",
+                    ));
+                }
+                _ => {}
             }
             wrap(v.transfer.validate(&format!("{f}.transfer")))?;
-            match &v.data {
-                VolumeData::Procedural(p) => wrap(p.validate(&format!("{f}.data")))?,
+            wrap(v.data.validate(&format!("{f}.data")))?;
+            if let Some(s) = &v.shading {
+                wrap(s.validate(&format!("{f}.shading")))?;
             }
         }
         for (i, m) in self.meshes.iter().enumerate() {

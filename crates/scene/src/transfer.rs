@@ -61,6 +61,25 @@ fn locate(keys: impl ExactSizeIterator<Item = f32> + Clone, x: f32) -> (usize, u
     (n - 1, n - 1, 0.0)
 }
 
+/// The control points of a curve restricted to densities [0, 1]: points outside are dropped
+/// and the curve's values at 0 and 1 (from `at`) take their place. Never adds points overall.
+fn clip_unit<V: Copy>(points: &[(f32, V)], at: impl Fn(f32) -> V) -> Vec<(f32, V)> {
+    let mut out = Vec::with_capacity(points.len());
+    if points.first().is_some_and(|p| p.0 < 0.0) {
+        out.push((0.0, at(0.0)));
+    }
+    out.extend(
+        points
+            .iter()
+            .copied()
+            .filter(|p| (0.0..=1.0).contains(&p.0)),
+    );
+    if points.last().is_some_and(|p| p.0 > 1.0) {
+        out.push((1.0, at(1.0)));
+    }
+    out
+}
+
 impl TransferFunction {
     /// Homogeneous medium helper: extinction `sigma_t` for density 1, zero for density 0.
     pub fn linear(sigma_t: f32, albedo: Vec3) -> Self {
@@ -73,8 +92,13 @@ impl TransferFunction {
 
     /// Extinction coefficient for normalized density `rho` (density_scale applied).
     pub fn sigma_t(&self, rho: f32) -> f32 {
+        self.extinction_curve(rho) * self.density_scale
+    }
+
+    /// The extinction curve at `rho`, before `density_scale`.
+    fn extinction_curve(&self, rho: f32) -> f32 {
         let (a, b, t) = locate(self.extinction.iter().map(|p| p.0), rho);
-        (self.extinction[a].1 * (1.0 - t) + self.extinction[b].1 * t) * self.density_scale
+        self.extinction[a].1 * (1.0 - t) + self.extinction[b].1 * t
     }
 
     /// Single-scattering albedo for normalized density `rho`.
@@ -93,6 +117,28 @@ impl TransferFunction {
             }
         }
         m
+    }
+
+    /// This function applied to `clamp((v - lo) / (hi - lo), 0, 1)`, as a function of `v`:
+    /// the curves restricted to densities [0, 1], control points moved to `lo + k (hi - lo)`.
+    /// Exact, because the curves are piecewise linear and clamped at their end points, so a
+    /// normalization window costs the GPU nothing. Keys may leave [0, 1]; with `lo = 0`,
+    /// `hi = 1` and keys inside [0, 1] the function is returned unchanged.
+    pub fn windowed(&self, lo: f32, hi: f32) -> TransferFunction {
+        let span = hi - lo;
+        let extinction = clip_unit(&self.extinction, |k| self.extinction_curve(k));
+        let albedo = clip_unit(&self.albedo, |k| self.albedo(k));
+        TransferFunction {
+            extinction: extinction
+                .into_iter()
+                .map(|(k, e)| (lo + k * span, e))
+                .collect(),
+            albedo: albedo
+                .into_iter()
+                .map(|(k, a)| (lo + k * span, a))
+                .collect(),
+            density_scale: self.density_scale,
+        }
     }
 
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
@@ -176,5 +222,25 @@ mod tests {
         assert!((tf.albedo(0.5) - Vec3::splat(0.5)).length() < 1e-6);
         assert_eq!(tf.max_sigma_t(0.3, 0.9), 4.0);
         assert!((tf.max_sigma_t(0.0, 0.4) - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn windowed_keys_may_leave_the_unit_interval_and_still_validate() {
+        let tf = TransferFunction {
+            extinction: vec![(-0.5, 1.0), (0.5, 2.0), (1.5, 0.0)],
+            albedo: vec![(0.0, Vec3::ZERO), (1.0, Vec3::ONE)],
+            density_scale: 2.0,
+        };
+        let w = tf.windowed(-0.2, 0.3);
+        assert_eq!(
+            w.extinction.len(),
+            3,
+            "two clipped ends replace two outside keys"
+        );
+        assert_eq!(w.extinction[0], (-0.2, 1.5));
+        assert_eq!(w.extinction[2], (0.3, 1.0));
+        assert!(w.validate("instance").is_ok());
+        assert_eq!(w.sigma_t(-1.0), tf.sigma_t(0.0));
+        assert_eq!(w.sigma_t(1.0), tf.sigma_t(1.0));
     }
 }

@@ -31,12 +31,13 @@ pub fn scene(
 /// A homogeneous box of extinction `sigma_t` and albedo `albedo`.
 pub fn homogeneous(bounds: Aabb, sigma_t: f32, albedo: Vec3) -> VolumeSpec {
     VolumeSpec {
-        bounds,
+        bounds: Some(bounds),
         data: VolumeData::Procedural(ProceduralSpec {
             kind: ProceduralKind::Homogeneous,
             resolution: (4, 4, 4),
         }),
         transfer: TransferFunction::linear(sigma_t, albedo),
+        shading: None,
     }
 }
 

@@ -10,10 +10,10 @@ fn sphere_scene(ambient: f32, background: f32) -> lightprop_scene::Scene {
     // A ball of radius 0.9 and extinction 6 (optical radius 5.4), strongly forward
     // scattering: many bounces per path before it escapes.
     let ball = VolumeSpec {
-        bounds: Aabb {
+        bounds: Some(Aabb {
             min: Vec3::splat(-1.0),
             max: Vec3::splat(1.0),
-        },
+        }),
         data: VolumeData::Procedural(ProceduralSpec {
             kind: ProceduralKind::Sphere {
                 center: Vec3::splat(0.5),
@@ -22,6 +22,7 @@ fn sphere_scene(ambient: f32, background: f32) -> lightprop_scene::Scene {
             resolution: (32, 32, 32),
         }),
         transfer: TransferFunction::linear(6.0, Vec3::ONE),
+        shading: None,
     };
     let mut s = scene(
         Camera::Perspective {

@@ -1,0 +1,224 @@
+//! File volumes on the GPU: the MRI head renders without NaN, gradient shading changes it only
+//! when asked for, native types upload in their own formats, and a grid over the adapter's 3D
+//! texture limit is a clear error.
+use crate::harness::{gpu, gpu_lock, pipeline, render, root};
+use lightprop::scene::Scene;
+use lightprop::{RenderOptions, Renderer, RendererError};
+use std::path::{Path, PathBuf};
+
+fn mri_scene(shading: Option<&str>) -> Scene {
+    let path = root().join("scenes/mri_head.ron");
+    let text = std::fs::read_to_string(&path).expect("scenes/mri_head.ron");
+    let text = match shading {
+        Some(s) => {
+            let t = text.replacen("    )],", &format!("        shading: {s},\n    )],"), 1);
+            assert_ne!(t, text, "the scene's volume list ends with `    )],`");
+            t
+        }
+        None => text,
+    };
+    Scene::parse(&text, "scenes/mri_head.ron", &root().join("scenes"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("lightprop-it-volume-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// A scene with one raw volume of `dims` and `type` read from `file` in `dir`.
+fn raw_scene(dir: &Path, file: &str, dims: (u32, u32, u32), ty: &str) -> Scene {
+    Scene::parse(
+        &format!(
+            "Scene(camera: Perspective(eye: (0.5, 0.5, 4.0), target: (0.5, 0.5, 0.5), fov_y_deg: 30),
+                   lights: [Directional(direction: (0, -1, 0), irradiance: (1, 1, 1))],
+                   volumes: [Volume(bounds: (min: (0, 0, 0), max: (1, 1, 1)),
+                                    data: Raw(path: \"{file}\", dims: {dims:?}, type: {ty}, normalize: TypeRange))])"
+        ),
+        "raw.ron",
+        dir,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn mri_head_renders_without_nan() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let (r, out) = render(
+        gpu,
+        mri_scene(None),
+        &pipeline("volume_hard.ron", "VoxelSpacing(1.0)"),
+        (128, 128),
+    );
+    let px = &out.hdr.data;
+    assert!(
+        px.iter().flatten().all(|v| v.is_finite()),
+        "the head renders without NaN or Inf"
+    );
+    let lit = px.iter().filter(|p| p[0] > 0.1).count();
+    assert!(
+        lit > 128 * 128 / 10,
+        "the head covers the image: {lit} bright pixels"
+    );
+    let u = &r.uploads()[0];
+    let voxels = 128 * 128 * 16;
+    match u.format {
+        wgpu::TextureFormat::R16Unorm => assert!(u.converted.is_none()),
+        wgpu::TextureFormat::R16Float => assert!(u.converted.is_some(), "a fallback is reported"),
+        f => panic!("u16 uploaded as {f:?}"),
+    }
+    assert_eq!(u.bytes, 2 * voxels);
+    println!(
+        "MRI head on {}: {:?}, {} bytes",
+        gpu.describe(),
+        u.format,
+        u.bytes
+    );
+}
+
+#[test]
+fn gradient_shading_changes_the_head_only_when_asked_for() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let p = pipeline("volume_hard.ron", "VoxelSpacing(1.0)");
+    let size = (96, 96);
+    let (_, off) = render(gpu, mri_scene(None), &p, size);
+    let (_, on) = render(
+        gpu,
+        mri_scene(Some(
+            "Gradient(diffuse: 0.6, specular: 0.3, shininess: 32.0, gain: 2.0)",
+        )),
+        &p,
+        size,
+    );
+    let (_, zero) = render(gpu, mri_scene(Some("Gradient(gain: 0.0)")), &p, size);
+    assert!(on.hdr.data.iter().flatten().all(|v| v.is_finite()));
+    let changed = off
+        .hdr
+        .data
+        .iter()
+        .flatten()
+        .zip(on.hdr.data.iter().flatten())
+        .filter(|(a, b)| (*a - *b).abs() > 1e-3)
+        .count();
+    assert!(
+        changed > 500,
+        "gradient shading changes the image: {changed} channels differ"
+    );
+    let sum = |d: &[[f32; 3]]| d.iter().flatten().sum::<f32>();
+    let brighter = sum(&on.hdr.data) - sum(&off.hdr.data);
+    assert!(brighter > 0.0, "the term adds light: {brighter}");
+    // Zero gain weighs every gradient by 0: exactly the unshaded image.
+    assert_eq!(zero.hdr.data, off.hdr.data);
+}
+
+/// A raw type, its bytes, the formats it may upload as, and the note loading must give.
+type UploadCase = (
+    &'static str,
+    Vec<u8>,
+    &'static [wgpu::TextureFormat],
+    Option<&'static str>,
+);
+
+#[test]
+fn native_types_upload_in_their_own_formats() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let dir = temp_dir("formats");
+    let dims = (4, 3, 2);
+    let n = 24usize;
+    let cases: [UploadCase; 4] = [
+        (
+            "U8",
+            (0..n as u8).collect(),
+            &[wgpu::TextureFormat::R8Unorm],
+            None,
+        ),
+        (
+            "I16",
+            (0..n as i16)
+                .flat_map(|v| (v * 1000 - 12000).to_le_bytes())
+                .collect(),
+            &[wgpu::TextureFormat::R16Unorm, wgpu::TextureFormat::R16Float],
+            Some("int16 stored as u16"),
+        ),
+        (
+            "F32",
+            (0..n)
+                .flat_map(|v| (v as f32 / n as f32).to_le_bytes())
+                .collect(),
+            &[wgpu::TextureFormat::R32Float, wgpu::TextureFormat::R16Float],
+            None,
+        ),
+        (
+            "F64",
+            (0..n)
+                .flat_map(|v| (v as f64 / n as f64).to_le_bytes())
+                .collect(),
+            &[wgpu::TextureFormat::R32Float, wgpu::TextureFormat::R16Float],
+            Some("float64 stored as f32"),
+        ),
+    ];
+    let p = pipeline("volume_hard.ron", "VoxelSpacing(1.0)");
+    for (ty, bytes, formats, note) in cases {
+        let file = format!("{ty}.raw");
+        std::fs::write(dir.join(&file), bytes).unwrap();
+        let r = Renderer::new(
+            gpu,
+            raw_scene(&dir, &file, dims, ty),
+            &p,
+            RenderOptions {
+                size: (16, 16),
+                ..Default::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{ty}: {e}"));
+        let u = &r.uploads()[0];
+        println!("{ty}: {:?}, {} bytes for {n} voxels", u.format, u.bytes);
+        assert_eq!(u.bytes as usize % n, 0, "{ty}: whole bytes per voxel");
+        assert!(
+            formats.contains(&u.format),
+            "{ty} uploaded as {:?}",
+            u.format
+        );
+        let loaded = r.medium().volumes[0].source_note.as_deref();
+        match note {
+            Some(n) => assert!(
+                loaded.is_some_and(|l| l.contains(n)),
+                "{ty}: note {loaded:?}"
+            ),
+            None => assert!(loaded.is_none(), "{ty}: note {loaded:?}"),
+        }
+    }
+}
+
+#[test]
+fn volume_over_the_3d_texture_limit_is_an_error() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let limit = gpu.device.limits().max_texture_dimension_3d;
+    let dir = temp_dir("limit");
+    // One byte per voxel keeps the over-limit grid tiny: (limit + 1) x 1 x 1.
+    std::fs::write(dir.join("long.raw"), vec![128u8; limit as usize + 1]).unwrap();
+    let scene = raw_scene(&dir, "long.raw", (limit + 1, 1, 1), "U8");
+    let err = Renderer::new(
+        gpu,
+        scene,
+        &pipeline("volume_hard.ron", "VoxelSpacing(1.0)"),
+        RenderOptions::default(),
+    )
+    .expect_err("over the 3D texture limit");
+    assert!(
+        matches!(err, RendererError::VolumeTooLarge { index: 0, limit: l, dims, .. } if l == limit && dims.0 == limit + 1),
+        "{err}"
+    );
+    let m = err.to_string();
+    assert!(
+        m.contains("raw.ron") && m.contains(&format!("limit of {limit}")),
+        "{m}"
+    );
+}
