@@ -1,5 +1,7 @@
-//! Criterion benches, one group per per-slice pass: `eye_composite` and `light_update`, at 256^2
-//! and 512^2 with 128 and 256 slices, on the default clouds scene. The device is created once;
+//! Criterion benches, one group per pass: `eye_composite` and `light_update` on the clouds
+//! scene (volume_hard.ron), and `polygon_prepass`, `eye_composite_mixed`, `light_update_mixed`
+//! and `surface_shade` on the default mixed scene (mixed_hard.ron), at 256^2 and 512^2 with
+//! 128 and 256 slices. The device is created once;
 //! each iteration renders a frame and the measurement is the pass's own GPU time (timestamp
 //! queries, summed over slices), so graph overhead and the other passes are excluded. Run:
 //! `cargo bench --bench passes`. On software adapters expect seconds per frame.
@@ -9,14 +11,41 @@ use lightprop::scene::Scene;
 use lightprop::{PipelineFile, RenderOptions, Renderer};
 use std::time::Duration;
 
-fn pipeline(slices: u32) -> PipelineFile {
-    let text = lightprop::EMBEDDED_PIPELINES[0]
-        .1
-        .replace("VoxelSpacing(1.0)", &format!("Count({slices})"));
-    PipelineFile::parse("volume_hard.ron (bench)", &text).expect("bench pipeline")
+/// A benched configuration: scene, embedded pipeline file name, node to time.
+struct Case {
+    scene: fn() -> Scene,
+    pipeline: &'static str,
 }
 
-fn bench_pass(c: &mut Criterion, gpu: &GpuContext, group_name: &str, node: &str) {
+fn clouds() -> Scene {
+    Scene::parse(
+        include_str!("../scenes/clouds_backlit.ron"),
+        "scenes/clouds_backlit.ron",
+        std::path::Path::new("scenes"),
+    )
+    .expect("clouds scene")
+}
+
+const VOLUME: Case = Case {
+    scene: clouds,
+    pipeline: "volume_hard.ron",
+};
+
+const MIXED: Case = Case {
+    scene: Scene::default_scene,
+    pipeline: "mixed_hard.ron",
+};
+
+fn pipeline(file: &str, slices: u32) -> PipelineFile {
+    let (_, text) = lightprop::EMBEDDED_PIPELINES
+        .iter()
+        .find(|(n, _)| *n == file)
+        .expect("embedded pipeline");
+    let text = text.replace("VoxelSpacing(1.0)", &format!("Count({slices})"));
+    PipelineFile::parse(&format!("{file} (bench)"), &text).expect("bench pipeline")
+}
+
+fn bench_pass(c: &mut Criterion, gpu: &GpuContext, group_name: &str, case: &Case, node: &str) {
     let mut group = c.benchmark_group(group_name);
     group
         .sample_size(10)
@@ -26,8 +55,8 @@ fn bench_pass(c: &mut Criterion, gpu: &GpuContext, group_name: &str, node: &str)
         for slices in [128u32, 256] {
             let mut r = Renderer::new(
                 gpu,
-                Scene::default_scene(),
-                &pipeline(slices),
+                (case.scene)(),
+                &pipeline(case.pipeline, slices),
                 RenderOptions {
                     size: (size, size),
                     ..Default::default()
@@ -61,8 +90,12 @@ fn bench_pass(c: &mut Criterion, gpu: &GpuContext, group_name: &str, node: &str)
 fn passes(c: &mut Criterion) {
     let gpu = GpuContext::new(&AdapterChoice::Auto)
         .expect("benches need an adapter (apt-get install mesa-vulkan-drivers)");
-    bench_pass(c, &gpu, "eye_composite", "eye");
-    bench_pass(c, &gpu, "light_update", "light");
+    bench_pass(c, &gpu, "eye_composite", &VOLUME, "eye");
+    bench_pass(c, &gpu, "light_update", &VOLUME, "light");
+    bench_pass(c, &gpu, "polygon_prepass", &MIXED, "prepass");
+    bench_pass(c, &gpu, "eye_composite_mixed", &MIXED, "eye");
+    bench_pass(c, &gpu, "light_update_mixed", &MIXED, "light");
+    bench_pass(c, &gpu, "surface_shade", &MIXED, "surfaces");
 }
 
 criterion_group!(benches, passes);

@@ -12,5 +12,7 @@ pub use renderer::{RenderOptions, RenderOutput, Renderer, RendererError};
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;
 pub use lightprop_metrics as metrics;
+pub use lightprop_prepass as prepass;
+pub use lightprop_regions as regions;
 pub use lightprop_scene as scene;
 pub use lightprop_slicing as slicing;

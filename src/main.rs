@@ -25,7 +25,8 @@ enum Command {
     Render {
         /// Scene file (RON).
         scene: Option<PathBuf>,
-        /// Pipeline file (RON); default: the embedded pipelines/volume_hard.ron.
+        /// Pipeline file (RON); default: the embedded pipelines/mixed_hard.ron for scenes with
+        /// meshes, pipelines/volume_hard.ron for volumes alone.
         #[arg(long)]
         pipeline: Option<PathBuf>,
         /// Output image: .png (tonemapped sRGB) or .exr (linear HDR).
@@ -131,10 +132,10 @@ fn load_scene(path: Option<&Path>) -> Result<Scene> {
     })
 }
 
-fn load_pipeline(path: Option<&Path>) -> Result<PipelineFile> {
+fn load_pipeline(path: Option<&Path>, scene: &Scene) -> Result<PipelineFile> {
     Ok(match path {
         Some(p) => PipelineFile::load(p)?,
-        None => PipelineFile::default_pipeline(),
+        None => PipelineFile::default_for(scene),
     })
 }
 
@@ -163,7 +164,7 @@ fn render(
     }
     refuse_overwrite(output, force)?;
     let scene = load_scene(scene)?;
-    let pipeline = load_pipeline(pipeline)?;
+    let pipeline = load_pipeline(pipeline, &scene)?;
     let gpu = GpuContext::new(adapter)?;
     let scene_name = scene.source_name.clone();
     let mut renderer = Renderer::new(
@@ -202,16 +203,48 @@ fn render(
         renderer.light_size().1
     );
     println!(
-        "  slices    {} ({:?}, spacing {:.4}, axis {:.3?})",
-        out.plan.count, out.plan.order, out.plan.spacing, out.plan.axis
+        "  slices    {} of {} run, {} empty skipped ({:?}, spacing {:.4}, axis {:.3?})",
+        out.regions.slices.len(),
+        out.plan.count,
+        out.regions.skipped,
+        out.plan.order,
+        out.plan.spacing,
+        out.plan.axis
     );
-    println!("  medium    generated in {:.2} s", renderer.medium_seconds);
+    let m = renderer.meshes();
+    if !m.clusters.is_empty() {
+        let c = &out.regions.counts;
+        println!(
+            "  meshes    {} triangles in {} clusters ({} degenerate dropped, {} clusters behind the eye)",
+            m.triangles(),
+            m.clusters.len(),
+            m.degenerate,
+            out.regions.behind_camera
+        );
+        println!(
+            "  regions   1: {} triangles ({} clusters), 2: {} ({}), 3: {} ({})",
+            c.triangles[0],
+            c.clusters[0],
+            c.triangles[1],
+            c.clusters[1],
+            c.triangles[2],
+            c.clusters[2]
+        );
+    }
+    println!(
+        "  medium    generated or read in {:.2} s",
+        renderer.medium_seconds
+    );
     for (i, u) in renderer.uploads().iter().enumerate() {
-        let note = u
-            .converted
-            .as_deref()
-            .map(|c| format!(" ({c})"))
-            .unwrap_or_default();
+        let loaded = renderer.medium().volumes.get(i);
+        let note: String = [
+            loaded.and_then(|v| v.source_note.as_deref()),
+            u.converted.as_deref(),
+        ]
+        .into_iter()
+        .flatten()
+        .map(|c| format!(" ({c})"))
+        .collect();
         println!(
             "  volume {i}  {:?}, {:.1} MiB{note}",
             u.format,

@@ -5,8 +5,10 @@ use lightprop_frame_graph::{
 };
 use lightprop_gpu::GpuContext;
 use lightprop_metrics::HdrImage;
+use lightprop_prepass::PolygonPrepassParams;
+use lightprop_regions::{ClusteredMeshes, RegionInputs, RegionPlan, classify_frame};
 use lightprop_scene::{Aabb, Medium, Scene, SceneError};
-use lightprop_slicing::gpu::{FrameData, FrameUniforms, SceneGpu};
+use lightprop_slicing::gpu::{FrameData, FrameUniforms, MeshData, SceneGpu, SliceUniforms};
 use lightprop_slicing::{PlanInputs, SlicePlan, SlicePlanError, SliceSpacing};
 use std::time::Instant;
 
@@ -73,6 +75,8 @@ pub struct RenderOutput {
     pub report: FrameReport,
     /// The slicing used.
     pub plan: SlicePlan,
+    /// Which slices ran and where each polygon cluster lies (regions 1, 2, 3).
+    pub regions: RegionPlan,
 }
 
 /// A scene and a compiled pipeline, prepared on a device: call [`Renderer::render`] per frame.
@@ -82,6 +86,12 @@ pub struct Renderer {
     /// The medium's non-empty extent (from its brick grid), found once: the medium does not
     /// change while the renderer lives.
     nonempty: Option<Aabb>,
+    /// World boxes of the medium's occupied bricks, for slice skipping.
+    occupied: Vec<Aabb>,
+    /// The scene's meshes, clustered for the region classifier (empty without meshes).
+    meshes: ClusteredMeshes,
+    /// The prepass's parameters, or the defaults for pipelines without one.
+    prepass: PolygonPrepassParams,
     graph: PreparedGraph,
     scene_gpu: SceneGpu,
     options: RenderOptions,
@@ -115,13 +125,18 @@ impl Renderer {
         pipeline: &PipelineFile,
         options: RenderOptions,
     ) -> Result<Renderer, RendererError> {
-        if !scene.meshes.is_empty() {
+        let prepass = pipeline.prepass().cloned();
+        if !scene.meshes.is_empty() && prepass.is_none() {
             return Err(RendererError::Unsupported {
                 scene: scene.source_name.clone(),
                 pipeline: pipeline.spec.name.clone(),
-                what: format!("{} mesh(es)", scene.meshes.len()),
+                what: format!(
+                    "{} mesh(es) and the pipeline has no PolygonPrepass node (mixed_hard.ron has one)",
+                    scene.meshes.len()
+                ),
             });
         }
+        let prepass = prepass.unwrap_or_default();
         if scene.lights.len() > 1 {
             return Err(RendererError::Unsupported {
                 scene: scene.source_name.clone(),
@@ -164,11 +179,37 @@ impl Renderer {
             })
             .unwrap_or(options.size);
         let spacing = compiled.slice_loop().map(|l| l.spacing).unwrap_or_default();
+        let meshes = ClusteredMeshes::new(&scene.meshes_world()?, prepass.cluster_triangles);
+        if meshes.has_transparent() && pipeline.light_occluders() {
+            let format = compiled.settings().light_format;
+            let blends = format
+                .guaranteed_format_features(gpu.device.features())
+                .flags
+                .contains(wgpu::TextureFormatFeatureFlags::BLENDABLE);
+            if !blends {
+                return Err(RendererError::Unsupported {
+                    scene: scene.source_name.clone(),
+                    pipeline: pipeline.spec.name.clone(),
+                    what: format!(
+                        "semi-transparent meshes, which the light pass blends into a {format:?} light buffer; this adapter cannot blend that format: set `light_buffer: (format: Rgba16Float)`"
+                    ),
+                });
+            }
+        }
         let spot = scene.spot_texture()?;
         let spot_data = spot
             .as_ref()
             .map(|t| (t.width, t.height, t.rgba.as_slice()));
-        let scene_gpu = SceneGpu::new(&gpu.device, &gpu.queue, &medium, spot_data);
+        let scene_gpu = SceneGpu::new(
+            &gpu.device,
+            &gpu.queue,
+            &medium,
+            spot_data,
+            MeshData {
+                vertices: &meshes.vertices,
+                materials: &meshes.materials,
+            },
+        );
         let mut layouts = ExternalLayouts::new();
         layouts
             .insert("scene", scene_gpu.scene_layout.clone())
@@ -177,6 +218,9 @@ impl Renderer {
         Ok(Renderer {
             scene,
             nonempty: medium.nonempty_bounds(),
+            occupied: lightprop_regions::occupied_boxes(&medium),
+            meshes,
+            prepass,
             medium,
             graph,
             scene_gpu,
@@ -187,15 +231,53 @@ impl Renderer {
         })
     }
 
-    /// The box slices cover: the medium's non-empty extent, or its whole box when it is
-    /// empty (then no slice runs).
+    /// The box slices cover: the medium's non-empty extent and the semi-transparent meshes
+    /// (they are drawn slice by slice; without region classification, every mesh). Without either, the meshes' box (no slice runs; it
+    /// only orients the light plane), else the medium's whole box or a unit box.
     fn extent(&self) -> Aabb {
-        self.nonempty
+        let polygons = if self.prepass.regions {
+            self.meshes.transparent_bounds()
+        } else {
+            self.meshes.bounds()
+        };
+        let sliced = match (self.nonempty, polygons) {
+            (Some(a), Some(b)) => Some(a.union(&b)),
+            (a, b) => a.or(b),
+        };
+        sliced
+            .or_else(|| self.meshes.bounds())
             .or_else(|| self.medium.bounds())
             .unwrap_or(Aabb {
                 min: glam::Vec3::splat(-0.5),
                 max: glam::Vec3::splat(0.5),
             })
+    }
+
+    /// The box everything visible lies in: sliced extent and every mesh.
+    fn scene_bounds(&self) -> Aabb {
+        let e = self.extent();
+        self.meshes.bounds().map_or(e, |m| m.union(&e))
+    }
+
+    /// Eye near and far planes of the polygon prepass, around every mesh.
+    fn eye_depth_range(&self) -> (f32, f32) {
+        let cam = &self.scene.camera;
+        let (_, _, fwd) = cam.basis();
+        let eye = cam.eye();
+        let (lo, hi) = self
+            .scene_bounds()
+            .corners()
+            .iter()
+            .map(|c| (*c - eye).dot(fwd))
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), z| {
+                (a.min(z), b.max(z))
+            });
+        let far = (hi * 1.01).max(1e-3);
+        let near = match cam {
+            lightprop_scene::Camera::Orthographic { .. } => lo.min(0.0) - 0.01 * far,
+            lightprop_scene::Camera::Perspective { .. } => (lo * 0.99).max(far * 1e-5),
+        };
+        (near, far)
     }
 
     /// Plan the slices for the current scene.
@@ -219,9 +301,48 @@ impl Renderer {
     /// Render one frame.
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
         let plan = self.plan()?;
-        let frame = FrameUniforms::new(&self.scene, &plan, self.options.size, self.light_size);
+        let regions = classify_frame(&RegionInputs {
+            plan: &plan,
+            camera: &self.scene.camera,
+            image: self.options.size,
+            occupied: &self.occupied,
+            volume_extent: self.nonempty,
+            meshes: &self.meshes,
+            skip_empty: self.prepass.skip_empty_slices && self.prepass.regions,
+        });
+        let mut frame = FrameUniforms::new(&self.scene, &plan, self.options.size, self.light_size);
+        let depth = lightprop_regions::light_depth_frame(&plan, &self.scene_bounds());
+        let side = self.prepass.light_depth_size;
+        frame.depth_rect = depth.rect_uniform();
+        frame.depth_size = [
+            side as f32,
+            side as f32,
+            1.0 / side as f32,
+            1.0 / side as f32,
+        ];
+        let shadows = self.prepass.shadows && self.meshes.opaque_vertices > 0;
+        frame.depth_params = [
+            depth.texel_size((side, side)),
+            self.prepass.depth_bias,
+            self.prepass.normal_offset,
+            if shadows { 1.0 } else { 0.0 },
+        ];
+        let (near, far) = self.eye_depth_range();
+        let (lo, hi) = regions.surface_range().unwrap_or((f32::MAX, f32::MAX));
+        frame.surface_range = [lo, hi, near, far];
+        frame.depth_range = [depth.z_lo, depth.z_hi, 0.0, 0.0];
+        let records: Vec<SliceUniforms> = regions
+            .slices
+            .iter()
+            .map(|s| SliceUniforms {
+                z: s.z,
+                index: s.k,
+                lo: s.lo,
+                hi: s.hi,
+            })
+            .collect();
         self.scene_gpu
-            .write_frame(&gpu.device, &gpu.queue, &frame, &plan);
+            .write_frame_slices(&gpu.device, &gpu.queue, &frame, &records);
         let mut externals = Externals::new();
         externals
             .insert(
@@ -232,17 +353,18 @@ impl Renderer {
                 "slice",
                 External::bind_group(self.scene_gpu.slice_group.clone()),
             );
-        let eye_rects = plan.eye_rects(&self.scene.camera, &self.extent(), self.options.size);
         let data = FrameData {
             plan: plan.clone(),
             slice_stride: self.scene_gpu.slice_stride,
-            eye_rects,
+            eye_rects: regions.slices.iter().map(|s| s.eye_rect).collect(),
+            opaque_vertices: self.meshes.opaque_vertices,
+            transparent: regions
+                .slices
+                .iter()
+                .map(|s| s.transparent.clone())
+                .collect(),
         };
-        let slice_count = if self.nonempty.is_some() {
-            plan.count
-        } else {
-            0
-        };
+        let slice_count = records.len() as u32;
         let report = self.graph.execute(
             &gpu.device,
             &gpu.queue,
@@ -274,6 +396,7 @@ impl Renderer {
             display,
             report,
             plan,
+            regions,
         })
     }
 
@@ -302,6 +425,11 @@ impl Renderer {
     /// The prepared graph (for its compiled form and timings).
     pub fn graph(&self) -> &PreparedGraph {
         &self.graph
+    }
+
+    /// The scene's meshes as clustered for the region classifier.
+    pub fn meshes(&self) -> &ClusteredMeshes {
+        &self.meshes
     }
 
     /// The scene's evaluated medium.

@@ -32,5 +32,9 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let transmittance = light_buffer_lookup(light_in, light_uv(x));
     let p = phase_hg(frame.ambient.w, dot(light.dir, -ray.dir));
     let colour = m.yzw * alpha * (p * light.irradiance * transmittance + frame.ambient.rgb);
-    return vec4f(colour, alpha);
+    if (medium.count.y == 0u) {
+        return vec4f(colour, alpha);
+    }
+    let shade = gradient_term(x, m.x, -light.dir, -ray.dir);
+    return vec4f(colour + alpha * shade * light.irradiance * transmittance, alpha);
 }

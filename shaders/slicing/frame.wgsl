@@ -21,6 +21,11 @@ struct Frame {
     image: vec4f,        // w, h, 1/w, 1/h
     background: vec4f,
     ambient: vec4f,      // w = Henyey-Greenstein g
+    depth_rect: vec4f,   // light-depth map: plane uv_min.xy, 1 / extent.xy
+    depth_size: vec4f,   // w, h, 1/w, 1/h
+    depth_params: vec4f, // texel world size on the light plane, bias and normal offset (texels), has meshes
+    surface_range: vec4f, // region 1 if s.x <= x, region 3 if s.x > y; eye near z, far w
+    depth_range: vec4f,  // s.x range of the light-depth attachment (x, y)
 }
 
 struct VolumeParams {
@@ -29,18 +34,24 @@ struct VolumeParams {
     counts: vec4u,       // extinction points, albedo points
     extinction: array<vec4f, 16>,
     albedo: array<vec4f, 16>,
+    shading: vec4f,      // gradient shading: diffuse, specular, shininess, gain (0: off)
 }
 
 struct MediumParams {
-    count: vec4u,
+    count: vec4u,        // x = volumes, y = volumes with gradient shading
     volumes: array<VolumeParams, 4>,
 }
 
 struct Slice {
     z: f32,
     index: u32,
-    pad0: u32,
-    pad1: u32,
+    lo: f32,             // polygon fragments with lo < s.x <= hi composite at this slice
+    hi: f32,
+}
+
+struct MeshVertex {
+    position: vec4f,     // w = material index
+    normal: vec4f,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -51,6 +62,8 @@ struct Slice {
 @group(0) @binding(5) var volume2: texture_3d<f32>;
 @group(0) @binding(6) var volume3: texture_3d<f32>;
 @group(0) @binding(7) var spot_texture: texture_2d<f32>;
+@group(0) @binding(8) var<storage, read> mesh_vertices: array<MeshVertex>;
+@group(0) @binding(9) var<storage, read> mesh_materials: array<vec4f>; // albedo rgb, opacity
 @group(1) @binding(0) var<uniform> slice: Slice;
 
 const PI: f32 = 3.14159265358979;
@@ -101,8 +114,8 @@ fn light_ray_at(uv: vec2f, z: f32) -> vec3f {
     return p + (y - p) * ((z - dot(s, p)) / (frame.slices.w - dot(s, p)));
 }
 
-// Light-buffer coordinate of world point x (inverse of light_ray_at).
-fn light_uv(x: vec3f) -> vec2f {
+// Light-plane coordinates (e1, e2) of the light ray through world point x.
+fn light_plane_coords(x: vec3f) -> vec2f {
     let s = frame.axis.xyz;
     var y: vec3f;
     if (is_directional()) {
@@ -112,8 +125,34 @@ fn light_uv(x: vec3f) -> vec2f {
         let p = frame.light_pos.xyz;
         y = p + (x - p) * ((frame.slices.w - dot(s, p)) / dot(s, x - p));
     }
-    let q = vec2f(dot(frame.light_e1.xyz, y), dot(frame.light_e2.xyz, y));
-    return (q - frame.light_rect.xy) * frame.light_rect.zw;
+    return vec2f(dot(frame.light_e1.xyz, y), dot(frame.light_e2.xyz, y));
+}
+
+// Light-buffer coordinate of world point x (inverse of light_ray_at).
+fn light_uv(x: vec3f) -> vec2f {
+    return (light_plane_coords(x) - frame.light_rect.xy) * frame.light_rect.zw;
+}
+
+// Light-depth map coordinate of world point x.
+fn depth_uv(x: vec3f) -> vec2f {
+    return (light_plane_coords(x) - frame.depth_rect.xy) * frame.depth_rect.zw;
+}
+
+// Light-depth map coordinate of light-buffer coordinate uv (same light ray).
+fn depth_uv_of_light_uv(uv: vec2f) -> vec2f {
+    let q = frame.light_rect.xy + uv / frame.light_rect.zw;
+    return (q - frame.depth_rect.xy) * frame.depth_rect.zw;
+}
+
+// Distance factor of x from a point light along the slice axis relative to the light plane
+// (1 for directional lights): light texels grow with it.
+fn light_spread(x: vec3f) -> f32 {
+    if (is_directional()) {
+        return 1.0;
+    }
+    let s = frame.axis.xyz;
+    let p = frame.light_pos.xyz;
+    return max(dot(s, x - p), 1e-6) / max(frame.slices.w - dot(s, p), 1e-6);
 }
 
 // Unoccluded irradiance of the key light at x, and its propagation direction there.
@@ -243,6 +282,61 @@ fn sample_medium(x: vec3f) -> vec4f {
         return vec4f(0.0);
     }
     return vec4f(sigma, weighted / sigma);
+}
+
+fn volume_dims(i: u32) -> vec3f {
+    switch i {
+        case 0u: { return vec3f(textureDimensions(volume0)); }
+        case 1u: { return vec3f(textureDimensions(volume1)); }
+        case 2u: { return vec3f(textureDimensions(volume2)); }
+        default: { return vec3f(textureDimensions(volume3)); }
+    }
+}
+
+// Gradient shading of the volumes that enable it, as lightprop_scene::Shading::Gradient:
+// Blinn-Phong on the normalized density gradient (central differences over one voxel, in
+// world units), weighted by clamp(|grad| * voxel_len * gain, 0, 1) and by each volume's share
+// of the extinction `sigma` at x. The caller multiplies by the light reaching x and the
+// slab's alpha. The reference renderer does not model this term.
+fn gradient_term(x: vec3f, sigma: f32, to_light: vec3f, to_eye: vec3f) -> vec3f {
+    var sum = vec3f(0.0);
+    if (sigma <= 0.0) {
+        return sum;
+    }
+    let half_vector = to_light + to_eye;
+    let h = half_vector / max(length(half_vector), 1e-6);
+    for (var v = 0u; v < medium.count.x; v++) {
+        let sh = medium.volumes[v].shading;
+        let lo = medium.volumes[v].box_min.xyz;
+        let hi = medium.volumes[v].box_max.xyz;
+        if (sh.w <= 0.0 || any(x < lo) || any(x > hi)) {
+            continue;
+        }
+        let size = hi - lo;
+        let uvw = (x - lo) / size;
+        let step = 1.0 / volume_dims(v);
+        let voxel = size * step;
+        let dx = vec3f(step.x, 0.0, 0.0);
+        let dy = vec3f(0.0, step.y, 0.0);
+        let dz = vec3f(0.0, 0.0, step.z);
+        let grad = vec3f(
+            sample_volume(v, uvw + dx) - sample_volume(v, uvw - dx),
+            sample_volume(v, uvw + dy) - sample_volume(v, uvw - dy),
+            sample_volume(v, uvw + dz) - sample_volume(v, uvw - dz),
+        ) / (2.0 * voxel);
+        let magnitude = length(grad);
+        if (magnitude <= 0.0) {
+            continue;
+        }
+        let weight = clamp(magnitude * (voxel.x + voxel.y + voxel.z) / 3.0 * sh.w, 0.0, 1.0);
+        let n = -grad / magnitude;
+        let rho = sample_volume(v, uvw);
+        let share = tf_extinction(v, rho) * medium.volumes[v].box_min.w / sigma;
+        let diffuse = tf_albedo(v, rho) * (sh.x * max(dot(n, to_light), 0.0) / PI);
+        let specular = sh.y * pow(max(dot(n, h), 0.0), sh.z);
+        sum += share * weight * (diffuse + vec3f(specular));
+    }
+    return sum;
 }
 
 // Bilinear light-buffer lookup with textureLoad, so any float format works (Rgba32Float

@@ -120,7 +120,10 @@ fn analytic_medium_converges_to_the_reference() {
 
 #[test]
 fn clouds_converge_to_the_reference() {
-    converge("clouds", Scene::default_scene());
+    converge(
+        "clouds",
+        Scene::load(&root().join("scenes/clouds_backlit.ron")).unwrap(),
+    );
 }
 
 #[test]

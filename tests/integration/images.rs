@@ -8,6 +8,10 @@ use lightprop::scene::Scene;
 const FLIP_THRESHOLD: f64 = 0.03;
 
 fn check(scene_file: &str, name: &str) {
+    check_with(scene_file, name, "volume_hard.ron");
+}
+
+fn check_with(scene_file: &str, name: &str, pipeline_file: &str) {
     let Some(gpu) = gpu() else { return };
     let _g = gpu_lock();
     let scene =
@@ -15,7 +19,7 @@ fn check(scene_file: &str, name: &str) {
     let (_, out) = render(
         gpu,
         scene,
-        &pipeline("volume_hard.ron", "VoxelSpacing(1.0)"),
+        &pipeline(pipeline_file, "VoxelSpacing(1.0)"),
         (128, 128),
     );
     let actual = image::DynamicImage::ImageRgba8(out.display).to_rgb8();
@@ -64,4 +68,14 @@ fn smoke_image() {
 #[test]
 fn analytic_image() {
     check("analytic.ron", "analytic");
+}
+
+#[test]
+fn mixed_default_image() {
+    check_with("mixed_default.ron", "mixed_default", "mixed_hard.ron");
+}
+
+#[test]
+fn bunny_in_a_translucent_cube_image() {
+    check_with("fig12_bunny_cube.ron", "fig12_bunny_cube", "mixed_hard.ron");
 }

@@ -6,6 +6,8 @@ mod cli;
 mod convergence;
 mod harness;
 mod images;
+mod mixed;
 mod pipelines;
 mod shaders;
 mod volume;
+mod volume_files;

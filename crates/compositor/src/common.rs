@@ -65,6 +65,19 @@ pub(crate) fn fullscreen_pipeline(
     layouts: &[Option<&wgpu::BindGroupLayout>],
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> Result<wgpu::RenderPipeline, PassError> {
+    render_pipeline(ctx, shader, ("vs", "fs"), layouts, targets)
+}
+
+/// A render pipeline from `shader`'s (vertex, fragment) entry points, without vertex buffers
+/// (fullscreen triangles, or mesh triangles pulled from the `scene` group's storage buffer),
+/// culling nothing.
+pub(crate) fn render_pipeline(
+    ctx: &PrepareContext<'_>,
+    shader: &str,
+    (vs, fs): (&str, &str),
+    layouts: &[Option<&wgpu::BindGroupLayout>],
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> Result<wgpu::RenderPipeline, PassError> {
     let device = ctx.device();
     let module = crate::shader_library()
         .module(device, shader)
@@ -80,7 +93,7 @@ pub(crate) fn fullscreen_pipeline(
             layout: Some(&layout),
             vertex: wgpu::VertexState {
                 module: &module,
-                entry_point: Some("vs"),
+                entry_point: Some(vs),
                 compilation_options: Default::default(),
                 buffers: &[],
             },
@@ -89,13 +102,57 @@ pub(crate) fn fullscreen_pipeline(
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {
                 module: &module,
-                entry_point: Some("fs"),
+                entry_point: Some(fs),
                 compilation_options: Default::default(),
                 targets,
             }),
             multiview_mask: None,
             cache: None,
         }),
+    )
+}
+
+/// Whether `format` can be blended into on this device.
+pub(crate) fn blendable(device: &wgpu::Device, format: wgpu::TextureFormat) -> bool {
+    format
+        .guaranteed_format_features(device.features())
+        .flags
+        .contains(wgpu::TextureFormatFeatureFlags::BLENDABLE)
+}
+
+/// Slots of the polygon prepass outputs a mixed-scene pass reads, in binding order after
+/// its first input.
+pub(crate) const SURFACE_INPUTS: [&str; 4] = [
+    "gbuffer_position",
+    "gbuffer_normal",
+    "gbuffer_albedo",
+    "light_depth",
+];
+
+/// Read slots of the prepass outputs ([`SURFACE_INPUTS`]), in the formats the prepass writes.
+pub(crate) fn surface_slots() -> Vec<lightprop_frame_graph::Slot> {
+    use lightprop_frame_graph::{ResourceDesc, SizeRule, Slot};
+    let image = |format| ResourceDesc::Texture2d {
+        format,
+        size: SizeRule::Image { scale: 1.0 },
+    };
+    vec![
+        Slot::read("gbuffer_position", image(wgpu::TextureFormat::Rgba32Float)),
+        Slot::read("gbuffer_normal", image(wgpu::TextureFormat::Rgba16Float)),
+        Slot::read("gbuffer_albedo", image(wgpu::TextureFormat::Rgba8Unorm)),
+        depth_slot(),
+    ]
+}
+
+/// The read slot of the prepass's light-depth map (its size is the prepass's parameter).
+pub(crate) fn depth_slot() -> lightprop_frame_graph::Slot {
+    use lightprop_frame_graph::{ResourceDesc, SizeRule, Slot};
+    Slot::read(
+        "light_depth",
+        ResourceDesc::Texture2d {
+            format: wgpu::TextureFormat::R32Float,
+            size: SizeRule::AsWritten,
+        },
     )
 }
 

@@ -1,5 +1,6 @@
 use crate::common::{
-    begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
+    SURFACE_INPUTS, begin_pass, render_pipeline, scene_groups, scene_layouts, surface_slots,
+    texture_group, texture_layout,
 };
 use lightprop_frame_graph::{
     Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
@@ -8,30 +9,62 @@ use lightprop_slicing::SliceOrder;
 use lightprop_slicing::gpu::FrameData;
 use serde::{Deserialize, Serialize};
 
-/// Parameters of `EyeComposite` (none yet; the struct keeps the RON form `EyeComposite()`).
+/// Parameters of `EyeComposite`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct EyeCompositeParams {}
+pub struct EyeCompositeParams {
+    /// Mixed scenes: composite the polygon fragments of each slice's interval too (opaque ones
+    /// from the prepass's G-buffer with opacity 1, semi-transparent ones drawn clipped to the
+    /// interval), and draw the medium only in front of opaque surfaces.
+    #[serde(default)]
+    pub surfaces: bool,
+}
 
 /// Composites one slab into the eye buffer, per slice.
 pub struct EyeComposite {
     settings: PipelineSettings,
+    surfaces: bool,
     gpu: Option<EyeGpu>,
 }
 
-struct EyeGpu {
+/// A pipeline per slice order.
+struct Ordered {
     front_to_back: wgpu::RenderPipeline,
     back_to_front: wgpu::RenderPipeline,
+}
+
+impl Ordered {
+    fn get(&self, order: SliceOrder) -> &wgpu::RenderPipeline {
+        match order {
+            SliceOrder::FrontToBack => &self.front_to_back,
+            SliceOrder::BackToFront => &self.back_to_front,
+        }
+    }
+}
+
+struct EyeGpu {
+    slab: Ordered,
+    /// Semi-transparent polygons (mixed scenes only).
+    polygons: Option<Ordered>,
     inputs: wgpu::BindGroupLayout,
 }
 
 impl EyeComposite {
     /// A pass for the pipeline's buffer formats.
-    pub fn new(_params: &EyeCompositeParams, settings: &PipelineSettings) -> Self {
+    pub fn new(params: &EyeCompositeParams, settings: &PipelineSettings) -> Self {
         EyeComposite {
             settings: *settings,
+            surfaces: params.surfaces,
             gpu: None,
         }
+    }
+
+    fn inputs(&self) -> Vec<&'static str> {
+        let mut v = vec!["light"];
+        if self.surfaces {
+            v.extend(SURFACE_INPUTS);
+        }
+        v
     }
 }
 
@@ -55,7 +88,7 @@ fn blend(order: SliceOrder) -> wgpu::BlendState {
 
 impl Pass for EyeComposite {
     fn slots(&self) -> Vec<Slot> {
-        vec![
+        let mut slots = vec![
             Slot::external("scene"),
             Slot::external("slice"),
             Slot::read(
@@ -75,11 +108,16 @@ impl Pass for EyeComposite {
                 wgpu::Color::TRANSPARENT,
             )
             .resource("eye_buffer"),
-        ]
+        ];
+        if self.surfaces {
+            slots.extend(surface_slots());
+        }
+        slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let inputs = texture_layout(ctx.device(), "eye inputs", 1, false);
+        let names = self.inputs();
+        let inputs = texture_layout(ctx.device(), "eye inputs", names.len() as u32, false);
         let mut layouts = scene_layouts(ctx, true)?;
         layouts.push(Some(&inputs));
         let format = ctx.format("eye").unwrap_or(self.settings.eye_format);
@@ -90,21 +128,38 @@ impl Pass for EyeComposite {
                 write_mask: wgpu::ColorWrites::ALL,
             })]
         };
-        let front_to_back = fullscreen_pipeline(
-            ctx,
-            "compositor/eye_composite.wgsl",
-            &layouts,
-            &target(SliceOrder::FrontToBack),
-        )?;
-        let back_to_front = fullscreen_pipeline(
-            ctx,
-            "compositor/eye_composite.wgsl",
-            &layouts,
-            &target(SliceOrder::BackToFront),
-        )?;
+        let shader = if self.surfaces {
+            "compositor/eye_mixed.wgsl"
+        } else {
+            "compositor/eye_composite.wgsl"
+        };
+        let ordered = |entries| -> Result<Ordered, PassError> {
+            Ok(Ordered {
+                front_to_back: render_pipeline(
+                    ctx,
+                    shader,
+                    entries,
+                    &layouts,
+                    &target(SliceOrder::FrontToBack),
+                )?,
+                back_to_front: render_pipeline(
+                    ctx,
+                    shader,
+                    entries,
+                    &layouts,
+                    &target(SliceOrder::BackToFront),
+                )?,
+            })
+        };
+        let slab = ordered(("vs", "fs"))?;
+        let polygons = if self.surfaces {
+            Some(ordered(("vs_polygon", "fs_polygon"))?)
+        } else {
+            None
+        };
         self.gpu = Some(EyeGpu {
-            front_to_back,
-            back_to_front,
+            slab,
+            polygons,
             inputs,
         });
         Ok(())
@@ -116,11 +171,12 @@ impl Pass for EyeComposite {
             .as_ref()
             .unwrap_or_else(|| panic!("EyeComposite recorded before prepare"));
         let data: &FrameData = ctx.frame_data();
-        let pipeline = match data.plan.order {
-            SliceOrder::FrontToBack => &gpu.front_to_back,
-            SliceOrder::BackToFront => &gpu.back_to_front,
-        };
-        let inputs = texture_group(ctx, &gpu.inputs, &["light"], None);
+        let order = data.plan.order;
+        let inputs = texture_group(ctx, &gpu.inputs, &self.inputs(), None);
+        let polygons = ctx
+            .slice()
+            .and_then(|s| data.transparent.get(s.index as usize))
+            .filter(|r| !r.is_empty());
         let (scene, slice) = scene_groups(ctx);
         let view = ctx.view("eye");
         let rect = ctx
@@ -140,12 +196,18 @@ impl Pass for EyeComposite {
             }
             pass.set_scissor_rect(x, y, w, h);
         }
-        pass.set_pipeline(pipeline);
+        pass.set_pipeline(gpu.slab.get(order));
         pass.set_bind_group(0, scene, &[]);
         if let Some((group, offset)) = slice {
             pass.set_bind_group(1, group, &[offset]);
         }
         pass.set_bind_group(2, &inputs, &[]);
         pass.draw(0..3, 0..1);
+        if let (Some(pipelines), Some(ranges)) = (&gpu.polygons, polygons) {
+            pass.set_pipeline(pipelines.get(order));
+            for &(first, count) in ranges {
+                pass.draw(first..first + count, 0..1);
+            }
+        }
     }
 }

@@ -4,16 +4,24 @@
 //! - [`EyeComposite`] (per slice): composites slab k into the eye buffer with opacity
 //!   correction and in-scattering `a * alpha * (p * E * T + ambient)`.
 //! - [`LightAttenuate`] (per slice): `T_next = T * exp(-sigma_t * D / |l.s|)` per light ray.
+//! - [`SurfaceShade`] (frame, mixed scenes): shades region-1 and region-3 surfaces in one
+//!   step after the slices and writes `eye_surfaces`.
 //! - [`Resolve`] (frame): background, exposure, tonemap; writes `output` (sRGB8) and `hdr`.
+//!
+//! With `surfaces`/`occluders` set, EyeComposite, LightSeed and LightAttenuate also read the
+//! polygon prepass's G-buffer and light-depth map and draw semi-transparent triangles
+//! clipped to each slice's interval (paper section 4.1, region 2).
 
 mod common;
 mod eye;
 mod light;
 mod resolve;
+mod surface;
 
 pub use eye::{EyeComposite, EyeCompositeParams};
 pub use light::{LightAttenuate, LightAttenuateParams, LightSeed, LightSeedParams};
 pub use resolve::{Resolve, ResolveParams};
+pub use surface::{SurfaceShade, SurfaceShadeParams};
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
 pub const SHADERS: &[(&str, &str)] = &[
@@ -28,6 +36,18 @@ pub const SHADERS: &[(&str, &str)] = &[
     (
         "compositor/resolve.wgsl",
         include_str!("../../../shaders/compositor/resolve.wgsl"),
+    ),
+    (
+        "compositor/light_seed.wgsl",
+        include_str!("../../../shaders/compositor/light_seed.wgsl"),
+    ),
+    (
+        "compositor/eye_mixed.wgsl",
+        include_str!("../../../shaders/compositor/eye_mixed.wgsl"),
+    ),
+    (
+        "compositor/surface_shade.wgsl",
+        include_str!("../../../shaders/compositor/surface_shade.wgsl"),
     ),
 ];
 

@@ -25,6 +25,9 @@ pub enum SizeRule {
         /// Factor, e.g. 1.0 for the light buffer itself.
         scale: f32,
     },
+    /// For readers only: whatever size the writer declares (a parameter of the writing pass,
+    /// say). Writers must give a real size.
+    AsWritten,
     /// A fixed size in texels.
     Fixed {
         /// Width in texels.
@@ -84,6 +87,7 @@ impl fmt::Display for SizeRule {
             SizeRule::Image { scale } => write!(f, "image x{scale}"),
             SizeRule::LightBuffer { scale } => write!(f, "light buffer x{scale}"),
             SizeRule::Fixed { width, height } => write!(f, "{width}x{height}"),
+            SizeRule::AsWritten => write!(f, "as written"),
         }
     }
 }
@@ -225,6 +229,8 @@ impl PhysicalDesc {
                     SizeRule::Image { scale } => scale_size(sizes.image, scale),
                     SizeRule::LightBuffer { scale } => scale_size(sizes.light, scale),
                     SizeRule::Fixed { width, height } => (width, height),
+                    // Placeholder: the writer's binding, which comes first, sizes the resource.
+                    SizeRule::AsWritten => (1, 1),
                 };
                 Some(texture(format, wgpu::TextureDimension::D2, (w, h, 1)))
             }

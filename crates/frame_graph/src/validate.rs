@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use crate::draft::{Draft, DraftBinding, DraftNode, NodeLevel};
 use crate::error::{GraphError, Location};
-use crate::resource::{Access, PhysicalDesc, ResourceDesc};
+use crate::resource::{Access, PhysicalDesc, ResourceDesc, SizeRule};
 
 /// The writer of every resource among live nodes; two writers are an error.
 pub(crate) fn writers(draft: &Draft) -> Result<BTreeMap<String, usize>, GraphError> {
@@ -269,7 +269,14 @@ fn check_match(
                 size: sb,
             }),
         ) if fa == fb && da == db => {
-            if sa == sb {
+            let any_size = matches!(
+                read.desc,
+                ResourceDesc::Texture2d {
+                    size: SizeRule::AsWritten,
+                    ..
+                }
+            );
+            if sa == sb || any_size {
                 Ok(())
             } else {
                 Err(size_error())

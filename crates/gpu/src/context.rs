@@ -78,7 +78,9 @@ impl fmt::Debug for GpuContext {
 /// Optional features lightprop uses when present.
 const WANTED: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY
     .union(wgpu::Features::FLOAT32_FILTERABLE)
-    .union(wgpu::Features::TEXTURE_FORMAT_16BIT_NORM);
+    .union(wgpu::Features::TEXTURE_FORMAT_16BIT_NORM)
+    // Semi-transparent polygons multiply into an Rgba32Float light buffer.
+    .union(wgpu::Features::FLOAT32_BLENDABLE);
 
 fn is_hardware(t: wgpu::DeviceType) -> bool {
     matches!(

@@ -7,13 +7,6 @@ pub enum ReferenceError {
     /// The scene file could not be read, parsed or validated, or a volume failed to load.
     #[error(transparent)]
     Scene(#[from] lightprop_scene::SceneError),
-    /// A mesh could not be triangulated.
-    #[error("meshes[{index}]: {source}")]
-    Mesh {
-        index: usize,
-        #[source]
-        source: lightprop_scene::SceneError,
-    },
     /// A render setting is out of range.
     #[error("render setting `{field}`: {message}")]
     InvalidSettings {

@@ -100,13 +100,12 @@ pub fn spot_textures(scene: &Scene) -> Result<Vec<Option<SpotTexture>>, Referenc
 impl TraceScene {
     /// Triangulate the meshes, build the BVH and the majorant grid.
     pub fn new(scene: &Scene, medium: &Medium) -> Result<Self, ReferenceError> {
-        let mut meshes = Vec::with_capacity(scene.meshes.len());
-        for (index, m) in scene.meshes.iter().enumerate() {
-            let tri = m
-                .triangulate(&scene.base_dir)
-                .map_err(|source| ReferenceError::Mesh { index, source })?;
-            meshes.push((tri, index as u32));
-        }
+        let meshes: Vec<_> = scene
+            .meshes_world()?
+            .into_iter()
+            .enumerate()
+            .map(|(index, (tri, _))| (tri, index as u32))
+            .collect();
         Ok(TraceScene {
             medium: TrackedMedium::new(medium),
             bvh: Bvh::build(&meshes),

@@ -14,10 +14,11 @@ use glam::{UVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The scene compiled into the binary: backlit clouds whose self-shadowing is plain to see.
-pub const DEFAULT_SCENE_RON: &str = include_str!("../../../scenes/clouds_backlit.ron");
+/// The scene compiled into the binary: a mixed scene with shadows both ways (a cloud shadowing
+/// a polygon floor, a polygon torus shadowing a fog slab).
+pub const DEFAULT_SCENE_RON: &str = include_str!("../../../scenes/mixed_default.ron");
 /// Name used for the embedded scene in messages.
-pub const DEFAULT_SCENE_NAME: &str = "<embedded scenes/clouds_backlit.ron>";
+pub const DEFAULT_SCENE_NAME: &str = "<embedded scenes/mixed_default.ron>";
 
 /// An axis-aligned box in world units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -412,7 +413,7 @@ mod tests {
     #[test]
     fn default_scene_parses() {
         let s = Scene::default_scene();
-        assert!(!s.volumes.is_empty());
+        assert!(!s.volumes.is_empty() && !s.meshes.is_empty(), "mixed");
     }
 
     #[test]

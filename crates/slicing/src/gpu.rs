@@ -45,6 +45,18 @@ pub struct FrameUniforms {
     pub background: [f32; 4],
     /// Ambient radiance; w = Henyey-Greenstein g.
     pub ambient: [f32; 4],
+    /// Light-depth map rectangle on the light plane: uv_min.xy, 1 / (uv_max - uv_min).xy.
+    pub depth_rect: [f32; 4],
+    /// Light-depth map texels: w, h, 1/w, 1/h.
+    pub depth_size: [f32; 4],
+    /// World size of one light-depth texel on the light plane, depth bias in texels, normal
+    /// offset in texels, 1 when the scene has meshes.
+    pub depth_params: [f32; 4],
+    /// Surfaces with s.x <= x are region 1 (shaded before the slices), s.x > y region 3
+    /// (after them); z = eye near plane, w = eye far plane of the polygon prepass.
+    pub surface_range: [f32; 4],
+    /// s.x range the light-depth attachment maps onto [0, 1] (x, y).
+    pub depth_range: [f32; 4],
 }
 
 /// One volume's box and transfer function.
@@ -60,13 +72,15 @@ pub struct VolumeUniform {
     pub extinction: [[f32; 4]; GPU_TF_POINTS],
     /// (density, r, g, b).
     pub albedo: [[f32; 4]; GPU_TF_POINTS],
+    /// Gradient shading: diffuse, specular, shininess, gain (all zero: off).
+    pub shading: [f32; 4],
 }
 
 /// All volumes of the medium.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct MediumUniforms {
-    /// x = number of volumes.
+    /// x = number of volumes, y = how many of them have gradient shading.
     pub count: [u32; 4],
     pub volumes: [VolumeUniform; MAX_VOLUMES],
 }
@@ -77,8 +91,25 @@ pub struct MediumUniforms {
 pub struct SliceUniforms {
     /// Plane offset s.x of this slice.
     pub z: f32,
+    /// The slice's index in the plan (invocations may skip empty slices).
     pub index: u32,
-    pub _pad: [u32; 2],
+    /// Polygon fragments with lo < s.x <= hi composite at this slice: the slab, widened back
+    /// over any skipped slices before it.
+    pub lo: f32,
+    pub hi: f32,
+}
+
+impl SliceUniforms {
+    /// Slice `k` of `plan` as its own slab [z - D/2, z + D/2].
+    pub fn slab(plan: &SlicePlan, k: u32) -> Self {
+        let z = plan.z(k);
+        SliceUniforms {
+            z,
+            index: k,
+            lo: z - 0.5 * plan.spacing,
+            hi: z + 0.5 * plan.spacing,
+        }
+    }
 }
 
 fn v4(v: Vec3, w: f32) -> [f32; 4] {
@@ -204,6 +235,11 @@ impl FrameUniforms {
             ],
             background: v4(scene.background, 0.0),
             ambient: v4(scene.ambient, scene.phase_g),
+            depth_rect: [0.0, 0.0, 1.0, 1.0],
+            depth_size: [1.0, 1.0, 1.0, 1.0],
+            depth_params: [0.0; 4],
+            surface_range: [f32::MAX, f32::MAX, 0.01, 100.0],
+            depth_range: [0.0, 1.0, 0.0, 0.0],
         }
     }
 }
@@ -224,9 +260,32 @@ impl MediumUniforms {
             for (d, (k, a)) in slot.albedo.iter_mut().zip(&tf.albedo) {
                 *d = [*k, a.x, a.y, a.z];
             }
+            if let Some(s) = &v.shading {
+                slot.shading = s.params();
+                m.count[1] += 1;
+            }
         }
         m
     }
+}
+
+/// One triangle corner of the scene's meshes, as the `scene` group's storage buffer holds
+/// them: three consecutive vertices make a triangle (no index buffer).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct MeshVertex {
+    /// World position; w = material index.
+    pub position: [f32; 4],
+    /// Unit shading normal; w unused.
+    pub normal: [f32; 4],
+}
+
+/// The scene's triangles (opaque first, then semi-transparent; see the region classifier)
+/// and their materials (albedo rgb, opacity).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MeshData<'a> {
+    pub vertices: &'a [MeshVertex],
+    pub materials: &'a [[f32; 4]],
 }
 
 /// How a volume grid was stored on the GPU, for the render summary.
@@ -253,6 +312,7 @@ pub struct SceneGpu {
     pub slice_group: wgpu::BindGroup,
     pub uploads: Vec<VolumeUpload>,
     _textures: Vec<wgpu::Texture>,
+    _buffers: Vec<wgpu::Buffer>,
 }
 
 impl std::fmt::Debug for SceneGpu {
@@ -262,6 +322,11 @@ impl std::fmt::Debug for SceneGpu {
             .finish()
     }
 }
+
+/// Binding of the mesh vertex storage buffer in the `scene` group.
+pub const MESH_VERTEX_BINDING: u32 = 4 + MAX_VOLUMES as u32;
+/// Binding of the material storage buffer in the `scene` group.
+pub const MESH_MATERIAL_BINDING: u32 = 5 + MAX_VOLUMES as u32;
 
 /// Layout of the `scene` bind group.
 pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
@@ -301,6 +366,18 @@ pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
         entries.push(tex(3 + i, wgpu::TextureViewDimension::D3));
     }
     entries.push(tex(3 + MAX_VOLUMES as u32, wgpu::TextureViewDimension::D2));
+    for binding in [MESH_VERTEX_BINDING, MESH_MATERIAL_BINDING] {
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: vis,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        });
+    }
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("scene"),
         entries: &entries,
@@ -359,6 +436,7 @@ impl SceneGpu {
         queue: &wgpu::Queue,
         medium: &Medium,
         spot_texture: Option<(u32, u32, &[u8])>,
+        meshes: MeshData<'_>,
     ) -> SceneGpu {
         let features = device.features();
         let mut textures = Vec::new();
@@ -454,6 +532,29 @@ impl SceneGpu {
             binding: 3 + MAX_VOLUMES as u32,
             resource: wgpu::BindingResource::TextureView(&spot_view),
         });
+        let storage = |label, bytes: &[u8]| {
+            // Storage bindings may not be empty: keep at least one zeroed element.
+            let size = (bytes.len() as u64).max(32).next_multiple_of(16);
+            let b = buffer(
+                label,
+                size,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            );
+            if !bytes.is_empty() {
+                queue.write_buffer(&b, 0, bytes);
+            }
+            b
+        };
+        let vertex_buffer = storage("mesh vertices", bytemuck::cast_slice(meshes.vertices));
+        let material_buffer = storage("mesh materials", bytemuck::cast_slice(meshes.materials));
+        entries.push(wgpu::BindGroupEntry {
+            binding: MESH_VERTEX_BINDING,
+            resource: vertex_buffer.as_entire_binding(),
+        });
+        entries.push(wgpu::BindGroupEntry {
+            binding: MESH_MATERIAL_BINDING,
+            resource: material_buffer.as_entire_binding(),
+        });
         let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
             layout: &scene_layout,
@@ -478,6 +579,7 @@ impl SceneGpu {
             slice_group,
             uploads,
             _textures: textures,
+            _buffers: vec![vertex_buffer, material_buffer],
         }
     }
 
@@ -508,7 +610,7 @@ impl SceneGpu {
         (buffer, group)
     }
 
-    /// Write this frame's constants and every slice's record.
+    /// Write this frame's constants and one record per slice of the plan.
     pub fn write_frame(
         &mut self,
         device: &wgpu::Device,
@@ -516,24 +618,38 @@ impl SceneGpu {
         frame: &FrameUniforms,
         plan: &SlicePlan,
     ) {
+        let records: Vec<SliceUniforms> = (0..plan.count)
+            .map(|k| SliceUniforms::slab(plan, k))
+            .collect();
+        self.write_frame_slices(device, queue, frame, &records);
+    }
+
+    /// Write this frame's constants and the records of the slices that run, in order:
+    /// invocation `i` of the slice loop reads `records[i]`.
+    pub fn write_frame_slices(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &FrameUniforms,
+        records: &[SliceUniforms],
+    ) {
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(frame));
-        if plan.count > self.slice_capacity {
-            let cap = plan.count.next_power_of_two();
+        let count = records.len() as u32;
+        if count > self.slice_capacity {
+            let cap = count.next_power_of_two();
             let (b, g) = Self::slice_resources(device, &self.slice_layout, self.slice_stride, cap);
             self.slice_buffer = b;
             self.slice_group = g;
             self.slice_capacity = cap;
         }
+        if records.is_empty() {
+            return;
+        }
         let stride = self.slice_stride as usize;
-        let mut bytes = vec![0u8; stride * plan.count as usize];
-        for k in 0..plan.count {
-            let rec = SliceUniforms {
-                z: plan.z(k),
-                index: k,
-                _pad: [0; 2],
-            };
-            bytes[k as usize * stride..k as usize * stride + std::mem::size_of::<SliceUniforms>()]
-                .copy_from_slice(bytemuck::bytes_of(&rec));
+        let mut bytes = vec![0u8; stride * records.len()];
+        for (i, rec) in records.iter().enumerate() {
+            bytes[i * stride..i * stride + std::mem::size_of::<SliceUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(rec));
         }
         queue.write_buffer(&self.slice_buffer, 0, &bytes);
     }
@@ -550,8 +666,13 @@ pub struct FrameData {
     pub plan: SlicePlan,
     /// Byte stride between slice records in the `slice` bind group.
     pub slice_stride: u32,
-    /// Per slice, the image rectangle (x, y, w, h) its polygon covers ([`SlicePlan::eye_rects`]).
+    /// Per slice invocation, the image rectangle (x, y, w, h) it can touch.
     pub eye_rects: Vec<[u32; 4]>,
+    /// Vertices of opaque mesh triangles (the first ones of the `scene` group's vertex buffer).
+    pub opaque_vertices: u32,
+    /// Per slice invocation, the vertex ranges (first, count) of semi-transparent triangles
+    /// that reach its interval (empty without such meshes).
+    pub transparent: Vec<Vec<(u32, u32)>>,
 }
 
 impl FrameData {

@@ -14,7 +14,13 @@ pub use plan::{
 };
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
-pub const SHADERS: &[(&str, &str)] = &[(
-    "slicing/frame.wgsl",
-    include_str!("../../../shaders/slicing/frame.wgsl"),
-)];
+pub const SHADERS: &[(&str, &str)] = &[
+    (
+        "slicing/frame.wgsl",
+        include_str!("../../../shaders/slicing/frame.wgsl"),
+    ),
+    (
+        "slicing/surface.wgsl",
+        include_str!("../../../shaders/slicing/surface.wgsl"),
+    ),
+];

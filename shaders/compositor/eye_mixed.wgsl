@@ -1,0 +1,96 @@
+// Per slice, mixed scenes: composite the slab's in-scattered light and the polygon fragments
+// of this slice's interval (lo, hi] into the eye buffer (paper section 4.1, region 2).
+// fs: the medium sample on this slice's plane, only in front of the pixel's opaque surface
+// (the z-test), then that surface if its s.x falls in the interval, with opacity 1.
+// vs_polygon/fs_polygon: semi-transparent triangles clipped to the interval, in front of
+// the opaque surface, with alpha = opacity.
+// Light at a point: medium and semi-transparent transmittance from the light buffer (rgb);
+// opaque polygons from the light buffer's polygon channel (a) for medium samples and from
+// the shadow z-buffer for surfaces.
+#include "slicing/frame.wgsl"
+#include "slicing/surface.wgsl"
+
+@group(2) @binding(0) var light_in: texture_2d<f32>;
+@group(2) @binding(1) var gbuffer_position: texture_2d<f32>;
+@group(2) @binding(2) var gbuffer_normal: texture_2d<f32>;
+@group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
+@group(2) @binding(4) var light_depth: texture_2d<f32>;
+
+@vertex
+fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    return FullscreenOut(fullscreen_position(vi));
+}
+
+@fragment
+fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    let ray = eye_ray(pos.xy);
+    let texel = vec2i(pos.xy);
+    let g = textureLoad(gbuffer_position, texel, 0);
+    let has_surface = g.w > 0.5;
+    var t_surface = 3.0e38;
+    if (has_surface) {
+        t_surface = eye_t(ray, g.xyz);
+    }
+    var out = vec4f(0.0);
+    let s = frame.axis.xyz;
+    let ds = dot(s, ray.dir);
+    if (abs(ds) > 1e-6) {
+        let t = (slice.z - dot(s, ray.origin)) / ds;
+        if (t > 0.0 && t < t_surface) {
+            let x = ray.origin + ray.dir * t;
+            let m = sample_medium(x);
+            if (m.x > 0.0) {
+                let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
+                let light = light_at(x);
+                let lb = light_buffer_lookup4(light_in, light_uv(x));
+                let p = phase_hg(frame.ambient.w, dot(light.dir, -ray.dir));
+                let reaching = light.irradiance * lb.rgb * lb.a;
+                var colour = m.yzw * alpha * (p * reaching + frame.ambient.rgb);
+                if (medium.count.y != 0u) {
+                    colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
+                }
+                out = vec4f(colour, alpha);
+            }
+        }
+    }
+    if (has_surface) {
+        let zs = dot(s, g.xyz);
+        if (zs > slice.lo && zs <= slice.hi) {
+            let n = textureLoad(gbuffer_normal, texel, 0).xyz;
+            let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
+            let lb = light_buffer_lookup4(light_in, light_uv(g.xyz));
+            let tr = lb.rgb * shadow_visibility(light_depth, g.xyz, n);
+            let c = shade_surface(g.xyz, n, albedo, ray.dir, tr);
+            out = vec4f(out.rgb + (1.0 - out.a) * c, 1.0);
+        }
+    }
+    if (out.a <= 0.0) {
+        discard;
+    }
+    return out;
+}
+
+@vertex
+fn vs_polygon(@builtin(vertex_index) vi: u32) -> PolygonOut {
+    let v = mesh_vertices[vi];
+    let x = v.position.xyz;
+    return PolygonOut(eye_clip(x), x, v.normal.xyz, u32(v.position.w));
+}
+
+@fragment
+fn fs_polygon(in: PolygonOut) -> @location(0) vec4f {
+    let zs = dot(frame.axis.xyz, in.world);
+    if (!(zs > slice.lo && zs <= slice.hi)) {
+        discard;
+    }
+    let ray = eye_ray(in.clip.xy);
+    let g = textureLoad(gbuffer_position, vec2i(in.clip.xy), 0);
+    if (g.w > 0.5 && eye_t(ray, g.xyz) < eye_t(ray, in.world)) {
+        discard;
+    }
+    let m = mesh_materials[in.material];
+    let lb = light_buffer_lookup4(light_in, light_uv(in.world));
+    let tr = lb.rgb * shadow_visibility(light_depth, in.world, in.normal);
+    let c = shade_surface(in.world, in.normal, m.rgb, ray.dir, tr);
+    return vec4f(c * m.a, m.a);
+}

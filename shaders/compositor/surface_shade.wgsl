@@ -1,0 +1,56 @@
+// Frame, after the slices: shade the opaque surfaces no slice composited, in one step
+// (paper section 4.1). Region 1 (s.x at or before the first slice's interval) sees only
+// polygon shadows: the shadow z-buffer. Region 3 (after the last interval) sees the final
+// light buffer's medium and semi-transparent transmittance (rgb) and the shadow z-buffer.
+// The paper takes max(accumulated polygon opacity, z-buffer) there; the accumulated opacity
+// (the light buffer's a) records the same opaque occluders at the light buffer's coarser
+// resolution, and its bilinear lookup would let a surface's own region-2 part darken its
+// region-3 part next to the boundary, so opaque occluders come from the z-buffer alone.
+// Each surface goes in front of or behind the slices' result by the slice order.
+#include "slicing/frame.wgsl"
+#include "slicing/surface.wgsl"
+
+@group(2) @binding(0) var light_final: texture_2d<f32>;
+@group(2) @binding(1) var gbuffer_position: texture_2d<f32>;
+@group(2) @binding(2) var gbuffer_normal: texture_2d<f32>;
+@group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
+@group(2) @binding(4) var light_depth: texture_2d<f32>;
+@group(2) @binding(5) var eye_in: texture_2d<f32>;
+
+@vertex
+fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    return FullscreenOut(fullscreen_position(vi));
+}
+
+@fragment
+fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    let texel = vec2i(pos.xy);
+    let slices = textureLoad(eye_in, texel, 0);
+    let g = textureLoad(gbuffer_position, texel, 0);
+    if (g.w < 0.5) {
+        return slices;
+    }
+    let zs = dot(frame.axis.xyz, g.xyz);
+    let before = zs <= frame.surface_range.x;
+    let after = zs > frame.surface_range.y;
+    if (!(before || after)) {
+        return slices;
+    }
+    let ray = eye_ray(pos.xy);
+    let n = textureLoad(gbuffer_normal, texel, 0).xyz;
+    let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
+    let z = shadow_visibility(light_depth, g.xyz, n);
+    var tr = vec3f(z);
+    if (after) {
+        let lb = light_buffer_lookup4(light_final, light_uv(g.xyz));
+        tr = lb.rgb * z;
+    }
+    let c = vec4f(shade_surface(g.xyz, n, albedo, ray.dir, tr), 1.0);
+    // Front to back, region 1 lies in front of the slices and region 3 behind them; back to
+    // front, the other way round.
+    let surface_in_front = (frame.slices.z > 0.0) == before;
+    if (surface_in_front) {
+        return c;
+    }
+    return slices + (1.0 - slices.a) * c;
+}
