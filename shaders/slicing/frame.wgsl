@@ -339,23 +339,45 @@ fn gradient_term(x: vec3f, sigma: f32, to_light: vec3f, to_eye: vec3f) -> vec3f 
     return sum;
 }
 
-// Bilinear light-buffer lookup with textureLoad, so any float format works (Rgba32Float
-// is not filterable everywhere). Outside the buffer, light passes unattenuated.
-fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
-    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
-        return vec3f(1.0);
-    }
-    let size = vec2i(textureDimensions(tex));
+// The 2x2 texels and weights of a bilinear lookup at uv in [0,1]^2 of a size-texel image
+// (texel centres at (i + 0.5) / size, clamped at the edges).
+struct Footprint {
+    i0: vec2i,
+    i1: vec2i,
+    w: vec2f,
+}
+
+fn footprint(size: vec2i, uv: vec2f) -> Footprint {
     let t = uv * vec2f(size) - 0.5;
     let f = floor(t);
-    let w = t - f;
-    let i0 = clamp(vec2i(f), vec2i(0), size - 1);
-    let i1 = clamp(vec2i(f) + 1, vec2i(0), size - 1);
-    let a = textureLoad(tex, vec2i(i0.x, i0.y), 0).rgb;
-    let b = textureLoad(tex, vec2i(i1.x, i0.y), 0).rgb;
-    let c = textureLoad(tex, vec2i(i0.x, i1.y), 0).rgb;
-    let d = textureLoad(tex, vec2i(i1.x, i1.y), 0).rgb;
-    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
+    return Footprint(clamp(vec2i(f), vec2i(0), size - 1), clamp(vec2i(f) + 1, vec2i(0), size - 1), t - f);
+}
+
+// Bilinear weighting of the footprint's four values (a at i0, b at (i1.x, i0.y), c at
+// (i0.x, i1.y), d at i1).
+fn bilinear4(fp: Footprint, a: vec4f, b: vec4f, c: vec4f, d: vec4f) -> vec4f {
+    return mix(mix(a, b, fp.w.x), mix(c, d, fp.w.x), fp.w.y);
+}
+
+// Bilinear light-buffer lookup with textureLoad, so any float format works (Rgba32Float
+// is not filterable everywhere). Outside the buffer, light passes unattenuated. rgb is the
+// transmittance; mixed pipelines keep the opaque-polygon channel in a.
+fn light_buffer_lookup4(tex: texture_2d<f32>, uv: vec2f) -> vec4f {
+    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
+        return vec4f(1.0);
+    }
+    let fp = footprint(vec2i(textureDimensions(tex)), uv);
+    return bilinear4(
+        fp,
+        textureLoad(tex, fp.i0, 0),
+        textureLoad(tex, vec2i(fp.i1.x, fp.i0.y), 0),
+        textureLoad(tex, vec2i(fp.i0.x, fp.i1.y), 0),
+        textureLoad(tex, fp.i1, 0),
+    );
+}
+
+fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
+    return light_buffer_lookup4(tex, uv).rgb;
 }
 
 struct FullscreenOut {

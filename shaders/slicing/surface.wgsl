@@ -68,17 +68,25 @@ fn shadow_visibility(depth: texture_2d<f32>, x: vec3f, n: vec3f) -> f32 {
         return 1.0;
     }
     let zs = dot(frame.axis.xyz, xo) - texel * frame.depth_params.y;
-    let size = vec2i(textureDimensions(depth));
-    let t = uv * vec2f(size) - 0.5;
-    let f = floor(t);
-    let w = t - f;
-    let i0 = clamp(vec2i(f), vec2i(0), size - 1);
-    let i1 = clamp(vec2i(f) + 1, vec2i(0), size - 1);
-    let a = select(0.0, 1.0, zs <= textureLoad(depth, vec2i(i0.x, i0.y), 0).r);
-    let b = select(0.0, 1.0, zs <= textureLoad(depth, vec2i(i1.x, i0.y), 0).r);
-    let c = select(0.0, 1.0, zs <= textureLoad(depth, vec2i(i0.x, i1.y), 0).r);
-    let d = select(0.0, 1.0, zs <= textureLoad(depth, vec2i(i1.x, i1.y), 0).r);
-    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
+    let fp = footprint(vec2i(textureDimensions(depth)), uv);
+    let lit = select(vec4f(0.0), vec4f(1.0), vec4f(zs) <= depth_footprint(depth, fp));
+    return dot(bilinear_weights(fp), lit);
+}
+
+// First-hit s.x of a footprint's four texels, in bilinear4's order.
+fn depth_footprint(depth: texture_2d<f32>, fp: Footprint) -> vec4f {
+    return vec4f(
+        textureLoad(depth, fp.i0, 0).r,
+        textureLoad(depth, vec2i(fp.i1.x, fp.i0.y), 0).r,
+        textureLoad(depth, vec2i(fp.i0.x, fp.i1.y), 0).r,
+        textureLoad(depth, fp.i1, 0).r,
+    );
+}
+
+// The bilinear weights of a footprint's four texels, in bilinear4's order.
+fn bilinear_weights(fp: Footprint) -> vec4f {
+    let w = fp.w;
+    return vec4f((1.0 - w.x) * (1.0 - w.y), w.x * (1.0 - w.y), (1.0 - w.x) * w.y, w.x * w.y);
 }
 
 // Lambertian surface radiance toward the eye: albedo / pi * cos * E * T + albedo * ambient,
@@ -108,41 +116,10 @@ fn occluded_between(depth: texture_2d<f32>, uv: vec2f, lo: f32, hi: f32) -> f32 
     if (any(d < vec2f(0.0)) || any(d > vec2f(1.0))) {
         return 0.0;
     }
-    let size = vec2i(textureDimensions(depth));
-    let t = d * vec2f(size) - 0.5;
-    let f = floor(t);
-    let w = t - f;
-    let i0 = clamp(vec2i(f), vec2i(0), size - 1);
-    let i1 = clamp(vec2i(f) + 1, vec2i(0), size - 1);
-    let ha = textureLoad(depth, vec2i(i0.x, i0.y), 0).r;
-    let hb = textureLoad(depth, vec2i(i1.x, i0.y), 0).r;
-    let hc = textureLoad(depth, vec2i(i0.x, i1.y), 0).r;
-    let hd = textureLoad(depth, vec2i(i1.x, i1.y), 0).r;
-    let a = select(0.0, 1.0, ha > lo && ha <= hi);
-    let b = select(0.0, 1.0, hb > lo && hb <= hi);
-    let c = select(0.0, 1.0, hc > lo && hc <= hi);
-    let e = select(0.0, 1.0, hd > lo && hd <= hi);
-    return mix(mix(a, b, w.x), mix(c, e, w.x), w.y);
-}
-
-// The light buffer with its opaque-polygon channel: rgb = transmittance through the medium
-// and semi-transparent polygons, a = the fraction passing opaque polygons (bilinear, as
-// light_buffer_lookup; 1 outside the buffer).
-fn light_buffer_lookup4(tex: texture_2d<f32>, uv: vec2f) -> vec4f {
-    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
-        return vec4f(1.0);
-    }
-    let size = vec2i(textureDimensions(tex));
-    let t = uv * vec2f(size) - 0.5;
-    let f = floor(t);
-    let w = t - f;
-    let i0 = clamp(vec2i(f), vec2i(0), size - 1);
-    let i1 = clamp(vec2i(f) + 1, vec2i(0), size - 1);
-    let a = textureLoad(tex, vec2i(i0.x, i0.y), 0);
-    let b = textureLoad(tex, vec2i(i1.x, i0.y), 0);
-    let c = textureLoad(tex, vec2i(i0.x, i1.y), 0);
-    let d = textureLoad(tex, vec2i(i1.x, i1.y), 0);
-    return mix(mix(a, b, w.x), mix(c, d, w.x), w.y);
+    let fp = footprint(vec2i(textureDimensions(depth)), d);
+    let h = depth_footprint(depth, fp);
+    let inside = select(vec4f(0.0), vec4f(1.0), (h > vec4f(lo)) & (h <= vec4f(hi)));
+    return dot(bilinear_weights(fp), inside);
 }
 
 // A mesh triangle corner for the slice passes: clip position and what the fragment needs.

@@ -56,28 +56,11 @@ pub fn classify(range: (f32, f32), slices: Option<(f32, f32)>) -> Region {
 /// World boxes of the bricks of `medium` whose extinction can be non-zero (what slices must
 /// cover), each widened by one voxel for trilinear reach.
 pub fn occupied_boxes(medium: &Medium) -> Vec<Aabb> {
-    let mut out = Vec::new();
-    for v in &medium.volumes {
-        let br = &v.bricks;
-        let voxel = v.voxel_size();
-        for z in 0..br.bricks.z {
-            for y in 0..br.bricks.y {
-                for x in 0..br.bricks.x {
-                    let (a, b) = br.range(x, y, z);
-                    if v.transfer.max_sigma_t(a, b) <= 0.0 {
-                        continue;
-                    }
-                    let (lo, hi) = br.brick_box(x, y, z);
-                    let size = v.bounds.size();
-                    out.push(Aabb {
-                        min: (v.bounds.min + lo * size - voxel).max(v.bounds.min),
-                        max: (v.bounds.min + hi * size + voxel).min(v.bounds.max),
-                    });
-                }
-            }
-        }
-    }
-    out
+    medium
+        .volumes
+        .iter()
+        .flat_map(|v| v.occupied_bricks())
+        .collect()
 }
 
 /// What the classifier needs each frame.

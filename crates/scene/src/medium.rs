@@ -116,10 +116,13 @@ impl VolumeInstance {
         m
     }
 
-    /// World box of the bricks whose extinction can be non-zero, or `None` when empty.
-    pub fn nonempty_bounds(&self) -> Option<Aabb> {
+    /// World boxes of the bricks whose extinction can be non-zero, each extended by one
+    /// voxel (trilinear filtering reaches half a voxel beyond the voxels a brick holds).
+    pub fn occupied_bricks(&self) -> Vec<Aabb> {
         let br = &self.bricks;
-        let mut out: Option<Aabb> = None;
+        let voxel = self.voxel_size();
+        let size = self.bounds.size();
+        let mut out = Vec::new();
         for z in 0..br.bricks.z {
             for y in 0..br.bricks.y {
                 for x in 0..br.bricks.x {
@@ -128,20 +131,21 @@ impl VolumeInstance {
                         continue;
                     }
                     let (lo, hi) = br.brick_box(x, y, z);
-                    // Extend by one voxel: trilinear filtering reaches half a voxel beyond
-                    // the voxels a brick holds.
-                    let voxel = self.bounds.size() / self.grid.dims.as_vec3();
-                    let w = Aabb {
-                        min: (self.bounds.min + lo * self.bounds.size() - voxel)
-                            .max(self.bounds.min),
-                        max: (self.bounds.min + hi * self.bounds.size() + voxel)
-                            .min(self.bounds.max),
-                    };
-                    out = Some(out.map_or(w, |o| o.union(&w)));
+                    out.push(Aabb {
+                        min: (self.bounds.min + lo * size - voxel).max(self.bounds.min),
+                        max: (self.bounds.min + hi * size + voxel).min(self.bounds.max),
+                    });
                 }
             }
         }
         out
+    }
+
+    /// World box of the bricks whose extinction can be non-zero, or `None` when empty.
+    pub fn nonempty_bounds(&self) -> Option<Aabb> {
+        self.occupied_bricks()
+            .into_iter()
+            .reduce(|a, b| a.union(&b))
     }
 
     /// World-space voxel edge lengths.

@@ -215,24 +215,8 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
     };
     let skip_f = field("HeaderSize");
     let byte_skip = match fields.get("HeaderSize") {
-        Some((line, v)) => match v.parse::<i64>() {
-            Ok(-1) if !compressed => ByteSkip::FromEnd,
-            Ok(-1) => {
-                return Err(err(
-                    Some(*line),
-                    "HeaderSize",
-                    "-1 (data at the end of the file) needs uncompressed data".into(),
-                ));
-            }
-            Ok(n) if n >= 0 => ByteSkip::Bytes(n as usize),
-            _ => {
-                return Err(err(
-                    Some(*line),
-                    "HeaderSize",
-                    format!("`{v}`: expected a non-negative integer or -1"),
-                ));
-            }
-        },
+        Some((line, v)) => ByteSkip::parse(v, !compressed, "uncompressed data")
+            .map_err(|m| err(Some(*line), "HeaderSize", m))?,
         None => ByteSkip::Bytes(0),
     };
     let (data_f, data) = required(

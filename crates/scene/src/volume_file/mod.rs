@@ -269,6 +269,19 @@ pub(crate) enum ByteSkip {
     FromEnd,
 }
 
+impl ByteSkip {
+    /// Parse a header's byte-skip value: a count, or -1 (data at the end of the file) where
+    /// `from_end_ok`; otherwise the message says what -1 needs (`needs`).
+    pub(crate) fn parse(value: &str, from_end_ok: bool, needs: &str) -> Result<ByteSkip, String> {
+        match value.parse::<i64>() {
+            Ok(-1) if from_end_ok => Ok(ByteSkip::FromEnd),
+            Ok(-1) => Err(format!("-1 (data at the end of the file) needs {needs}")),
+            Ok(n) if n >= 0 => Ok(ByteSkip::Bytes(n as usize)),
+            _ => Err(format!("`{value}`: expected a non-negative integer or -1")),
+        }
+    }
+}
+
 /// One file (or the header's own tail) holding the next part of the voxels.
 #[derive(Clone, Debug)]
 pub(crate) struct Piece {

@@ -411,24 +411,8 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
         None => 0,
     };
     let byte_skip = match fields.get("byte skip") {
-        Some((line, v)) => match v.parse::<i64>() {
-            Ok(-1) if encoding == Encoding::Raw => ByteSkip::FromEnd,
-            Ok(-1) => {
-                return Err(err(
-                    Some(*line),
-                    "byte skip",
-                    "-1 (data at the end of the file) needs `encoding: raw`".into(),
-                ));
-            }
-            Ok(n) if n >= 0 => ByteSkip::Bytes(n as usize),
-            _ => {
-                return Err(err(
-                    Some(*line),
-                    "byte skip",
-                    format!("`{v}`: expected a non-negative integer or -1"),
-                ));
-            }
-        },
+        Some((line, v)) => ByteSkip::parse(v, encoding == Encoding::Raw, "`encoding: raw`")
+            .map_err(|m| err(Some(*line), "byte skip", m))?,
         None => ByteSkip::Bytes(0),
     };
     let dir = path.parent().unwrap_or(Path::new(""));
