@@ -400,9 +400,7 @@ fn skipping_empty_slices_changes_nothing() {
 
 /// The scenes of the paper's figures 10 to 14 against the reference in single-scattering
 /// mode at high settings (half the voxel spacing, a light buffer at twice the image size):
-/// FLIP mean at most 0.05, except the back-lit smoky room of figure 13, which measures about
-/// 0.065 against a 4096-sample reference (see the closing note of the mixed-scene work) and is
-/// held to 0.08 so that a regression still fails.
+/// FLIP mean at most 0.05.
 #[test]
 fn figure_scenes_match_the_reference() {
     let Some(gpu) = gpu() else { return };
@@ -420,7 +418,7 @@ fn figure_scenes_match_the_reference() {
         ("fig10_mushrooms", 0.05),
         ("fig11_dart", 0.05),
         ("fig12_bunny_cube", 0.05),
-        ("fig13_desk_smoke", 0.08),
+        ("fig13_desk_smoke", 0.05),
         ("fig14_airplane", 0.05),
     ] {
         let s = Scene::load(&root().join(format!("scenes/{name}.ron")))
