@@ -52,7 +52,7 @@ struct ResolveUniform {
 }
 
 /// Composites the eye buffer over the background and writes the display image (`output`,
-/// sRGB-encoded RGBA8) and linear radiance (`hdr`, RGBA32F).
+/// sRGB-encoded RGBA8) and linear radiance (`hdr`, in the eye buffer's format).
 pub struct Resolve {
     params: ResolveParams,
     settings: PipelineSettings,
@@ -80,7 +80,8 @@ impl Pass for Resolve {
             Slot::external("scene"),
             Slot::read("eye", image(self.settings.eye_format)).resource("eye_buffer"),
             Slot::write("output", image(wgpu::TextureFormat::Rgba8Unorm)).sink(),
-            Slot::write("hdr", image(wgpu::TextureFormat::Rgba32Float)).sink(),
+            // Linear radiance at the eye buffer's precision.
+            Slot::write("hdr", image(self.settings.eye_format)).sink(),
         ]
     }
 
@@ -102,7 +103,7 @@ impl Pass for Resolve {
             &layouts,
             &[
                 target(wgpu::TextureFormat::Rgba8Unorm),
-                target(wgpu::TextureFormat::Rgba32Float),
+                target(ctx.format("hdr").unwrap_or(self.settings.eye_format)),
             ],
         )?;
         let tonemap = match self.params.tonemap {

@@ -210,9 +210,32 @@ fn create_physical(
     };
     let texture = match create(base | storage) {
         Ok(texture) => texture,
-        Err(_) if !storage.is_empty() => create(base)?,
-        Err(error) => return Err(error),
+        Err(_) if !storage.is_empty() => create(base).map_err(|e| not_renderable(e, format))?,
+        Err(error) => return Err(not_renderable(error, format)),
     };
     let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
     Ok(GpuResource::Texture { texture, view })
+}
+
+/// Adds the fix to a texture-creation error where the adapter cannot render to `format`
+/// (downlevel backends such as GL cannot render to 32-bit float formats).
+fn not_renderable(error: GraphError, format: wgpu::TextureFormat) -> GraphError {
+    match error {
+        GraphError::Device {
+            location,
+            context,
+            message,
+        } if message.contains("RENDER_ATTACHMENT") => GraphError::Device {
+            location,
+            context,
+            message: format!(
+                "{message}\nthis adapter cannot render to {format:?}: give the buffers the \
+                 pipeline file sets another format (`light_buffer: (format: Rgba16Float)`, \
+                 `eye_buffer: (format: Rgba16Float)`) where those are the ones named, or use \
+                 an adapter that can (Vulkan lavapipe: apt-get install mesa-vulkan-drivers)"
+            )
+            .into(),
+        },
+        other => other,
+    }
 }
