@@ -236,3 +236,41 @@ pub(crate) fn begin_pass<'e>(
         multiview_mask: None,
     })
 }
+
+/// The vertex ranges of semi-transparent triangles this slice invocation draws (none outside
+/// the slice loop or where the slice's interval holds none).
+pub(crate) fn slice_polygons<'a>(ctx: &RecordContext<'a>) -> Option<&'a [(u32, u32)]> {
+    let data: &lightprop_slicing::gpu::FrameData = ctx.frame_data();
+    ctx.slice()
+        .and_then(|s| data.transparent.get(s.index as usize))
+        .map(Vec::as_slice)
+        .filter(|r| !r.is_empty())
+}
+
+/// Binds groups 0–2 and draws one slice: the fullscreen triangle with `slab`, then the
+/// slice's semi-transparent triangles with `polygons` (when both exist).
+pub(crate) fn draw_slice(
+    pass: &mut wgpu::RenderPass<'_>,
+    groups: (
+        &wgpu::BindGroup,
+        Option<(&wgpu::BindGroup, u32)>,
+        &wgpu::BindGroup,
+    ),
+    slab: &wgpu::RenderPipeline,
+    polygons: Option<(&wgpu::RenderPipeline, &[(u32, u32)])>,
+) {
+    let (scene, slice, inputs) = groups;
+    pass.set_pipeline(slab);
+    pass.set_bind_group(0, scene, &[]);
+    if let Some((group, offset)) = slice {
+        pass.set_bind_group(1, group, &[offset]);
+    }
+    pass.set_bind_group(2, inputs, &[]);
+    pass.draw(0..3, 0..1);
+    if let Some((pipeline, ranges)) = polygons {
+        pass.set_pipeline(pipeline);
+        for &(first, count) in ranges {
+            pass.draw(first..first + count, 0..1);
+        }
+    }
+}

@@ -1,6 +1,6 @@
 use crate::common::{
-    SURFACE_INPUTS, begin_pass, render_pipeline, scene_groups, scene_layouts, surface_slots,
-    texture_group, texture_layout,
+    SURFACE_INPUTS, begin_pass, draw_slice, render_pipeline, scene_groups, scene_layouts,
+    slice_polygons, surface_slots, texture_group, texture_layout,
 };
 use lightprop_frame_graph::{
     Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
@@ -173,10 +173,11 @@ impl Pass for EyeComposite {
         let data: &FrameData = ctx.frame_data();
         let order = data.plan.order;
         let inputs = texture_group(ctx, &gpu.inputs, &self.inputs(), None);
-        let polygons = ctx
-            .slice()
-            .and_then(|s| data.transparent.get(s.index as usize))
-            .filter(|r| !r.is_empty());
+        let polygons = gpu
+            .polygons
+            .as_ref()
+            .map(|p| p.get(order))
+            .zip(slice_polygons(ctx));
         let (scene, slice) = scene_groups(ctx);
         let view = ctx.view("eye");
         let rect = ctx
@@ -196,18 +197,11 @@ impl Pass for EyeComposite {
             }
             pass.set_scissor_rect(x, y, w, h);
         }
-        pass.set_pipeline(gpu.slab.get(order));
-        pass.set_bind_group(0, scene, &[]);
-        if let Some((group, offset)) = slice {
-            pass.set_bind_group(1, group, &[offset]);
-        }
-        pass.set_bind_group(2, &inputs, &[]);
-        pass.draw(0..3, 0..1);
-        if let (Some(pipelines), Some(ranges)) = (&gpu.polygons, polygons) {
-            pass.set_pipeline(pipelines.get(order));
-            for &(first, count) in ranges {
-                pass.draw(first..first + count, 0..1);
-            }
-        }
+        draw_slice(
+            &mut pass,
+            (scene, slice, &inputs),
+            gpu.slab.get(order),
+            polygons,
+        );
     }
 }

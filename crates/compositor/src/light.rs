@@ -1,11 +1,10 @@
 use crate::common::{
-    begin_pass, blendable, depth_slot, fullscreen_pipeline, render_pipeline, scene_groups,
-    scene_layouts, texture_group, texture_layout,
+    begin_pass, blendable, depth_slot, draw_slice, fullscreen_pipeline, render_pipeline,
+    scene_groups, scene_layouts, slice_polygons, texture_group, texture_layout,
 };
 use lightprop_frame_graph::{
     Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
 };
-use lightprop_slicing::gpu::FrameData;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `LightSeed`.
@@ -206,11 +205,7 @@ impl Pass for LightAttenuate {
             &["light_in"]
         };
         let inputs = texture_group(ctx, &gpu.inputs, names, None);
-        let data: &FrameData = ctx.frame_data();
-        let polygons = ctx
-            .slice()
-            .and_then(|s| data.transparent.get(s.index as usize))
-            .filter(|r| !r.is_empty());
+        let polygons = gpu.polygons.as_ref().zip(slice_polygons(ctx));
         let (scene, slice) = scene_groups(ctx);
         let view = ctx.view("light_out");
         let timestamps = ctx.timestamp_writes();
@@ -220,18 +215,6 @@ impl Pass for LightAttenuate {
             &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
             timestamps,
         );
-        pass.set_pipeline(&gpu.slab);
-        pass.set_bind_group(0, scene, &[]);
-        if let Some((group, offset)) = slice {
-            pass.set_bind_group(1, group, &[offset]);
-        }
-        pass.set_bind_group(2, &inputs, &[]);
-        pass.draw(0..3, 0..1);
-        if let (Some(pipeline), Some(ranges)) = (&gpu.polygons, polygons) {
-            pass.set_pipeline(pipeline);
-            for &(first, count) in ranges {
-                pass.draw(first..first + count, 0..1);
-            }
-        }
+        draw_slice(&mut pass, (scene, slice, &inputs), &gpu.slab, polygons);
     }
 }

@@ -269,6 +269,25 @@ pub(crate) enum ByteSkip {
     FromEnd,
 }
 
+/// The lines of a header read from raw bytes (binary data may follow it): yields
+/// (1-based line number, the line without its `\n`, the offset just after it).
+pub(crate) fn header_lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8], usize)> {
+    let mut pos = 0;
+    let mut line_no = 0;
+    std::iter::from_fn(move || {
+        if pos >= bytes.len() {
+            return None;
+        }
+        let (raw, next) = match bytes[pos..].iter().position(|&b| b == b'\n') {
+            Some(n) => (&bytes[pos..pos + n], pos + n + 1),
+            None => (&bytes[pos..], bytes.len()),
+        };
+        pos = next;
+        line_no += 1;
+        Some((line_no, raw, next))
+    })
+}
+
 impl ByteSkip {
     /// Parse a header's byte-skip value: a count, or -1 (data at the end of the file) where
     /// `from_end_ok`; otherwise the message says what -1 needs (`needs`).

@@ -3,7 +3,7 @@
 //! data starts, or at the end of a detached `.nhdr` whose `data file` names the data.
 use super::{
     ByteSkip, Encoding, Endian, Field, Header, Piece, ScalarType, axis_aligned_diagonal,
-    check_spacing, parse_numbers, positive_sizes,
+    check_spacing, header_lines, parse_numbers, positive_sizes,
 };
 use crate::error::SceneError;
 use glam::DVec3;
@@ -132,15 +132,7 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
     let mut fields: HashMap<String, (usize, String)> = HashMap::new();
     let mut list: Option<Vec<String>> = None;
     let mut data_start = None;
-    let mut pos = 0;
-    let mut line_no = 0;
-    while pos < bytes.len() {
-        let (raw, next) = match bytes[pos..].iter().position(|&b| b == b'\n') {
-            Some(n) => (&bytes[pos..pos + n], pos + n + 1),
-            None => (&bytes[pos..], bytes.len()),
-        };
-        pos = next;
-        line_no += 1;
+    for (line_no, raw, next) in header_lines(&bytes) {
         let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
         if raw.is_empty() {
             data_start = Some(next);
