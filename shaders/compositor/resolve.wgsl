@@ -10,7 +10,8 @@ struct ResolveParams {
 }
 
 @group(2) @binding(0) var eye_in: texture_2d<f32>;
-@group(2) @binding(1) var<uniform> params: ResolveParams;
+// Storage, not uniform: see the note on `frame` in slicing/frame.wgsl (lavapipe).
+@group(2) @binding(1) var<storage, read> params: ResolveParams;
 
 struct ResolveOut {
     @location(0) display: vec4f,

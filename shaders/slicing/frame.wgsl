@@ -54,8 +54,12 @@ struct MeshVertex {
     normal: vec4f,
 }
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<uniform> medium: MediumParams;
+// Frame, medium and slice constants are read-only storage buffers, not uniform buffers: Mesa
+// 22.3's lavapipe specialises a shader on the values of uniforms that decide branches (such as
+// medium.count.y below) and compiles that variant afresh at every draw that rebinds them,
+// never freeing it: about 1-2 MB per eye-composite draw. It never specialises storage loads.
+@group(0) @binding(0) var<storage, read> frame: Frame;
+@group(0) @binding(1) var<storage, read> medium: MediumParams;
 @group(0) @binding(2) var linear_clamp: sampler;
 @group(0) @binding(3) var volume0: texture_3d<f32>;
 @group(0) @binding(4) var volume1: texture_3d<f32>;
@@ -64,7 +68,7 @@ struct MeshVertex {
 @group(0) @binding(7) var spot_texture: texture_2d<f32>;
 @group(0) @binding(8) var<storage, read> mesh_vertices: array<MeshVertex>;
 @group(0) @binding(9) var<storage, read> mesh_materials: array<vec4f>; // albedo rgb, opacity
-@group(1) @binding(0) var<uniform> slice: Slice;
+@group(1) @binding(0) var<storage, read> slice: Slice;
 
 const PI: f32 = 3.14159265358979;
 

@@ -21,7 +21,8 @@ pub(crate) fn scene_layouts<'a>(
     Ok(vec![Some(scene), slice])
 }
 
-/// Group-2 layout of `n` unfilterable-float 2D textures, then optionally one uniform buffer.
+/// Group-2 layout of `n` unfilterable-float 2D textures, then optionally one constants buffer
+/// (read-only storage, like the scene's constants: see `lightprop_slicing::gpu::CONSTANTS`).
 pub(crate) fn texture_layout(
     device: &wgpu::Device,
     label: &str,
@@ -45,7 +46,7 @@ pub(crate) fn texture_layout(
             binding: n,
             visibility: wgpu::ShaderStages::FRAGMENT,
             ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
+                ty: lightprop_slicing::gpu::CONSTANTS,
                 has_dynamic_offset: false,
                 min_binding_size: None,
             },

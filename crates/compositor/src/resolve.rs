@@ -119,7 +119,7 @@ impl Pass for Resolve {
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("resolve params"),
             size: std::mem::size_of::<ResolveUniform>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         ctx.queue()

@@ -328,15 +328,22 @@ pub const MESH_VERTEX_BINDING: u32 = 4 + MAX_VOLUMES as u32;
 /// Binding of the material storage buffer in the `scene` group.
 pub const MESH_MATERIAL_BINDING: u32 = 5 + MAX_VOLUMES as u32;
 
+/// How the frame, medium and slice constants are bound: read-only storage buffers. Mesa 22.3's
+/// lavapipe specialises shaders on uniform-buffer values that decide branches, compiling a new
+/// variant at every draw that rebinds them and never freeing it (1-2 MB per eye-composite
+/// draw); it leaves storage buffers alone. Shaders declare them `var<storage, read>`.
+pub const CONSTANTS: wgpu::BufferBindingType = wgpu::BufferBindingType::Storage { read_only: true };
+
 /// Layout of the `scene` bind group.
 pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     let vis =
         wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE;
+    // Read-only storage rather than uniform buffers: see `CONSTANTS` below.
     let uniform = |binding| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: vis,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
+            ty: CONSTANTS,
             has_dynamic_offset: false,
             min_binding_size: None,
         },
@@ -392,7 +399,7 @@ pub fn slice_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             binding: 0,
             visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
             ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
+                ty: CONSTANTS,
                 has_dynamic_offset: true,
                 min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SliceUniforms>() as u64),
             },
@@ -480,7 +487,7 @@ impl SceneGpu {
                 mapped_at_creation: false,
             })
         };
-        let uni = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
+        let uni = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let frame_buffer = buffer("frame", std::mem::size_of::<FrameUniforms>() as u64, uni);
         let medium_buffer = buffer("medium", std::mem::size_of::<MediumUniforms>() as u64, uni);
         queue.write_buffer(
@@ -562,9 +569,10 @@ impl SceneGpu {
         });
         textures.push(dummy3);
         textures.push(spot);
-        let align = device
-            .limits()
+        let limits = device.limits();
+        let align = limits
             .min_uniform_buffer_offset_alignment
+            .max(limits.min_storage_buffer_offset_alignment)
             .max(std::mem::size_of::<SliceUniforms>() as u32);
         let (slice_buffer, slice_group) = Self::slice_resources(device, &slice_layout, align, 1);
         SceneGpu {
@@ -592,7 +600,7 @@ impl SceneGpu {
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("slices"),
             size: stride as u64 * n as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
