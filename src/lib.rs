@@ -1,13 +1,16 @@
 //! lightprop: renders scenes that mix volumes and polygon meshes with light transport between
 //! them, by half-angle slicing with a light buffer. Every render goes through a frame graph read
-//! from a RON pipeline file; this crate names the pass kinds ([`PassKind`]) and drives a frame
-//! ([`Renderer`]).
+//! from a RON pipeline file; this crate lists the pass crates ([`registry`]), loads scenes and
+//! runs frames ([`Renderer`]).
 
 mod passes;
 mod renderer;
 
-pub use passes::{EMBEDDED_PIPELINES, PassKind, PipelineFile};
-pub use renderer::{RenderOptions, RenderOutput, Renderer, RendererError};
+pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};
+pub use renderer::{
+    RenderOptions, RenderOutput, Renderer, RendererError, check_supported, compile_pipeline,
+    unrenderable_formats,
+};
 
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;

@@ -2,7 +2,6 @@
 //! image comparison.
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use lightprop::frame_graph::{GraphConfig, compile};
 use lightprop::gpu::{AdapterChoice, GpuContext};
 use lightprop::scene::Scene;
 use lightprop::{PipelineFile, RenderOptions, Renderer};
@@ -60,6 +59,8 @@ enum Command {
         pipeline: PathBuf,
         scene: Option<PathBuf>,
     },
+    /// List the pass kinds pipeline files can name, with their scope.
+    Passes,
     /// Render the ground truth with the CPU path tracer (same optical model).
     Reference {
         scene: PathBuf,
@@ -166,6 +167,7 @@ fn render(
     let scene = load_scene(scene)?;
     let pipeline = load_pipeline(pipeline, &scene)?;
     let gpu = GpuContext::new(adapter)?;
+    explain_wayland_noise(&gpu);
     let scene_name = scene.source_name.clone();
     let mut renderer = Renderer::new(
         &gpu,
@@ -214,10 +216,11 @@ fn render(
     let m = renderer.meshes();
     if !m.clusters.is_empty() {
         let c = &out.regions.counts;
+        let clusters: u32 = c.clusters.iter().sum();
         println!(
             "  meshes    {} triangles in {} clusters ({} degenerate dropped, {} clusters behind the eye)",
             m.triangles(),
-            m.clusters.len(),
+            clusters,
             m.degenerate,
             out.regions.behind_camera
         );
@@ -252,6 +255,11 @@ fn render(
         );
     }
     print!("{}", out.report);
+    for (target, (asked, used)) in renderer.graph().graph().format_fallbacks() {
+        println!(
+            "  format    {target}: {used:?} instead of {asked:?} (this adapter cannot render {asked:?})"
+        );
+    }
     if out.plan.warnings.is_empty() {
         println!("  warnings  none");
     }
@@ -264,15 +272,7 @@ fn render(
 
 fn graph(pipeline: &Path, dot: bool, size: (u32, u32)) -> Result<()> {
     let p = PipelineFile::load(pipeline)?;
-    let compiled = compile(
-        &p.spec,
-        &p.source,
-        &GraphConfig {
-            image_size: size,
-            light_size: size,
-        },
-        &[],
-    )?;
+    let compiled = lightprop::compile_pipeline(&p, size, &[])?;
     if dot {
         print!("{}", compiled.to_dot());
     } else {
@@ -281,30 +281,26 @@ fn graph(pipeline: &Path, dot: bool, size: (u32, u32)) -> Result<()> {
     Ok(())
 }
 
+/// Compiles the pipeline (and checks the scene against it) as `render` would, without a
+/// device.
 fn validate(pipeline: &Path, scene: Option<&Path>) -> Result<()> {
     let p = PipelineFile::load(pipeline)?;
-    compile(
-        &p.spec,
-        &p.source,
-        &GraphConfig {
-            image_size: (512, 512),
-            light_size: (512, 512),
-        },
-        &[],
-    )?;
+    let compiled = lightprop::compile_pipeline(&p, (512, 512), &[])?;
     println!("{}: ok ({})", p.source.file, p.spec.name);
     if let Some(s) = scene {
         let scene = Scene::load(s)?;
-        if !scene.meshes.is_empty() {
-            bail!(
-                "{}: the scene has meshes, which pipeline `{}` does not render",
-                s.display(),
-                p.spec.name
-            );
-        }
+        lightprop::check_supported(&scene, &p.spec.name, &compiled)?;
         println!("{}: ok", s.display());
     }
     Ok(())
+}
+
+/// Lists every pass kind a pipeline file can name.
+fn passes() {
+    println!("{:<18} {:<10} what it does", "pass", "scope");
+    for (name, scope, summary) in lightprop::registry().kinds() {
+        println!("{name:<18} {scope:<10} {summary}");
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -375,6 +371,22 @@ fn compare(
     Ok(())
 }
 
+/// Mesa's Vulkan device-select layer looks for a Wayland display while wgpu lists adapters,
+/// and libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`
+/// when there is no session. It changes nothing for an offscreen renderer: say so once,
+/// in plain words, where a user would otherwise read it as lightprop's failure.
+fn explain_wayland_noise(gpu: &GpuContext) {
+    let no_session =
+        std::env::var_os("XDG_RUNTIME_DIR").is_none_or(|d| !std::path::Path::new(&d).is_absolute());
+    if no_session && gpu.info.backend == wgpu::Backend::Vulkan {
+        eprintln!(
+            "note: any `XDG_RUNTIME_DIR is invalid` lines above come from Mesa's Vulkan \
+             device-select layer looking for a Wayland display; lightprop opens no window, so \
+             they are harmless (set XDG_RUNTIME_DIR, or NODEVICE_SELECT=1, to silence them)"
+        );
+    }
+}
+
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
@@ -402,6 +414,10 @@ fn main() {
             size,
         } => graph(pipeline, *dot, *size),
         Command::Validate { pipeline, scene } => validate(pipeline, scene.as_deref()),
+        Command::Passes => {
+            passes();
+            Ok(())
+        }
         Command::Reference {
             scene,
             mode,

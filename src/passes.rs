@@ -1,108 +1,16 @@
-use lightprop_compositor::{
-    EyeComposite, EyeCompositeParams, LightAttenuate, LightAttenuateParams, LightSeed,
-    LightSeedParams, Resolve, ResolveParams, SurfaceShade, SurfaceShadeParams,
-};
-use lightprop_frame_graph::{
-    GraphError, ParamError, Pass, PassScope, PipelineSettings, PipelineSpec, SliceLoopSpec, Source,
-    parse_pipeline,
-};
-use lightprop_prepass::{PolygonPrepass, PolygonPrepassParams};
-use serde::Deserialize;
+//! The pass registry of the lightprop binary: every pass crate adds its own kinds.
+
+use lightprop_frame_graph::{GraphError, PassRegistry, PipelineSpec, Source, parse_pipeline};
 use std::path::Path;
 
-/// Every pass kind a pipeline file can name, with its parameters.
-#[derive(Debug, Deserialize)]
-pub enum PassKind {
-    /// Frame: rasterize opaque meshes into the eye G-buffer and the light-depth map.
-    PolygonPrepass(PolygonPrepassParams),
-    /// Frame: fill the light buffer with full transmittance (and region-1 polygon shadows).
-    LightSeed(LightSeedParams),
-    /// Frame: run the per-slice subgraph once per slice.
-    SliceLoop(SliceLoopSpec<PassKind>),
-    /// Per slice: composite the slab into the eye buffer.
-    EyeComposite(EyeCompositeParams),
-    /// Per slice: attenuate the light buffer by the slab.
-    LightAttenuate(LightAttenuateParams),
-    /// Frame: shade region-1 and region-3 surfaces after the slices.
-    SurfaceShade(SurfaceShadeParams),
-    /// Frame: background, exposure, tonemap.
-    Resolve(ResolveParams),
-}
-
-impl PipelineFile {
-    /// The polygon prepass's parameters, if the pipeline has one.
-    pub fn prepass(&self) -> Option<&PolygonPrepassParams> {
-        self.spec.frame.iter().find_map(|n| match &n.pass {
-            PassKind::PolygonPrepass(p) => Some(p),
-            _ => None,
-        })
-    }
-
-    /// Whether some node composites semi-transparent polygons into the light buffer.
-    pub fn light_occluders(&self) -> bool {
-        self.spec.frame.iter().any(|n| match &n.pass {
-            PassKind::SliceLoop(l) => l
-                .per_slice
-                .iter()
-                .any(|n| matches!(&n.pass, PassKind::LightAttenuate(p) if p.occluders)),
-            _ => false,
-        })
-    }
-}
-
-impl lightprop_frame_graph::PassKind for PassKind {
-    fn kind_name(&self) -> &'static str {
-        match self {
-            PassKind::PolygonPrepass(_) => "PolygonPrepass",
-            PassKind::SurfaceShade(_) => "SurfaceShade",
-            PassKind::LightSeed(_) => "LightSeed",
-            PassKind::SliceLoop(_) => "SliceLoop",
-            PassKind::EyeComposite(_) => "EyeComposite",
-            PassKind::LightAttenuate(_) => "LightAttenuate",
-            PassKind::Resolve(_) => "Resolve",
-        }
-    }
-
-    fn scope(&self) -> PassScope {
-        match self {
-            PassKind::SliceLoop(_) => PassScope::Loop,
-            PassKind::EyeComposite(_) | PassKind::LightAttenuate(_) => PassScope::PerSlice,
-            PassKind::LightSeed(_)
-            | PassKind::Resolve(_)
-            | PassKind::PolygonPrepass(_)
-            | PassKind::SurfaceShade(_) => PassScope::Frame,
-        }
-    }
-
-    fn slice_loop(&self) -> Option<&SliceLoopSpec<Self>> {
-        match self {
-            PassKind::SliceLoop(s) => Some(s),
-            _ => None,
-        }
-    }
-
-    fn instantiate(&self, settings: &PipelineSettings) -> Result<Box<dyn Pass>, ParamError> {
-        Ok(match self {
-            PassKind::PolygonPrepass(p) => {
-                p.validate()?;
-                Box::new(PolygonPrepass::new(p, settings))
-            }
-            PassKind::SurfaceShade(p) => Box::new(SurfaceShade::new(p, settings)),
-            PassKind::LightSeed(p) => Box::new(LightSeed::new(p, settings)),
-            PassKind::EyeComposite(p) => Box::new(EyeComposite::new(p, settings)),
-            PassKind::LightAttenuate(p) => Box::new(LightAttenuate::new(p, settings)),
-            PassKind::Resolve(p) => {
-                p.validate()?;
-                Box::new(Resolve::new(p, settings))
-            }
-            PassKind::SliceLoop(_) => {
-                return Err(ParamError::new(
-                    "pass",
-                    "SliceLoop is structural and has no pass object",
-                ));
-            }
-        })
-    }
+/// Every pass kind a pipeline file can name: the pass crates, each registering its own.
+pub fn registry() -> PassRegistry {
+    let mut registry = PassRegistry::new();
+    lightprop_slicing::register(&mut registry);
+    lightprop_regions::register(&mut registry);
+    lightprop_prepass::register(&mut registry);
+    lightprop_compositor::register(&mut registry);
+    registry
 }
 
 /// The pipelines compiled into the binary, by file name under `pipelines/`.
@@ -128,7 +36,7 @@ pub const EMBEDDED_PIPELINES: &[(&str, &str)] = &[
 /// A parsed pipeline file and its source text (kept for error positions).
 #[derive(Debug)]
 pub struct PipelineFile {
-    pub spec: PipelineSpec<PassKind>,
+    pub spec: PipelineSpec,
     pub source: Source,
 }
 

@@ -84,6 +84,11 @@ fn validate_reports_errors_with_position_and_exit_code() {
         err.contains("bad.ron:") && err.contains("LightAtenuate"),
         "{err}"
     );
+    // An unknown pass names its position and lists the known passes.
+    assert!(
+        err.contains("unknown pass `LightAtenuate`") && err.contains("LightAttenuate"),
+        "{err}"
+    );
     let ok = lightprop()
         .arg("validate")
         .arg(root().join("pipelines/volume_hard.ron"))
@@ -95,5 +100,87 @@ fn validate_reports_errors_with_position_and_exit_code() {
         "{}",
         String::from_utf8_lossy(&ok.stderr)
     );
+    // A scene with meshes validates against a pipeline that draws them, as `render` accepts
+    // the pair, and is refused (with the reason) by one that does not.
+    let mixed = lightprop()
+        .arg("validate")
+        .arg(root().join("pipelines/mixed_hard.ron"))
+        .arg(root().join("scenes/fig12_bunny_cube.ron"))
+        .output()
+        .unwrap();
+    assert!(
+        mixed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&mixed.stderr)
+    );
+    let volume_only = lightprop()
+        .arg("validate")
+        .arg(root().join("pipelines/volume_hard.ron"))
+        .arg(root().join("scenes/fig12_bunny_cube.ron"))
+        .output()
+        .unwrap();
+    assert!(!volume_only.status.success());
+    let err = String::from_utf8_lossy(&volume_only.stderr);
+    assert!(err.contains("PolygonPrepass"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `lightprop passes` lists every registered kind with its scope.
+#[test]
+fn passes_lists_the_registry() {
+    let r = lightprop().arg("passes").output().unwrap();
+    assert!(r.status.success());
+    let out = String::from_utf8_lossy(&r.stdout);
+    for kind in [
+        "SlicePlanner",
+        "RegionClassifier",
+        "PolygonPrepass",
+        "LightSeed",
+        "EyeComposite",
+        "LightAttenuate",
+        "SurfaceShade",
+        "Resolve",
+        "SliceLoop",
+    ] {
+        assert!(out.contains(kind), "{kind} missing from:\n{out}");
+    }
+}
+
+/// The default scene renders on GL llvmpipe too (where 32-bit float targets fall back to
+/// 16-bit, which the summary says) and agrees with the Vulkan render. Measured FLIP 0.0056 at
+/// 96x96 on llvmpipe GL against lavapipe, nearly all of it the f16 eye and light buffers.
+#[test]
+fn default_scene_renders_on_gl_and_agrees_with_vulkan() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-gl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let render = |backend: &str, file: &str| {
+        let out = dir.join(file);
+        let r = lightprop()
+            .env("WGPU_BACKEND", backend)
+            .args(["render", "--size", "96x96", "--force", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&r.stdout).into_owned();
+        assert!(
+            r.status.success(),
+            "{backend}: {}{stdout}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        (out, stdout)
+    };
+    let (gl, gl_summary) = render("gl", "gl.exr");
+    let (vk, _) = render("vulkan", "vk.exr");
+    assert!(gl_summary.contains("(Gl, "), "{gl_summary}");
+    let a = lightprop::metrics::HdrImage::read_exr(&gl).unwrap();
+    let b = lightprop::metrics::HdrImage::read_exr(&vk).unwrap();
+    let flip = lightprop::metrics::compare(&a, &b, lightprop::metrics::Tonemap::default(), 0.0)
+        .unwrap()
+        .flip_mean;
+    assert!(flip < 0.015, "GL vs Vulkan FLIP {flip}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,7 +1,6 @@
 //! Every pipeline and scene file in the repository parses, compiles and validates.
 use crate::harness::root;
 use lightprop::PipelineFile;
-use lightprop::frame_graph::{GraphConfig, compile};
 use lightprop::scene::Scene;
 
 fn files(dir: &str) -> Vec<std::path::PathBuf> {
@@ -19,16 +18,7 @@ fn files(dir: &str) -> Vec<std::path::PathBuf> {
 fn every_pipeline_compiles() {
     for path in files("pipelines") {
         let p = PipelineFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let g = compile(
-            &p.spec,
-            &p.source,
-            &GraphConfig {
-                image_size: (256, 256),
-                light_size: (256, 256),
-            },
-            &[],
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        let g = lightprop::compile_pipeline(&p, (256, 256), &[]).unwrap_or_else(|e| panic!("{e}"));
         assert!(!g.frame_order().is_empty(), "{}", path.display());
         assert!(!g.to_dot().is_empty());
     }
@@ -43,14 +33,10 @@ fn every_scene_parses() {
 
 #[test]
 fn shadows_are_a_pipeline_choice() {
-    let cfg = GraphConfig {
-        image_size: (64, 64),
-        light_size: (64, 64),
-    };
     let hard = PipelineFile::load(&root().join("pipelines/volume_hard.ron")).unwrap();
     let none = PipelineFile::load(&root().join("pipelines/volume_unshadowed.ron")).unwrap();
-    let hard = compile(&hard.spec, &hard.source, &cfg, &[]).unwrap();
-    let none = compile(&none.spec, &none.source, &cfg, &[]).unwrap();
+    let hard = lightprop::compile_pipeline(&hard, (64, 64), &[]).unwrap();
+    let none = lightprop::compile_pipeline(&none, (64, 64), &[]).unwrap();
     let mut order = hard.per_slice_order();
     order.sort();
     assert_eq!(order, vec!["eye", "light"]);

@@ -1,12 +1,14 @@
-use crate::common::{
-    SURFACE_INPUTS, begin_pass, draw_slice, render_pipeline, scene_groups, scene_layouts,
-    slice_polygons, surface_slots, texture_group, texture_layout,
-};
+use crate::common::{Formats, library, slice_polygons, surface_handles, surface_slots, unprepared};
 use lightprop_frame_graph::{
-    Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    Slot, TextureHandle,
 };
-use lightprop_slicing::SliceOrder;
-use lightprop_slicing::gpu::FrameData;
+use lightprop_slicing::gpu::SliceDraws;
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, begin_pass, draw_slice, render_pipeline, texture_group,
+    texture_layout,
+};
+use lightprop_slicing::{SliceOrder, SlicePlan};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `EyeComposite`.
@@ -22,7 +24,7 @@ pub struct EyeCompositeParams {
 
 /// Composites one slab into the eye buffer, per slice.
 pub struct EyeComposite {
-    settings: PipelineSettings,
+    formats: Formats,
     surfaces: bool,
     gpu: Option<EyeGpu>,
 }
@@ -46,26 +48,10 @@ struct EyeGpu {
     slab: Ordered,
     /// Semi-transparent polygons (mixed scenes only).
     polygons: Option<Ordered>,
-    inputs: wgpu::BindGroupLayout,
-}
-
-impl EyeComposite {
-    /// A pass for the pipeline's buffer formats.
-    pub fn new(params: &EyeCompositeParams, settings: &PipelineSettings) -> Self {
-        EyeComposite {
-            settings: *settings,
-            surfaces: params.surfaces,
-            gpu: None,
-        }
-    }
-
-    fn inputs(&self) -> Vec<&'static str> {
-        let mut v = vec!["light"];
-        if self.surfaces {
-            v.extend(SURFACE_INPUTS);
-        }
-        v
-    }
+    layout: kit::GroupLayout,
+    inputs: Vec<TextureHandle>,
+    eye: TextureHandle,
+    scene: SceneHandles,
 }
 
 fn blend(order: SliceOrder) -> wgpu::BlendState {
@@ -86,69 +72,75 @@ fn blend(order: SliceOrder) -> wgpu::BlendState {
     wgpu::BlendState { color: c, alpha: c }
 }
 
+impl PassType for EyeComposite {
+    const NAME: &'static str = "EyeComposite";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str =
+        "composites the slab's in-scattered light (and the slice's polygons) into the eye buffer";
+    type Params = EyeCompositeParams;
+
+    fn new(params: EyeCompositeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(EyeComposite {
+            formats: Formats::new(ctx),
+            surfaces: params.surfaces,
+            gpu: None,
+        })
+    }
+}
+
 impl Pass for EyeComposite {
     fn slots(&self) -> Vec<Slot> {
-        let mut slots = vec![
-            Slot::external("scene"),
-            Slot::external("slice"),
-            Slot::read(
-                "light",
-                ResourceDesc::Texture2d {
-                    format: self.settings.light_format,
-                    size: SizeRule::LightBuffer { scale: 1.0 },
-                },
-            )
-            .resource("light_buffer"),
-            Slot::accumulate(
-                "eye",
-                ResourceDesc::Texture2d {
-                    format: self.settings.eye_format,
-                    size: SizeRule::Image { scale: 1.0 },
-                },
-                wgpu::Color::TRANSPARENT,
-            )
-            .resource("eye_buffer"),
-        ];
+        let mut slots = kit::scene_slots(true);
+        slots.extend([
+            Slot::read("light", self.formats.light()).resource("light_buffer"),
+            Slot::accumulate("eye", self.formats.eye(), wgpu::Color::TRANSPARENT)
+                .resource("eye_buffer"),
+            Slot::consume::<SlicePlan>("slice_plan"),
+            Slot::consume::<SliceDraws>("slice_draws"),
+        ]);
         if self.surfaces {
-            slots.extend(surface_slots());
+            slots.extend(surface_slots(&self.formats));
         }
         slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let names = self.inputs();
-        let inputs = texture_layout(ctx.device(), "eye inputs", names.len() as u32, false);
-        let mut layouts = scene_layouts(ctx, true)?;
-        layouts.push(Some(&inputs));
-        let format = ctx.format("eye").unwrap_or(self.settings.eye_format);
-        let target = |order| {
-            [Some(wgpu::ColorTargetState {
-                format,
-                blend: Some(blend(order)),
-                write_mask: wgpu::ColorWrites::ALL,
-            })]
-        };
+        let mut inputs = vec![ctx.texture("light")?];
+        if self.surfaces {
+            inputs.extend(surface_handles(ctx)?);
+        }
+        let scene = SceneHandles::new(ctx, true)?;
+        let layout = texture_layout(ctx.device(), "eye inputs", inputs.len() as u32, false);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let format = ctx.format("eye").unwrap_or(self.formats.eye);
         let shader = if self.surfaces {
             "compositor/eye_mixed.wgsl"
         } else {
             "compositor/eye_composite.wgsl"
         };
+        let library = library();
+        let pipeline = |entries, order| {
+            render_pipeline(
+                ctx,
+                &library,
+                shader,
+                &PipelineDesc {
+                    entries,
+                    layouts: &layouts,
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: Some(blend(order)),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                    depth: None,
+                },
+            )
+        };
         let ordered = |entries| -> Result<Ordered, PassError> {
             Ok(Ordered {
-                front_to_back: render_pipeline(
-                    ctx,
-                    shader,
-                    entries,
-                    &layouts,
-                    &target(SliceOrder::FrontToBack),
-                )?,
-                back_to_front: render_pipeline(
-                    ctx,
-                    shader,
-                    entries,
-                    &layouts,
-                    &target(SliceOrder::BackToFront),
-                )?,
+                front_to_back: pipeline(entries, SliceOrder::FrontToBack)?,
+                back_to_front: pipeline(entries, SliceOrder::BackToFront)?,
             })
         };
         let slab = ordered(("vs", "fs"))?;
@@ -160,48 +152,45 @@ impl Pass for EyeComposite {
         self.gpu = Some(EyeGpu {
             slab,
             polygons,
+            layout,
             inputs,
+            eye: ctx.texture("eye")?,
+            scene,
         });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let gpu = self
-            .gpu
-            .as_ref()
-            .unwrap_or_else(|| panic!("EyeComposite recorded before prepare"));
-        let data: &FrameData = ctx.frame_data();
-        let order = data.plan.order;
-        let inputs = texture_group(ctx, &gpu.inputs, &self.inputs(), None);
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let order = ctx.get::<SlicePlan>()?.order;
+        let draws = ctx.get::<SliceDraws>()?;
+        let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
         let polygons = gpu
             .polygons
             .as_ref()
             .map(|p| p.get(order))
-            .zip(slice_polygons(ctx));
-        let (scene, slice) = scene_groups(ctx);
-        let view = ctx.view("eye");
+            .zip(slice_polygons(ctx, draws));
+        let scene = gpu.scene.groups(ctx)?;
+        let view = ctx.view(gpu.eye)?;
         let rect = ctx
             .slice()
-            .and_then(|s| data.eye_rects.get(s.index as usize).copied());
+            .and_then(|s| draws.eye_rects.get(s.index as usize).copied());
         let timestamps = ctx.timestamp_writes();
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",
             &[(view, wgpu::LoadOp::Load)],
+            None,
             timestamps,
         );
         // Only the pixels slice k's polygon covers can composite anything.
         if let Some([x, y, w, h]) = rect {
             if w == 0 || h == 0 {
-                return;
+                return Ok(());
             }
             pass.set_scissor_rect(x, y, w, h);
         }
-        draw_slice(
-            &mut pass,
-            (scene, slice, &inputs),
-            gpu.slab.get(order),
-            polygons,
-        );
+        draw_slice(&mut pass, &scene, &inputs, gpu.slab.get(order), polygons);
+        Ok(())
     }
 }

@@ -53,5 +53,15 @@ pub const SHADERS: &[(&str, &str)] = &[
 
 /// The shader library the compositor's passes compile from.
 pub fn shader_library() -> lightprop_gpu::ShaderLibrary {
-    lightprop_gpu::ShaderLibrary::new(&[lightprop_slicing::SHADERS, SHADERS])
+    common::library()
+}
+
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
+    registry
+        .add::<LightSeed>()
+        .add::<EyeComposite>()
+        .add::<LightAttenuate>()
+        .add::<SurfaceShade>()
+        .add::<Resolve>();
 }

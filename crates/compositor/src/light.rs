@@ -1,9 +1,12 @@
-use crate::common::{
-    begin_pass, blendable, depth_slot, draw_slice, fullscreen_pipeline, render_pipeline,
-    scene_groups, scene_layouts, slice_polygons, texture_group, texture_layout,
-};
+use crate::common::{Formats, depth_slot, library, slice_polygons, unprepared};
 use lightprop_frame_graph::{
-    Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    Slot, TextureHandle, UpdateContext,
+};
+use lightprop_slicing::gpu::SliceDraws;
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, begin_pass, blendable, draw_slice, fullscreen_pipeline,
+    render_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -20,78 +23,97 @@ pub struct LightSeedParams {
 /// Fills the light buffer with full transmittance before the first slice (and, with
 /// `occluders`, the shadow of region-1 polygons in its alpha channel).
 pub struct LightSeed {
-    settings: PipelineSettings,
+    formats: Formats,
     occluders: bool,
-    gpu: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    gpu: Option<SeedGpu>,
 }
 
-impl LightSeed {
-    /// A pass for the pipeline's light-buffer format.
-    pub fn new(params: &LightSeedParams, settings: &PipelineSettings) -> Self {
-        LightSeed {
-            settings: *settings,
+struct SeedGpu {
+    light: TextureHandle,
+    /// With occluders: the pipeline, its group-2 layout, the depth map and the scene group.
+    occluders: Option<(
+        wgpu::RenderPipeline,
+        kit::GroupLayout,
+        TextureHandle,
+        SceneHandles,
+    )>,
+}
+
+impl PassType for LightSeed {
+    const NAME: &'static str = "LightSeed";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str =
+        "fills the light buffer with full transmittance (and region-1 polygon shadows)";
+    type Params = LightSeedParams;
+
+    fn new(params: LightSeedParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(LightSeed {
+            formats: Formats::new(ctx),
             occluders: params.occluders,
             gpu: None,
-        }
-    }
-}
-
-fn light_desc(settings: &PipelineSettings) -> ResourceDesc {
-    ResourceDesc::Texture2d {
-        format: settings.light_format,
-        size: SizeRule::LightBuffer { scale: 1.0 },
+        })
     }
 }
 
 impl Pass for LightSeed {
     fn slots(&self) -> Vec<Slot> {
-        let mut slots =
-            vec![Slot::write("light", light_desc(&self.settings)).resource("light_buffer")];
+        let mut slots = vec![Slot::write("light", self.formats.light()).resource("light_buffer")];
         if self.occluders {
-            slots.push(Slot::external("scene"));
-            slots.push(depth_slot());
+            slots.extend(kit::scene_slots(false));
+            slots.push(depth_slot(&self.formats));
         }
         slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        if !self.occluders {
-            return Ok(());
-        }
-        let inputs = texture_layout(ctx.device(), "light seed inputs", 1, false);
-        let mut layouts = scene_layouts(ctx, false)?;
-        layouts.push(Some(&inputs));
-        let format = ctx.format("light").unwrap_or(self.settings.light_format);
-        let target = [Some(wgpu::ColorTargetState {
-            format,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        })];
-        let pipeline = fullscreen_pipeline(ctx, "compositor/light_seed.wgsl", &layouts, &target)?;
-        self.gpu = Some((pipeline, inputs));
+        let light = ctx.texture("light")?;
+        let occluders = if self.occluders {
+            let scene = SceneHandles::new(ctx, false)?;
+            let inputs = texture_layout(ctx.device(), "light seed inputs", 1, false);
+            let mut layouts = scene.layouts(ctx)?;
+            layouts.push(Some(inputs.get()));
+            let format = ctx.format("light").unwrap_or(self.formats.light);
+            let pipeline = fullscreen_pipeline(
+                ctx,
+                &library(),
+                "compositor/light_seed.wgsl",
+                &layouts,
+                &[kit::target(format)],
+            )?;
+            Some((pipeline, inputs, ctx.texture("light_depth")?, scene))
+        } else {
+            None
+        };
+        self.gpu = Some(SeedGpu { light, occluders });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let inputs = self
-            .gpu
-            .as_ref()
-            .map(|(p, layout)| (p, texture_group(ctx, layout, &["light_depth"], None)));
-        let scene = inputs.as_ref().map(|_| scene_groups(ctx).0);
-        let view = ctx.view("light");
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let occluders = match &gpu.occluders {
+            Some((pipeline, layout, depth, scene)) => Some((
+                pipeline,
+                texture_group(ctx, layout, &[*depth], None)?,
+                scene.groups(ctx)?,
+            )),
+            None => None,
+        };
+        let view = ctx.view(gpu.light)?;
         let timestamps = ctx.timestamp_writes();
         let mut pass = begin_pass(
             ctx.encoder(),
             "light seed",
             &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
+            None,
             timestamps,
         );
-        if let (Some((pipeline, group)), Some(scene)) = (&inputs, scene) {
+        if let Some((pipeline, group, scene)) = &occluders {
             pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, scene, &[]);
+            scene.set(&mut pass);
             pass.set_bind_group(2, group, &[]);
             pass.draw(0..3, 0..1);
         }
+        Ok(())
     }
 }
 
@@ -108,7 +130,7 @@ pub struct LightAttenuateParams {
 
 /// Attenuates every light ray by the slab it crosses, per slice (ping-pong).
 pub struct LightAttenuate {
-    settings: PipelineSettings,
+    formats: Formats,
     occluders: bool,
     gpu: Option<LightGpu>,
 }
@@ -116,52 +138,69 @@ pub struct LightAttenuate {
 struct LightGpu {
     slab: wgpu::RenderPipeline,
     /// Semi-transparent polygons, multiplied in; `None` where the light-buffer format cannot
-    /// blend on this device (the renderer then refuses scenes that need it).
+    /// blend on this device (then scenes that need it are refused in `update`).
     polygons: Option<wgpu::RenderPipeline>,
-    inputs: wgpu::BindGroupLayout,
+    layout: kit::GroupLayout,
+    inputs: Vec<TextureHandle>,
+    output: TextureHandle,
+    scene: SceneHandles,
+    format: wgpu::TextureFormat,
 }
 
-impl LightAttenuate {
-    /// A pass for the pipeline's light-buffer format.
-    pub fn new(params: &LightAttenuateParams, settings: &PipelineSettings) -> Self {
-        LightAttenuate {
-            settings: *settings,
+impl PassType for LightAttenuate {
+    const NAME: &'static str = "LightAttenuate";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str =
+        "attenuates every light ray by the slab it crosses (and by the slice's polygons)";
+    type Params = LightAttenuateParams;
+
+    fn new(params: LightAttenuateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(LightAttenuate {
+            formats: Formats::new(ctx),
             occluders: params.occluders,
             gpu: None,
-        }
+        })
     }
 }
 
 impl Pass for LightAttenuate {
     fn slots(&self) -> Vec<Slot> {
-        let mut slots = vec![
-            Slot::external("scene"),
-            Slot::external("slice"),
-            Slot::read("light_in", light_desc(&self.settings)).resource("light_buffer"),
-            Slot::write("light_out", light_desc(&self.settings)).resource("light_next"),
-        ];
+        let mut slots = kit::scene_slots(true);
+        slots.extend([
+            Slot::read("light_in", self.formats.light()).resource("light_buffer"),
+            Slot::write("light_out", self.formats.light()).resource("light_next"),
+            Slot::consume::<SliceDraws>("slice_draws"),
+        ]);
         if self.occluders {
-            slots.push(depth_slot());
+            slots.push(depth_slot(&self.formats));
         }
         slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let n = if self.occluders { 2 } else { 1 };
-        let inputs = texture_layout(ctx.device(), "light inputs", n, false);
-        let mut layouts = scene_layouts(ctx, true)?;
-        layouts.push(Some(&inputs));
-        let format = ctx
-            .format("light_out")
-            .unwrap_or(self.settings.light_format);
-        let target = [Some(wgpu::ColorTargetState {
-            format,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        })];
+        let mut inputs = vec![ctx.texture("light_in")?];
+        if self.occluders {
+            inputs.push(ctx.texture("light_depth")?);
+        }
+        let scene = SceneHandles::new(ctx, true)?;
+        let layout = texture_layout(ctx.device(), "light inputs", inputs.len() as u32, false);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let format = ctx.format("light_out").unwrap_or(self.formats.light);
+        let library = library();
         let shader = "compositor/light_attenuate.wgsl";
         let fs = if self.occluders { "fs_occluders" } else { "fs" };
-        let slab = render_pipeline(ctx, shader, ("vs", fs), &layouts, &target)?;
+        let slab = render_pipeline(
+            ctx,
+            &library,
+            shader,
+            &PipelineDesc {
+                entries: ("vs", fs),
+                layouts: &layouts,
+                targets: &[kit::target(format)],
+                depth: None,
+            },
+        )?;
         let polygons = if self.occluders && blendable(ctx.device(), format) {
             let multiply = wgpu::BlendComponent {
                 src_factor: wgpu::BlendFactor::Zero,
@@ -178,10 +217,14 @@ impl Pass for LightAttenuate {
             })];
             Some(render_pipeline(
                 ctx,
+                &library,
                 shader,
-                ("vs_polygon", "fs_polygon"),
-                &layouts,
-                &target,
+                &PipelineDesc {
+                    entries: ("vs_polygon", "fs_polygon"),
+                    layouts: &layouts,
+                    targets: &target,
+                    depth: None,
+                },
             )?)
         } else {
             None
@@ -189,32 +232,46 @@ impl Pass for LightAttenuate {
         self.gpu = Some(LightGpu {
             slab,
             polygons,
+            layout,
             inputs,
+            output: ctx.texture("light_out")?,
+            scene,
+            format,
         });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let gpu = self
-            .gpu
-            .as_ref()
-            .unwrap_or_else(|| panic!("LightAttenuate recorded before prepare"));
-        let names: &[&str] = if self.occluders {
-            &["light_in", "light_depth"]
-        } else {
-            &["light_in"]
-        };
-        let inputs = texture_group(ctx, &gpu.inputs, names, None);
-        let polygons = gpu.polygons.as_ref().zip(slice_polygons(ctx));
-        let (scene, slice) = scene_groups(ctx);
-        let view = ctx.view("light_out");
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let draws = ctx.get::<SliceDraws>()?;
+        let transparent = draws.transparent.iter().any(|r| !r.is_empty());
+        if self.occluders && transparent && gpu.polygons.is_none() {
+            return Err(PassError::new(format!(
+                "the scene has semi-transparent meshes, which this pass blends into a {:?} light \
+                 buffer, and this adapter cannot blend that format: set `buffers: {{\"light\": \
+                 (format: Rgba16Float)}}`",
+                gpu.format
+            )));
+        }
+        Ok(())
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let draws = ctx.get::<SliceDraws>()?;
+        let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
+        let polygons = gpu.polygons.as_ref().zip(slice_polygons(ctx, draws));
+        let scene = gpu.scene.groups(ctx)?;
+        let view = ctx.view(gpu.output)?;
         let timestamps = ctx.timestamp_writes();
         let mut pass = begin_pass(
             ctx.encoder(),
             "light attenuate",
             &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
+            None,
             timestamps,
         );
-        draw_slice(&mut pass, (scene, slice, &inputs), &gpu.slab, polygons);
+        draw_slice(&mut pass, &scene, &inputs, &gpu.slab, polygons);
+        Ok(())
     }
 }

@@ -1,12 +1,13 @@
-use crate::common::{
-    begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, texture_group, texture_layout,
-};
+use crate::common::{Formats, library, unprepared};
 use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
-    ParamError, Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc,
-    SizeRule, Slot,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    ResourceDesc, SizeRule, Slot, TextureHandle,
 };
 use lightprop_metrics::Tonemap;
+use lightprop_slicing::kit::{
+    self, SceneHandles, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
+};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `Resolve`.
@@ -55,18 +56,34 @@ struct ResolveUniform {
 /// sRGB-encoded RGBA8) and linear radiance (`hdr`, in the eye buffer's format).
 pub struct Resolve {
     params: ResolveParams,
-    settings: PipelineSettings,
-    gpu: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout, wgpu::Buffer)>,
+    formats: Formats,
+    gpu: Option<ResolveGpu>,
 }
 
-impl Resolve {
-    /// A resolve with the given display transform.
-    pub fn new(params: &ResolveParams, settings: &PipelineSettings) -> Self {
-        Resolve {
-            params: params.clone(),
-            settings: *settings,
+struct ResolveGpu {
+    pipeline: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    uniform: wgpu::Buffer,
+    eye: TextureHandle,
+    output: TextureHandle,
+    hdr: TextureHandle,
+    scene: SceneHandles,
+}
+
+impl PassType for Resolve {
+    const NAME: &'static str = "Resolve";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str =
+        "adds the background, applies exposure and the tonemap; writes `output` and `hdr`";
+    type Params = ResolveParams;
+
+    fn new(params: ResolveParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Resolve {
+            params,
+            formats: Formats::new(ctx),
             gpu: None,
-        }
+        })
     }
 }
 
@@ -76,34 +93,30 @@ impl Pass for Resolve {
             format,
             size: SizeRule::Image { scale: 1.0 },
         };
-        vec![
-            Slot::external("scene"),
-            Slot::read("eye", image(self.settings.eye_format)).resource("eye_buffer"),
+        let mut slots = kit::scene_slots(false);
+        slots.extend([
+            Slot::read("eye", self.formats.eye()).resource("eye_buffer"),
             Slot::write("output", image(wgpu::TextureFormat::Rgba8Unorm)).sink(),
             // Linear radiance at the eye buffer's precision.
-            Slot::write("hdr", image(self.settings.eye_format)).sink(),
-        ]
+            Slot::write("hdr", self.formats.eye()).sink(),
+        ]);
+        slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
         let device = ctx.device();
-        let inputs = texture_layout(device, "resolve inputs", 1, true);
-        let mut layouts = scene_layouts(ctx, false)?;
-        layouts.push(Some(&inputs));
-        let target = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        };
+        let scene = SceneHandles::new(ctx, false)?;
+        let layout = texture_layout(device, "resolve inputs", 1, true);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
         let pipeline = fullscreen_pipeline(
             ctx,
+            &library(),
             "compositor/resolve.wgsl",
             &layouts,
             &[
-                target(wgpu::TextureFormat::Rgba8Unorm),
-                target(ctx.format("hdr").unwrap_or(self.settings.eye_format)),
+                kit::target(wgpu::TextureFormat::Rgba8Unorm),
+                kit::target(ctx.format("hdr").unwrap_or(self.formats.eye)),
             ],
         )?;
         let tonemap = match self.params.tonemap {
@@ -111,42 +124,67 @@ impl Pass for Resolve {
             Tonemap::Reinhard => 1,
             Tonemap::Aces => 2,
         };
-        let uniform = ResolveUniform {
+        let values = ResolveUniform {
             exposure_scale: self.params.exposure.exp2(),
             tonemap,
             _pad: [0; 2],
         };
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("resolve params"),
-            size: std::mem::size_of::<ResolveUniform>() as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
+        let uniform = kit::params_buffer(ctx, "resolve params", bytemuck::bytes_of(&values));
+        self.gpu = Some(ResolveGpu {
+            pipeline,
+            layout,
+            uniform,
+            eye: ctx.texture("eye")?,
+            output: ctx.texture("output")?,
+            hdr: ctx.texture("hdr")?,
+            scene,
         });
-        ctx.queue()
-            .write_buffer(&buffer, 0, bytemuck::bytes_of(&uniform));
-        self.gpu = Some((pipeline, inputs, buffer));
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let (pipeline, layout, buffer) = self
-            .gpu
-            .as_ref()
-            .unwrap_or_else(|| panic!("Resolve recorded before prepare"));
-        let inputs = texture_group(ctx, layout, &["eye"], Some(buffer));
-        let (scene, _) = scene_groups(ctx);
-        let (output, hdr) = (ctx.view("output"), ctx.view("hdr"));
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let inputs = texture_group(ctx, &gpu.layout, &[gpu.eye], Some(&gpu.uniform))?;
+        let scene = gpu.scene.groups(ctx)?;
+        let (output, hdr) = (ctx.view(gpu.output)?, ctx.view(gpu.hdr)?);
         let timestamps = ctx.timestamp_writes();
         let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
         let mut pass = begin_pass(
             ctx.encoder(),
             "resolve",
             &[(output, clear), (hdr, clear)],
+            None,
             timestamps,
         );
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, scene, &[]);
+        pass.set_pipeline(&gpu.pipeline);
+        scene.set(&mut pass);
         pass.set_bind_group(2, &inputs, &[]);
         pass.draw(0..3, 0..1);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolve_params_match_the_wgsl_struct() {
+        let v = library().validated("compositor/resolve.wgsl").unwrap();
+        let wgsl = v
+            .reflect()
+            .struct_layout("ResolveParams")
+            .expect("struct ResolveParams");
+        lightprop_gpu::reflect::compare_struct(
+            &wgsl,
+            "ResolveUniform",
+            std::mem::size_of::<ResolveUniform>(),
+            &lightprop_gpu::repr_c_fields!(ResolveUniform {
+                exposure_scale,
+                tonemap,
+                _pad
+            }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
     }
 }

@@ -1,9 +1,10 @@
-use crate::common::{
-    SURFACE_INPUTS, begin_pass, fullscreen_pipeline, scene_groups, scene_layouts, surface_slots,
-    texture_group, texture_layout,
-};
+use crate::common::{Formats, library, surface_handles, surface_slots, unprepared};
 use lightprop_frame_graph::{
-    Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    Slot, TextureHandle,
+};
+use lightprop_slicing::kit::{
+    self, SceneHandles, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -15,87 +16,90 @@ pub struct SurfaceShadeParams {}
 /// After the slices: shades the opaque surfaces of regions 1 and 3 in one step and places
 /// them in front of or behind the slices' result (paper section 4.1). Writes `eye_surfaces`.
 pub struct SurfaceShade {
-    settings: PipelineSettings,
-    gpu: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    formats: Formats,
+    gpu: Option<SurfaceGpu>,
 }
 
-impl SurfaceShade {
-    /// A pass for the pipeline's buffer formats.
-    pub fn new(_params: &SurfaceShadeParams, settings: &PipelineSettings) -> Self {
-        SurfaceShade {
-            settings: *settings,
+struct SurfaceGpu {
+    pipeline: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    /// light, the four prepass outputs, eye (the shader's binding order).
+    inputs: Vec<TextureHandle>,
+    output: TextureHandle,
+    scene: SceneHandles,
+}
+
+impl PassType for SurfaceShade {
+    const NAME: &'static str = "SurfaceShade";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str =
+        "shades region-1 and region-3 surfaces after the slices and composites them";
+    type Params = SurfaceShadeParams;
+
+    fn new(_: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(SurfaceShade {
+            formats: Formats::new(ctx),
             gpu: None,
-        }
+        })
     }
 }
 
-const INPUTS: [&str; 6] = [
-    "light",
-    SURFACE_INPUTS[0],
-    SURFACE_INPUTS[1],
-    SURFACE_INPUTS[2],
-    SURFACE_INPUTS[3],
-    "eye",
-];
-
 impl Pass for SurfaceShade {
     fn slots(&self) -> Vec<Slot> {
-        let image = ResourceDesc::Texture2d {
-            format: self.settings.eye_format,
-            size: SizeRule::Image { scale: 1.0 },
-        };
-        let mut slots = vec![
-            Slot::external("scene"),
+        let mut slots = kit::scene_slots(false);
+        slots.extend([
             // The final light buffer: the carried state after the last slice.
-            Slot::read(
-                "light",
-                ResourceDesc::Texture2d {
-                    format: self.settings.light_format,
-                    size: SizeRule::LightBuffer { scale: 1.0 },
-                },
-            )
-            .resource("light_next"),
-            Slot::read("eye", image).resource("eye_buffer"),
-            Slot::write("eye_out", image).resource("eye_surfaces"),
-        ];
-        slots.extend(surface_slots());
+            Slot::read("light", self.formats.light()).resource("light_next"),
+            Slot::read("eye", self.formats.eye()).resource("eye_buffer"),
+            Slot::write("eye_out", self.formats.eye()).resource("eye_surfaces"),
+        ]);
+        slots.extend(surface_slots(&self.formats));
         slots
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let inputs = texture_layout(ctx.device(), "surface inputs", INPUTS.len() as u32, false);
-        let mut layouts = scene_layouts(ctx, false)?;
-        layouts.push(Some(&inputs));
-        let format = ctx.format("eye_out").unwrap_or(self.settings.eye_format);
-        let target = [Some(wgpu::ColorTargetState {
-            format,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        })];
-        let pipeline =
-            fullscreen_pipeline(ctx, "compositor/surface_shade.wgsl", &layouts, &target)?;
-        self.gpu = Some((pipeline, inputs));
+        let mut inputs = vec![ctx.texture("light")?];
+        inputs.extend(surface_handles(ctx)?);
+        inputs.push(ctx.texture("eye")?);
+        let scene = SceneHandles::new(ctx, false)?;
+        let layout = texture_layout(ctx.device(), "surface inputs", inputs.len() as u32, false);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let format = ctx.format("eye_out").unwrap_or(self.formats.eye);
+        let pipeline = fullscreen_pipeline(
+            ctx,
+            &library(),
+            "compositor/surface_shade.wgsl",
+            &layouts,
+            &[kit::target(format)],
+        )?;
+        self.gpu = Some(SurfaceGpu {
+            pipeline,
+            layout,
+            inputs,
+            output: ctx.texture("eye_out")?,
+            scene,
+        });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let (pipeline, layout) = self
-            .gpu
-            .as_ref()
-            .unwrap_or_else(|| panic!("SurfaceShade recorded before prepare"));
-        let inputs = texture_group(ctx, layout, &INPUTS, None);
-        let (scene, _) = scene_groups(ctx);
-        let view = ctx.view("eye_out");
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
+        let scene = gpu.scene.groups(ctx)?;
+        let view = ctx.view(gpu.output)?;
         let timestamps = ctx.timestamp_writes();
         let mut pass = begin_pass(
             ctx.encoder(),
             "surface shade",
             &[(view, wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT))],
+            None,
             timestamps,
         );
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, scene, &[]);
+        pass.set_pipeline(&gpu.pipeline);
+        scene.set(&mut pass);
         pass.set_bind_group(2, &inputs, &[]);
         pass.draw(0..3, 0..1);
+        Ok(())
     }
 }

@@ -11,51 +11,55 @@ use crate::compiled::{
 use crate::draft::{Draft, DraftNode, NodeLevel};
 use crate::error::GraphError;
 use crate::order::{Order, Unit, order};
-use crate::pass::{PassKind, PipelineSettings};
+use crate::pass::PassRegistry;
 use crate::prune::{keep_set, unread};
 use crate::resource::{Access, BaseSizes, GraphConfig, PhysicalDesc, ResourceDesc};
 use crate::spec::{PipelineSpec, Source};
 use crate::validate::{check_carries, check_reads, writers};
 
 /// Compiles a parsed pipeline: `source` is the file it came from (for error positions),
-/// `requested_prunes` are `(node, reason)` pairs the caller removes before validation.
-pub fn compile<K: PassKind>(
-    spec: &PipelineSpec<K>,
+/// `registry` resolves pass kinds, `requested_prunes` are `(node, reason)` pairs the caller
+/// removes before validation.
+pub fn compile(
+    spec: &PipelineSpec,
     source: &Source,
+    registry: &PassRegistry,
     config: &GraphConfig,
     requested_prunes: &[(String, String)],
 ) -> Result<CompiledGraph, GraphError> {
-    compile_keeping(spec, source, config, requested_prunes, &[])
+    compile_keeping(spec, source, registry, config, requested_prunes, &[])
 }
 
 /// Like [`compile`], and the resources named in `keep_alive` live to the frame's end, so their
 /// final values can be read back after `execute` (tests and debugging read the light buffer);
 /// names that are not resources of the graph are ignored.
-pub fn compile_keeping<K: PassKind>(
-    spec: &PipelineSpec<K>,
+pub fn compile_keeping(
+    spec: &PipelineSpec,
     source: &Source,
+    registry: &PassRegistry,
     config: &GraphConfig,
     requested_prunes: &[(String, String)],
     keep_alive: &[&str],
 ) -> Result<CompiledGraph, GraphError> {
-    let light = spec
-        .light_buffer
-        .resolve(config.light_size)
-        .map_err(|message| GraphError::InvalidParam {
-            location: source.key_location("light_buffer"),
-            node: "pipeline".into(),
-            field: "light_buffer".into(),
-            message: message.into(),
-        })?;
+    let mut classes = BTreeMap::new();
+    for (class, buffer) in &spec.buffers {
+        let size =
+            buffer
+                .resolve(config.image_size)
+                .map_err(|message| GraphError::InvalidParam {
+                    location: source.key_location("buffers"),
+                    node: "pipeline".into(),
+                    field: format!("buffers.{class}").into(),
+                    message: message.into(),
+                })?;
+        classes.insert(class.clone(), size);
+    }
     let sizes = BaseSizes {
         image: config.image_size,
-        light,
+        classes,
     };
-    let settings = PipelineSettings {
-        light_format: spec.light_buffer.format.into(),
-        eye_format: spec.eye_buffer.format.into(),
-    };
-    let mut draft = Draft::build(spec, source, &settings, &sizes)?;
+    let mut draft = Draft::build(spec, source, registry, &sizes, &config.cannot_render)?;
+    let substituted = std::mem::take(&mut draft.substituted);
     let mut pruned = draft.apply_prunes(requested_prunes, source)?;
     let writers = writers(&draft)?;
     let carries = check_carries(&draft, &writers)?;
@@ -69,7 +73,9 @@ pub fn compile_keeping<K: PassKind>(
     let mut graph = CompiledGraph {
         name: spec.name.clone(),
         file: source.file.clone(),
-        settings,
+        buffers: sizes.classes.clone(),
+        image_size: config.image_size,
+        format_fallbacks: substituted,
         nodes: Vec::new(),
         order: Vec::new(),
         slice_loop: None,
@@ -140,6 +146,9 @@ fn assemble(
                 resources.len() - 1
             });
             let res = &mut resources[r];
+            if let ResourceDesc::Input(_) = binding.desc {
+                res.desc = binding.desc;
+            }
             if binding.access.writes() {
                 res.writer = Some(step);
                 res.desc = binding.desc;
@@ -234,7 +243,6 @@ fn assemble(
             Some(CompiledLoop {
                 name: lp.name.clone(),
                 location: lp.location.clone(),
-                spacing: lp.spacing,
                 nodes: (range.first..=range.last).collect(),
                 steps: range,
                 carries: carry_pairs.clone(),
@@ -257,6 +265,7 @@ fn assemble(
                 .map(|b| Binding {
                     slot: b.slot,
                     access: b.access,
+                    modify: b.modify,
                     resource: index[&b.resource],
                 })
                 .collect();

@@ -5,18 +5,19 @@ use std::fmt;
 
 use crate::draft::NodeLevel;
 use crate::error::Location;
-use crate::pass::{Pass, PipelineSettings};
+use crate::pass::Pass;
 use crate::prune::PruneReason;
 use crate::resource::{Access, PhysicalDesc, ResourceDesc};
-use crate::spec::SpacingSpec;
 
 /// A node's slot bound to a resource of the compiled graph.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Binding {
     /// The pass's slot name.
     pub slot: &'static str,
-    /// How the pass uses it.
+    /// How the pass uses it (a `Modify` slot has a `Read` and a `Write` binding).
     pub access: Access,
+    /// For the halves of a `Modify` slot: `Some(false)` reads, `Some(true)` writes.
+    pub modify: Option<bool>,
     /// Index into `CompiledGraph::resources()`.
     pub resource: usize,
 }
@@ -26,7 +27,7 @@ pub struct CompiledNode {
     /// Node name from the file.
     pub name: String,
     /// Pass kind name.
-    pub kind: &'static str,
+    pub kind: Box<str>,
     /// Its `name:` in the pipeline file.
     pub location: Location,
     /// Frame or per-slice.
@@ -52,9 +53,11 @@ impl fmt::Debug for CompiledNode {
 }
 
 impl CompiledNode {
-    /// The binding of `slot`, if the pass declares it.
+    /// The binding of `slot`, if the pass declares it (for a `Modify` slot, its write).
     pub fn binding(&self, slot: &str) -> Option<&Binding> {
-        self.bindings.iter().find(|b| b.slot == slot)
+        self.bindings
+            .iter()
+            .find(|b| b.slot == slot && b.modify != Some(false))
     }
 }
 
@@ -153,8 +156,6 @@ pub struct CompiledLoop {
     pub name: String,
     /// Its `name:` in the pipeline file.
     pub location: Location,
-    /// How the caller should choose the slice count.
-    pub spacing: SpacingSpec,
     /// Per-slice nodes in order, by index.
     pub nodes: Vec<usize>,
     /// The steps of one slice.
@@ -189,7 +190,10 @@ pub(crate) enum Phase {
 pub struct CompiledGraph {
     pub(crate) name: String,
     pub(crate) file: String,
-    pub(crate) settings: PipelineSettings,
+    pub(crate) buffers: std::collections::BTreeMap<String, (u32, u32)>,
+    pub(crate) image_size: (u32, u32),
+    pub(crate) format_fallbacks:
+        std::collections::BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)>,
     pub(crate) nodes: Vec<CompiledNode>,
     pub(crate) order: Vec<OrderEntry>,
     pub(crate) slice_loop: Option<CompiledLoop>,
@@ -209,9 +213,23 @@ impl CompiledGraph {
         &self.file
     }
 
-    /// Formats passed to the passes.
-    pub fn settings(&self) -> &PipelineSettings {
-        &self.settings
+    /// The resolved size of buffer class `class` (the image size for classes the pipeline
+    /// does not list).
+    pub fn buffer_size(&self, class: &str) -> (u32, u32) {
+        self.buffers.get(class).copied().unwrap_or(self.image_size)
+    }
+
+    /// Render targets whose format the adapter cannot render, with the format asked for and
+    /// the one used instead.
+    pub fn format_fallbacks(
+        &self,
+    ) -> &std::collections::BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)> {
+        &self.format_fallbacks
+    }
+
+    /// The image size the graph was compiled for.
+    pub fn image_size(&self) -> (u32, u32) {
+        self.image_size
     }
 
     /// Kept pass nodes (frame and per-slice), indexed by step.
@@ -333,9 +351,8 @@ impl fmt::Display for CompiledGraph {
                         .collect();
                     writeln!(
                         f,
-                        "    -  {:<24} SliceLoop (spacing {:?}, carry {})",
+                        "    -  {:<24} SliceLoop (carry {})",
                         lp.name,
-                        lp.spacing,
                         if carries.is_empty() {
                             "none".to_owned()
                         } else {

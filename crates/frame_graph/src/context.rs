@@ -1,12 +1,14 @@
-//! What a pass sees: `PrepareContext` once per prepared graph, `RecordContext` per invocation,
+//! What a pass sees: `PrepareContext` once per prepared graph, `UpdateContext` once per frame,
+//! `RecordContext` per invocation,
 //! and the caller-supplied externals (bind groups and buffers) with their layouts.
 
-use std::any::Any;
 use std::collections::BTreeMap;
 
 use crate::compiled::{CompiledGraph, Phase};
+use crate::data::FrameData;
+use crate::pass::{Datum, PassError};
 use crate::prepare::GpuResource;
-use crate::resource::PhysicalDesc;
+use crate::resource::{PhysicalDesc, ResourceDesc, short_type_name};
 use crate::timing::QueryAllocator;
 
 /// A caller-supplied resource (scene uniforms, volume textures): a bind group and/or a buffer.
@@ -94,14 +96,56 @@ pub struct SliceIndex {
     pub count: u32,
 }
 
-/// A slot of the pass being prepared, resolved.
+/// A slot of the pass being prepared, resolved (parallel to the node's bindings).
 pub(crate) struct SlotInfo {
     pub slot: &'static str,
+    pub modify: Option<bool>,
+    pub desc: ResourceDesc,
     pub resource: String,
     pub resolved: Option<PhysicalDesc>,
 }
 
-/// Given to `Pass::prepare`: the device, and the resolved format and size of each slot.
+/// A texture slot of a pass, resolved at prepare time (`PrepareContext::texture`); record with
+/// `RecordContext::view`. Ping-pong aware: a carried resource's handle gives this slice's side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TextureHandle {
+    binding: usize,
+}
+
+/// A graph-owned buffer slot, resolved at prepare time (`PrepareContext::buffer`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BufferHandle {
+    binding: usize,
+}
+
+/// An external slot, resolved at prepare time (`PrepareContext::external`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExternalHandle {
+    binding: usize,
+}
+
+/// Which half of a slot a handle names.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Half {
+    /// The read of a `Modify` slot (its current version).
+    Input,
+    /// Any other slot, or the write of a `Modify` slot.
+    Output,
+}
+
+fn find_slot(slots: &[SlotInfo], slot: &str, half: Half) -> Option<usize> {
+    slots.iter().position(|s| {
+        s.slot == slot
+            && match (half, s.modify) {
+                (Half::Input, Some(write)) => !write,
+                (Half::Output, Some(write)) => write,
+                (_, None) => true,
+            }
+    })
+}
+
+/// Given to `Pass::prepare`: the device, the resolved format and size of each slot, and the
+/// handles record uses.
 pub struct PrepareContext<'a> {
     pub(crate) device: &'a wgpu::Device,
     pub(crate) queue: &'a wgpu::Queue,
@@ -126,6 +170,53 @@ impl<'a> PrepareContext<'a> {
         self.node
     }
 
+    fn undeclared(&self, slot: &str, what: &str) -> PassError {
+        PassError::new(format!(
+            "node `{}` asks for {what} slot `{slot}`, which its pass does not declare as one \
+             (a bug in the pass: declare it in slots())",
+            self.node
+        ))
+    }
+
+    fn texture_half(&self, slot: &str, half: Half) -> Result<TextureHandle, PassError> {
+        match find_slot(self.slots, slot, half) {
+            Some(i) if matches!(self.slots[i].resolved, Some(PhysicalDesc::Texture { .. })) => {
+                Ok(TextureHandle { binding: i })
+            }
+            _ => Err(self.undeclared(slot, "texture")),
+        }
+    }
+
+    /// The handle of texture slot `slot` (the written version of a `Modify` slot).
+    pub fn texture(&self, slot: &str) -> Result<TextureHandle, PassError> {
+        self.texture_half(slot, Half::Output)
+    }
+
+    /// The handle of the version a `Modify` slot reads (for other slots, as `texture`).
+    pub fn input_texture(&self, slot: &str) -> Result<TextureHandle, PassError> {
+        self.texture_half(slot, Half::Input)
+    }
+
+    /// The handle of buffer slot `slot`.
+    pub fn buffer(&self, slot: &str) -> Result<BufferHandle, PassError> {
+        match find_slot(self.slots, slot, Half::Output) {
+            Some(i) if matches!(self.slots[i].resolved, Some(PhysicalDesc::Buffer { .. })) => {
+                Ok(BufferHandle { binding: i })
+            }
+            _ => Err(self.undeclared(slot, "buffer")),
+        }
+    }
+
+    /// The handle of external slot `slot`.
+    pub fn external(&self, slot: &str) -> Result<ExternalHandle, PassError> {
+        match find_slot(self.slots, slot, Half::Output) {
+            Some(i) if self.slots[i].desc == ResourceDesc::External => {
+                Ok(ExternalHandle { binding: i })
+            }
+            _ => Err(self.undeclared(slot, "external")),
+        }
+    }
+
     /// The texture format of `slot` (`None` for buffers, externals and undeclared slots).
     pub fn format(&self, slot: &str) -> Option<wgpu::TextureFormat> {
         match self.slot(slot)?.resolved? {
@@ -142,22 +233,139 @@ impl<'a> PrepareContext<'a> {
         }
     }
 
-    /// The bind group layout of the external bound to `slot`, if the caller supplied one.
-    pub fn external_layout(&self, slot: &str) -> Option<&'a wgpu::BindGroupLayout> {
-        self.layouts.get(&self.slot(slot)?.resource)
+    /// The bind group layout of the external bound to `slot`, or an error saying the caller
+    /// supplied none.
+    pub fn external_layout(&self, slot: &str) -> Result<&'a wgpu::BindGroupLayout, PassError> {
+        let info = self
+            .slot(slot)
+            .ok_or_else(|| self.undeclared(slot, "external"))?;
+        self.layouts.get(&info.resource).ok_or_else(|| {
+            PassError::new(format!(
+                "the caller supplied no bind group layout for external `{}` (slot `{slot}` of \
+                 node `{}`)",
+                info.resource, self.node
+            ))
+        })
     }
 
     fn slot(&self, slot: &str) -> Option<&'a SlotInfo> {
-        self.slots.iter().find(|s| s.slot == slot)
+        let slots: &'a [SlotInfo] = self.slots;
+        find_slot(slots, slot, Half::Output).map(|i| &slots[i])
+    }
+}
+
+/// Checks that `node` declares a data slot of type `T` (written if `write`).
+fn declared<T: Datum>(graph: &CompiledGraph, node: usize, write: bool) -> Result<usize, PassError> {
+    let n = &graph.nodes[node];
+    let id = std::any::TypeId::of::<T>();
+    n.bindings
+        .iter()
+        .find(|b| {
+            b.access.writes() == write
+                && match graph.resources[b.resource].desc {
+                    ResourceDesc::Data(d) | ResourceDesc::Input(d) => d.type_id == id,
+                    _ => false,
+                }
+        })
+        .map(|b| b.resource)
+        .ok_or_else(|| {
+            PassError::new(format!(
+                "node `{}` {} {} without declaring it (a bug in the pass: add Slot::{}::<{}>(...) \
+                 to its slots())",
+                n.name,
+                if write { "produces" } else { "reads" },
+                short_type_name(std::any::type_name::<T>()),
+                if write { "produce" } else { "consume" },
+                short_type_name(std::any::type_name::<T>()),
+            ))
+        })
+}
+
+/// The value of `T` that `node` reads, or an error naming who should have produced it.
+fn read_datum<'d, T: Datum>(
+    graph: &CompiledGraph,
+    node: usize,
+    data: &'d FrameData,
+) -> Result<&'d T, PassError> {
+    let resource = declared::<T>(graph, node, false)?;
+    data.get::<T>().ok_or_else(|| {
+        let res = &graph.resources[resource];
+        let by = match res.writer {
+            Some(w) => format!("node `{}`", graph.nodes[w].name),
+            None => T::PRODUCER.to_owned(),
+        };
+        PassError::new(format!(
+            "node `{}` reads `{}` ({}), which is not on the frame data: {by} should have \
+             produced it",
+            graph.nodes[node].name,
+            res.name,
+            short_type_name(std::any::type_name::<T>()),
+        ))
+    })
+}
+
+/// Given to `Pass::update` once per frame, before anything is recorded: read and produce
+/// frame data, write uniforms through the queue.
+pub struct UpdateContext<'a> {
+    pub(crate) device: &'a wgpu::Device,
+    pub(crate) queue: &'a wgpu::Queue,
+    pub(crate) graph: &'a CompiledGraph,
+    pub(crate) node: usize,
+    pub(crate) data: &'a mut FrameData,
+}
+
+impl<'a> UpdateContext<'a> {
+    /// The device.
+    pub fn device(&self) -> &'a wgpu::Device {
+        self.device
+    }
+
+    /// The queue (uniform writes land before this frame's work).
+    pub fn queue(&self) -> &'a wgpu::Queue {
+        self.queue
+    }
+
+    /// The node's name, for labels and messages.
+    pub fn node(&self) -> &'a str {
+        &self.graph.nodes[self.node].name
+    }
+
+    /// The image size the graph was compiled for.
+    pub fn image_size(&self) -> (u32, u32) {
+        self.graph.image_size()
+    }
+
+    /// The resolved size of buffer class `class`.
+    pub fn buffer_size(&self, class: &str) -> (u32, u32) {
+        self.graph.buffer_size(class)
+    }
+
+    /// The value of `T` the node declared it reads (`Slot::consume` / `Slot::input`).
+    pub fn get<T: Datum>(&self) -> Result<&T, PassError> {
+        read_datum::<T>(self.graph, self.node, self.data)
+    }
+
+    /// Puts the value of `T` the node declared it produces (`Slot::produce`).
+    pub fn put<T: Datum>(&mut self, value: T) -> Result<(), PassError> {
+        declared::<T>(self.graph, self.node, true)?;
+        self.data.insert(value);
+        Ok(())
+    }
+
+    /// The value of `T` the node produced earlier (in an earlier frame, say), to update it in
+    /// place.
+    pub fn get_mut<T: Datum>(&mut self) -> Result<Option<&mut T>, PassError> {
+        declared::<T>(self.graph, self.node, true)?;
+        Ok(self.data.get_mut::<T>())
     }
 }
 
 /// Given to `Pass::record` for one invocation: the encoder, the views of the node's bound
-/// resources (ping-pong aware), externals, the slice, per-frame data and timestamp writes.
+/// resources (ping-pong aware) by handle, externals, the slice, frame data and timestamp
+/// writes.
 ///
 /// Accessors return references that outlive the borrow of the context, so a pass can collect
-/// views first and then call `encoder()`. They panic when the pass asks for a slot it did not
-/// declare (or of the wrong kind): that is a bug in the pass, never a consequence of user input.
+/// views first and then call `encoder()`.
 pub struct RecordContext<'a> {
     pub(crate) device: &'a wgpu::Device,
     pub(crate) queue: &'a wgpu::Queue,
@@ -167,7 +375,7 @@ pub struct RecordContext<'a> {
     pub(crate) gpu: &'a [GpuResource],
     pub(crate) phase: Phase,
     pub(crate) slice: Option<SliceIndex>,
-    pub(crate) data: &'a dyn Any,
+    pub(crate) data: &'a FrameData,
     pub(crate) externals: &'a crate::context::Externals,
     pub(crate) queries: Option<&'a QueryAllocator<'a>>,
 }
@@ -190,60 +398,56 @@ impl<'a> RecordContext<'a> {
 
     /// The node's name, for labels.
     pub fn node(&self) -> &'a str {
-        &self.graph.nodes[self.node].name
+        let graph: &'a CompiledGraph = self.graph;
+        &graph.nodes[self.node].name
     }
 
-    /// The view of the texture bound to `slot`. For a carried state this is the texture holding
-    /// the state at the start of this slice; for its next, the other one.
-    ///
-    /// # Panics
-    /// If the pass declares no texture slot `slot`.
-    pub fn view(&self, slot: &str) -> &'a wgpu::TextureView {
-        match self.resource(slot) {
-            GpuResource::Texture { view, .. } => view,
-            GpuResource::Buffer(_) => self.wrong_kind(slot, "a buffer; use buffer()"),
+    /// The view of the texture behind `handle`. For a carried state this is the texture
+    /// holding the state at the start of this slice; for its next, the other one.
+    pub fn view(&self, handle: TextureHandle) -> Result<&'a wgpu::TextureView, PassError> {
+        match self.resource(handle.binding)? {
+            GpuResource::Texture { view, .. } => Ok(view),
+            GpuResource::Buffer(_) => Err(self.wrong_kind(handle.binding)),
         }
     }
 
-    /// The texture bound to `slot` (ping-pong aware, like `view`).
-    ///
-    /// # Panics
-    /// If the pass declares no texture slot `slot`.
-    pub fn texture(&self, slot: &str) -> &'a wgpu::Texture {
-        match self.resource(slot) {
-            GpuResource::Texture { texture, .. } => texture,
-            GpuResource::Buffer(_) => self.wrong_kind(slot, "a buffer; use buffer()"),
+    /// The texture behind `handle` (ping-pong aware, like `view`).
+    pub fn texture(&self, handle: TextureHandle) -> Result<&'a wgpu::Texture, PassError> {
+        match self.resource(handle.binding)? {
+            GpuResource::Texture { texture, .. } => Ok(texture),
+            GpuResource::Buffer(_) => Err(self.wrong_kind(handle.binding)),
         }
     }
 
-    /// The graph-owned buffer bound to `slot`.
-    ///
-    /// # Panics
-    /// If the pass declares no buffer slot `slot`.
-    pub fn buffer(&self, slot: &str) -> &'a wgpu::Buffer {
-        match self.resource(slot) {
-            GpuResource::Buffer(buffer) => buffer,
-            GpuResource::Texture { .. } => self.wrong_kind(slot, "a texture; use view()"),
+    /// The graph-owned buffer behind `handle`.
+    pub fn buffer(&self, handle: BufferHandle) -> Result<&'a wgpu::Buffer, PassError> {
+        match self.resource(handle.binding)? {
+            GpuResource::Buffer(buffer) => Ok(buffer),
+            GpuResource::Texture { .. } => Err(self.wrong_kind(handle.binding)),
         }
     }
 
-    /// The size of the texture bound to `slot`.
-    ///
-    /// # Panics
-    /// If the pass declares no texture slot `slot`.
-    pub fn size(&self, slot: &str) -> wgpu::Extent3d {
-        self.texture(slot).size()
+    /// The caller-supplied external behind `handle`.
+    pub fn external(&self, handle: ExternalHandle) -> Result<&'a External, PassError> {
+        let graph: &'a CompiledGraph = self.graph;
+        let binding = self.binding(handle.binding)?;
+        let resource = &graph.resources[binding];
+        self.externals.get(&resource.name).ok_or_else(|| {
+            PassError::new(format!(
+                "the caller supplied no external `{}` in the externals given to execute",
+                resource.name
+            ))
+        })
     }
 
-    /// The caller-supplied external bound to `slot`.
-    ///
-    /// # Panics
-    /// If the pass declares no external slot `slot` (`execute` checks that the caller supplied
-    /// every external before recording).
-    pub fn external(&self, slot: &str) -> &'a External {
-        let resource = &self.graph.resources[self.binding(slot)];
-        self.externals.get(&resource.name).unwrap_or_else(|| {
-            self.wrong_kind(slot, "not an External supplied in FrameInputs::externals")
+    /// The bind group of the external behind `handle`.
+    pub fn external_group(&self, handle: ExternalHandle) -> Result<&'a wgpu::BindGroup, PassError> {
+        let external = self.external(handle)?;
+        external.bind_group.as_ref().ok_or_else(|| {
+            PassError::new(format!(
+                "external slot of node `{}` has no bind group (the caller supplied a buffer)",
+                self.node()
+            ))
         })
     }
 
@@ -252,18 +456,9 @@ impl<'a> RecordContext<'a> {
         self.slice
     }
 
-    /// The caller's per-frame data (`FrameInputs::data`).
-    ///
-    /// # Panics
-    /// If the caller passed data of another type than `T`.
-    pub fn frame_data<T: 'static>(&self) -> &'a T {
-        self.data.downcast_ref::<T>().unwrap_or_else(|| {
-            panic!(
-                "node `{}` expects frame data of type {}, but the caller passed another type",
-                self.node(),
-                std::any::type_name::<T>()
-            )
-        })
+    /// The value of `T` the node declared it reads.
+    pub fn get<T: Datum>(&self) -> Result<&'a T, PassError> {
+        read_datum::<T>(self.graph, self.node, self.data)
     }
 
     /// Timestamp writes for the pass's single render pass, so the executor gets its GPU time;
@@ -289,26 +484,35 @@ impl<'a> RecordContext<'a> {
         })
     }
 
-    fn binding(&self, slot: &str) -> usize {
+    fn binding(&self, binding: usize) -> Result<usize, PassError> {
         let node = &self.graph.nodes[self.node];
-        match node.binding(slot) {
-            Some(binding) => binding.resource,
-            None => panic!(
-                "node `{}` ({}) declares no slot `{slot}`",
-                node.name, node.kind
-            ),
-        }
+        node.bindings
+            .get(binding)
+            .map(|b| b.resource)
+            .ok_or_else(|| {
+                PassError::new(format!(
+                    "node `{}` used a handle of another node (binding {binding})",
+                    node.name
+                ))
+            })
     }
 
-    fn resource(&self, slot: &str) -> &'a GpuResource {
+    fn resource(&self, binding: usize) -> Result<&'a GpuResource, PassError> {
         let graph: &'a CompiledGraph = self.graph;
-        match graph.physical_for(self.binding(slot), self.phase) {
-            Some(physical) => &self.gpu[physical],
-            None => self.wrong_kind(slot, "an External; use external()"),
-        }
+        let gpu: &'a [GpuResource] = self.gpu;
+        let resource = self.binding(binding)?;
+        graph
+            .physical_for(resource, self.phase)
+            .and_then(|p| gpu.get(p))
+            .ok_or_else(|| self.wrong_kind(binding))
     }
 
-    fn wrong_kind(&self, slot: &str, what: &str) -> ! {
-        panic!("slot `{slot}` of node `{}` is {what}", self.node())
+    fn wrong_kind(&self, binding: usize) -> PassError {
+        let node = &self.graph.nodes[self.node];
+        let slot = node.bindings.get(binding).map_or("?", |b| b.slot);
+        PassError::new(format!(
+            "slot `{slot}` of node `{}` has no texture or buffer of the kind asked for",
+            node.name
+        ))
     }
 }

@@ -34,7 +34,7 @@ impl CompiledGraph {
         writeln!(out, "  edge [fontname=\"Helvetica\", fontsize=10];")?;
         let node_line = |out: &mut String, indent: &str, i: usize| {
             let node = &self.nodes[i];
-            let label = format!("{}\\n{}", escape(&node.name), escape(node.kind));
+            let label = format!("{}\\n{}", escape(&node.name), escape(&node.kind));
             writeln!(
                 out,
                 "{indent}{} [label=\"{label}\"];",

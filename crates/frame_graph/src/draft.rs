@@ -4,10 +4,13 @@
 use std::collections::BTreeMap;
 
 use crate::error::{GraphError, Location};
-use crate::pass::{Pass, PassKind, PassScope, PipelineSettings};
+use std::cell::RefCell;
+use std::collections::BTreeSet;
+
+use crate::pass::{BuildContext, Pass, PassRegistry, PassScope};
 use crate::prune::PruneReason;
-use crate::resource::{Access, BaseSizes, PhysicalDesc, ResourceDesc};
-use crate::spec::{NodeSpec, PipelineSpec, SliceLoopSpec, Source, SpacingSpec};
+use crate::resource::{Access, BaseSizes, PhysicalDesc, ResourceDesc, SizeRule};
+use crate::spec::{NodeSpec, PassBody, PipelineSpec, SLICE_LOOP, SliceLoopSpec, Source};
 
 /// Which list a node is in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,6 +24,9 @@ pub enum NodeLevel {
 /// A node's slot, bound to a resource name.
 pub(crate) struct DraftBinding {
     pub slot: &'static str,
+    /// For a `Modify` slot, which half this binding is: the read of the current version
+    /// (`false`) or the write of the next (`true`); `None` for other slots.
+    pub modify: Option<bool>,
     pub access: Access,
     pub desc: ResourceDesc,
     pub resolved: Option<PhysicalDesc>,
@@ -30,7 +36,7 @@ pub(crate) struct DraftBinding {
 
 pub(crate) struct DraftNode {
     pub name: String,
-    pub kind: &'static str,
+    pub kind: Box<str>,
     pub location: Location,
     pub level: NodeLevel,
     pub pass: Box<dyn Pass>,
@@ -52,7 +58,6 @@ impl DraftNode {
 pub(crate) struct DraftLoop {
     pub name: String,
     pub location: Location,
-    pub spacing: SpacingSpec,
     pub carry: Vec<(String, String)>,
     pub removed: Option<String>,
 }
@@ -61,6 +66,8 @@ pub(crate) struct DraftLoop {
 pub(crate) struct Draft {
     pub nodes: Vec<DraftNode>,
     pub slice_loop: Option<DraftLoop>,
+    /// Formats replaced because the adapter cannot render them: target -> (asked, used).
+    pub substituted: BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)>,
     /// How often each name was seen while building (to locate the n-th `name: "x"`).
     seen: BTreeMap<String, usize>,
 }
@@ -68,47 +75,157 @@ pub(crate) struct Draft {
 /// What building a node needs besides its spec.
 struct Inputs<'a> {
     source: &'a Source,
-    settings: &'a PipelineSettings,
+    registry: &'a PassRegistry,
+    build: BuildContext<'a>,
     sizes: &'a BaseSizes,
 }
 
 impl Draft {
-    /// Instantiates every node, checking scopes, unique names and `bind` keys.
-    pub fn build<K: PassKind>(
-        spec: &PipelineSpec<K>,
+    /// Instantiates every node through `registry`, checking scopes, unique names, `bind` keys
+    /// and that every buffer class the file lists is used; then chains `Modify` slots.
+    pub fn build(
+        spec: &PipelineSpec,
         source: &Source,
-        settings: &PipelineSettings,
+        registry: &PassRegistry,
         sizes: &BaseSizes,
+        cannot_render: &[wgpu::TextureFormat],
     ) -> Result<Self, GraphError> {
+        let used = RefCell::new(BTreeSet::new());
+        let substituted = RefCell::new(BTreeMap::new());
         let inputs = Inputs {
             source,
-            settings,
+            registry,
+            build: BuildContext {
+                buffers: &spec.buffers,
+                used: &used,
+                cannot_render,
+                substituted: &substituted,
+            },
             sizes,
         };
         let mut draft = Draft {
             nodes: Vec::new(),
             slice_loop: None,
+            substituted: BTreeMap::new(),
             seen: BTreeMap::new(),
         };
         for node in &spec.frame {
             let location = draft.locate(source, &node.name)?;
-            check_scope(node, &location, None)?;
-            match node.pass.slice_loop() {
-                Some(lp) => draft.add_loop(node, lp, location, &inputs)?,
-                None => {
+            match &node.pass {
+                PassBody::Loop(lp) => draft.add_loop(node, lp, location, &inputs)?,
+                PassBody::Call(_) => {
+                    check_scope(node, &location, None, registry)?;
                     let built = instantiate(node, location, NodeLevel::Frame, &inputs)?;
                     draft.nodes.push(built);
                 }
             }
         }
+        let used = used.into_inner();
+        if let Some(unused) = spec.buffers.keys().find(|k| !used.contains(*k)) {
+            let known: Vec<&str> = used.iter().map(String::as_str).collect();
+            return Err(GraphError::InvalidParam {
+                location: source.key_location("buffers"),
+                node: "pipeline".into(),
+                field: format!("buffers.{unused}").into(),
+                message: format!(
+                    "no node uses buffer class `{unused}`; the classes this pipeline's nodes use \
+                     are: {}",
+                    if known.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        known.join(", ")
+                    }
+                )
+                .into(),
+            });
+        }
+        draft.chain_modifies()?;
+        draft.substituted = substituted.into_inner();
         Ok(draft)
     }
 
+    /// Gives every resource that `Modify` slots touch one name per version: its writer writes
+    /// `r~0`, the i-th modifier (in file order) reads `r~(i-1)` and writes `r~i`, the last
+    /// writes `r` itself, so readers, carries and sinks see the final version. Order then
+    /// follows versions, and the usual one-writer-per-resource check covers each version.
+    fn chain_modifies(&mut self) -> Result<(), GraphError> {
+        let mut modified: Vec<String> = Vec::new();
+        for node in &self.nodes {
+            for b in &node.bindings {
+                if b.modify == Some(true) && !modified.contains(&b.resource) {
+                    modified.push(b.resource.clone());
+                }
+            }
+        }
+        for resource in modified {
+            let modifiers: Vec<usize> = (0..self.nodes.len())
+                .filter(|&i| {
+                    self.nodes[i]
+                        .bindings
+                        .iter()
+                        .any(|b| b.modify == Some(true) && b.resource == resource)
+                })
+                .collect();
+            let writer = (0..self.nodes.len()).find(|&i| {
+                self.nodes[i]
+                    .bindings
+                    .iter()
+                    .any(|b| b.modify.is_none() && b.access.writes() && b.resource == resource)
+            });
+            let Some(writer) = writer else {
+                let first = &self.nodes[modifiers[0]];
+                return Err(GraphError::UnwrittenResource {
+                    location: first.location.clone(),
+                    node: first.name.as_str().into(),
+                    slot: first
+                        .bindings
+                        .iter()
+                        .find(|b| b.modify.is_some() && b.resource == resource)
+                        .map_or("", |b| b.slot)
+                        .into(),
+                    resource: resource.as_str().into(),
+                    reason: "it is modified (read and rewritten) but no node writes it first: add \
+                             a node that writes it, or bind the slot to a written resource"
+                        .into(),
+                });
+            };
+            // A sink is the final version: the writer's sink flag moves to the last modifier.
+            let mut sink = false;
+            for b in self.nodes[writer]
+                .bindings
+                .iter_mut()
+                .filter(|b| b.modify.is_none() && b.access.writes() && b.resource == resource)
+            {
+                sink |= std::mem::replace(&mut b.sink, false);
+            }
+            let version = |v: usize| format!("{resource}~{v}");
+            rename(&mut self.nodes[writer], &resource, None, &version(0));
+            let last = modifiers.len() - 1;
+            for (v, &m) in modifiers.iter().enumerate() {
+                let out = if v == last {
+                    resource.clone()
+                } else {
+                    version(v + 1)
+                };
+                rename(&mut self.nodes[m], &resource, Some(false), &version(v));
+                rename(&mut self.nodes[m], &resource, Some(true), &out);
+            }
+            for b in self.nodes[modifiers[last]]
+                .bindings
+                .iter_mut()
+                .filter(|b| b.modify == Some(true) && b.resource == resource)
+            {
+                b.sink |= sink;
+            }
+        }
+        Ok(())
+    }
+
     /// Adds the slice loop `node` and its per-slice nodes.
-    fn add_loop<K: PassKind>(
+    fn add_loop(
         &mut self,
-        node: &NodeSpec<K>,
-        lp: &SliceLoopSpec<K>,
+        node: &NodeSpec,
+        lp: &SliceLoopSpec,
         location: Location,
         inputs: &Inputs<'_>,
     ) -> Result<(), GraphError> {
@@ -116,7 +233,7 @@ impl Draft {
             return Err(GraphError::WrongScope {
                 location,
                 node: node.name.as_str().into(),
-                kind: node.pass.kind_name(),
+                kind: SLICE_LOOP.into(),
                 message: format!(
                     "is a second SliceLoop (the first is `{}`); a pipeline has one slice loop: \
                      merge their per_slice lists",
@@ -137,7 +254,6 @@ impl Draft {
         self.slice_loop = Some(DraftLoop {
             name: node.name.clone(),
             location,
-            spacing: lp.spacing,
             carry: lp
                 .carry
                 .iter()
@@ -147,7 +263,7 @@ impl Draft {
         });
         for child in &lp.per_slice {
             let location = self.locate(inputs.source, &child.name)?;
-            check_scope(child, &location, Some(&node.name))?;
+            check_scope(child, &location, Some(&node.name), inputs.registry)?;
             let built = instantiate(child, location, NodeLevel::PerSlice, inputs)?;
             self.nodes.push(built);
         }
@@ -227,59 +343,79 @@ impl Draft {
     }
 }
 
+/// Renames the bindings of `node` to `resource` of modify half `half` (`None`: the plain
+/// writer) to `to`.
+fn rename(node: &mut DraftNode, resource: &str, half: Option<bool>, to: &str) {
+    for b in node.bindings.iter_mut().filter(|b| {
+        b.resource == resource && b.modify == half && (half.is_some() || b.access.writes())
+    }) {
+        b.resource = to.to_owned();
+    }
+}
+
 /// A `WrongScope` error when `node` is misplaced: in the frame list (`in_loop` is `None`) or in
 /// the per-slice list of loop `in_loop`.
-fn check_scope<K: PassKind>(
-    node: &NodeSpec<K>,
+fn check_scope(
+    node: &NodeSpec,
     location: &Location,
     in_loop: Option<&str>,
+    registry: &PassRegistry,
 ) -> Result<(), GraphError> {
-    let is_loop = node.pass.slice_loop().is_some();
-    let message = match (in_loop, is_loop, node.pass.scope()) {
-        (Some(outer), true, _) => format!(
+    let scope = match &node.pass {
+        PassBody::Loop(_) => None,
+        PassBody::Call(call) => match registry.scope(&call.kind) {
+            Some(scope) => Some(scope),
+            // Unknown kinds are reported when the node is built.
+            None => return Ok(()),
+        },
+    };
+    let message = match (in_loop, scope) {
+        (Some(outer), None) => format!(
             "is a SliceLoop inside slice loop `{outer}`; slice loops do not nest: move its \
              per_slice nodes into `{outer}`"
         ),
-        (_, false, PassScope::Loop) => "reports scope Loop but has no SliceLoop parameters; fix \
-                                        its PassKind implementation"
+        (None, Some(PassScope::PerSlice)) => "runs once per slice but is in the `frame` list: \
+                                              move it into the SliceLoop's `per_slice` list"
             .to_owned(),
-        (None, false, PassScope::PerSlice) => "runs once per slice but is in the `frame` list: \
-                                               move it into the SliceLoop's `per_slice` list"
-            .to_owned(),
-        (Some(outer), false, PassScope::Frame) => format!(
+        (Some(outer), Some(PassScope::Frame)) => format!(
             "runs once per frame but is inside slice loop `{outer}`: move it to the `frame` list"
         ),
-        (None, true, _)
-        | (None, false, PassScope::Frame)
-        | (Some(_), false, PassScope::PerSlice) => {
+        (None, None | Some(PassScope::Frame)) | (Some(_), Some(PassScope::PerSlice)) => {
             return Ok(());
         }
     };
     Err(GraphError::WrongScope {
         location: location.clone(),
         node: node.name.as_str().into(),
-        kind: node.pass.kind_name(),
+        kind: node.pass.kind().into(),
         message: message.into(),
     })
 }
 
 /// Builds one node's pass and binds its slots.
-fn instantiate<K: PassKind>(
-    node: &NodeSpec<K>,
+fn instantiate(
+    node: &NodeSpec,
     location: Location,
     level: NodeLevel,
     inputs: &Inputs<'_>,
 ) -> Result<DraftNode, GraphError> {
-    let kind = node.pass.kind_name();
-    let pass =
-        node.pass
-            .instantiate(inputs.settings)
-            .map_err(|error| GraphError::InvalidParam {
-                location: location.clone(),
-                node: node.name.as_str().into(),
-                field: error.field.into(),
-                message: error.message.into(),
-            })?;
+    let PassBody::Call(call) = &node.pass else {
+        // Nested loops are rejected by check_scope before this.
+        return Err(GraphError::WrongScope {
+            location,
+            node: node.name.as_str().into(),
+            kind: SLICE_LOOP.into(),
+            message: "slice loops do not nest".into(),
+        });
+    };
+    let kind: Box<str> = call.kind.as_str().into();
+    let pass = inputs.registry.build(
+        &node.name,
+        call,
+        &inputs.source.file,
+        &inputs.build,
+        &location,
+    )?;
     let slots = pass.slots();
     if let Some((slot, resource)) = node
         .bind
@@ -300,7 +436,8 @@ fn instantiate<K: PassKind>(
             .bind
             .get(slot.name)
             .map_or(slot.default_resource, String::as_str);
-        if slot.desc == ResourceDesc::External && slot.access.writes() {
+        let caller_supplied = matches!(slot.desc, ResourceDesc::External | ResourceDesc::Input(_));
+        if caller_supplied && slot.access.writes() {
             return Err(GraphError::ExternalWrite {
                 location,
                 node: node.name.as_str().into(),
@@ -308,14 +445,29 @@ fn instantiate<K: PassKind>(
                 resource: resource.into(),
             });
         }
-        bindings.push(DraftBinding {
+        if let ResourceDesc::Texture2d {
+            size: SizeRule::Buffer { class, .. },
+            ..
+        } = slot.desc
+        {
+            inputs.build.uses(class);
+        }
+        let resolved = PhysicalDesc::resolve(&slot.desc, inputs.sizes);
+        let binding = |access, modify| DraftBinding {
             slot: slot.name,
-            access: slot.access,
+            modify,
+            access,
             desc: slot.desc,
-            resolved: PhysicalDesc::resolve(&slot.desc, inputs.sizes),
+            resolved,
             resource: resource.to_owned(),
-            sink: slot.sink && slot.access.writes(),
-        });
+            sink: slot.sink && access != Access::Read,
+        };
+        if slot.access == Access::Modify {
+            bindings.push(binding(Access::Read, Some(false)));
+            bindings.push(binding(Access::Write, Some(true)));
+        } else {
+            bindings.push(binding(slot.access, None));
+        }
     }
     Ok(DraftNode {
         name: node.name.clone(),

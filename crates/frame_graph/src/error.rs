@@ -164,7 +164,7 @@ pub enum GraphError {
     /// A reader declares another size than the writer of a resource.
     #[error(
         "{location}: resource `{resource}` is written by `{writer}` at {writer_size} but read by \
-         `{reader}` at {reader_size}; make both sizes agree (e.g. the `light_buffer` / pass size \
+         `{reader}` at {reader_size}; make both sizes agree (e.g. the `buffers` class / pass size \
          parameters) or bind the reader to a resource of its size"
     )]
     SizeMismatch {
@@ -190,7 +190,7 @@ pub enum GraphError {
         /// The node.
         node: Box<str>,
         /// The pass kind.
-        kind: &'static str,
+        kind: Box<str>,
         /// What is wrong and where the node belongs.
         message: Box<str>,
     },
@@ -274,7 +274,7 @@ pub enum GraphError {
         /// The node.
         node: Box<str>,
         /// The pass kind.
-        kind: &'static str,
+        kind: Box<str>,
         /// The pass's message.
         message: Box<str>,
     },
@@ -290,10 +290,10 @@ pub enum GraphError {
         message: Box<str>,
     },
 
-    /// An `External` resource that the caller did not supply in `FrameInputs::externals`.
+    /// An `External` resource that the caller did not supply in the externals given to `execute`.
     #[error(
         "{location}: resource `{resource}` is External (read by {}) but the caller supplied no \
-         `{resource}` in FrameInputs::externals; insert it there",
+         `{resource}` in the externals given to execute; insert it there",
         .readers.join(", ")
     )]
     MissingExternal {
@@ -301,6 +301,54 @@ pub enum GraphError {
         location: Location,
         /// The resource.
         resource: Box<str>,
+        /// The nodes that read it.
+        readers: Vec<Box<str>>,
+    },
+
+    /// A pass kind the registry does not know.
+    #[error(
+        "{location}: node `{node}`: unknown pass `{kind}`; the known passes are: {}",
+        .known.join(", ")
+    )]
+    UnknownPass {
+        /// The kind's position in the file.
+        location: Location,
+        /// The node.
+        node: Box<str>,
+        /// The kind as written.
+        kind: Box<str>,
+        /// Every registered kind.
+        known: Vec<Box<str>>,
+    },
+
+    /// A pass failed while updating or recording a frame (missing frame data, say).
+    #[error("{location}: node `{node}` ({kind}): {stage} failed: {message}")]
+    Pass {
+        /// The node's `name:` in the file.
+        location: Location,
+        /// The node.
+        node: Box<str>,
+        /// The pass kind.
+        kind: Box<str>,
+        /// `update` or `record`.
+        stage: &'static str,
+        /// The pass's message.
+        message: Box<str>,
+    },
+
+    /// A blackboard input (`Slot::input`) that the caller did not put on the frame data.
+    #[error(
+        "{location}: resource `{resource}` is an input of type {type_name} (read by {}) but \
+         the caller put no {type_name} on the frame data; insert it there",
+        .readers.join(", ")
+    )]
+    MissingInput {
+        /// The first reader's `name:` in the file.
+        location: Location,
+        /// The resource.
+        resource: Box<str>,
+        /// The value's type.
+        type_name: Box<str>,
         /// The nodes that read it.
         readers: Vec<Box<str>>,
     },

@@ -1,31 +1,21 @@
 //! Execute: clear accumulators, run the frame nodes and `slice_count` slices with ping-pong,
 //! submit in chunks, wait, and time every node.
 
-use std::any::Any;
 use std::time::{Duration, Instant};
 
 use crate::compiled::{CompiledGraph, CompiledNode, OrderEntry, Phase};
-use crate::context::{Externals, RecordContext, SliceIndex};
+use crate::context::{Externals, RecordContext, SliceIndex, UpdateContext};
+use crate::data::{FrameData, SliceCount};
 use crate::draft::NodeLevel;
 use crate::error::{GraphError, Location};
+use crate::pass::{Pass, PassError};
 use crate::prepare::{ErrorScopes, GpuResource};
-use crate::resource::Access;
+use crate::resource::{Access, ResourceDesc};
 use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, TimingSource};
 
 /// Slices recorded per command buffer before it is submitted, to bound command memory.
 const SLICES_PER_SUBMIT: u32 = 64;
 const FRAME_LABEL: &str = "lightprop-frame-graph frame";
-
-/// What `execute` needs from the caller each frame.
-#[derive(Clone, Copy, Debug)]
-pub struct FrameInputs<'a> {
-    /// How many times the per-slice subgraph runs (ignored without a slice loop).
-    pub slice_count: u32,
-    /// Per-frame data for the passes (`RecordContext::frame_data`), e.g. uniforms.
-    pub data: &'a dyn Any,
-    /// Bind groups and buffers for the graph's External resources.
-    pub externals: &'a Externals,
-}
 
 /// A compiled graph with its GPU resources and prepared passes; executes frames.
 #[derive(Debug)]
@@ -43,22 +33,43 @@ impl PreparedGraph {
         &self.graph
     }
 
-    /// Runs one frame: clears Accumulate resources before their first use, runs the frame nodes
-    /// in order and the per-slice nodes `slice_count` times with ping-pong swaps (submitting
-    /// every 64 slices), waits for the GPU, and reports per-node times.
+    /// Runs one frame: every node's `update` in order (frame data, uniforms), then records:
+    /// clears Accumulate resources before their first use, runs the frame nodes in order and
+    /// the per-slice nodes `SliceCount` times with ping-pong swaps (submitting every 64
+    /// slices), waits for the GPU, and reports per-node times. `data` is the blackboard: the
+    /// caller's inputs go in before, the nodes' products are there after.
     pub fn execute(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        inputs: &FrameInputs<'_>,
+        data: &mut FrameData,
+        externals: &Externals,
     ) -> Result<FrameReport, GraphError> {
         let started = Instant::now();
-        self.check_externals(inputs.externals)?;
-        let slices = if self.graph.slice_loop.is_some() {
-            inputs.slice_count
-        } else {
-            0
+        self.check_externals(externals)?;
+        self.check_inputs(data)?;
+        let node_update_ms = self.update(device, queue, data)?;
+        let update_ms = node_update_ms.iter().sum::<f64>();
+        let slices = match &self.graph.slice_loop {
+            None => 0,
+            Some(lp) => match data.get::<SliceCount>() {
+                Some(count) => count.0,
+                None => {
+                    return Err(GraphError::Pass {
+                        location: lp.location.clone(),
+                        node: lp.name.as_str().into(),
+                        kind: crate::spec::SLICE_LOOP.into(),
+                        stage: "update",
+                        message: format!(
+                            "no SliceCount on the frame data: {} must produce it",
+                            SliceCount::PRODUCER_TEXT
+                        )
+                        .into(),
+                    });
+                }
+            },
         };
+        let data: &FrameData = data;
         let gpu_timing = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let capacity = self.query_capacity(slices);
         if gpu_timing {
@@ -71,7 +82,8 @@ impl PreparedGraph {
             queue,
             graph: &self.graph,
             gpu: &self.gpu,
-            inputs,
+            data,
+            externals,
             queries: gpu_timing.then(|| self.timer.allocator(capacity)),
             encoder: None,
             record: Duration::ZERO,
@@ -97,6 +109,7 @@ impl PreparedGraph {
             .map(|(i, node)| NodeTiming {
                 node: node.name.clone(),
                 gpu_ms: node_ms[i],
+                update_ms: node_update_ms[i],
                 invocations: run.invocations[i],
             })
             .collect();
@@ -108,8 +121,9 @@ impl PreparedGraph {
                 TimingSource::WallClock
             },
             frame_ms,
+            update_ms,
             record_ms,
-            overhead_ms: (frame_ms - record_ms - wait_ms).max(0.0),
+            overhead_ms: (frame_ms - update_ms - record_ms - wait_ms).max(0.0),
             memory_bytes: self.graph.memory_bytes(),
         })
     }
@@ -134,10 +148,68 @@ impl PreparedGraph {
         }
     }
 
+    /// Calls every node's `update` in step order; a pass is taken out of the graph while it
+    /// runs so that the context can borrow the graph. Returns each node's milliseconds.
+    fn update(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        data: &mut FrameData,
+    ) -> Result<Vec<f64>, GraphError> {
+        let mut ms = Vec::with_capacity(self.graph.nodes.len());
+        for i in 0..self.graph.nodes.len() {
+            let started = Instant::now();
+            let mut pass: Box<dyn Pass> =
+                std::mem::replace(&mut self.graph.nodes[i].pass, Box::new(Placeholder));
+            let mut ctx = UpdateContext {
+                device,
+                queue,
+                graph: &self.graph,
+                node: i,
+                data,
+            };
+            let updated = pass.update(&mut ctx);
+            self.graph.nodes[i].pass = pass;
+            updated.map_err(|e| pass_error(&self.graph.nodes[i], "update", e))?;
+            ms.push(started.elapsed().as_secs_f64() * 1e3);
+        }
+        Ok(ms)
+    }
+
+    /// Every `Slot::input` resource needs its value on the frame data.
+    fn check_inputs(&self, data: &FrameData) -> Result<(), GraphError> {
+        let graph = &self.graph;
+        for res in &graph.resources {
+            let ResourceDesc::Input(desc) = res.desc else {
+                continue;
+            };
+            if res.writer.is_none() && !data.contains(desc.type_id) {
+                return Err(GraphError::MissingInput {
+                    location: res.readers.first().map_or_else(
+                        || Location::in_file(&graph.file),
+                        |&n| graph.nodes[n].location.clone(),
+                    ),
+                    resource: res.name.as_str().into(),
+                    type_name: desc.short_name().into(),
+                    readers: res
+                        .readers
+                        .iter()
+                        .map(|&n| graph.nodes[n].name.as_str().into())
+                        .collect(),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Every External resource needs an entry in `externals`.
     fn check_externals(&self, externals: &Externals) -> Result<(), GraphError> {
         let graph = &self.graph;
-        for res in graph.resources.iter().filter(|r| r.resolved.is_none()) {
+        for res in graph
+            .resources
+            .iter()
+            .filter(|r| r.desc == ResourceDesc::External)
+        {
             if externals.get(&res.name).is_none() {
                 let readers: Vec<Box<str>> = res
                     .readers
@@ -178,7 +250,8 @@ struct Run<'a> {
     queue: &'a wgpu::Queue,
     graph: &'a CompiledGraph,
     gpu: &'a [GpuResource],
-    inputs: &'a FrameInputs<'a>,
+    data: &'a FrameData,
+    externals: &'a Externals,
     /// Some with GPU timing: then all work goes into `encoder`, submitted in chunks.
     queries: Option<QueryAllocator<'a>>,
     encoder: Option<wgpu::CommandEncoder>,
@@ -239,7 +312,7 @@ impl Run<'_> {
         let node = &graph.nodes[i];
         let mut own = None;
         let device = self.device;
-        let (queries, gpu, inputs) = (self.queries.as_ref(), self.gpu, self.inputs);
+        let (queries, gpu) = (self.queries.as_ref(), self.gpu);
         let encoder = match queries {
             Some(_) => self
                 .encoder
@@ -258,13 +331,14 @@ impl Run<'_> {
             gpu,
             phase,
             slice,
-            data: inputs.data,
-            externals: inputs.externals,
+            data: self.data,
+            externals: self.externals,
             queries,
         };
         let recording = Instant::now();
-        node.pass.record(&mut ctx);
+        let recorded = node.pass.record(&mut ctx);
         self.record += recording.elapsed();
+        recorded.map_err(|e| pass_error(node, "record", e))?;
         self.invocations[i] += 1;
         if let Some(encoder) = own {
             let submitted = Instant::now();
@@ -349,6 +423,33 @@ impl Run<'_> {
             context: "reading back timestamps".into(),
             message: message.into(),
         })
+    }
+}
+
+/// Stands in for a pass while its `update` runs.
+struct Placeholder;
+
+impl Pass for Placeholder {
+    fn slots(&self) -> Vec<crate::resource::Slot> {
+        Vec::new()
+    }
+
+    fn prepare(&mut self, _: &crate::context::PrepareContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
+
+fn pass_error(node: &CompiledNode, stage: &'static str, error: PassError) -> GraphError {
+    GraphError::Pass {
+        location: node.location.clone(),
+        node: node.name.as_str().into(),
+        kind: node.kind.clone(),
+        stage,
+        message: error.message.into(),
     }
 }
 

@@ -1,11 +1,18 @@
-//! The two traits the rest of lightprop implements: `PassKind` (the enum of pass kinds a pipeline
-//! file names, defined in the root crate) and `Pass` (one concrete pass, defined in a pass crate).
+//! What the rest of lightprop implements: `Pass` (one concrete pass object) and `PassType` (a
+//! pass kind a pipeline file can name, with its parameter type), collected in a `PassRegistry`
+//! that each pass crate fills with its own kinds.
+
+use std::any::Any;
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet};
+use std::marker::PhantomData;
 
 use serde::de::DeserializeOwned;
 
-use crate::context::{PrepareContext, RecordContext};
+use crate::context::{PrepareContext, RecordContext, UpdateContext};
+use crate::error::{GraphError, Location};
 use crate::resource::Slot;
-use crate::spec::SliceLoopSpec;
+use crate::spec::{BufferSpec, PassCall, SLICE_LOOP};
 
 /// Where a pass kind may appear in a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -14,23 +21,9 @@ pub enum PassScope {
     Frame,
     /// In a slice loop's `per_slice` list: runs once per slice.
     PerSlice,
-    /// The slice loop itself (only in the `frame` list; loops do not nest).
-    Loop,
 }
 
-/// The enum of pass kinds a pipeline file can name, with their parameters (`EyeComposite(...)`).
-pub trait PassKind: DeserializeOwned + std::fmt::Debug {
-    /// The variant's name as written in files, e.g. `"EyeComposite"`.
-    fn kind_name(&self) -> &'static str;
-    /// Which list the kind belongs in.
-    fn scope(&self) -> PassScope;
-    /// The loop's parameters, for the `SliceLoop` variant only.
-    fn slice_loop(&self) -> Option<&SliceLoopSpec<Self>>;
-    /// Validates the parameters and builds the pass (not called for the `SliceLoop` variant).
-    fn instantiate(&self, settings: &PipelineSettings) -> Result<Box<dyn Pass>, ParamError>;
-}
-
-/// A pass parameter that is out of range (from the parameters' `validate()`).
+/// A pass parameter that is out of range (from a pass constructor).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("`{field}`: {message}")]
 pub struct ParamError {
@@ -50,16 +43,8 @@ impl ParamError {
     }
 }
 
-/// Pipeline-wide settings a pass needs to declare its slots (formats of the shared buffers).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PipelineSettings {
-    /// Format of light-buffer resources (`light_buffer.format` in the file).
-    pub light_format: wgpu::TextureFormat,
-    /// Format of eye-buffer resources (`eye_buffer.format` in the file).
-    pub eye_format: wgpu::TextureFormat,
-}
-
-/// A failure of `Pass::prepare` (shader, pipeline or layout creation).
+/// A failure of a pass at prepare, update or record time (shader or pipeline creation, missing
+/// frame data, an adapter that lacks a feature).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{message}")]
 pub struct PassError {
@@ -76,13 +61,236 @@ impl PassError {
     }
 }
 
-/// One concrete pass: declares its slots, builds its GPU objects once, records work per invocation.
-/// Pass objects are immutable after `prepare`; per-frame data comes through `RecordContext`.
+/// One concrete pass: declares its slots, builds its GPU objects once, updates frame data and
+/// uniforms once per frame, records GPU work per invocation.
 pub trait Pass: Send + Sync {
-    /// The resources the pass reads and writes; called once at compile time.
+    /// The resources and frame data the pass reads and writes; called once at compile time.
     fn slots(&self) -> Vec<Slot>;
-    /// Build pipelines, layouts, samplers once per prepared graph.
+    /// Build pipelines, layouts, samplers and resolve slot handles, once per prepared graph.
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError>;
+    /// Once per frame before anything is recorded, in graph order: read and produce frame
+    /// data, write the uniforms the pass owns. The default does nothing.
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let _ = ctx;
+        Ok(())
+    }
     /// Record GPU work for one invocation (once per frame, or once per slice).
-    fn record(&self, ctx: &mut RecordContext<'_>);
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError>;
+}
+
+/// A value kept on the frame's blackboard (`FrameData`): produced by one node, read by others.
+/// `PRODUCER` names what makes it, for the error when nothing does.
+pub trait Datum: Any + Send + Sync {
+    /// The pass kind (or caller) that produces it, e.g. `"a SlicePlanner node"`.
+    const PRODUCER: &'static str;
+}
+
+/// What a pass constructor sees besides its parameters: the pipeline's buffer classes and
+/// the formats the adapter can render.
+pub struct BuildContext<'a> {
+    pub(crate) buffers: &'a BTreeMap<String, BufferSpec>,
+    pub(crate) used: &'a RefCell<BTreeSet<String>>,
+    pub(crate) cannot_render: &'a [wgpu::TextureFormat],
+    pub(crate) substituted:
+        &'a RefCell<BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)>>,
+}
+
+impl BuildContext<'_> {
+    /// The texel format of buffer class `class` (`buffers: {"light": (format: ...)}` in the
+    /// file), or `default` when the file gives none; where the adapter cannot render it, its
+    /// 16-bit fallback (listed in `CompiledGraph::format_fallbacks`).
+    pub fn format(&self, class: &str, default: wgpu::TextureFormat) -> wgpu::TextureFormat {
+        self.used.borrow_mut().insert(class.to_owned());
+        let asked = self
+            .buffers
+            .get(class)
+            .and_then(|b| b.format)
+            .map_or(default, Into::into);
+        self.renderable(class, asked)
+    }
+
+    /// `format` for the render target `what` (a buffer class or a pass's own texture, such as
+    /// `gbuffer_position`), or its 16-bit fallback where the adapter cannot render it.
+    pub fn renderable(&self, what: &str, format: wgpu::TextureFormat) -> wgpu::TextureFormat {
+        match crate::resource::fallback_format(format) {
+            Some(fallback) if self.cannot_render.contains(&format) => {
+                self.substituted
+                    .borrow_mut()
+                    .insert(what.to_owned(), (format, fallback));
+                fallback
+            }
+            _ => format,
+        }
+    }
+
+    /// Marks buffer class `class` as used (size rules do so themselves).
+    pub(crate) fn uses(&self, class: &str) {
+        self.used.borrow_mut().insert(class.to_owned());
+    }
+}
+
+/// A pass kind with its parameters, as pass crates define them: `NAME(params)` in RON builds
+/// one pass object with `new`.
+pub trait PassType: Pass + Sized + 'static {
+    /// The kind as written in pipeline files, e.g. `"EyeComposite"`.
+    const NAME: &'static str;
+    /// Which list the kind belongs in.
+    const SCOPE: PassScope;
+    /// One line saying what the pass does (listed by `lightprop passes`).
+    const SUMMARY: &'static str;
+    /// The parameters, parsed from the call's text (`#[serde(deny_unknown_fields)]`).
+    type Params: DeserializeOwned;
+    /// Validates the parameters and builds the pass.
+    fn new(params: Self::Params, ctx: &BuildContext<'_>) -> Result<Self, ParamError>;
+}
+
+/// A registered pass kind with its parameter type erased.
+trait Definition: Send + Sync {
+    fn scope(&self) -> PassScope;
+    fn summary(&self) -> &'static str;
+    fn build(
+        &self,
+        call: &PassCall,
+        file: &str,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Pass>, BuildError>;
+}
+
+/// Why a node could not be built.
+pub(crate) enum BuildError {
+    /// The parameters did not parse (located already).
+    Parse(GraphError),
+    /// The constructor rejected a parameter.
+    Param(ParamError),
+}
+
+struct Typed<T>(PhantomData<fn() -> T>);
+
+impl<T: PassType> Definition for Typed<T> {
+    fn scope(&self) -> PassScope {
+        T::SCOPE
+    }
+
+    fn summary(&self) -> &'static str {
+        T::SUMMARY
+    }
+
+    fn build(
+        &self,
+        call: &PassCall,
+        file: &str,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Box<dyn Pass>, BuildError> {
+        let params = call
+            .parse_params::<T::Params>(file)
+            .map_err(BuildError::Parse)?;
+        let pass = T::new(params, ctx).map_err(BuildError::Param)?;
+        Ok(Box::new(pass))
+    }
+}
+
+/// The pass kinds a pipeline file can name. Each pass crate adds its own (`register(&mut
+/// registry)`); the application lists the crates.
+#[derive(Default)]
+pub struct PassRegistry {
+    kinds: BTreeMap<&'static str, Box<dyn Definition>>,
+}
+
+impl std::fmt::Debug for PassRegistry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.kinds.keys()).finish()
+    }
+}
+
+impl PassRegistry {
+    /// An empty registry (the built-in `SliceLoop` is always known).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds pass kind `T`.
+    ///
+    /// # Panics
+    /// If a kind of the same name is registered already, or `T::NAME` is `SliceLoop`: two
+    /// crates defining one name is a bug in the program, found by any test that builds the
+    /// registry.
+    pub fn add<T: PassType>(&mut self) -> &mut Self {
+        assert!(
+            T::NAME != SLICE_LOOP && !self.kinds.contains_key(T::NAME),
+            "pass kind `{}` is registered twice",
+            T::NAME
+        );
+        self.kinds
+            .insert(T::NAME, Box::new(Typed::<T>(PhantomData)));
+        self
+    }
+
+    /// Every kind a file can name, with its scope and summary (the slice loop included).
+    pub fn kinds(&self) -> Vec<(&'static str, &'static str, &'static str)> {
+        let mut kinds: Vec<_> = self
+            .kinds
+            .iter()
+            .map(|(name, def)| {
+                let scope = match def.scope() {
+                    PassScope::Frame => "frame",
+                    PassScope::PerSlice => "per slice",
+                };
+                (*name, scope, def.summary())
+            })
+            .collect();
+        kinds.push((
+            SLICE_LOOP,
+            "frame",
+            "runs its per_slice nodes once per slice, ping-ponging the carried resources",
+        ));
+        kinds.sort_by_key(|k| k.0);
+        kinds
+    }
+
+    /// Whether `name` is a registered kind (or the slice loop).
+    pub fn contains(&self, name: &str) -> bool {
+        name == SLICE_LOOP || self.kinds.contains_key(name)
+    }
+
+    pub(crate) fn scope(&self, name: &str) -> Option<PassScope> {
+        self.kinds.get(name).map(|d| d.scope())
+    }
+
+    /// Builds node `node`'s pass from `call`; unknown kinds list the known ones.
+    pub(crate) fn build(
+        &self,
+        node: &str,
+        call: &PassCall,
+        file: &str,
+        ctx: &BuildContext<'_>,
+        location: &Location,
+    ) -> Result<Box<dyn Pass>, GraphError> {
+        let Some(def) = self.kinds.get(call.kind.as_str()) else {
+            return Err(GraphError::UnknownPass {
+                location: Location {
+                    position: Some(call.kind_position),
+                    ..Location::in_file(file)
+                },
+                node: node.into(),
+                kind: call.kind.as_str().into(),
+                known: self.kinds().iter().map(|k| k.0.into()).collect(),
+            });
+        };
+        def.build(call, file, ctx).map_err(|e| match e {
+            BuildError::Parse(GraphError::Parse {
+                location, message, ..
+            }) => GraphError::Parse {
+                location,
+                node: Some(node.into()),
+                message,
+            },
+            BuildError::Parse(other) => other,
+            BuildError::Param(error) => GraphError::InvalidParam {
+                location: location.clone(),
+                node: node.into(),
+                field: error.field.into(),
+                message: error.message.into(),
+            },
+        })
+    }
 }

@@ -74,6 +74,8 @@ impl CompiledGraph {
                 .iter()
                 .map(|b| SlotInfo {
                     slot: b.slot,
+                    modify: b.modify,
+                    desc: self.resources[b.resource].desc,
                     resource: self.resources[b.resource].name.clone(),
                     resolved: self.resources[b.resource].resolved,
                 })
@@ -98,7 +100,7 @@ impl CompiledGraph {
             prepared.map_err(|error| GraphError::Prepare {
                 location: location.clone(),
                 node: name.as_str().into(),
-                kind,
+                kind: kind.clone(),
                 message: error.message.into(),
             })?;
             captured?;
@@ -133,7 +135,7 @@ impl CompiledGraph {
                     return Err(GraphError::Prepare {
                         location: node.location.clone(),
                         node: node.name.as_str().into(),
-                        kind: node.kind,
+                        kind: node.kind.clone(),
                         message: format!(
                             "slot `{}` accumulates into `{}` of format {:?}, which cannot be a \
                              colour render attachment on this device; the executor clears \
@@ -229,10 +231,10 @@ fn not_renderable(error: GraphError, format: wgpu::TextureFormat) -> GraphError 
             location,
             context,
             message: format!(
-                "{message}\nthis adapter cannot render to {format:?}: give the buffers the \
-                 pipeline file sets another format (`light_buffer: (format: Rgba16Float)`, \
-                 `eye_buffer: (format: Rgba16Float)`) where those are the ones named, or use \
-                 an adapter that can (Vulkan lavapipe: apt-get install mesa-vulkan-drivers)"
+                "{message}\nthis adapter cannot render to {format:?}: give the buffer class \
+                 that uses it another format in the pipeline file (`buffers: {{\"light\": \
+                 (format: Rgba16Float)}}`), or use an adapter that can (Vulkan lavapipe: \
+                 apt-get install mesa-vulkan-drivers)"
             )
             .into(),
         },

@@ -49,6 +49,13 @@ pub(crate) fn keep_set(
     carries: &[(String, String)],
     source: &Source,
 ) -> Result<Vec<bool>, GraphError> {
+    // Sinks, and (with a live loop) the producer of the loop's SliceCount, which the loop
+    // reads although no slot says so.
+    let count = std::any::TypeId::of::<crate::data::SliceCount>();
+    let counts_slices = |b: &crate::draft::DraftBinding| {
+        draft.live_loop().is_some()
+            && matches!(b.desc, crate::resource::ResourceDesc::Data(d) if d.type_id == count)
+    };
     let mut stack: Vec<usize> = draft
         .live()
         .filter(|&i| draft.nodes[i].writes().any(|b| b.sink))
@@ -77,6 +84,11 @@ pub(crate) fn keep_set(
             message: message.into(),
         });
     }
+    stack.extend(
+        draft
+            .live()
+            .filter(|&i| draft.nodes[i].writes().any(counts_slices)),
+    );
     let mut kept = vec![false; draft.nodes.len()];
     while let Some(i) = stack.pop() {
         if std::mem::replace(&mut kept[i], true) {

@@ -3,13 +3,37 @@
 
 use std::fmt;
 
-/// The sizes that `SizeRule`s are relative to, given by the caller per compile.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What the caller fixes per compile: the size `SizeRule`s are relative to, and the formats
+/// the adapter cannot render to (passes asking `BuildContext::format` or `renderable` for one
+/// get its 16-bit fallback, and the compiled graph lists each substitution).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct GraphConfig {
-    /// Output image size in pixels (eye buffer, G-buffer, output).
+    /// Output image size in pixels; buffer classes scale it.
     pub image_size: (u32, u32),
-    /// Light-buffer base size in texels, before the pipeline's `light_buffer` scale.
-    pub light_size: (u32, u32),
+    /// Colour formats the device cannot use as render attachments (empty: all it is asked for).
+    pub cannot_render: Vec<wgpu::TextureFormat>,
+}
+
+impl GraphConfig {
+    /// A config for `image_size` on an adapter that renders every format asked for.
+    pub fn new(image_size: (u32, u32)) -> Self {
+        GraphConfig {
+            image_size,
+            cannot_render: Vec::new(),
+        }
+    }
+}
+
+/// The format used instead of `format` where the adapter cannot render it: the 16-bit float
+/// format with the same channels (`None` when there is none).
+pub fn fallback_format(format: wgpu::TextureFormat) -> Option<wgpu::TextureFormat> {
+    use wgpu::TextureFormat as F;
+    match format {
+        F::Rgba32Float => Some(F::Rgba16Float),
+        F::Rg32Float => Some(F::Rg16Float),
+        F::R32Float => Some(F::R16Float),
+        _ => None,
+    }
 }
 
 /// Size of a 2D texture, resolved at compile time against `GraphConfig`.
@@ -20,9 +44,12 @@ pub enum SizeRule {
         /// Factor, e.g. 0.5 for half resolution.
         scale: f32,
     },
-    /// `scale` times the pipeline's light-buffer size.
-    LightBuffer {
-        /// Factor, e.g. 1.0 for the light buffer itself.
+    /// `scale` times the size of the pipeline's buffer class `class` (`buffers: {"light":
+    /// (scale: 0.5)}`; the image size when the file does not list the class).
+    Buffer {
+        /// The class name, e.g. `"light"`.
+        class: &'static str,
+        /// Factor, e.g. 1.0 for the class's own size.
         scale: f32,
     },
     /// For readers only: whatever size the writer declares (a parameter of the writing pass,
@@ -63,6 +90,47 @@ pub enum ResourceDesc {
     },
     /// A bind group and/or buffer supplied by the caller at execute time; only ever read.
     External,
+    /// A typed value on the frame's blackboard, written by one node (`Slot::produce`) and read
+    /// by others (`Slot::consume`); orders nodes like any resource, takes no GPU memory.
+    Data(DataDesc),
+    /// A typed value the caller puts on the blackboard (`Slot::input`); only ever read.
+    Input(DataDesc),
+}
+
+/// The type of a blackboard entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DataDesc {
+    /// `std::any::type_name` of the value, for messages.
+    pub type_name: &'static str,
+    /// Its `TypeId`.
+    pub type_id: std::any::TypeId,
+    /// Who produces it (`Datum::PRODUCER`).
+    pub producer: &'static str,
+}
+
+impl DataDesc {
+    /// The descriptor of `T`.
+    pub fn of<T: crate::pass::Datum>() -> Self {
+        DataDesc {
+            type_name: std::any::type_name::<T>(),
+            type_id: std::any::TypeId::of::<T>(),
+            producer: T::PRODUCER,
+        }
+    }
+
+    /// The type's name without its module path.
+    pub fn short_name(&self) -> &'static str {
+        short_type_name(self.type_name)
+    }
+}
+
+/// `a::b::C<d::E>` -> `C<d::E>`: the last path segment before any generics.
+pub(crate) fn short_type_name(name: &'static str) -> &'static str {
+    let head = name.split('<').next().unwrap_or(name);
+    match head.rfind("::") {
+        Some(i) => &name[i + 2..],
+        None => name,
+    }
 }
 
 impl fmt::Display for ResourceDesc {
@@ -77,6 +145,8 @@ impl fmt::Display for ResourceDesc {
             }
             ResourceDesc::Buffer { size, usage } => write!(f, "buffer of {size} bytes ({usage:?})"),
             ResourceDesc::External => write!(f, "External"),
+            ResourceDesc::Data(d) => write!(f, "data {}", d.short_name()),
+            ResourceDesc::Input(d) => write!(f, "input {}", d.short_name()),
         }
     }
 }
@@ -85,7 +155,7 @@ impl fmt::Display for SizeRule {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SizeRule::Image { scale } => write!(f, "image x{scale}"),
-            SizeRule::LightBuffer { scale } => write!(f, "light buffer x{scale}"),
+            SizeRule::Buffer { class, scale } => write!(f, "{class} x{scale}"),
             SizeRule::Fixed { width, height } => write!(f, "{width}x{height}"),
             SizeRule::AsWritten => write!(f, "as written"),
         }
@@ -105,6 +175,10 @@ pub enum Access {
         /// Clear colour.
         clear: wgpu::Color,
     },
+    /// Reads the resource's current version and writes its next one (two textures). Readers
+    /// that do not modify see the last version; modifiers of one resource chain in file order
+    /// after its writer.
+    Modify,
 }
 
 impl Access {
@@ -157,9 +231,33 @@ impl Slot {
         }
     }
 
+    /// A slot reading a resource's current version and writing its next (see
+    /// `Access::Modify`); `RecordContext::view` gives the next, `input_view` the current.
+    pub fn modify(name: &'static str, desc: ResourceDesc) -> Self {
+        Slot {
+            access: Access::Modify,
+            ..Slot::read(name, desc)
+        }
+    }
+
     /// A slot reading a caller-supplied external (bind group or buffer) of the same name.
     pub fn external(name: &'static str) -> Self {
         Slot::read(name, ResourceDesc::External)
+    }
+
+    /// A slot producing blackboard value `T` under resource name `name`.
+    pub fn produce<T: crate::pass::Datum>(name: &'static str) -> Self {
+        Slot::write(name, ResourceDesc::Data(DataDesc::of::<T>()))
+    }
+
+    /// A slot reading blackboard value `T`, which a node of the graph must produce.
+    pub fn consume<T: crate::pass::Datum>(name: &'static str) -> Self {
+        Slot::read(name, ResourceDesc::Data(DataDesc::of::<T>()))
+    }
+
+    /// A slot reading blackboard value `T`, which the caller supplies (`FrameData::insert`).
+    pub fn input<T: crate::pass::Datum>(name: &'static str) -> Self {
+        Slot::read(name, ResourceDesc::Input(DataDesc::of::<T>()))
     }
 
     /// Binds the slot by default to `resource` instead of its own name.
@@ -182,11 +280,18 @@ pub(crate) fn scale_size((w, h): (u32, u32), scale: f32) -> (u32, u32) {
     (scaled(w), scaled(h))
 }
 
-/// The sizes size rules resolve against: the image and the pipeline's light buffer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The sizes size rules resolve against: the image and the pipeline's buffer classes.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct BaseSizes {
     pub image: (u32, u32),
-    pub light: (u32, u32),
+    pub classes: std::collections::BTreeMap<String, (u32, u32)>,
+}
+
+impl BaseSizes {
+    /// The size of buffer class `class` (the image size when the pipeline does not list it).
+    pub fn class(&self, class: &str) -> (u32, u32) {
+        self.classes.get(class).copied().unwrap_or(self.image)
+    }
 }
 
 /// A resource descriptor with its size resolved: what one physical resource is created from.
@@ -227,7 +332,7 @@ impl PhysicalDesc {
             ResourceDesc::Texture2d { format, size } => {
                 let (w, h) = match size {
                     SizeRule::Image { scale } => scale_size(sizes.image, scale),
-                    SizeRule::LightBuffer { scale } => scale_size(sizes.light, scale),
+                    SizeRule::Buffer { class, scale } => scale_size(sizes.class(class), scale),
                     SizeRule::Fixed { width, height } => (width, height),
                     // Placeholder: the writer's binding, which comes first, sizes the resource.
                     SizeRule::AsWritten => (1, 1),
@@ -241,7 +346,7 @@ impl PhysicalDesc {
                 size,
                 usage: usage | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
             }),
-            ResourceDesc::External => None,
+            ResourceDesc::External | ResourceDesc::Data(_) | ResourceDesc::Input(_) => None,
         }
     }
 
@@ -319,7 +424,7 @@ mod tests {
     fn resolves_sizes_and_bytes() {
         let sizes = BaseSizes {
             image: (640, 480),
-            light: (256, 256),
+            classes: [("light".to_owned(), (256, 256))].into(),
         };
         let half = ResourceDesc::Texture2d {
             format: wgpu::TextureFormat::Rgba16Float,
@@ -330,7 +435,10 @@ mod tests {
         assert_eq!(desc.bytes(), 320 * 240 * 8);
         let tiny = ResourceDesc::Texture2d {
             format: wgpu::TextureFormat::R32Float,
-            size: SizeRule::LightBuffer { scale: 0.001 },
+            size: SizeRule::Buffer {
+                class: "light",
+                scale: 0.001,
+            },
         };
         assert_eq!(
             PhysicalDesc::resolve(&tiny, &sizes).map(|d| d.bytes()),

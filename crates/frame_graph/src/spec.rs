@@ -4,81 +4,117 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use ron::value::RawValue;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 
 use crate::error::{GraphError, Location};
 
-/// A whole pipeline file: buffer settings and the frame-level node list.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(rename = "Pipeline", deny_unknown_fields)]
-pub struct PipelineSpec<K> {
+/// A whole pipeline file: named buffer classes and the frame-level node list.
+#[derive(Clone, Debug)]
+pub struct PipelineSpec {
     /// Human-readable name, shown in reports.
     pub name: String,
-    /// Light-buffer resolution and format.
-    #[serde(default)]
-    pub light_buffer: LightBufferSpec,
-    /// Eye-buffer format.
-    #[serde(default)]
-    pub eye_buffer: EyeBufferSpec,
+    /// Buffer classes by name (`"light"`, `"eye"`, ...): the sizes and formats that passes
+    /// declaring `SizeRule::Buffer` or asking `BuildContext::format` share. The graph gives no
+    /// meaning to the names; the passes do.
+    pub buffers: BTreeMap<String, BufferSpec>,
     /// Frame-level nodes; their order in the file does not matter.
-    pub frame: Vec<NodeSpec<K>>,
+    pub frame: Vec<NodeSpec>,
 }
 
-/// One node: a unique name, a pass kind with its parameters, and slot rebindings.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(rename = "Node", deny_unknown_fields)]
-pub struct NodeSpec<K> {
+/// One node: a unique name, a pass call with its parameters, and slot rebindings.
+#[derive(Clone, Debug)]
+pub struct NodeSpec {
     /// Unique node name (used in errors, timings, `bind` and prunes).
     pub name: String,
-    /// The pass kind and its parameters.
-    pub pass: K,
+    /// The pass (or the slice loop) and its parameters.
+    pub pass: PassBody,
     /// Slot name -> resource name, overriding the slot's default resource.
-    #[serde(default)]
     pub bind: BTreeMap<String, String>,
 }
 
-/// Parameters of the `SliceLoop` pass kind: the per-slice subgraph and its loop-carried resources.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SliceLoopSpec<K> {
-    /// How the caller should choose the slice count (the graph runs whatever count it is given).
-    #[serde(default)]
-    pub spacing: SpacingSpec,
-    /// State resource -> next resource, swapped after every slice (ping-pong).
-    #[serde(default = "default_carry")]
-    pub carry: BTreeMap<String, String>,
-    /// Nodes run once per slice; their order in the file does not matter.
-    pub per_slice: Vec<NodeSpec<K>>,
+/// What a node runs: a registered pass, or the graph's own slice loop.
+#[derive(Clone, Debug)]
+pub enum PassBody {
+    /// `Kind(params)`: resolved through the pass registry when the graph is compiled.
+    Call(PassCall),
+    /// `SliceLoop(carry: {...}, per_slice: [...])`.
+    Loop(SliceLoopSpec),
 }
 
-/// The default loop carry: `{"light_buffer": "light_next"}`.
-pub fn default_carry() -> BTreeMap<String, String> {
-    BTreeMap::from([("light_buffer".to_owned(), "light_next".to_owned())])
-}
-
-/// How slices are spaced; interpreted by the caller that decides the slice count per frame.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-pub enum SpacingSpec {
-    /// Slab thickness in voxels of the volume (1.0 = one slice per voxel).
-    VoxelSpacing(f32),
-    /// A fixed number of slices.
-    Count(u32),
-    /// Slab thickness in world units.
-    Spacing(f32),
-}
-
-impl Default for SpacingSpec {
-    fn default() -> Self {
-        SpacingSpec::VoxelSpacing(1.0)
+impl PassBody {
+    /// The pass kind as written (`"EyeComposite"`, `"SliceLoop"`).
+    pub fn kind(&self) -> &str {
+        match self {
+            PassBody::Call(call) => &call.kind,
+            PassBody::Loop(_) => SLICE_LOOP,
+        }
     }
 }
 
+/// The name of the graph's built-in loop kind.
+pub const SLICE_LOOP: &str = "SliceLoop";
+
+/// A pass kind and the text of its parameters, kept unparsed until the registry knows the
+/// parameter type; positions point into the pipeline file.
+#[derive(Clone, Debug)]
+pub struct PassCall {
+    /// The pass kind, e.g. `EyeComposite`.
+    pub kind: String,
+    /// 1-based line and column of the kind in the file.
+    pub kind_position: (u32, u32),
+    /// The parameters as written, `(surfaces: true)`; `()` when the call has none.
+    pub params: String,
+    /// 1-based line and column where `params` starts in the file.
+    pub params_position: (u32, u32),
+}
+
+impl PassCall {
+    /// Parses the parameters as `P`; errors point into the pipeline file.
+    pub fn parse_params<P: DeserializeOwned>(&self, file: &str) -> Result<P, GraphError> {
+        ron_options()
+            .from_str::<P>(&self.params)
+            .map_err(|error| GraphError::Parse {
+                location: Location {
+                    position: Some(shift(
+                        self.params_position,
+                        (
+                            saturate(error.span.start.line),
+                            saturate(error.span.start.col),
+                        ),
+                    )),
+                    ..Location::in_file(file)
+                },
+                node: None,
+                message: format!("{} (parameters of {})", error.code, self.kind).into(),
+            })
+    }
+}
+
+/// The position `inner` (1-based, relative to text starting at `base`) in the whole file.
+fn shift(base: (u32, u32), inner: (u32, u32)) -> (u32, u32) {
+    if inner.0 <= 1 {
+        (base.0, base.1 + inner.1.saturating_sub(1))
+    } else {
+        (base.0 + inner.0 - 1, inner.1)
+    }
+}
+
+/// Parameters of the built-in `SliceLoop`: the per-slice subgraph and its loop-carried
+/// resources. How many slices run each frame is frame data (`SliceCount`), produced by a node.
+#[derive(Clone, Debug)]
+pub struct SliceLoopSpec {
+    /// State resource -> next resource, swapped after every slice (ping-pong).
+    pub carry: BTreeMap<String, String>,
+    /// Nodes run once per slice; their order in the file does not matter.
+    pub per_slice: Vec<NodeSpec>,
+}
+
 /// Texture formats a pipeline file may name (a subset of `wgpu::TextureFormat`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 pub enum TextureFormatSpec {
-    /// 4 x f16, the default for light and eye buffers.
-    #[default]
+    /// 4 x f16.
     Rgba16Float,
     /// 4 x f32.
     Rgba32Float,
@@ -118,24 +154,24 @@ impl From<TextureFormatSpec> for wgpu::TextureFormat {
     }
 }
 
-/// Light-buffer base resolution (`scale` of `GraphConfig::light_size`, xor a fixed `size`) and format.
+/// A buffer class: its size (`scale` of the image size, xor a fixed `size`) and texel format.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LightBufferSpec {
-    /// Scale of the caller's light-buffer base size (default 1.0).
+pub struct BufferSpec {
+    /// Scale of the image size (default 1.0).
     #[serde(default)]
     pub scale: Option<f32>,
     /// Fixed size in texels, instead of `scale`.
     #[serde(default)]
     pub size: Option<(u32, u32)>,
-    /// Texel format of light-buffer resources.
+    /// Texel format; passes using the class give the default.
     #[serde(default)]
-    pub format: TextureFormatSpec,
+    pub format: Option<TextureFormatSpec>,
 }
 
-impl LightBufferSpec {
-    /// The light-buffer base size for `config_size` (the caller's base), or why the spec is invalid.
-    pub fn resolve(&self, config_size: (u32, u32)) -> Result<(u32, u32), String> {
+impl BufferSpec {
+    /// The class's size for image size `image`, or why the spec is invalid.
+    pub fn resolve(&self, image: (u32, u32)) -> Result<(u32, u32), String> {
         match (self.scale, self.size) {
             (Some(_), Some(_)) => Err("give either `scale` or `size`, not both".to_owned()),
             (_, Some((w, h))) if w == 0 || h == 0 => {
@@ -145,21 +181,9 @@ impl LightBufferSpec {
             (Some(s), None) if !(s.is_finite() && s > 0.0) => Err(format!(
                 "scale {s} must be a positive number, e.g. 0.5 or 1.0"
             )),
-            (scale, None) => Ok(crate::resource::scale_size(
-                config_size,
-                scale.unwrap_or(1.0),
-            )),
+            (scale, None) => Ok(crate::resource::scale_size(image, scale.unwrap_or(1.0))),
         }
     }
-}
-
-/// Eye-buffer format.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EyeBufferSpec {
-    /// Texel format of eye-buffer resources.
-    #[serde(default)]
-    pub format: TextureFormatSpec,
 }
 
 /// A pipeline file's name and text, kept so that errors found after parsing can point into it.
@@ -275,33 +299,175 @@ fn node_before(text: &str, line: usize, col: usize) -> Option<String> {
     })
 }
 
-/// Parses a pipeline file's text; errors carry `file:line:col` and serde's message (unknown pass
-/// kind, unknown / missing / ill-typed field).
-pub fn parse_pipeline<K: DeserializeOwned>(
-    file: impl AsRef<Path>,
-    text: &str,
-) -> Result<PipelineSpec<K>, GraphError> {
-    let options = ron::Options::default().with_default_extension(
+fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(
         ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES
             | ron::extensions::Extensions::IMPLICIT_SOME,
+    )
+}
+
+/// The file as ron first reads it: every pass call kept as raw text.
+#[derive(Deserialize)]
+#[serde(rename = "Pipeline", deny_unknown_fields)]
+struct RawPipeline<'a> {
+    name: String,
+    #[serde(default)]
+    buffers: BTreeMap<String, BufferSpec>,
+    #[serde(borrow)]
+    frame: Vec<RawNode<'a>>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename = "Node", deny_unknown_fields)]
+struct RawNode<'a> {
+    name: String,
+    #[serde(borrow)]
+    pass: &'a RawValue,
+    #[serde(default)]
+    bind: BTreeMap<String, String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLoop<'a> {
+    #[serde(default)]
+    carry: BTreeMap<String, String>,
+    #[serde(borrow)]
+    per_slice: Vec<RawNode<'a>>,
+}
+
+/// Turns a ron error at `(line, col)` of `text` (which starts at `base` in the file) into a
+/// located parse error.
+fn parse_error(
+    file: &str,
+    whole: &str,
+    base: (u32, u32),
+    error: &ron::error::SpannedError,
+) -> GraphError {
+    let position = shift(
+        base,
+        (
+            saturate(error.span.start.line),
+            saturate(error.span.start.col),
+        ),
     );
-    options.from_str(text).map_err(|error| {
-        let (line, col) = (error.span.start.line, error.span.start.col);
-        GraphError::Parse {
-            location: Location {
-                position: Some((saturate(line), saturate(col))),
-                ..Location::in_file(&file.as_ref().display().to_string())
-            },
-            node: node_before(text, line, col).map(String::into_boxed_str),
-            message: error.code.to_string().into(),
+    GraphError::Parse {
+        location: Location {
+            position: Some(position),
+            ..Location::in_file(file)
+        },
+        node: node_before(whole, position.0 as usize, position.1 as usize)
+            .map(String::into_boxed_str),
+        message: error.code.to_string().into(),
+    }
+}
+
+/// Byte offset of `part` (a slice of `whole`) in `whole`.
+fn offset_in(whole: &str, part: &str) -> usize {
+    (part.as_ptr() as usize)
+        .saturating_sub(whole.as_ptr() as usize)
+        .min(whole.len())
+}
+
+struct Parser<'a> {
+    file: &'a str,
+    text: &'a str,
+}
+
+impl<'a> Parser<'a> {
+    fn nodes(&self, raw: Vec<RawNode<'a>>) -> Result<Vec<NodeSpec>, GraphError> {
+        raw.into_iter().map(|n| self.node(n)).collect()
+    }
+
+    fn node(&self, raw: RawNode<'a>) -> Result<NodeSpec, GraphError> {
+        let call = raw.pass.trim().get_ron();
+        let at = offset_in(self.text, call);
+        let position = line_col(self.text, at);
+        let kind_len = call
+            .char_indices()
+            .find(|(_, c)| !is_ident_char(*c))
+            .map_or(call.len(), |(i, _)| i);
+        let kind = &call[..kind_len];
+        let rest = call[kind_len..].trim_start();
+        if kind.is_empty()
+            || kind.starts_with(|c: char| c.is_ascii_digit())
+            || !(rest.is_empty() || rest.starts_with('('))
+        {
+            return Err(GraphError::Parse {
+                location: Location {
+                    position: Some(position),
+                    ..Location::in_file(self.file)
+                },
+                node: Some(raw.name.as_str().into()),
+                message: format!(
+                    "`pass` must be a pass call such as `EyeComposite()` or `Resolve(exposure: 0.5)`, not `{call}`"
+                )
+                .into(),
+            });
         }
+        let params_at = offset_in(self.text, rest);
+        let params_position = if rest.is_empty() {
+            line_col(self.text, at + kind_len)
+        } else {
+            line_col(self.text, params_at)
+        };
+        let pass = if kind == SLICE_LOOP {
+            let raw_loop: RawLoop<'a> = if rest.is_empty() {
+                return Err(GraphError::Parse {
+                    location: Location {
+                        position: Some(position),
+                        ..Location::in_file(self.file)
+                    },
+                    node: Some(raw.name.as_str().into()),
+                    message: "a SliceLoop needs `per_slice: [...]`".into(),
+                });
+            } else {
+                ron_options()
+                    .from_str(rest)
+                    .map_err(|e| parse_error(self.file, self.text, params_position, &e))?
+            };
+            PassBody::Loop(SliceLoopSpec {
+                carry: raw_loop.carry,
+                per_slice: self.nodes(raw_loop.per_slice)?,
+            })
+        } else {
+            PassBody::Call(PassCall {
+                kind: kind.to_owned(),
+                kind_position: position,
+                params: if rest.is_empty() {
+                    "()".to_owned()
+                } else {
+                    rest.to_owned()
+                },
+                params_position,
+            })
+        };
+        Ok(NodeSpec {
+            name: raw.name,
+            pass,
+            bind: raw.bind,
+        })
+    }
+}
+
+/// Parses a pipeline file's text; errors carry `file:line:col` and serde's message (unknown /
+/// missing / ill-typed field). Pass parameters stay text until `compile` resolves each pass
+/// kind through the registry, which then reports their errors at their own positions.
+pub fn parse_pipeline(file: impl AsRef<Path>, text: &str) -> Result<PipelineSpec, GraphError> {
+    let file = file.as_ref().display().to_string();
+    let raw: RawPipeline<'_> = ron_options()
+        .from_str(text)
+        .map_err(|e| parse_error(&file, text, (1, 1), &e))?;
+    let parser = Parser { file: &file, text };
+    Ok(PipelineSpec {
+        name: raw.name,
+        buffers: raw.buffers,
+        frame: parser.nodes(raw.frame)?,
     })
 }
 
 /// Reads and parses a pipeline file; returns the source too, for `compile`'s error positions.
-pub fn load_pipeline<K: DeserializeOwned>(
-    path: impl AsRef<Path>,
-) -> Result<(PipelineSpec<K>, Source), GraphError> {
+pub fn load_pipeline(path: impl AsRef<Path>) -> Result<(PipelineSpec, Source), GraphError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|error| GraphError::Io {
         file: path.display().to_string().into(),
@@ -330,23 +496,56 @@ mod tests {
     }
 
     #[test]
-    fn light_buffer_scale_xor_size() {
-        let both = LightBufferSpec {
+    fn buffer_scale_xor_size() {
+        let both = BufferSpec {
             scale: Some(1.0),
             size: Some((4, 4)),
             ..Default::default()
         };
         assert!(both.resolve((8, 8)).is_err());
-        let half = LightBufferSpec {
+        let half = BufferSpec {
             scale: Some(0.5),
             ..Default::default()
         };
         assert_eq!(half.resolve((9, 8)), Ok((5, 4)));
-        let fixed = LightBufferSpec {
+        let fixed = BufferSpec {
             size: Some((3, 2)),
             ..Default::default()
         };
         assert_eq!(fixed.resolve((9, 8)), Ok((3, 2)));
-        assert_eq!(LightBufferSpec::default().resolve((9, 8)), Ok((9, 8)));
+        assert_eq!(BufferSpec::default().resolve((9, 8)), Ok((9, 8)));
+    }
+
+    #[test]
+    fn pass_calls_keep_their_positions() {
+        let text = "Pipeline(\n  name: \"p\",\n  frame: [\n    Node(name: \"a\", pass: Seed()),\n    Node(name: \"l\", pass: SliceLoop(\n      per_slice: [Node(name: \"b\", pass: Blur(radius: 1.5, bad: x))],\n    )),\n    Node(name: \"c\", pass: Resolve),\n  ],\n)";
+        let spec = parse_pipeline("p.ron", text).expect("parses");
+        let PassBody::Call(a) = &spec.frame[0].pass else {
+            panic!("call")
+        };
+        assert_eq!(
+            (a.kind.as_str(), a.params.as_str(), a.kind_position),
+            ("Seed", "()", (4, 27))
+        );
+        let PassBody::Loop(lp) = &spec.frame[1].pass else {
+            panic!("loop")
+        };
+        let PassBody::Call(b) = &lp.per_slice[0].pass else {
+            panic!("call")
+        };
+        assert_eq!(b.kind_position, (6, 41));
+        assert_eq!(b.params_position, (6, 45));
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct Blur {
+            radius: f32,
+        }
+        let error = b.parse_params::<Blur>("p.ron").expect_err("unknown field");
+        assert!(error.to_string().starts_with("p.ron:6:59"), "{error}");
+        let PassBody::Call(c) = &spec.frame[2].pass else {
+            panic!("call")
+        };
+        assert_eq!((c.kind.as_str(), c.params.as_str()), ("Resolve", "()"));
     }
 }

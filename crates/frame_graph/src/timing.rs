@@ -199,6 +199,8 @@ pub struct NodeTiming {
     pub node: String,
     /// Milliseconds (GPU, or wall clock per `FrameReport::timing_source`).
     pub gpu_ms: f64,
+    /// CPU milliseconds of the node's `update` (planning, frame data, uniform writes).
+    pub update_ms: f64,
     /// Invocations this frame (1 for frame nodes, the slice count for per-slice nodes).
     pub invocations: u32,
 }
@@ -212,6 +214,8 @@ pub struct FrameReport {
     pub timing_source: TimingSource,
     /// Wall time of the whole `execute`.
     pub frame_ms: f64,
+    /// CPU time of every node's `Pass::update` (planning, frame data, uniform writes).
+    pub update_ms: f64,
     /// CPU time inside `Pass::record`.
     pub record_ms: f64,
     /// Wall time in the executor outside `record`, submission and waiting for the GPU.
@@ -228,18 +232,23 @@ impl fmt::Display for FrameReport {
         };
         writeln!(
             f,
-            "frame {:.3} ms (record {:.3} ms, executor overhead {:.3} ms), memory {}; node times: {source}",
+            "frame {:.3} ms (update {:.3} ms, record {:.3} ms, executor overhead {:.3} ms), memory {}; node times: {source}",
             self.frame_ms,
+            self.update_ms,
             self.record_ms,
             self.overhead_ms,
             human_bytes(self.memory_bytes)
         )?;
-        writeln!(f, "  {:<24} {:>10} {:>8}", "node", "ms", "calls")?;
+        writeln!(
+            f,
+            "  {:<24} {:>10} {:>8} {:>10}",
+            "node", "ms", "calls", "update ms"
+        )?;
         for t in &self.timings {
             writeln!(
                 f,
-                "  {:<24} {:>10.3} {:>8}",
-                t.node, t.gpu_ms, t.invocations
+                "  {:<24} {:>10.3} {:>8} {:>10.3}",
+                t.node, t.gpu_ms, t.invocations, t.update_ms
             )?;
         }
         Ok(())

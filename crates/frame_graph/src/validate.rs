@@ -179,7 +179,7 @@ pub(crate) fn check_reads(
         let node = &draft.nodes[i];
         for read in node.reads() {
             let Some(&w) = writers.get(&read.resource) else {
-                if read.desc == ResourceDesc::External {
+                if matches!(read.desc, ResourceDesc::External | ResourceDesc::Input(_)) {
                     continue;
                 }
                 let reason = match pruned_writer_note(draft, &read.resource) {
@@ -214,7 +214,18 @@ fn unwritten_reason(
         NodeLevel::Frame => "no node writes it",
         NodeLevel::PerSlice => "no node writes it, neither in the slice loop nor at frame level",
     };
-    let written: Vec<&str> = writers.keys().map(String::as_str).collect();
+    if let ResourceDesc::Data(d) = read.desc {
+        return format!(
+            "{scope}: it is frame data of type {}, made by {}: add that node",
+            d.short_name(),
+            d.producer
+        );
+    }
+    let written: Vec<&str> = writers
+        .keys()
+        .map(String::as_str)
+        .filter(|r| !r.contains('~'))
+        .collect();
     format!(
         "{scope}: add a node that writes `{}`, or bind slot `{}` to a written resource ({})",
         read.resource,
@@ -256,6 +267,13 @@ fn check_match(
         reader: reader.name.as_str().into(),
         reader_size: sized(read).into(),
     };
+    if let (ResourceDesc::Data(a), ResourceDesc::Data(b)) = (write.desc, read.desc) {
+        return if a.type_id == b.type_id {
+            Ok(())
+        } else {
+            Err(format_error())
+        };
+    }
     match (write.resolved, read.resolved) {
         (
             Some(PhysicalDesc::Texture {

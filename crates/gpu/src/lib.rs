@@ -1,13 +1,18 @@
 //! GPU plumbing for lightprop: a headless wgpu device on whatever adapter the machine has
 //! (a hardware GPU, or Mesa's lavapipe / llvmpipe), WGSL composition with `#include` and naga
-//! validation that names file and line, and texture readback.
+//! validation that names file and line, binding and struct-layout reflection ([`reflect`]),
+//! and texture readback.
 
 mod context;
 mod readback;
+pub mod reflect;
 mod shader;
 mod texture;
 
 pub use context::{AdapterChoice, GpuContext, GpuError};
 pub use readback::{ReadbackError, read_texture_f32};
-pub use shader::{ShaderError, ShaderLibrary, compose, validate_wgsl};
+pub use shader::{
+    Composed, Location, ShaderError, ShaderLibrary, Validated, compose, has_entry_point,
+    validate_module, validate_wgsl,
+};
 pub use texture::{VolumeTexel, bytes_per_texel, upload_2d_rgba8, upload_3d};

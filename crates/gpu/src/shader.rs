@@ -1,140 +1,49 @@
 //! WGSL composition. A line `#include "crate/file.wgsl"` is replaced by that file's text
 //! (each file at most once per module). Errors from naga are mapped back to the original file
-//! and line.
-use std::collections::HashSet;
+//! and line. Composition and validation live in `lightprop-wgsl` (no wgpu), which the pass
+//! crates' build scripts also run; this module adds the library of embedded files, wgpu
+//! shader modules and binding reflection ([`crate::reflect`]).
+pub use lightprop_wgsl::{
+    Composed, Location, ShaderError, compose, has_entry_point, validate_module, validate_wgsl,
+};
 
-/// A shader that did not compose or validate.
-#[derive(Debug, thiserror::Error)]
-pub enum ShaderError {
-    /// An include names a file the library does not have.
-    #[error(
-        "{file}:{line}: #include \"{missing}\": no such shader; known shaders are under shaders/<crate>/"
-    )]
-    MissingInclude {
-        file: String,
-        line: usize,
-        missing: String,
-    },
-    /// naga rejected the composed module.
-    #[error("{file}:{line}:{col}: {message}")]
-    Invalid {
-        file: String,
-        line: usize,
-        col: usize,
-        message: String,
-    },
-    /// The library does not hold the requested shader.
-    #[error("no shader named `{0}`")]
-    Unknown(String),
-}
-
-/// Composed WGSL and, per output line, the (file, line) it came from.
-#[derive(Debug, Clone)]
-pub struct Composed {
-    pub text: String,
-    pub origin: Vec<(String, usize)>,
-}
-
-/// Compose `name`, fetching files through `lookup`.
-pub fn compose<'a>(
-    name: &str,
-    lookup: &dyn Fn(&str) -> Option<&'a str>,
-) -> Result<Composed, ShaderError> {
-    let mut out = Composed {
-        text: String::new(),
-        origin: Vec::new(),
-    };
-    let mut seen = HashSet::new();
-    let root = lookup(name).ok_or_else(|| ShaderError::Unknown(name.to_string()))?;
-    append(name, root, lookup, &mut seen, &mut out)?;
-    Ok(out)
-}
-
-fn append<'a>(
-    name: &str,
-    text: &str,
-    lookup: &dyn Fn(&str) -> Option<&'a str>,
-    seen: &mut HashSet<String>,
-    out: &mut Composed,
-) -> Result<(), ShaderError> {
-    seen.insert(name.to_string());
-    for (i, line) in text.lines().enumerate() {
-        if let Some(rest) = line.trim_start().strip_prefix("#include") {
-            let inc = rest.trim().trim_matches('"');
-            if seen.contains(inc) {
-                continue;
-            }
-            let body = lookup(inc).ok_or_else(|| ShaderError::MissingInclude {
-                file: name.to_string(),
-                line: i + 1,
-                missing: inc.to_string(),
-            })?;
-            append(inc, body, lookup, seen, out)?;
-        } else {
-            out.text.push_str(line);
-            out.text.push('\n');
-            out.origin.push((name.to_string(), i + 1));
-        }
-    }
-    Ok(())
-}
-
-/// Parse and validate composed WGSL with naga, naming the original file and line on error.
-pub fn validate_wgsl(c: &Composed) -> Result<naga::Module, ShaderError> {
-    let locate = |offset: Option<u32>, message: String| {
-        let (line, col) = match offset {
-            Some(o) => {
-                let before = &c.text[..(o as usize).min(c.text.len())];
-                (
-                    before.matches('\n').count(),
-                    before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1,
-                )
-            }
-            None => (0, 1),
-        };
-        let (file, l) = c
-            .origin
-            .get(line)
-            .cloned()
-            .unwrap_or_else(|| ("<composed>".into(), line + 1));
-        ShaderError::Invalid {
-            file,
-            line: l,
-            col,
-            message,
-        }
-    };
-    let module = naga::front::wgsl::parse_str(&c.text).map_err(|e| {
-        let off = e.location(&c.text).map(|l| l.offset);
-        locate(off, e.message().to_string())
-    })?;
-    let mut v = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all(),
-    );
-    v.validate(&module).map_err(|e| {
-        let off = e
-            .spans()
-            .filter_map(|(s, _)| s.to_range())
-            .last()
-            .map(|r| r.start as u32);
-        let mut message = e.as_inner().to_string();
-        let mut source = std::error::Error::source(e.as_inner());
-        while let Some(s) = source {
-            message.push_str(": ");
-            message.push_str(&s.to_string());
-            source = s.source();
-        }
-        locate(off, message)
-    })?;
-    Ok(module)
-}
+use crate::reflect::Reflected;
 
 /// A set of named WGSL files (typically embedded with `include_str!`), from which shader
 /// modules are composed.
 #[derive(Debug, Clone, Default)]
 pub struct ShaderLibrary {
     files: Vec<(&'static str, &'static str)>,
+}
+
+/// A composed shader naga validated, with what reflection needs.
+#[derive(Debug)]
+pub struct Validated {
+    /// The shader's library name.
+    pub name: String,
+    pub composed: Composed,
+    pub module: naga::Module,
+    pub info: naga::valid::ModuleInfo,
+}
+
+impl Validated {
+    /// Reflection over this module ([`Reflected::check_bindings`], struct layouts).
+    pub fn reflect(&self) -> Reflected<'_> {
+        Reflected {
+            shader: &self.name,
+            composed: &self.composed,
+            module: &self.module,
+            info: &self.info,
+        }
+    }
+
+    /// A wgpu shader module of the composed text.
+    pub fn create_module(&self, device: &wgpu::Device) -> wgpu::ShaderModule {
+        device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(&self.name),
+            source: wgpu::ShaderSource::Wgsl(self.composed.text.as_str().into()),
+        })
+    }
 }
 
 impl ShaderLibrary {
@@ -149,11 +58,26 @@ impl ShaderLibrary {
         self.files.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
     }
 
+    /// The names of the library's files.
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.files.iter().map(|(n, _)| *n)
+    }
+
     /// Compose and validate `name`.
     pub fn composed(&self, name: &str) -> Result<Composed, ShaderError> {
-        let c = compose(name, &|n| self.lookup(n))?;
-        validate_wgsl(&c)?;
-        Ok(c)
+        Ok(self.validated(name)?.composed)
+    }
+
+    /// Compose and validate `name`, keeping naga's module for reflection.
+    pub fn validated(&self, name: &str) -> Result<Validated, ShaderError> {
+        let composed = compose(name, &|n| self.lookup(n))?;
+        let (module, info) = validate_module(&composed)?;
+        Ok(Validated {
+            name: name.to_string(),
+            composed,
+            module,
+            info,
+        })
     }
 
     /// Compose, validate and create a shader module.
@@ -162,11 +86,7 @@ impl ShaderLibrary {
         device: &wgpu::Device,
         name: &str,
     ) -> Result<wgpu::ShaderModule, ShaderError> {
-        let c = self.composed(name)?;
-        Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(name),
-            source: wgpu::ShaderSource::Wgsl(c.text.into()),
-        }))
+        Ok(self.validated(name)?.create_module(device))
     }
 }
 

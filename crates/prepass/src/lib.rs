@@ -10,9 +10,13 @@
 //! the eye and from the light, clipped to each slice's interval.
 
 use lightprop_frame_graph::{
-    Pass, PassError, PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::gpu::FrameData;
+use lightprop_scene::Camera;
+use lightprop_slicing::gpu::{GpuFrame, POLYGON_UNIFORMS_OFFSET, PolygonUniforms, SliceDraws};
+use lightprop_slicing::kit::{self, PipelineDesc, SceneHandles, begin_pass, render_pipeline};
+use lightprop_slicing::{SceneInputs, SlicePlan};
 use serde::{Deserialize, Serialize};
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -33,6 +37,11 @@ pub const NO_HIT: f64 = 3.0e38;
 /// Format of the depth attachments the prepass uses internally.
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
+    registry.add::<PolygonPrepass>();
+}
+
 /// Parameters of `PolygonPrepass`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,18 +49,6 @@ pub struct PolygonPrepassParams {
     /// Texels per side of the square light-depth map (the shadow z-buffer).
     #[serde(default = "default_depth_size")]
     pub light_depth_size: u32,
-    /// Triangles per cluster for the region classifier.
-    #[serde(default = "default_cluster")]
-    pub cluster_triangles: u32,
-    /// Skip slices that hold no medium and no semi-transparent polygon (exact: such slices
-    /// change nothing).
-    #[serde(default = "yes")]
-    pub skip_empty_slices: bool,
-    /// Region classification. With `false` (an ablation) the slices cover every mesh and
-    /// none is skipped: all polygons are region 2, composited slice by slice, as a slicer
-    /// without regions would have to.
-    #[serde(default = "yes")]
-    pub regions: bool,
     /// Polygon shadows: with `false` the light-depth map is left empty and every shadow
     /// z-buffer test passes (the unshadowed baseline).
     #[serde(default = "yes")]
@@ -65,9 +62,6 @@ pub struct PolygonPrepassParams {
 
 fn default_depth_size() -> u32 {
     2048
-}
-fn default_cluster() -> u32 {
-    256
 }
 fn yes() -> bool {
     true
@@ -83,9 +77,6 @@ impl Default for PolygonPrepassParams {
     fn default() -> Self {
         PolygonPrepassParams {
             light_depth_size: default_depth_size(),
-            cluster_triangles: default_cluster(),
-            skip_empty_slices: true,
-            regions: true,
             shadows: true,
             depth_bias: default_bias(),
             normal_offset: default_offset(),
@@ -95,16 +86,12 @@ impl Default for PolygonPrepassParams {
 
 impl PolygonPrepassParams {
     /// Check ranges.
-    pub fn validate(&self) -> Result<(), lightprop_frame_graph::ParamError> {
-        use lightprop_frame_graph::ParamError;
+    pub fn validate(&self) -> Result<(), ParamError> {
         if !(16..=8192).contains(&self.light_depth_size) {
             return Err(ParamError::new(
                 "light_depth_size",
                 format!("{} must lie in 16..=8192 texels", self.light_depth_size),
             ));
-        }
-        if self.cluster_triangles == 0 {
-            return Err(ParamError::new("cluster_triangles", "must be at least 1"));
         }
         for (name, v) in [
             ("depth_bias", self.depth_bias),
@@ -124,6 +111,10 @@ impl PolygonPrepassParams {
 /// The polygon prepass node.
 pub struct PolygonPrepass {
     params: PolygonPrepassParams,
+    /// G-buffer formats in attachment order, and the light-depth map's: the preferred ones,
+    /// or 16-bit fallbacks where the adapter cannot render 32-bit float.
+    gbuffer: [wgpu::TextureFormat; 3],
+    depth_format: wgpu::TextureFormat,
     gpu: Option<PrepassGpu>,
 }
 
@@ -132,15 +123,26 @@ struct PrepassGpu {
     light: wgpu::RenderPipeline,
     eye_depth: wgpu::TextureView,
     light_depth: wgpu::TextureView,
+    targets: Vec<TextureHandle>,
+    light_target: TextureHandle,
+    scene: SceneHandles,
 }
 
-impl PolygonPrepass {
-    /// A prepass with `params`.
-    pub fn new(params: &PolygonPrepassParams, _settings: &PipelineSettings) -> Self {
-        PolygonPrepass {
-            params: params.clone(),
+impl PassType for PolygonPrepass {
+    const NAME: &'static str = "PolygonPrepass";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "rasterizes opaque meshes into the eye G-buffer and the \
+                                   light-space first-hit depth; writes the polygon uniforms";
+    type Params = PolygonPrepassParams;
+
+    fn new(params: PolygonPrepassParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(PolygonPrepass {
+            params,
+            gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
+            depth_format: ctx.renderable("light_depth", wgpu::TextureFormat::R32Float),
             gpu: None,
-        }
+        })
     }
 }
 
@@ -169,58 +171,45 @@ fn depth_view(device: &wgpu::Device, label: &str, size: wgpu::Extent3d) -> wgpu:
 fn pipeline(
     ctx: &PrepareContext<'_>,
     shader: &str,
-    layout: &wgpu::BindGroupLayout,
+    layout: kit::Layout<'_>,
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> Result<wgpu::RenderPipeline, PassError> {
-    let device = ctx.device();
-    let module = lightprop_gpu::ShaderLibrary::new(&[lightprop_slicing::SHADERS, SHADERS])
-        .module(device, shader)
-        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
-    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(shader),
-        bind_group_layouts: &[Some(layout)],
-        immediate_size: 0,
-    });
-    Ok(
-        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(shader),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
+    render_pipeline(
+        ctx,
+        &lightprop_slicing::shader_library(SHADERS),
+        shader,
+        &PipelineDesc {
+            entries: ("vs", "fs"),
+            layouts: &[Some(layout)],
+            targets,
+            depth: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
                 depth_write_enabled: Some(true),
                 depth_compare: Some(wgpu::CompareFunction::Less),
                 stencil: Default::default(),
                 bias: Default::default(),
             }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        }),
+        },
     )
 }
 
-fn target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
-    Some(wgpu::ColorTargetState {
-        format,
-        blend: None,
-        write_mask: wgpu::ColorWrites::ALL,
-    })
+/// Eye near and far planes of the prepass, around `bounds`.
+fn eye_depth_range(camera: &Camera, bounds: &lightprop_scene::Aabb) -> (f32, f32) {
+    let (_, _, fwd) = camera.basis();
+    let eye = camera.eye();
+    let (lo, hi) = bounds
+        .corners()
+        .iter()
+        .map(|c| (*c - eye).dot(fwd))
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), z| {
+            (a.min(z), b.max(z))
+        });
+    let far = (hi * 1.01).max(1e-3);
+    let near = match camera {
+        Camera::Orthographic { .. } => lo.min(0.0) - 0.01 * far,
+        Camera::Perspective { .. } => (lo * 0.99).max(far * 1e-5),
+    };
+    (near, far)
 }
 
 impl Pass for PolygonPrepass {
@@ -229,12 +218,23 @@ impl Pass for PolygonPrepass {
             format,
             size: SizeRule::Image { scale: 1.0 },
         };
-        let mut slots = vec![Slot::external("scene")];
-        slots.extend(GBUFFER.iter().map(|(name, f)| Slot::write(name, image(*f))));
+        let mut slots = kit::scene_slots(false);
+        slots.extend([
+            Slot::input::<SceneInputs>("scene_inputs"),
+            Slot::input::<GpuFrame>("gpu_frame"),
+            Slot::consume::<SlicePlan>("slice_plan"),
+            Slot::consume::<SliceDraws>("slice_draws"),
+        ]);
+        slots.extend(
+            GBUFFER
+                .iter()
+                .zip(self.gbuffer)
+                .map(|((name, _), f)| Slot::write(name, image(f))),
+        );
         slots.push(Slot::write(
             "light_depth",
             ResourceDesc::Texture2d {
-                format: wgpu::TextureFormat::R32Float,
+                format: self.depth_format,
                 size: SizeRule::Fixed {
                     width: self.params.light_depth_size,
                     height: self.params.light_depth_size,
@@ -245,19 +245,19 @@ impl Pass for PolygonPrepass {
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let scene = ctx
-            .external_layout("scene")
-            .ok_or_else(|| PassError::new("the caller supplied no layout for external `scene`"))?;
+        let scene = SceneHandles::new(ctx, false)?;
+        let layout = SceneHandles::scene_layout(ctx)?;
         let formats: Vec<_> = GBUFFER
             .iter()
-            .map(|(name, f)| target(ctx.format(name).unwrap_or(*f)))
+            .zip(self.gbuffer)
+            .map(|((name, _), f)| kit::target(ctx.format(name).unwrap_or(f)))
             .collect();
-        let gbuffer = pipeline(ctx, "prepass/gbuffer.wgsl", scene, &formats)?;
+        let gbuffer = pipeline(ctx, "prepass/gbuffer.wgsl", layout, &formats)?;
         let light = pipeline(
             ctx,
             "prepass/light_depth.wgsl",
-            scene,
-            &[target(wgpu::TextureFormat::R32Float)],
+            layout,
+            &[kit::target(self.depth_format)],
         )?;
         let size = |slot| {
             ctx.size(slot)
@@ -265,86 +265,108 @@ impl Pass for PolygonPrepass {
         };
         let eye_depth = depth_view(ctx.device(), "prepass eye depth", size("gbuffer_position")?);
         let light_depth = depth_view(ctx.device(), "prepass light depth", size("light_depth")?);
+        let targets = GBUFFER
+            .iter()
+            .map(|(n, _)| ctx.texture(n))
+            .collect::<Result<Vec<_>, _>>()?;
         self.gpu = Some(PrepassGpu {
             gbuffer,
             light,
             eye_depth,
             light_depth,
+            targets,
+            light_target: ctx.texture("light_depth")?,
+            scene,
         });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let inputs = ctx.get::<SceneInputs>()?;
+        let plan = ctx.get::<SlicePlan>()?;
+        let draws = ctx.get::<SliceDraws>()?;
+        let bounds = inputs.scene_bounds(plan);
+        let depth = lightprop_regions::light_depth_frame(plan, &bounds);
+        let side = self.params.light_depth_size;
+        let shadows = self.params.shadows && draws.opaque_vertices > 0;
+        let (near, far) = eye_depth_range(&inputs.scene.camera, &bounds);
+        let (lo, hi) = draws.surface_range.unwrap_or((f32::MAX, f32::MAX));
+        let uniforms = PolygonUniforms {
+            depth_rect: depth.rect_uniform(),
+            depth_size: [
+                side as f32,
+                side as f32,
+                1.0 / side as f32,
+                1.0 / side as f32,
+            ],
+            depth_params: [
+                depth.texel_size((side, side)),
+                self.params.depth_bias,
+                self.params.normal_offset,
+                if shadows { 1.0 } else { 0.0 },
+            ],
+            surface_range: [lo, hi, near, far],
+            depth_range: [depth.z_lo, depth.z_hi, 0.0, 0.0],
+        };
+        let frame = ctx.get::<GpuFrame>()?;
+        ctx.queue().write_buffer(
+            &frame.frame_buffer,
+            POLYGON_UNIFORMS_OFFSET,
+            bytemuck::bytes_of(&uniforms),
+        );
+        Ok(())
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self
             .gpu
             .as_ref()
-            .unwrap_or_else(|| panic!("PolygonPrepass recorded before prepare"));
-        let data: &FrameData = ctx.frame_data();
-        let vertices = data.opaque_vertices;
-        let scene = ctx
-            .external("scene")
-            .bind_group
-            .as_ref()
-            .unwrap_or_else(|| panic!("external `scene` has no bind group"));
-        let views: Vec<&wgpu::TextureView> = GBUFFER.iter().map(|(n, _)| ctx.view(n)).collect();
-        let light_view = ctx.view("light_depth");
+            .ok_or_else(|| PassError::new("PolygonPrepass was recorded before it was prepared"))?;
+        let vertices = ctx.get::<SliceDraws>()?.opaque_vertices;
+        let scene = gpu.scene.groups(ctx)?;
+        let views = gpu
+            .targets
+            .iter()
+            .map(|&t| ctx.view(t))
+            .collect::<Result<Vec<_>, _>>()?;
+        let light_view = ctx.view(gpu.light_target)?;
         let timestamps = ctx.timestamp_writes();
         let encoder = ctx.encoder();
         {
-            let attachments: Vec<_> = views
-                .iter()
-                .map(|view| {
-                    Some(wgpu::RenderPassColorAttachment {
-                        view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })
-                })
-                .collect();
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("prepass g-buffer"),
-                color_attachments: &attachments,
-                depth_stencil_attachment: Some(depth_attachment(&gpu.eye_depth)),
-                timestamp_writes: timestamps,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let clear = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
+            let targets: Vec<_> = views.iter().map(|v| (*v, clear)).collect();
+            let mut pass = begin_pass(
+                encoder,
+                "prepass g-buffer",
+                &targets,
+                Some(depth_attachment(&gpu.eye_depth)),
+                timestamps,
+            );
             if vertices > 0 {
                 pass.set_pipeline(&gpu.gbuffer);
-                pass.set_bind_group(0, scene, &[]);
+                scene.set(&mut pass);
                 pass.draw(0..vertices, 0..1);
             }
         }
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("prepass light depth"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: light_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: NO_HIT,
-                        g: 0.0,
-                        b: 0.0,
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(depth_attachment(&gpu.light_depth)),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
+        let no_hit = wgpu::LoadOp::Clear(wgpu::Color {
+            r: NO_HIT,
+            g: 0.0,
+            b: 0.0,
+            a: 1.0,
         });
+        let mut pass = begin_pass(
+            encoder,
+            "prepass light depth",
+            &[(light_view, no_hit)],
+            Some(depth_attachment(&gpu.light_depth)),
+            None,
+        );
         if vertices > 0 && self.params.shadows {
             pass.set_pipeline(&gpu.light);
-            pass.set_bind_group(0, scene, &[]);
+            scene.set(&mut pass);
             pass.draw(0..vertices, 0..1);
         }
+        Ok(())
     }
 }
 

@@ -15,12 +15,15 @@
 //! boundary splits exactly where it crosses it. The classification here decides which work
 //! exists at all: which slices run, which clusters each slice draws, and where it draws.
 //!
-//! This crate is geometry, not a pass crate: it runs on the CPU and owns no frame-graph node.
+//! The [`RegionClassifier`] node runs it each frame on the CPU and hands the result to the
+//! passes as frame data ([`RegionPlan`], `SliceDraws`, `SliceCount`) and slice records.
 
+mod classifier;
 mod clusters;
 mod depth;
 mod plan;
 
+pub use classifier::{RegionClassifier, RegionClassifierParams};
 pub use clusters::{Cluster, ClusteredMeshes, bounds_of, is_degenerate};
 pub use depth::{LightDepthFrame, light_depth_frame};
 pub use plan::{
@@ -30,3 +33,8 @@ pub use plan::{
 
 #[cfg(test)]
 mod tests;
+
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
+    registry.add::<RegionClassifier>();
+}

@@ -45,6 +45,15 @@ pub struct FrameUniforms {
     pub background: [f32; 4],
     /// Ambient radiance; w = Henyey-Greenstein g.
     pub ambient: [f32; 4],
+    /// Written by the polygon prepass, the node that owns them.
+    pub polygons: PolygonUniforms,
+}
+
+/// The polygon prepass's part of [`FrameUniforms`] (its last five vectors), written by that
+/// node at [`POLYGON_UNIFORMS_OFFSET`]; without a prepass they keep [`PolygonUniforms::NONE`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct PolygonUniforms {
     /// Light-depth map rectangle on the light plane: uv_min.xy, 1 / (uv_max - uv_min).xy.
     pub depth_rect: [f32; 4],
     /// Light-depth map texels: w, h, 1/w, 1/h.
@@ -58,6 +67,9 @@ pub struct FrameUniforms {
     /// s.x range the light-depth attachment maps onto [0, 1] (x, y).
     pub depth_range: [f32; 4],
 }
+
+/// Byte offset of [`FrameUniforms::polygons`] in the frame uniform buffer.
+pub const POLYGON_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, polygons) as u64;
 
 /// One volume's box and transfer function.
 #[repr(C)]
@@ -97,19 +109,6 @@ pub struct SliceUniforms {
     /// over any skipped slices before it.
     pub lo: f32,
     pub hi: f32,
-}
-
-impl SliceUniforms {
-    /// Slice `k` of `plan` as its own slab [z - D/2, z + D/2].
-    pub fn slab(plan: &SlicePlan, k: u32) -> Self {
-        let z = plan.z(k);
-        SliceUniforms {
-            z,
-            index: k,
-            lo: z - 0.5 * plan.spacing,
-            hi: z + 0.5 * plan.spacing,
-        }
-    }
 }
 
 fn v4(v: Vec3, w: f32) -> [f32; 4] {
@@ -235,13 +234,20 @@ impl FrameUniforms {
             ],
             background: v4(scene.background, 0.0),
             ambient: v4(scene.ambient, scene.phase_g),
-            depth_rect: [0.0, 0.0, 1.0, 1.0],
-            depth_size: [1.0, 1.0, 1.0, 1.0],
-            depth_params: [0.0; 4],
-            surface_range: [f32::MAX, f32::MAX, 0.01, 100.0],
-            depth_range: [0.0, 1.0, 0.0, 0.0],
+            polygons: PolygonUniforms::NONE,
         }
     }
+}
+
+impl PolygonUniforms {
+    /// No meshes: no depth map, every surface range empty.
+    pub const NONE: PolygonUniforms = PolygonUniforms {
+        depth_rect: [0.0, 0.0, 1.0, 1.0],
+        depth_size: [1.0, 1.0, 1.0, 1.0],
+        depth_params: [0.0; 4],
+        surface_range: [f32::MAX, f32::MAX, 0.01, 100.0],
+        depth_range: [0.0, 1.0, 0.0, 0.0],
+    };
 }
 
 impl MediumUniforms {
@@ -305,7 +311,6 @@ pub struct SceneGpu {
     pub medium_buffer: wgpu::Buffer,
     pub slice_buffer: wgpu::Buffer,
     pub slice_stride: u32,
-    pub slice_capacity: u32,
     pub scene_layout: wgpu::BindGroupLayout,
     pub slice_layout: wgpu::BindGroupLayout,
     pub scene_group: wgpu::BindGroup,
@@ -328,17 +333,20 @@ pub const MESH_VERTEX_BINDING: u32 = 4 + MAX_VOLUMES as u32;
 /// Binding of the material storage buffer in the `scene` group.
 pub const MESH_MATERIAL_BINDING: u32 = 5 + MAX_VOLUMES as u32;
 
-/// How the frame, medium and slice constants are bound: read-only storage buffers. Mesa 22.3's
-/// lavapipe specialises shaders on uniform-buffer values that decide branches, compiling a new
-/// variant at every draw that rebinds them and never freeing it (1-2 MB per eye-composite
-/// draw); it leaves storage buffers alone. Shaders declare them `var<storage, read>`.
+/// How the frame, medium and slice constants (and every pass's own parameters) are bound:
+/// read-only storage buffers. Mesa 22.3's lavapipe specialises a shader on the values of
+/// uniform-buffer loads that decide branches, compiling a new variant at every draw that
+/// rebinds them and never freeing it (1-2 MB per eye-composite draw); it leaves storage
+/// buffers alone. Shaders declare them `var<storage, read>`.
 pub const CONSTANTS: wgpu::BufferBindingType = wgpu::BufferBindingType::Storage { read_only: true };
 
-/// Layout of the `scene` bind group.
-pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+/// Entries of the `scene` bind group's layout (group 0 of every pass): frame and medium
+/// constants, the linear sampler, the volume textures, the projected-light texture and the
+/// mesh buffers. [`scene_layout`] creates the layout from them; pipelines check their shaders'
+/// bindings against them (`kit::render_pipeline`).
+pub fn scene_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
     let vis =
         wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE;
-    // Read-only storage rather than uniform buffers: see `CONSTANTS` below.
     let uniform = |binding| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: vis,
@@ -385,26 +393,39 @@ pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             count: None,
         });
     }
+    entries
+}
+
+/// Layout of the `scene` bind group ([`scene_layout_entries`]).
+pub fn scene_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("scene"),
-        entries: &entries,
+        entries: &scene_layout_entries(),
     })
 }
 
-/// Layout of the `slice` bind group.
+/// Entries of the `slice` bind group's layout (group 1 of per-slice passes): the slice
+/// record, at a dynamic offset.
+pub fn slice_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: wgpu::ShaderStages::VERTEX
+            | wgpu::ShaderStages::FRAGMENT
+            | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: CONSTANTS,
+            has_dynamic_offset: true,
+            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SliceUniforms>() as u64),
+        },
+        count: None,
+    }]
+}
+
+/// Layout of the `slice` bind group ([`slice_layout_entries`]).
 pub fn slice_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("slice"),
-        entries: &[wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: CONSTANTS,
-                has_dynamic_offset: true,
-                min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SliceUniforms>() as u64),
-            },
-            count: None,
-        }],
+        entries: &slice_layout_entries(),
     })
 }
 
@@ -436,8 +457,8 @@ fn volume_texel<'a>(
 }
 
 impl SceneGpu {
-    /// Upload a scene's medium and projected-light texture, with room for `slice_capacity`
-    /// slices (grown by [`SceneGpu::write_frame`] when needed).
+    /// Upload a scene's medium, projected-light texture and meshes, with room for the records
+    /// of `MAX_SLICES` slices.
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -574,13 +595,14 @@ impl SceneGpu {
             .min_uniform_buffer_offset_alignment
             .max(limits.min_storage_buffer_offset_alignment)
             .max(std::mem::size_of::<SliceUniforms>() as u32);
-        let (slice_buffer, slice_group) = Self::slice_resources(device, &slice_layout, align, 1);
+        // Room for the most slices a plan may have, so the bind group never changes.
+        let (slice_buffer, slice_group) =
+            Self::slice_resources(device, &slice_layout, align, crate::MAX_SLICES);
         SceneGpu {
             frame_buffer,
             medium_buffer,
             slice_buffer,
             slice_stride: align,
-            slice_capacity: 1,
             scene_layout,
             slice_layout,
             scene_group,
@@ -618,62 +640,58 @@ impl SceneGpu {
         (buffer, group)
     }
 
-    /// Write this frame's constants and one record per slice of the plan.
-    pub fn write_frame(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        frame: &FrameUniforms,
-        plan: &SlicePlan,
-    ) {
-        let records: Vec<SliceUniforms> = (0..plan.count)
-            .map(|k| SliceUniforms::slab(plan, k))
-            .collect();
-        self.write_frame_slices(device, queue, frame, &records);
-    }
-
-    /// Write this frame's constants and the records of the slices that run, in order:
-    /// invocation `i` of the slice loop reads `records[i]`.
-    pub fn write_frame_slices(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        frame: &FrameUniforms,
-        records: &[SliceUniforms],
-    ) {
-        queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(frame));
-        let count = records.len() as u32;
-        if count > self.slice_capacity {
-            let cap = count.next_power_of_two();
-            let (b, g) = Self::slice_resources(device, &self.slice_layout, self.slice_stride, cap);
-            self.slice_buffer = b;
-            self.slice_group = g;
-            self.slice_capacity = cap;
+    /// The buffers nodes write each frame, as frame data.
+    pub fn frame_buffers(&self) -> GpuFrame {
+        GpuFrame {
+            frame_buffer: self.frame_buffer.clone(),
+            slice_buffer: self.slice_buffer.clone(),
+            slice_stride: self.slice_stride,
         }
+    }
+}
+
+/// The uniform buffers of the frame (frame constants) and of the slices (one record per
+/// running slice at `slice_stride`); the caller supplies them, the nodes that own each part
+/// write it (SlicePlanner the frame constants, RegionClassifier the slice records, the
+/// polygon prepass [`PolygonUniforms`]).
+#[derive(Clone, Debug)]
+pub struct GpuFrame {
+    pub frame_buffer: wgpu::Buffer,
+    pub slice_buffer: wgpu::Buffer,
+    pub slice_stride: u32,
+}
+
+impl lightprop_frame_graph::Datum for GpuFrame {
+    const PRODUCER: &'static str = "the renderer (SceneGpu::frame_buffers)";
+}
+
+impl GpuFrame {
+    /// Writes the records of the slices that run, in order: invocation `i` of the slice loop
+    /// reads `records[i]`. At most `MAX_SLICES` records fit.
+    pub fn write_slices(&self, queue: &wgpu::Queue, records: &[SliceUniforms]) {
         if records.is_empty() {
             return;
         }
         let stride = self.slice_stride as usize;
-        let mut bytes = vec![0u8; stride * records.len()];
-        for (i, rec) in records.iter().enumerate() {
+        let n = records.len().min(crate::MAX_SLICES as usize);
+        let mut bytes = vec![0u8; stride * n];
+        for (i, rec) in records.iter().take(n).enumerate() {
             bytes[i * stride..i * stride + std::mem::size_of::<SliceUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(rec));
         }
         queue.write_buffer(&self.slice_buffer, 0, &bytes);
     }
 
-    /// Dynamic offset of slice `k` in the `slice` bind group.
+    /// Dynamic offset of slice invocation `k`'s record.
     pub fn slice_offset(&self, k: u32) -> u32 {
         k * self.slice_stride
     }
 }
 
-/// What per-slice passes need from the caller each frame (the frame graph's frame data).
-#[derive(Clone, Debug)]
-pub struct FrameData {
-    pub plan: SlicePlan,
-    /// Byte stride between slice records in the `slice` bind group.
-    pub slice_stride: u32,
+/// What the per-slice passes draw each frame, from the region classifier: per slice
+/// invocation the image rectangle it can touch and its semi-transparent triangles.
+#[derive(Clone, Debug, Default)]
+pub struct SliceDraws {
     /// Per slice invocation, the image rectangle (x, y, w, h) it can touch.
     pub eye_rects: Vec<[u32; 4]>,
     /// Vertices of opaque mesh triangles (the first ones of the `scene` group's vertex buffer).
@@ -681,11 +699,11 @@ pub struct FrameData {
     /// Per slice invocation, the vertex ranges (first, count) of semi-transparent triangles
     /// that reach its interval (empty without such meshes).
     pub transparent: Vec<Vec<(u32, u32)>>,
+    /// The s.x range the slices composite (surfaces at or before `.0` are region 1, after
+    /// `.1` region 3); `None` when no slice runs.
+    pub surface_range: Option<(f32, f32)>,
 }
 
-impl FrameData {
-    /// Dynamic offset of slice `k`'s record.
-    pub fn slice_offset(&self, k: u32) -> u32 {
-        k * self.slice_stride
-    }
+impl lightprop_frame_graph::Datum for SliceDraws {
+    const PRODUCER: &'static str = "a RegionClassifier node";
 }

@@ -1,12 +1,28 @@
-//! Half-angle slicing geometry (Kniss et al., as used by the paper) and the GPU-side frame
-//! constants every lightprop pass shares.
+//! Half-angle slicing geometry (Kniss et al., as used by the paper), the GPU-side frame
+//! constants every lightprop pass shares, the `SlicePlanner` node that plans each frame, and
+//! the pass kit ([`kit`]) every pass crate builds on.
 //!
-//! `slicing` is a geometry crate, not a pass crate: it owns no frame-graph passes. Pass
-//! crates read its [`SlicePlan`] (through the frame data) and include its WGSL
-//! (`shaders/slicing/frame.wgsl`), which mirrors [`gpu::FrameUniforms`].
+//! Pass crates read its [`SlicePlan`] from the frame data and include its WGSL
+//! (`shaders/slicing/frame.wgsl`, which mirrors [`gpu::FrameUniforms`]).
 
 pub mod gpu;
+pub mod kit;
 mod plan;
+mod planner;
+
+pub use planner::{
+    EYE_BUFFER, LIGHT_BUFFER, SceneInputs, SlicePlanner, SlicePlannerParams, SlicedMeshes,
+};
+
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
+    registry.add::<SlicePlanner>();
+}
+
+/// The shader library of a pass crate: this crate's shared WGSL and the crate's own files.
+pub fn shader_library(own: &[(&'static str, &'static str)]) -> lightprop_gpu::ShaderLibrary {
+    lightprop_gpu::ShaderLibrary::new(&[SHADERS, own])
+}
 
 pub use plan::{
     LightBufferFrame, MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SlicePlanError, SliceSpacing,

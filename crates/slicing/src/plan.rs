@@ -5,7 +5,7 @@ use lightprop_scene::{Aabb, Camera, Light};
 pub const MAX_SLICES: u32 = 8192;
 
 /// How far apart slices are.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
 pub enum SliceSpacing {
     /// A multiple of the voxel spacing along the slice axis.
     VoxelSpacing(f32),
@@ -117,6 +117,17 @@ pub struct SlicePlan {
     pub count: u32,
     pub light_frame: LightBufferFrame,
     pub warnings: Vec<SliceWarning>,
+    /// The box the slices cover.
+    pub extent: Aabb,
+    /// Whether that box covers every mesh (`SlicePlanner(meshes: All)`), not only the
+    /// semi-transparent ones: then no polygon lies in region 1 or 3 by design.
+    pub all_meshes: bool,
+}
+
+impl Default for SliceSpacing {
+    fn default() -> Self {
+        SliceSpacing::VoxelSpacing(1.0)
+    }
 }
 
 /// Grazing threshold: |cos| below this is reported.
@@ -182,6 +193,8 @@ impl SlicePlan {
             count,
             light_frame,
             warnings,
+            extent: inp.extent,
+            all_meshes: false,
         })
     }
 

@@ -1,10 +1,11 @@
 //! Compile: order from reads and writes, pruning, lifetime aliasing, loop carries.
 
 use lightprop_frame_graph::{
-    CarryRole, CompiledGraph, GraphError, PruneReason, ResourceScope, compile, load_pipeline,
+    Access, CarryRole, CompiledGraph, DataDesc, GraphError, PhysicalDesc, PruneReason,
+    ResourceDesc, ResourceScope, compile, load_pipeline,
 };
 
-use crate::mock::{CONFIG, MockKind, compile_text};
+use crate::mock::{Budget, Plan, compile_text, config, registry};
 
 /// A pipeline with two frame nodes before the loop, a chain inside it and a resolve after it.
 const ORDERED: &str = r#"
@@ -14,7 +15,7 @@ Pipeline(
         Node(name: "seed", pass: Frame(writes: ["light_buffer"])),
         Node(name: "gbuffer", pass: Frame(writes: ["gbuf"])),
         Node(name: "slices", pass: SliceLoop(
-            spacing: Count(8),
+            carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "eye", pass: Slice(reads: ["gbuf", "light_buffer"], accumulates: ["eye_buffer"])),
                 Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_raw"])),
@@ -33,7 +34,7 @@ Pipeline(
     frame: [
         Node(name: "resolve", pass: Frame(reads: ["eye_buffer", "light_next"], sinks: ["output"])),
         Node(name: "slices", pass: SliceLoop(
-            spacing: Count(8),
+            carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "soft", pass: Slice(reads: ["light_raw"], writes: ["light_next"])),
                 Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_raw"])),
@@ -87,6 +88,7 @@ Pipeline(
         Node(name: "gbuffer", pass: Frame(writes: ["gbuf"])),
         Node(name: "debug", pass: Frame(reads: ["gbuf"], writes: ["debug_view"])),
         Node(name: "slices", pass: SliceLoop(
+            carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_next"])),
                 Node(name: "stats", pass: Slice(reads: ["light_buffer"], writes: ["histogram"])),
@@ -140,10 +142,10 @@ fn requested_prune_is_listed_and_unneeded_readers_follow() {
 const ALIASED: &str = r#"
 Pipeline(
     name: "alias",
+    buffers: {"light": (scale: 0.5)},
     frame: [
         Node(name: "seed", pass: Frame(writes: ["light_buffer"], light: true)),
         Node(name: "slices", pass: SliceLoop(
-            spacing: VoxelSpacing(1.0),
             carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "a", pass: Slice(reads: ["light_buffer"], writes: ["ta"], light: true)),
@@ -253,14 +255,14 @@ fn loads_pipeline_files_and_reports_missing_ones() {
     let name = format!("lightprop-frame-graph-{}.ron", std::process::id());
     let path = std::env::temp_dir().join(name);
     std::fs::write(&path, ORDERED).expect("temp file");
-    let loaded = load_pipeline::<MockKind>(&path);
+    let loaded = load_pipeline(&path);
     std::fs::remove_file(&path).expect("remove temp file");
     let (spec, source) = loaded.expect("loads");
     assert_eq!(spec.name, "order");
     assert_eq!(source.file, path.display().to_string());
-    let graph = compile(&spec, &source, &CONFIG, &[]).expect("compiles");
+    let graph = compile(&spec, &source, &registry(), &config(), &[]).expect("compiles");
     assert_eq!(graph.file(), source.file);
-    match load_pipeline::<MockKind>(&path) {
+    match load_pipeline(&path) {
         Err(e @ GraphError::Io { .. }) => assert!(e.to_string().contains(&source.file), "{e}"),
         other => panic!("expected an Io error, got {:?}", other.err()),
     }
@@ -268,10 +270,17 @@ fn loads_pipeline_files_and_reports_missing_ones() {
 
 #[test]
 fn kept_resources_outlive_their_readers_and_are_not_aliased() {
-    let spec = lightprop_frame_graph::parse_pipeline::<MockKind>("test.ron", ALIASED).unwrap();
+    let spec = lightprop_frame_graph::parse_pipeline("test.ron", ALIASED).unwrap();
     let source = lightprop_frame_graph::Source::new("test.ron", ALIASED);
-    let graph =
-        lightprop_frame_graph::compile_keeping(&spec, &source, &CONFIG, &[], &["ta"]).unwrap();
+    let graph = lightprop_frame_graph::compile_keeping(
+        &spec,
+        &source,
+        &registry(),
+        &config(),
+        &[],
+        &["ta"],
+    )
+    .unwrap();
     let res = |name: &str| graph.resource(name).unwrap_or_else(|| panic!("no {name}"));
     let last = graph
         .resources()
@@ -289,5 +298,261 @@ fn kept_resources_outlive_their_readers_and_are_not_aliased() {
         res("ta").physical,
         res("tc").physical,
         "a kept resource's texture is not reused"
+    );
+}
+
+#[test]
+fn slice_loop_carries_nothing_by_default() {
+    // The old default carry `{"light_buffer": "light_next"}` is gone: without `carry`, the loop
+    // reads `light_buffer` as a frame resource and `light_next` is a plain loop output.
+    let uncarried = ORDERED.replace(
+        "            carry: {\"light_buffer\": \"light_next\"},\n",
+        "",
+    );
+    assert!(!uncarried.contains("carry"));
+    let graph = compile_text(&uncarried, &[]).expect("compiles");
+    let lp = graph.slice_loop().expect("loop");
+    assert!(lp.carries.is_empty(), "{:?}", lp.carries);
+    for name in ["light_buffer", "light_next"] {
+        let res = graph.resource(name).expect(name);
+        assert!(res.carried.is_none(), "{name} is not carried");
+    }
+    let carried = compile_text(ORDERED, &[]).expect("compiles");
+    assert_eq!(carried.slice_loop().expect("loop").carries.len(), 1);
+    let state = carried.resource("light_buffer").expect("state");
+    assert_eq!(
+        state.carried.as_ref().map(|c| (c.role, c.partner.as_str())),
+        Some((CarryRole::State, "light_next"))
+    );
+}
+
+/// The resource `node`'s slot `slot` is bound to (for a `Modify` slot, `write` picks the
+/// written or the read half).
+fn bound<'g>(graph: &'g CompiledGraph, node: &str, slot: &str, write: bool) -> &'g str {
+    let node = graph.node(node).unwrap_or_else(|| panic!("no node {node}"));
+    let binding = node
+        .bindings
+        .iter()
+        .find(|b| b.slot == slot && b.modify.is_none_or(|w| w == write))
+        .unwrap_or_else(|| panic!("no slot {slot} on {}", node.name));
+    &graph.resources()[binding.resource].name
+}
+
+fn writer<'g>(graph: &'g CompiledGraph, resource: &str) -> &'g str {
+    let res = graph
+        .resource(resource)
+        .unwrap_or_else(|| panic!("no {resource}"));
+    let w = res
+        .writer
+        .unwrap_or_else(|| panic!("{resource} has no writer"));
+    &graph.nodes()[w].name
+}
+
+/// Two modifiers of `color`, listed before its writer and in an order that names alone
+/// would not give (`grade` sorts before `tone`).
+const MODIFIED: &str = r#"
+Pipeline(
+    name: "modify",
+    frame: [
+        Node(name: "tone", pass: Frame(modifies: ["color"])),
+        Node(name: "show", pass: Frame(reads: ["color"], sinks: ["output"])),
+        Node(name: "grade", pass: Frame(modifies: ["color"])),
+        Node(name: "base", pass: Frame(writes: ["color"])),
+    ],
+)
+"#;
+
+#[test]
+fn modifiers_chain_in_file_order_after_the_writer() {
+    let graph = compile_text(MODIFIED, &[]).expect("compiles");
+    assert_eq!(graph.frame_order(), ["base", "tone", "grade", "show"]);
+    assert_eq!(bound(&graph, "base", "color", true), "color~0");
+    assert_eq!(bound(&graph, "tone", "color", false), "color~0");
+    assert_eq!(bound(&graph, "tone", "color", true), "color~1");
+    assert_eq!(bound(&graph, "grade", "color", false), "color~1");
+    assert_eq!(bound(&graph, "grade", "color", true), "color");
+    assert_eq!(
+        bound(&graph, "show", "color", false),
+        "color",
+        "the reader sees the last"
+    );
+    assert_eq!(writer(&graph, "color~0"), "base");
+    assert_eq!(writer(&graph, "color~1"), "tone");
+    assert_eq!(writer(&graph, "color"), "grade");
+    let tone = graph.node("tone").expect("tone");
+    assert_eq!(
+        tone.bindings
+            .iter()
+            .map(|b| (b.access, b.modify))
+            .collect::<Vec<_>>(),
+        [(Access::Read, Some(false)), (Access::Write, Some(true))],
+        "a Modify slot is a read and a write"
+    );
+    // Each version is its own texture; the first two are dead by the time the last is
+    // written, so they may share one.
+    let physical = |r: &str| graph.resource(r).and_then(|r| r.physical);
+    assert_ne!(physical("color~0"), physical("color~1"));
+    assert_ne!(physical("color~1"), physical("color"));
+
+    // File order decides the chain: swapping the modifiers swaps their places.
+    let swapped = MODIFIED
+        .replace("\"tone\"", "\"TMP\"")
+        .replace("\"grade\"", "\"tone\"")
+        .replace("\"TMP\"", "\"grade\"");
+    let graph = compile_text(&swapped, &[]).expect("compiles");
+    assert_eq!(graph.frame_order(), ["base", "grade", "tone", "show"]);
+    assert_eq!(writer(&graph, "color"), "tone");
+}
+
+#[test]
+fn a_single_modifier_writes_the_resource_itself() {
+    let one = MODIFIED.replace(
+        "        Node(name: \"grade\", pass: Frame(modifies: [\"color\"])),\n",
+        "",
+    );
+    let graph = compile_text(&one, &[]).expect("compiles");
+    assert_eq!(graph.frame_order(), ["base", "tone", "show"]);
+    assert_eq!(bound(&graph, "tone", "color", false), "color~0");
+    assert_eq!(writer(&graph, "color"), "tone");
+    assert!(graph.resource("color~1").is_none());
+}
+
+#[test]
+fn a_modified_sink_keeps_its_last_modifier() {
+    // The writer declares the sink; the modifier does not: the final version is the output.
+    let text = r#"
+Pipeline(
+    name: "modified sink",
+    frame: [
+        Node(name: "tone", pass: Frame(modifies: ["output"])),
+        Node(name: "resolve", pass: Frame(sinks: ["output"])),
+    ],
+)
+"#;
+    let graph = compile_text(text, &[]).expect("compiles");
+    assert_eq!(graph.frame_order(), ["resolve", "tone"]);
+    assert_eq!(writer(&graph, "output"), "tone");
+    assert!(graph.resource("output").expect("output").sink);
+    assert!(!graph.resource("output~0").expect("first version").sink);
+}
+
+/// A per-slice modifier of the carry's next, listed before the writer of the next.
+const MODIFIED_CARRY: &str = r#"
+Pipeline(
+    name: "modified carry",
+    frame: [
+        Node(name: "seed", pass: Frame(writes: ["light_buffer"])),
+        Node(name: "slices", pass: SliceLoop(
+            carry: {"light_buffer": "light_next"},
+            per_slice: [
+                Node(name: "blur", pass: Slice(modifies: ["light_next"])),
+                Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_next"])),
+            ],
+        )),
+        Node(name: "resolve", pass: Frame(reads: ["light_next"], sinks: ["output"])),
+    ],
+)
+"#;
+
+#[test]
+fn the_carry_and_readers_see_the_last_modified_version() {
+    let graph = compile_text(MODIFIED_CARRY, &[]).expect("compiles");
+    assert_eq!(graph.per_slice_order(), ["light", "blur"]);
+    assert_eq!(writer(&graph, "light_next~0"), "light");
+    assert_eq!(writer(&graph, "light_next"), "blur");
+    let raw = graph.resource("light_next~0").expect("first version");
+    assert_eq!(raw.scope, ResourceScope::PerSlice);
+    assert!(
+        raw.carried.is_none(),
+        "the intermediate version is not carried"
+    );
+    let next = graph.resource("light_next").expect("next");
+    assert_eq!(
+        next.carried.as_ref().map(|c| (c.role, c.partner.as_str())),
+        Some((CarryRole::Next, "light_buffer"))
+    );
+    assert_eq!(bound(&graph, "resolve", "light_next", false), "light_next");
+}
+
+/// A producer and a consumer of frame data, listed (and named) consumer first.
+const DATA: &str = r#"
+Pipeline(
+    name: "data",
+    frame: [
+        Node(name: "a_user", pass: Frame(consumes: ["plan"], inputs: ["budget"], sinks: ["output"])),
+        Node(name: "b_unused", pass: Frame(produces: ["other_plan"])),
+        Node(name: "z_planner", pass: Frame(produces: ["plan"], inputs: ["budget"])),
+    ],
+)
+"#;
+
+#[test]
+fn data_slots_order_nodes_and_take_no_memory() {
+    let graph = compile_text(DATA, &[]).expect("compiles");
+    assert_eq!(graph.frame_order(), ["z_planner", "a_user"]);
+    assert!(matches!(
+        reason(&graph, "b_unused"),
+        PruneReason::Unread { outputs } if outputs == &["other_plan".to_owned()]
+    ));
+    let plan = graph.resource("plan").expect("plan");
+    assert_eq!(plan.desc, ResourceDesc::Data(DataDesc::of::<Plan>()));
+    assert_eq!((plan.resolved, plan.physical, plan.bytes), (None, None, 0));
+    assert_eq!(writer(&graph, "plan"), "z_planner");
+    let budget = graph.resource("budget").expect("budget");
+    assert_eq!(budget.desc, ResourceDesc::Input(DataDesc::of::<Budget>()));
+    assert_eq!(budget.writer, None);
+    assert_eq!(budget.readers.len(), 2);
+    assert_eq!(graph.physical().len(), 1, "only the output texture");
+    assert_eq!(graph.memory_bytes(), 64 * 64 * 8);
+}
+
+#[test]
+fn buffer_classes_give_sizes_and_formats() {
+    let text = r#"
+Pipeline(
+    name: "buffers",
+    buffers: {"light": (size: (4, 2), format: Rgba32Float), "eye": (format: Rgba8Unorm)},
+    frame: [
+        Node(name: "seed", pass: Seed()),
+        Node(name: "slices", pass: SliceLoop(
+            carry: {"light_buffer": "light_next"},
+            per_slice: [
+                Node(name: "eye", pass: Accum()),
+                Node(name: "add", pass: AddOne()),
+            ],
+        )),
+        Node(name: "resolve", pass: Resolve()),
+    ],
+)
+"#;
+    let graph = compile_text(text, &[]).expect("compiles");
+    let texture = |name: &str| match graph.resource(name).and_then(|r| r.resolved) {
+        Some(PhysicalDesc::Texture { format, size, .. }) => (format, (size.width, size.height)),
+        other => panic!("{name}: {other:?}"),
+    };
+    use wgpu::TextureFormat as F;
+    assert_eq!(texture("light_buffer"), (F::Rgba32Float, (4, 2)));
+    assert_eq!(texture("output"), (F::Rgba32Float, (4, 2)));
+    assert_eq!(texture("eye_buffer"), (F::Rgba8Unorm, (64, 64)));
+    assert_eq!(graph.buffer_size("light"), (4, 2));
+    assert_eq!(graph.buffer_size("eye"), (64, 64), "no size: the image's");
+
+    // A scale of the image size; formats default to the passes' own.
+    let scaled = text.replace(
+        r#"{"light": (size: (4, 2), format: Rgba32Float), "eye": (format: Rgba8Unorm)}"#,
+        r#"{"light": (scale: 0.25)}"#,
+    );
+    let graph = compile_text(&scaled, &[]).expect("compiles");
+    let light = graph.resource("light_next").and_then(|r| r.resolved);
+    assert_eq!(light.map(|d| d.size_text()).as_deref(), Some("16x16"));
+    assert!(
+        matches!(
+            light,
+            Some(PhysicalDesc::Texture {
+                format: F::Rgba16Float,
+                ..
+            })
+        ),
+        "{light:?}"
     );
 }

@@ -12,6 +12,7 @@ Pipeline(
         Node(name: "gbuffer", pass: Frame(writes: ["gbuf"], externals: ["scene"])),
         Node(name: "unused", pass: Frame(writes: ["nobody"])),
         Node(name: "slices", pass: SliceLoop(
+            carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "eye", pass: Slice(reads: ["gbuf", "light_buffer"], accumulates: ["eye_buffer"])),
                 Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_next"])),

@@ -2,7 +2,7 @@
 
 use lightprop_frame_graph::GraphError;
 
-use crate::mock::compile_text;
+use crate::mock::{compile_text, registry};
 
 /// `test.ron:line:col` of `name: "<node>"` in `text`.
 fn at(text: &str, node: &str) -> String {
@@ -40,6 +40,7 @@ fn pipeline(frame: &str, per_slice: &str) -> String {
     frame: [
         Node(name: "seed", pass: Frame(writes: ["light_buffer"])),
         Node(name: "slices", pass: SliceLoop(
+            carry: {{"light_buffer": "light_next"}},
             per_slice: [
                 Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_next"])),
 {per_slice}
@@ -58,33 +59,123 @@ fn valid_base_pipeline_compiles() {
     compile_text(&pipeline("", ""), &[]).expect("the base of the error tests is valid");
 }
 
-#[test]
-fn parse_unknown_pass_kind() {
-    let text = pipeline(r#"        Node(name: "bogus", pass: Bogus()),"#, "");
-    let e = error(&text, &[]);
-    assert!(matches!(e, GraphError::Parse { .. }), "{e}");
-    let line = at(&text, "bogus");
-    let line = line
-        .rsplit_once(':')
-        .map_or(line.as_str(), |(l, _)| l)
-        .to_owned();
-    assert_mentions(&e, &[&line, "Bogus", "`bogus`"]);
+/// `test.ron:line:col` of the first `needle` in `text`.
+fn position_of(text: &str, needle: &str) -> String {
+    let offset = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("{needle} not in text"));
+    let line = text[..offset].matches('\n').count() + 1;
+    let col = text[..offset]
+        .rsplit('\n')
+        .next()
+        .map_or(0, |l| l.chars().count())
+        + 1;
+    format!("test.ron:{line}:{col}")
+}
+
+/// `test.ron:line:` of `name: "<node>"`: the node's line.
+fn line_of(text: &str, node: &str) -> String {
+    let at = at(text, node);
+    let (line, _) = at.rsplit_once(':').expect("line:col");
+    format!("{line}:")
 }
 
 #[test]
-fn parse_unknown_field() {
+fn unknown_pass_kind_is_located_at_the_kind_and_lists_the_known_ones() {
+    let text = pipeline(r#"        Node(name: "bogus", pass: Bogus()),"#, "");
+    let e = error(&text, &[]);
+    let GraphError::UnknownPass {
+        location,
+        node,
+        kind,
+        known,
+    } = &e
+    else {
+        panic!("expected UnknownPass, got {e}");
+    };
+    assert_eq!(location.to_string(), position_of(&text, "Bogus"));
+    assert_eq!((&**node, &**kind), ("bogus", "Bogus"));
+    let expected: Vec<&str> = registry().kinds().iter().map(|k| k.0).collect();
+    let known: Vec<&str> = known.iter().map(|k| &**k).collect();
+    assert_eq!(known, expected);
+    for kind in ["Frame", "Slice", "SliceLoop", "Seed", "AddOne", "Resolve"] {
+        assert!(known.contains(&kind), "{kind} is known: {known:?}");
+    }
+    assert_mentions(
+        &e,
+        &[
+            &position_of(&text, "Bogus"),
+            "`Bogus`",
+            "`bogus`",
+            &expected.join(", "),
+        ],
+    );
+}
+
+#[test]
+fn unknown_pass_kind_inside_the_loop() {
+    let text = pipeline(
+        "",
+        r#"                Node(name: "inner", pass: Blur(radius: 2)),"#,
+    );
+    let e = error(&text, &[]);
+    assert!(matches!(e, GraphError::UnknownPass { .. }), "{e}");
+    assert_mentions(
+        &e,
+        &[
+            &position_of(&text, "Blur"),
+            "`Blur`",
+            "`inner`",
+            "Slice, SliceLoop",
+        ],
+    );
+}
+
+#[test]
+fn parse_unknown_field_is_located_at_the_field() {
     let text = pipeline(
         r#"        Node(name: "typo", pass: Frame(reeds: ["gbuf"])),"#,
         "",
     );
     let e = error(&text, &[]);
     assert!(matches!(e, GraphError::Parse { .. }), "{e}");
-    let line = at(&text, "typo");
-    let line = line
-        .rsplit_once(':')
-        .map_or(line.as_str(), |(l, _)| l)
-        .to_owned();
-    assert_mentions(&e, &[&line, "reeds", "`typo`"]);
+    let field = position_of(&text, "reeds");
+    assert_ne!(field, at(&text, "typo"));
+    assert_mentions(&e, &[&format!("{field}: "), "reeds", "`typo`"]);
+}
+
+#[test]
+fn parse_unknown_field_in_a_multi_line_call_is_located_at_the_field() {
+    let text = pipeline(
+        "",
+        r#"                Node(
+                    name: "typo",
+                    pass: Slice(
+                        reads: ["light_buffer"],
+                        sinks: ["eye_out"],
+                          acumulates: ["eye_buffer"],
+                    ),
+                ),"#,
+    );
+    let e = error(&text, &[]);
+    let GraphError::Parse { location, node, .. } = &e else {
+        panic!("expected Parse, got {e}");
+    };
+    assert_eq!(location.to_string(), position_of(&text, "acumulates"));
+    assert_eq!(node.as_deref(), Some("typo"));
+    assert_mentions(&e, &["acumulates", "`typo`"]);
+}
+
+#[test]
+fn parse_removed_slice_loop_spacing() {
+    // `spacing` is gone: how many slices run is frame data (`SliceCount`) now.
+    let text = pipeline("", "").replace(
+        "            carry:",
+        "            spacing: Count(8),\n            carry:",
+    );
+    let e = error(&text, &[]);
+    assert!(matches!(e, GraphError::Parse { .. }), "{e}");
+    assert_mentions(&e, &[&position_of(&text, "spacing"), "spacing", "`slices`"]);
 }
 
 #[test]
@@ -94,12 +185,8 @@ fn parse_wrong_type() {
         "",
     );
     let e = error(&text, &[]);
-    let line = at(&text, "typed");
-    let line = line
-        .rsplit_once(':')
-        .map_or(line.as_str(), |(l, _)| l)
-        .to_owned();
-    assert_mentions(&e, &[&line, "`typed`"]);
+    assert!(matches!(e, GraphError::Parse { .. }), "{e}");
+    assert_mentions(&e, &[&line_of(&text, "typed"), "`typed`"]);
 }
 
 #[test]
@@ -117,17 +204,54 @@ fn invalid_param() {
 }
 
 #[test]
-fn invalid_light_buffer_setting() {
+fn invalid_buffer_class_setting() {
     let text = pipeline("", "").replace(
         "    frame: [",
-        "    light_buffer: (scale: 0.5, size: (8, 8)),\n    frame: [",
+        "    buffers: {\"light\": (scale: 0.5, size: (8, 8))},\n    frame: [",
     );
     let e = error(&text, &[]);
     assert!(matches!(e, GraphError::InvalidParam { .. }), "{e}");
     assert_mentions(
         &e,
-        &["test.ron:3:5", "light_buffer", "either `scale` or `size`"],
+        &["test.ron:3:5", "buffers.light", "either `scale` or `size`"],
     );
+}
+
+#[test]
+fn unused_buffer_class() {
+    let light = pipeline("", "").replace(
+        r#"Frame(writes: ["light_buffer"])"#,
+        r#"Frame(writes: ["light_buffer"], light: true)"#,
+    );
+    let text = light.replace(
+        "    frame: [",
+        "    buffers: {\"light\": (scale: 1.0), \"shadow\": (scale: 0.25)},\n    frame: [",
+    );
+    let e = error(&text, &[]);
+    let GraphError::InvalidParam { field, .. } = &e else {
+        panic!("expected InvalidParam, got {e}");
+    };
+    assert_eq!(&**field, "buffers.shadow");
+    assert_mentions(
+        &e,
+        &[
+            "test.ron:3:5",
+            "`pipeline`",
+            "no node uses buffer class `shadow`; the classes this pipeline's nodes use are: light",
+        ],
+    );
+    // Without a node using it, `light` is unused too; with one, listing it is fine.
+    let unused = pipeline("", "").replace(
+        "    frame: [",
+        "    buffers: {\"light\": (scale: 1.0)},\n    frame: [",
+    );
+    let e = error(&unused, &[]);
+    assert_mentions(&e, &["buffers.light", "are: none"]);
+    let used = light.replace(
+        "    frame: [",
+        "    buffers: {\"light\": (scale: 1.0)},\n    frame: [",
+    );
+    compile_text(&used, &[]).expect("a used class compiles");
 }
 
 #[test]
@@ -410,4 +534,76 @@ fn unknown_prune() {
         &e,
         &["test.ron", "`meshes`", "seed, light, resolve, slices"],
     );
+}
+
+#[test]
+fn modify_without_a_writer() {
+    let text = pipeline(
+        r#"        Node(name: "grade", pass: Frame(modifies: ["ghost"], sinks: ["debug"])),"#,
+        "",
+    );
+    let e = error(&text, &[]);
+    let GraphError::UnwrittenResource { slot, resource, .. } = &e else {
+        panic!("expected UnwrittenResource, got {e}");
+    };
+    assert_eq!((&**slot, &**resource), ("ghost", "ghost"));
+    assert_mentions(
+        &e,
+        &[
+            &at(&text, "grade"),
+            "`grade`",
+            "`ghost`",
+            "no node writes it first: add a node that writes it",
+        ],
+    );
+}
+
+#[test]
+fn consume_without_a_producer_names_the_producer() {
+    let text = pipeline(
+        r#"        Node(name: "user", pass: Frame(consumes: ["plan"], sinks: ["debug"])),"#,
+        "",
+    );
+    let e = error(&text, &[]);
+    assert!(matches!(e, GraphError::UnwrittenResource { .. }), "{e}");
+    assert_mentions(
+        &e,
+        &[
+            &at(&text, "user"),
+            "`user`",
+            "`plan`",
+            "Plan",
+            <crate::mock::Plan as lightprop_frame_graph::Datum>::PRODUCER,
+        ],
+    );
+    // An input is the caller's: it needs no producer at compile time.
+    let input = text.replace(r#"consumes: ["plan"]"#, r#"inputs: ["budget"]"#);
+    compile_text(&input, &[]).expect("inputs need no writer");
+}
+
+#[test]
+fn data_read_as_another_kind_is_a_format_mismatch() {
+    for (read, reader_desc) in [
+        (r#"inputs: ["plan"]"#, "input Budget"),
+        (r#"reads: ["plan"]"#, "2D Rgba16Float"),
+    ] {
+        let text = pipeline(
+            &format!(
+                r#"        Node(name: "planner", pass: Frame(produces: ["plan"])),
+        Node(name: "user", pass: Frame({read}, sinks: ["debug"])),"#
+            ),
+            "",
+        );
+        let e = error(&text, &[]);
+        assert!(matches!(e, GraphError::FormatMismatch { .. }), "{e}");
+        assert_mentions(
+            &e,
+            &[
+                &at(&text, "user"),
+                "`plan`",
+                "`planner` as data Plan",
+                reader_desc,
+            ],
+        );
+    }
 }

@@ -3,19 +3,20 @@
 //! (Rgba16Float rather than R32Float: GL adapters cannot render to R32Float.)
 
 use lightprop_frame_graph::{
-    External, ExternalLayouts, Externals, FrameInputs, GraphError, TimingSource,
+    External, ExternalLayouts, Externals, FrameData, GraphError, PreparedGraph, SliceCount,
+    TimingSource,
 };
 
-use crate::mock::compile_text;
+use crate::mock::{Budget, Plan, compile_text, compile_text_keeping};
 
 const PIPELINE: &str = r#"
 Pipeline(
     name: "add one per slice",
-    light_buffer: (size: (4, 4), format: Rgba16Float),
+    buffers: {"light": (size: (4, 4), format: Rgba16Float), "eye": (format: Rgba16Float)},
     frame: [
         Node(name: "resolve", pass: Resolve()),
         Node(name: "slices", pass: SliceLoop(
-            spacing: Count(70),
+            carry: {"light_buffer": "light_next"},
             per_slice: [
                 Node(name: "eye", pass: Accum()),
                 Node(name: "add", pass: AddOne(), bind: {"light_out": "light_next"}),
@@ -127,6 +128,52 @@ fn read_texel(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Textur
     }
 }
 
+/// The `scene` external: its bind group layout, and externals holding a uniform buffer whose
+/// offset is 100 in every channel.
+fn scene(device: &wgpu::Device, queue: &wgpu::Queue) -> (ExternalLayouts, Externals) {
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("scene"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    });
+    let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("scene"),
+        size: 16,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    queue.write_buffer(&uniform, 0, bytemuck::cast_slice(&[100.0f32; 4]));
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("scene"),
+        layout: &layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: uniform.as_entire_binding(),
+        }],
+    });
+    let mut layouts = ExternalLayouts::new();
+    layouts.insert("scene", layout);
+    let mut externals = Externals::new();
+    externals.insert("scene", External::bind_group(group));
+    (layouts, externals)
+}
+
+/// The first channel of texel (0, 0) of the final value of `name`.
+fn value(device: &wgpu::Device, queue: &wgpu::Queue, prepared: &PreparedGraph, name: &str) -> f32 {
+    let texture = prepared
+        .texture(name)
+        .unwrap_or_else(|| panic!("no texture {name}"));
+    read_texel(device, queue, texture)
+}
+
 #[test]
 fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
     for timestamps in [true, false] {
@@ -134,19 +181,6 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
             return;
         };
         let graph = compile_text(PIPELINE, &[]).expect("compiles");
-        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("scene"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
         match graph.prepare(&device, &queue, &ExternalLayouts::new()) {
             Err(e @ GraphError::Prepare { .. }) => {
                 assert_mentions(&e, &["test.ron:6:", "`resolve`", "`scene`"])
@@ -160,8 +194,7 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
             "        Node(name: \"seed\", pass: Seed()),",
             "        Node(name: \"seed\", pass: Seed()),\n        Node(name: \"broken\", pass: BadShader()),",
         );
-        let mut layouts = ExternalLayouts::new();
-        layouts.insert("scene", scene_layout.clone());
+        let (layouts, externals) = scene(&device, &queue);
         let graph = compile_text(&broken, &[]).expect("compiles");
         match graph.prepare(&device, &queue, &layouts) {
             Err(e @ GraphError::Device { .. }) => {
@@ -176,54 +209,29 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
         let graph = compile_text(PIPELINE, &[]).expect("compiles");
         let mut prepared = graph.prepare(&device, &queue, &layouts).expect("prepares");
 
-        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("scene"),
-            size: 16,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        queue.write_buffer(&uniform, 0, bytemuck::cast_slice(&[100.0f32; 4]));
-        let scene = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("scene"),
-            layout: &scene_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            }],
-        });
-        let mut externals = Externals::new();
-        externals.insert("scene", External::bind_group(scene));
-
-        let missing = Externals::new();
-        let inputs = FrameInputs {
-            slice_count: 3,
-            data: &(),
-            externals: &missing,
-        };
-        match prepared.execute(&device, &queue, &inputs) {
+        let mut data = FrameData::new();
+        data.insert(SliceCount(3));
+        match prepared.execute(&device, &queue, &mut data, &Externals::new()) {
             Err(e @ GraphError::MissingExternal { .. }) => {
                 assert_mentions(&e, &["test.ron:6:", "`scene`", "resolve"]);
             }
             other => panic!("expected MissingExternal, got {other:?}"),
         }
+        match prepared.execute(&device, &queue, &mut FrameData::new(), &externals) {
+            Err(e @ GraphError::Pass { .. }) => {
+                assert_mentions(&e, &["test.ron:7:", "`slices`", "no SliceCount"]);
+            }
+            other => panic!("expected a missing SliceCount error, got {other:?}"),
+        }
 
         // 70 slices cross the 64-slice submit boundary; 5 ends on the other ping-pong texture.
         for slices in [70u32, 5] {
-            let inputs = FrameInputs {
-                slice_count: slices,
-                data: &(),
-                externals: &externals,
-            };
+            data.insert(SliceCount(slices));
             let report = prepared
-                .execute(&device, &queue, &inputs)
+                .execute(&device, &queue, &mut data, &externals)
                 .expect("executes");
             let n = slices as f32;
-            let value = |name: &str| {
-                let texture = prepared
-                    .texture(name)
-                    .unwrap_or_else(|| panic!("no texture {name}"));
-                read_texel(&device, &queue, texture)
-            };
+            let value = |name: &str| value(&device, &queue, &prepared, name);
             assert_eq!(value("light_next"), n, "final state after {slices} slices");
             assert_eq!(
                 value("light_buffer"),
@@ -274,9 +282,92 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
                     .iter()
                     .all(|t| t.gpu_ms >= 0.0 && t.gpu_ms.is_finite())
             );
-            assert!(report.frame_ms >= report.record_ms);
+            assert!(report.update_ms >= 0.0 && report.update_ms.is_finite());
+            assert!(report.frame_ms >= report.update_ms + report.record_ms);
             assert_eq!(report.memory_bytes, prepared.graph().memory_bytes());
             eprintln!("{report}");
         }
+    }
+}
+
+/// The slice count comes from the frame data that `update` produces: `planner` reads the
+/// caller's `Budget` and produces a `Plan`, `count` (listed first) turns it into the
+/// `SliceCount`; `bump` modifies the resolved output in place (listed before its writer).
+const PLANNED: &str = r#"
+Pipeline(
+    name: "planned slices",
+    buffers: {"light": (size: (4, 4))},
+    frame: [
+        Node(name: "bump", pass: Bump()),
+        Node(name: "count", pass: Count()),
+        Node(name: "resolve", pass: Resolve()),
+        Node(name: "slices", pass: SliceLoop(
+            carry: {"light_buffer": "light_next"},
+            per_slice: [
+                Node(name: "eye", pass: Accum()),
+                Node(name: "add", pass: AddOne()),
+            ],
+        )),
+        Node(name: "planner", pass: Planner()),
+        Node(name: "seed", pass: Seed()),
+    ],
+)
+"#;
+
+#[test]
+fn update_produces_the_slice_count_and_inputs_must_be_supplied() {
+    let Some((device, queue)) = device(false) else {
+        return;
+    };
+    // Kept alive: otherwise bump's output may reuse the textures of the loop's results.
+    let graph =
+        compile_text_keeping(PLANNED, &[], &["light_next", "eye_buffer"]).expect("compiles");
+    let order = graph.frame_order();
+    let at = |name: &str| order.iter().position(|n| *n == name).expect(name);
+    assert!(at("planner") < at("count"), "{order:?}");
+    assert!(at("resolve") < at("bump"), "{order:?}");
+    let (layouts, externals) = scene(&device, &queue);
+    let mut prepared = graph.prepare(&device, &queue, &layouts).expect("prepares");
+
+    let mut data = FrameData::new();
+    match prepared.execute(&device, &queue, &mut data, &externals) {
+        Err(e @ GraphError::MissingInput { .. }) => {
+            assert_mentions(
+                &e,
+                &["test.ron:16:", "`budget`", "Budget", "planner", "insert it"],
+            );
+        }
+        other => panic!("expected MissingInput, got {other:?}"),
+    }
+    assert!(data.get::<Plan>().is_none(), "nothing ran");
+
+    // The frame data lives across frames: a new budget changes the next frame's slices.
+    for slices in [7u32, 2] {
+        data.insert(Budget(slices));
+        let report = prepared
+            .execute(&device, &queue, &mut data, &externals)
+            .expect("executes");
+        assert_eq!(data.get::<Plan>(), Some(&Plan(slices)), "planner's product");
+        assert_eq!(data.get::<SliceCount>(), Some(&SliceCount(slices)));
+        let n = slices as f32;
+        let value = |name: &str| value(&device, &queue, &prepared, name);
+        assert_eq!(value("light_next"), n, "AddOne ran once per planned slice");
+        assert_eq!(value("eye_buffer"), 0.5 + n);
+        assert_eq!(
+            value("output"),
+            n + 101.0,
+            "resolve, then bump's +1 in place"
+        );
+        assert!(
+            prepared.graph().resource("output~0").is_some(),
+            "the unmodified version is its own resource"
+        );
+        let add = report
+            .timings
+            .iter()
+            .find(|t| t.node == "add")
+            .expect("add");
+        assert_eq!(add.invocations, slices);
+        assert!(report.update_ms >= 0.0 && report.update_ms <= report.frame_ms);
     }
 }

@@ -1,33 +1,47 @@
-//! A mock `PassKind` enum: generic passes whose reads and writes are parameters (for compile
-//! tests), and four small GPU passes (seed, add-one, accumulate, resolve) for the execute test.
+//! Mock pass kinds, one `PassType` each: generic passes whose reads and writes are parameters
+//! (for compile tests), small GPU passes (seed, add-one, accumulate, resolve, bump) for the
+//! execute tests, and frame-data passes (planner, count) that use `update`.
 
 use lightprop_frame_graph::{
-    CompiledGraph, GraphConfig, GraphError, ParamError, Pass, PassError, PassKind, PassScope,
-    PipelineSettings, PrepareContext, RecordContext, ResourceDesc, SizeRule, SliceLoopSpec, Slot,
-    Source, TextureFormatSpec, compile, parse_pipeline,
+    BuildContext, CompiledGraph, Datum, ExternalHandle, GraphConfig, GraphError, ParamError, Pass,
+    PassError, PassRegistry, PassScope, PassType, PrepareContext, RecordContext, ResourceDesc,
+    SizeRule, SliceCount, Slot, Source, TextureFormatSpec, TextureHandle, UpdateContext,
+    compile_keeping, parse_pipeline,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
-/// The pass kinds of the test pipelines.
-#[derive(Debug, Deserialize)]
-pub enum MockKind {
-    /// A frame pass with parameterized slots.
-    Frame(Generic),
-    /// A per-slice pass with parameterized slots.
-    Slice(Generic),
-    /// The slice loop.
-    SliceLoop(SliceLoopSpec<MockKind>),
-    /// GPU: clears `light_buffer` to 0.
-    Seed(NoParams),
-    /// GPU: `light_out` (default `light_next`) = `light_buffer` + 1.
-    AddOne(NoParams),
-    /// GPU: adds 1 into `eye_buffer` (cleared to 0.5) by additive blending.
-    Accum(NoParams),
-    /// GPU: `output` = `light_next` + the `scene` external's offset; also reads `eye_buffer`.
-    Resolve(NoParams),
-    /// GPU: a frame pass whose shader does not compile (a device error in prepare).
-    BadShader(NoParams),
+/// Every mock pass kind.
+pub fn registry() -> PassRegistry {
+    let mut registry = PassRegistry::new();
+    registry
+        .add::<FramePass>()
+        .add::<SlicePass>()
+        .add::<Seed>()
+        .add::<AddOne>()
+        .add::<Accum>()
+        .add::<Resolve>()
+        .add::<Bump>()
+        .add::<BadShader>()
+        .add::<Planner>()
+        .add::<Count>();
+    registry
+}
+
+/// Frame data made by a planner node (`Slot::produce`), read with `Slot::consume`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Plan(pub u32);
+
+impl Datum for Plan {
+    const PRODUCER: &'static str = "a Planner node (the mock slice planner)";
+}
+
+/// Frame data the caller supplies (`Slot::input`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Budget(pub u32);
+
+impl Datum for Budget {
+    const PRODUCER: &'static str = "the test (FrameData::insert(Budget(n)))";
 }
 
 /// Parameters of the GPU passes: none.
@@ -42,10 +56,18 @@ pub struct Generic {
     pub reads: Vec<String>,
     pub writes: Vec<String>,
     pub accumulates: Vec<String>,
+    /// Slots that read a resource's current version and write its next (`Slot::modify`).
+    pub modifies: Vec<String>,
     pub sinks: Vec<String>,
     pub externals: Vec<String>,
     /// Slots that (wrongly) write a resource they declare External.
     pub external_writes: Vec<String>,
+    /// Data slots producing a `Plan`.
+    pub produces: Vec<String>,
+    /// Data slots consuming a `Plan` (a node must produce it).
+    pub consumes: Vec<String>,
+    /// Data slots reading a caller-supplied `Budget`.
+    pub inputs: Vec<String>,
     /// Texel format of every texture slot (default Rgba16Float).
     pub format: Option<TextureFormatSpec>,
     /// Per-resource format overrides.
@@ -54,113 +76,17 @@ pub struct Generic {
     pub size: Option<(u32, u32)>,
     /// Per-resource fixed-size overrides.
     pub sizes: BTreeMap<String, (u32, u32)>,
-    /// Size texture slots like the light buffer instead of the image.
+    /// Size texture slots like the `light` buffer class instead of the image.
     pub light: bool,
     /// A parameter with a range, to test `InvalidParam` (must be at least 1).
     pub samples: Option<u32>,
-}
-
-impl PassKind for MockKind {
-    fn kind_name(&self) -> &'static str {
-        match self {
-            MockKind::Frame(_) => "Frame",
-            MockKind::Slice(_) => "Slice",
-            MockKind::SliceLoop(_) => "SliceLoop",
-            MockKind::Seed(_) => "Seed",
-            MockKind::AddOne(_) => "AddOne",
-            MockKind::Accum(_) => "Accum",
-            MockKind::Resolve(_) => "Resolve",
-            MockKind::BadShader(_) => "BadShader",
-        }
-    }
-
-    fn scope(&self) -> PassScope {
-        match self {
-            MockKind::Frame(_)
-            | MockKind::Seed(_)
-            | MockKind::Resolve(_)
-            | MockKind::BadShader(_) => PassScope::Frame,
-            MockKind::Slice(_) | MockKind::AddOne(_) | MockKind::Accum(_) => PassScope::PerSlice,
-            MockKind::SliceLoop(_) => PassScope::Loop,
-        }
-    }
-
-    fn slice_loop(&self) -> Option<&SliceLoopSpec<Self>> {
-        match self {
-            MockKind::SliceLoop(spec) => Some(spec),
-            _ => None,
-        }
-    }
-
-    fn instantiate(&self, settings: &PipelineSettings) -> Result<Box<dyn Pass>, ParamError> {
-        let light = light_desc(settings);
-        let eye = ResourceDesc::Texture2d {
-            format: settings.eye_format,
-            size: SizeRule::Image { scale: 1.0 },
-        };
-        Ok(match self {
-            MockKind::Frame(params) | MockKind::Slice(params) => Box::new(generic(params)?),
-            MockKind::SliceLoop(_) => return Err(ParamError::new("pass", "SliceLoop has no pass")),
-            MockKind::Seed(_) => Box::new(Seed {
-                slots: vec![Slot::write("light_buffer", light)],
-            }),
-            MockKind::AddOne(_) => Box::new(Offset {
-                slots: vec![
-                    Slot::read("light_buffer", light),
-                    Slot::write("light_out", light).resource("light_next"),
-                ],
-                input: "light_buffer",
-                output: "light_out",
-                scene: false,
-                pipeline: None,
-            }),
-            MockKind::Accum(_) => Box::new(Accum {
-                slots: vec![Slot::accumulate(
-                    "eye_buffer",
-                    eye,
-                    wgpu::Color {
-                        r: 0.5,
-                        g: 0.5,
-                        b: 0.5,
-                        a: 0.5,
-                    },
-                )],
-                pipeline: None,
-            }),
-            MockKind::BadShader(_) => Box::new(BadShader {
-                slots: vec![
-                    Slot::read("light_next", light),
-                    Slot::write("debug", light).sink(),
-                ],
-            }),
-            MockKind::Resolve(_) => Box::new(Offset {
-                slots: vec![
-                    Slot::read("light_next", light),
-                    Slot::read("eye_buffer", eye),
-                    Slot::external("scene"),
-                    Slot::write("output", light).sink(),
-                ],
-                input: "light_next",
-                output: "output",
-                scene: true,
-                pipeline: None,
-            }),
-        })
-    }
-}
-
-fn light_desc(settings: &PipelineSettings) -> ResourceDesc {
-    ResourceDesc::Texture2d {
-        format: settings.light_format,
-        size: SizeRule::LightBuffer { scale: 1.0 },
-    }
 }
 
 fn leak(name: &str) -> &'static str {
     Box::leak(name.to_owned().into_boxed_str())
 }
 
-fn generic(params: &Generic) -> Result<GenericPass, ParamError> {
+fn generic_slots(params: &Generic) -> Result<Vec<Slot>, ParamError> {
     if params.samples == Some(0) {
         return Err(ParamError::new(
             "samples",
@@ -173,13 +99,16 @@ fn generic(params: &Generic) -> Result<GenericPass, ParamError> {
             .get(name)
             .copied()
             .or(params.format)
-            .unwrap_or_default();
+            .unwrap_or(TextureFormatSpec::Rgba16Float);
         let size = match (
             params.sizes.get(name).copied().or(params.size),
             params.light,
         ) {
             (Some((width, height)), _) => SizeRule::Fixed { width, height },
-            (None, true) => SizeRule::LightBuffer { scale: 1.0 },
+            (None, true) => SizeRule::Buffer {
+                class: "light",
+                scale: 1.0,
+            },
             (None, false) => SizeRule::Image { scale: 1.0 },
         };
         ResourceDesc::Texture2d {
@@ -198,6 +127,12 @@ fn generic(params: &Generic) -> Result<GenericPass, ParamError> {
     );
     slots.extend(
         params
+            .modifies
+            .iter()
+            .map(|n| Slot::modify(leak(n), desc(n))),
+    );
+    slots.extend(
+        params
             .sinks
             .iter()
             .map(|n| Slot::write(leak(n), desc(n)).sink()),
@@ -209,15 +144,60 @@ fn generic(params: &Generic) -> Result<GenericPass, ParamError> {
             .iter()
             .map(|n| Slot::write(leak(n), ResourceDesc::External)),
     );
-    Ok(GenericPass { slots })
+    slots.extend(
+        params
+            .produces
+            .iter()
+            .map(|n| Slot::produce::<Plan>(leak(n))),
+    );
+    slots.extend(
+        params
+            .consumes
+            .iter()
+            .map(|n| Slot::consume::<Plan>(leak(n))),
+    );
+    slots.extend(params.inputs.iter().map(|n| Slot::input::<Budget>(leak(n))));
+    Ok(slots)
 }
 
-/// A pass that only declares slots.
-struct GenericPass {
+/// A pass that only declares slots: `Frame(...)` when `PER_SLICE` is false, `Slice(...)`
+/// otherwise; both take the `Generic` parameters.
+pub struct GenericPass<const PER_SLICE: bool> {
     slots: Vec<Slot>,
 }
 
-impl Pass for GenericPass {
+/// `Frame(...)`.
+pub type FramePass = GenericPass<false>;
+/// `Slice(...)`.
+pub type SlicePass = GenericPass<true>;
+
+impl PassType for GenericPass<false> {
+    const NAME: &'static str = "Frame";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "a frame pass with parameterized slots";
+    type Params = Generic;
+
+    fn new(params: Generic, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(GenericPass {
+            slots: generic_slots(&params)?,
+        })
+    }
+}
+
+impl PassType for GenericPass<true> {
+    const NAME: &'static str = "Slice";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str = "a per-slice pass with parameterized slots";
+    type Params = Generic;
+
+    fn new(params: Generic, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(GenericPass {
+            slots: generic_slots(&params)?,
+        })
+    }
+}
+
+impl<const PER_SLICE: bool> Pass for GenericPass<PER_SLICE> {
     fn slots(&self) -> Vec<Slot> {
         self.slots.clone()
     }
@@ -226,23 +206,63 @@ impl Pass for GenericPass {
         Ok(())
     }
 
-    fn record(&self, _: &mut RecordContext<'_>) {}
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
 }
 
-/// The caller-side sizes of every test compile.
-pub const CONFIG: GraphConfig = GraphConfig {
-    image_size: (64, 64),
-    light_size: (32, 32),
-};
+/// The `light` buffer class: its format from the file (default Rgba16Float), its size.
+fn light_desc(ctx: &BuildContext<'_>) -> ResourceDesc {
+    ResourceDesc::Texture2d {
+        format: ctx.format("light", wgpu::TextureFormat::Rgba16Float),
+        size: SizeRule::Buffer {
+            class: "light",
+            scale: 1.0,
+        },
+    }
+}
+
+/// The `eye` buffer class: image-sized, its format from the file (default Rgba16Float).
+fn eye_desc(ctx: &BuildContext<'_>) -> ResourceDesc {
+    ResourceDesc::Texture2d {
+        format: ctx.format("eye", wgpu::TextureFormat::Rgba16Float),
+        size: SizeRule::Image { scale: 1.0 },
+    }
+}
+
+fn unprepared() -> PassError {
+    PassError::new("record before prepare")
+}
+
+/// The caller-side config of every test compile: a 64x64 image, every format renderable.
+pub fn config() -> GraphConfig {
+    GraphConfig::new((64, 64))
+}
 
 /// Parses and compiles `text` as file `test.ron`.
 pub fn compile_text(text: &str, prunes: &[(&str, &str)]) -> Result<CompiledGraph, GraphError> {
-    let spec = parse_pipeline::<MockKind>("test.ron", text)?;
+    compile_text_keeping(text, prunes, &[])
+}
+
+/// Like `compile_text`, keeping the resources `keep_alive` to the frame's end.
+pub fn compile_text_keeping(
+    text: &str,
+    prunes: &[(&str, &str)],
+    keep_alive: &[&str],
+) -> Result<CompiledGraph, GraphError> {
+    let spec = parse_pipeline("test.ron", text)?;
     let prunes: Vec<(String, String)> = prunes
         .iter()
         .map(|&(n, r)| (n.to_owned(), r.to_owned()))
         .collect();
-    compile(&spec, &Source::new("test.ron", text), &CONFIG, &prunes)
+    compile_keeping(
+        &spec,
+        &Source::new("test.ron", text),
+        &registry(),
+        &config(),
+        &prunes,
+        keep_alive,
+    )
 }
 
 const SHADER: &str = r#"
@@ -331,9 +351,24 @@ fn attachment(
     }
 }
 
-/// Clears `light_buffer` to 0: the carried state's initial value.
-struct Seed {
+/// GPU: clears `light_buffer` to 0, the carried state's initial value.
+pub struct Seed {
     slots: Vec<Slot>,
+    target: Option<TextureHandle>,
+}
+
+impl PassType for Seed {
+    const NAME: &'static str = "Seed";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "clears light_buffer to 0";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Seed {
+            slots: vec![Slot::write("light_buffer", light_desc(ctx))],
+            target: None,
+        })
+    }
 }
 
 impl Pass for Seed {
@@ -341,12 +376,13 @@ impl Pass for Seed {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+        self.target = Some(ctx.texture("light_buffer")?);
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let view = ctx.view("light_buffer");
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let view = ctx.view(self.target.ok_or_else(unprepared)?)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         ctx.encoder()
             .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -358,25 +394,97 @@ impl Pass for Seed {
                 timestamp_writes,
                 ..Default::default()
             });
+        Ok(())
     }
 }
 
-/// `output` = `input` + 1 (add-one) or + the scene offset (resolve), by a fullscreen triangle.
-struct Offset {
-    slots: Vec<Slot>,
-    input: &'static str,
-    output: &'static str,
-    scene: bool,
-    pipeline: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+/// What an `Offset` pass resolved at prepare.
+struct Prepared {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    input: TextureHandle,
+    output: TextureHandle,
+    scene: Option<ExternalHandle>,
 }
 
-impl Pass for Offset {
+/// `output` = `input` + 1 (add-one, bump) or + the scene offset (resolve), by a fullscreen
+/// triangle. `K` picks the kind: `AddOne`, `Resolve` or `Bump`.
+pub struct Offset<const K: u8> {
+    slots: Vec<Slot>,
+    prepared: Option<Prepared>,
+}
+
+const ADD_ONE: u8 = 0;
+const RESOLVE: u8 = 1;
+const BUMP: u8 = 2;
+
+/// GPU, per slice: `light_out` (default `light_next`) = `light_buffer` + 1.
+pub type AddOne = Offset<ADD_ONE>;
+/// GPU, frame: `output` = `light_next` + the `scene` external's offset; also reads
+/// `eye_buffer`.
+pub type Resolve = Offset<RESOLVE>;
+/// GPU, frame: adds 1 to `output` in place (a `Modify` slot, marked a sink).
+pub type Bump = Offset<BUMP>;
+
+impl PassType for AddOne {
+    const NAME: &'static str = "AddOne";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str = "light_out = light_buffer + 1";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let light = light_desc(ctx);
+        Ok(Offset {
+            slots: vec![
+                Slot::read("light_buffer", light),
+                Slot::write("light_out", light).resource("light_next"),
+            ],
+            prepared: None,
+        })
+    }
+}
+
+impl PassType for Resolve {
+    const NAME: &'static str = "Resolve";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "output = light_next + scene offset";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let light = light_desc(ctx);
+        Ok(Offset {
+            slots: vec![
+                Slot::read("light_next", light),
+                Slot::read("eye_buffer", eye_desc(ctx)),
+                Slot::external("scene"),
+                Slot::write("output", light).sink(),
+            ],
+            prepared: None,
+        })
+    }
+}
+
+impl PassType for Bump {
+    const NAME: &'static str = "Bump";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "output += 1, in place";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Offset {
+            slots: vec![Slot::modify("output", light_desc(ctx)).sink()],
+            prepared: None,
+        })
+    }
+}
+
+impl<const K: u8> Pass for Offset<K> {
     fn slots(&self) -> Vec<Slot> {
         self.slots.clone()
     }
 
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        let input = ctx
+        let layout = ctx
             .device()
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("mock input"),
@@ -391,40 +499,55 @@ impl Pass for Offset {
                     count: None,
                 }],
             });
-        let format = ctx
-            .format(self.output)
-            .ok_or_else(|| PassError::new(format!("slot `{}` is not a texture", self.output)))?;
-        let pipeline = if self.scene {
-            let scene = ctx.external_layout("scene").ok_or_else(|| {
-                PassError::new(
-                    "no bind group layout for external `scene`: add it to ExternalLayouts",
-                )
-            })?;
-            pipeline(ctx, &[Some(&input), Some(scene)], "resolve", format, None)
-        } else {
-            pipeline(ctx, &[Some(&input)], "add_one", format, None)
+        let (input, output) = match K {
+            ADD_ONE => (ctx.texture("light_buffer")?, "light_out"),
+            RESOLVE => (ctx.texture("light_next")?, "output"),
+            _ => (ctx.input_texture("output")?, "output"),
         };
-        self.pipeline = Some((pipeline, input));
+        let format = ctx
+            .format(output)
+            .ok_or_else(|| PassError::new(format!("slot `{output}` is not a texture")))?;
+        let (pipeline, scene) = if K == RESOLVE {
+            let scene_layout = ctx.external_layout("scene")?;
+            let pipeline = pipeline(
+                ctx,
+                &[Some(&layout), Some(scene_layout)],
+                "resolve",
+                format,
+                None,
+            );
+            (pipeline, Some(ctx.external("scene")?))
+        } else {
+            (
+                pipeline(ctx, &[Some(&layout)], "add_one", format, None),
+                None,
+            )
+        };
+        self.prepared = Some(Prepared {
+            pipeline,
+            layout,
+            input,
+            output: ctx.texture(output)?,
+            scene,
+        });
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let Some((pipeline, layout)) = &self.pipeline else {
-            return;
-        };
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let prepared = self.prepared.as_ref().ok_or_else(unprepared)?;
         let input = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mock input"),
-            layout,
+            layout: &prepared.layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
-                resource: wgpu::BindingResource::TextureView(ctx.view(self.input)),
+                resource: wgpu::BindingResource::TextureView(ctx.view(prepared.input)?),
             }],
         });
-        let scene = self
-            .scene
-            .then(|| ctx.external("scene").bind_group.as_ref())
-            .flatten();
-        let output = ctx.view(self.output);
+        let scene = match prepared.scene {
+            Some(handle) => Some(ctx.external_group(handle)?),
+            None => None,
+        };
+        let output = ctx.view(prepared.output)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         let mut pass = ctx
             .encoder()
@@ -437,19 +560,44 @@ impl Pass for Offset {
                 timestamp_writes,
                 ..Default::default()
             });
-        pass.set_pipeline(pipeline);
+        pass.set_pipeline(&prepared.pipeline);
         pass.set_bind_group(0, &input, &[]);
         if let Some(scene) = scene {
             pass.set_bind_group(1, scene, &[]);
         }
         pass.draw(0..3, 0..1);
+        Ok(())
     }
 }
 
-/// Adds 1 into `eye_buffer` with additive blending (the executor clears it to 0.5 first).
-struct Accum {
+/// GPU, per slice: adds 1 into `eye_buffer` with additive blending (the executor clears it to
+/// 0.5 first).
+pub struct Accum {
     slots: Vec<Slot>,
-    pipeline: Option<wgpu::RenderPipeline>,
+    prepared: Option<(wgpu::RenderPipeline, TextureHandle)>,
+}
+
+impl PassType for Accum {
+    const NAME: &'static str = "Accum";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str = "eye_buffer += 1 (cleared to 0.5)";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Accum {
+            slots: vec![Slot::accumulate(
+                "eye_buffer",
+                eye_desc(ctx),
+                wgpu::Color {
+                    r: 0.5,
+                    g: 0.5,
+                    b: 0.5,
+                    a: 0.5,
+                },
+            )],
+            prepared: None,
+        })
+    }
 }
 
 impl Pass for Accum {
@@ -470,15 +618,14 @@ impl Pass for Accum {
             color: add,
             alpha: add,
         };
-        self.pipeline = Some(pipeline(ctx, &[], "one", format, Some(blend)));
+        let pipeline = pipeline(ctx, &[], "one", format, Some(blend));
+        self.prepared = Some((pipeline, ctx.texture("eye_buffer")?));
         Ok(())
     }
 
-    fn record(&self, ctx: &mut RecordContext<'_>) {
-        let Some(pipeline) = &self.pipeline else {
-            return;
-        };
-        let view = ctx.view("eye_buffer");
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let (pipeline, target) = self.prepared.as_ref().ok_or_else(unprepared)?;
+        let view = ctx.view(*target)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         let mut pass = ctx
             .encoder()
@@ -490,12 +637,31 @@ impl Pass for Accum {
             });
         pass.set_pipeline(pipeline);
         pass.draw(0..3, 0..1);
+        Ok(())
     }
 }
 
-/// Compiles WGSL with a syntax error in `prepare`: wgpu reports a validation error.
-struct BadShader {
+/// GPU, frame: compiles WGSL with a syntax error in `prepare`, so wgpu reports a validation
+/// error.
+pub struct BadShader {
     slots: Vec<Slot>,
+}
+
+impl PassType for BadShader {
+    const NAME: &'static str = "BadShader";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "a shader that does not compile";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let light = light_desc(ctx);
+        Ok(BadShader {
+            slots: vec![
+                Slot::read("light_next", light),
+                Slot::write("debug", light).sink(),
+            ],
+        })
+    }
 }
 
 impl Pass for BadShader {
@@ -513,5 +679,80 @@ impl Pass for BadShader {
         Ok(())
     }
 
-    fn record(&self, _: &mut RecordContext<'_>) {}
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
+
+/// Frame: in `update`, reads the caller's `Budget` input and produces `Plan(budget)`.
+pub struct Planner;
+
+impl PassType for Planner {
+    const NAME: &'static str = "Planner";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "plan = budget";
+    type Params = NoParams;
+
+    fn new(_: NoParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Planner)
+    }
+}
+
+impl Pass for Planner {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::input::<Budget>("budget"),
+            Slot::produce::<Plan>("plan"),
+        ]
+    }
+
+    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let budget = ctx.get::<Budget>()?.0;
+        ctx.put(Plan(budget))
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
+
+/// Frame: in `update`, consumes the `Plan` and produces `SliceCount(plan)`, which drives the
+/// slice loop; at record it checks the plan is still readable.
+pub struct Count;
+
+impl PassType for Count {
+    const NAME: &'static str = "Count";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "slice count = plan";
+    type Params = NoParams;
+
+    fn new(_: NoParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Count)
+    }
+}
+
+impl Pass for Count {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::consume::<Plan>("plan"),
+            Slot::produce::<SliceCount>("slice_count").sink(),
+        ]
+    }
+
+    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let plan = ctx.get::<Plan>()?.0;
+        ctx.put(SliceCount(plan))
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        ctx.get::<Plan>().map(|_| ())
+    }
 }

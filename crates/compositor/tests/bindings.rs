@@ -1,0 +1,140 @@
+//! Every pipeline of the compositor's passes: the bindings its entry points use against the
+//! layouts the pass builds (groups 0 and 1 shared, group 2 its own textures and parameters),
+//! as data, without a GPU.
+use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+use lightprop_slicing::kit::{check_bindings, texture_layout_entries};
+use std::collections::BTreeSet;
+
+/// One pipeline configuration of a pass, as its `prepare` builds it.
+struct Pipelines {
+    pass: &'static str,
+    shader: &'static str,
+    entries: &'static [(&'static str, &'static str)],
+    /// Group 1 (`slice`) bound: a per-slice pass.
+    per_slice: bool,
+    /// Group 2: textures, then a parameter buffer.
+    textures: u32,
+    buffer: bool,
+}
+
+const PIPELINES: &[Pipelines] = &[
+    Pipelines {
+        pass: "EyeComposite",
+        shader: "compositor/eye_composite.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: true,
+        textures: 1,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "EyeComposite { surfaces }",
+        shader: "compositor/eye_mixed.wgsl",
+        entries: &[("vs", "fs"), ("vs_polygon", "fs_polygon")],
+        per_slice: true,
+        textures: 5,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "LightSeed { occluders }",
+        shader: "compositor/light_seed.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: false,
+        textures: 1,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "LightAttenuate",
+        shader: "compositor/light_attenuate.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: true,
+        textures: 1,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "LightAttenuate { occluders }",
+        shader: "compositor/light_attenuate.wgsl",
+        entries: &[("vs", "fs_occluders"), ("vs_polygon", "fs_polygon")],
+        per_slice: true,
+        textures: 2,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "SurfaceShade",
+        shader: "compositor/surface_shade.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: false,
+        textures: 6,
+        buffer: false,
+    },
+    Pipelines {
+        pass: "Resolve",
+        shader: "compositor/resolve.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: false,
+        textures: 1,
+        buffer: true,
+    },
+];
+
+fn library() -> lightprop_gpu::ShaderLibrary {
+    lightprop_slicing::shader_library(lightprop_compositor::SHADERS)
+}
+
+#[test]
+fn compositor_pipelines_fit_their_layouts() {
+    let lib = library();
+    let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
+    let mut errors = Vec::new();
+    for p in PIPELINES {
+        let own = texture_layout_entries(p.textures, p.buffer);
+        let layouts = [
+            Some(scene.as_slice()),
+            p.per_slice.then_some(slice.as_slice()),
+            Some(own.as_slice()),
+        ];
+        for &entries in p.entries {
+            if let Err(e) = check_bindings(&lib, p.shader, entries, &layouts) {
+                errors.push(format!("{}: {e}", p.pass));
+            }
+        }
+    }
+    assert!(errors.is_empty(), "{}", errors.join("\n"));
+    // Every shader of the crate with entry points is one of the pipelines above.
+    let checked: BTreeSet<&str> = PIPELINES.iter().map(|p| p.shader).collect();
+    let shaders: BTreeSet<&str> = lightprop_compositor::SHADERS
+        .iter()
+        .filter(|(_, text)| lightprop_gpu::has_entry_point(text))
+        .map(|(n, _)| *n)
+        .collect();
+    assert_eq!(checked, shaders);
+}
+
+#[test]
+fn resolve_with_a_texture_for_its_params_names_file_and_line() {
+    let lib = library();
+    let (scene, own) = (scene_layout_entries(), texture_layout_entries(2, false));
+    let err = check_bindings(
+        &lib,
+        "compositor/resolve.wgsl",
+        ("vs", "fs"),
+        &[Some(&scene), None, Some(&own)],
+    )
+    .unwrap_err()
+    .to_string();
+    let text = lightprop_compositor::SHADERS
+        .iter()
+        .find(|(n, _)| *n == "compositor/resolve.wgsl")
+        .unwrap()
+        .1;
+    let line = text
+        .lines()
+        .position(|l| l.contains("var<storage, read> params"))
+        .unwrap()
+        + 1;
+    assert!(
+        err.contains(&format!("compositor/resolve.wgsl:{line}:"))
+            && err.contains("@group(2) @binding(1) `params` is var<storage, read>")
+            && err.contains("texture_2d<f32>"),
+        "{err}"
+    );
+}

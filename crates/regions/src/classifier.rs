@@ -1,0 +1,149 @@
+//! The `RegionClassifier` node: clusters the meshes once, then each frame decides which
+//! slices run, their intervals, eye rectangles and semi-transparent draws, and where every
+//! cluster lies (regions 1, 2, 3).
+
+use lightprop_frame_graph::{
+    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
+    RecordContext, SliceCount, Slot, UpdateContext,
+};
+use lightprop_scene::Aabb;
+use lightprop_slicing::gpu::{GpuFrame, SliceDraws, SliceUniforms};
+use lightprop_slicing::{SceneInputs, SlicePlan};
+use serde::Deserialize;
+
+use crate::{ClusteredMeshes, RegionInputs, RegionPlan, classify_frame, occupied_boxes};
+
+impl Datum for RegionPlan {
+    const PRODUCER: &'static str = "a RegionClassifier node";
+}
+
+/// Parameters of `RegionClassifier`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionClassifierParams {
+    /// Triangles per cluster (the unit of region classification and of semi-transparent
+    /// draws); default 256.
+    #[serde(default = "default_cluster")]
+    pub cluster_triangles: u32,
+    /// Skip slices whose slab holds no medium and no semi-transparent polygon (exact: such
+    /// a slab changes nothing); default true. Never skipped when the planner slices every
+    /// mesh (`SlicePlanner(meshes: All)`).
+    #[serde(default = "yes")]
+    pub skip_empty_slices: bool,
+}
+
+fn default_cluster() -> u32 {
+    256
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for RegionClassifierParams {
+    fn default() -> Self {
+        RegionClassifierParams {
+            cluster_triangles: default_cluster(),
+            skip_empty_slices: true,
+        }
+    }
+}
+
+/// The clusters and occupied bricks, built on the first frame (the scene does not change
+/// while a graph runs it).
+struct Static {
+    meshes: ClusteredMeshes,
+    occupied: Vec<Aabb>,
+}
+
+/// Classifies polygons and slices each frame.
+pub struct RegionClassifier {
+    params: RegionClassifierParams,
+    built: Option<Static>,
+}
+
+impl PassType for RegionClassifier {
+    const NAME: &'static str = "RegionClassifier";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "decides which slices run and where each polygon cluster lies \
+                                   (regions 1, 2, 3); writes the slice records";
+    type Params = RegionClassifierParams;
+
+    fn new(params: RegionClassifierParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if !(1..=65536).contains(&params.cluster_triangles) {
+            return Err(ParamError::new(
+                "cluster_triangles",
+                format!("{} must be between 1 and 65536", params.cluster_triangles),
+            ));
+        }
+        Ok(RegionClassifier {
+            params,
+            built: None,
+        })
+    }
+}
+
+impl Pass for RegionClassifier {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::input::<SceneInputs>("scene_inputs"),
+            Slot::input::<GpuFrame>("gpu_frame"),
+            Slot::consume::<SlicePlan>("slice_plan"),
+            Slot::produce::<SliceCount>("slice_count"),
+            Slot::produce::<SliceDraws>("slice_draws"),
+            Slot::produce::<RegionPlan>("region_plan").sink(),
+        ]
+    }
+
+    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let image = ctx.image_size();
+        let inputs = ctx.get::<SceneInputs>()?;
+        let plan = ctx.get::<SlicePlan>()?;
+        let params = &self.params;
+        let built = self.built.get_or_insert_with(|| Static {
+            meshes: ClusteredMeshes::new(&inputs.meshes, params.cluster_triangles),
+            occupied: occupied_boxes(&inputs.medium),
+        });
+        let regions = classify_frame(&RegionInputs {
+            plan,
+            camera: &inputs.scene.camera,
+            image,
+            occupied: &built.occupied,
+            volume_extent: inputs.nonempty,
+            meshes: &built.meshes,
+            skip_empty: params.skip_empty_slices && !plan.all_meshes,
+        });
+        let records: Vec<SliceUniforms> = regions
+            .slices
+            .iter()
+            .map(|s| SliceUniforms {
+                z: s.z,
+                index: s.k,
+                lo: s.lo,
+                hi: s.hi,
+            })
+            .collect();
+        ctx.get::<GpuFrame>()?.write_slices(ctx.queue(), &records);
+        let draws = SliceDraws {
+            eye_rects: regions.slices.iter().map(|s| s.eye_rect).collect(),
+            opaque_vertices: built.meshes.opaque_vertices,
+            transparent: regions
+                .slices
+                .iter()
+                .map(|s| s.transparent.clone())
+                .collect(),
+            surface_range: regions.surface_range(),
+        };
+        ctx.put(SliceCount(records.len() as u32))?;
+        ctx.put(draws)?;
+        ctx.put(regions)
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}

@@ -1,0 +1,427 @@
+//! The pass kit: what every lightprop pass crate builds its passes from. Layouts and bind
+//! groups of the shared `scene` (group 0) and `slice` (group 1, dynamic offset) externals,
+//! group-2 texture layouts and bind groups, render pipelines from a shader library (fullscreen
+//! triangles or pulled mesh vertices), and one-render-pass recording with the executor's
+//! timestamps.
+//!
+//! Layouts travel with the entries they were created from ([`Layout`]): before a pipeline is
+//! created, [`render_pipeline`] reflects its shader through naga and checks every binding the
+//! two entry points use against them ([`check_bindings`]), so a shader and a layout that
+//! disagree fail `prepare` with the shader's file and line, never a wgpu validation panic.
+
+use lightprop_frame_graph::{
+    ExternalHandle, PassError, PrepareContext, RecordContext, Slot, TextureHandle,
+};
+use lightprop_gpu::ShaderLibrary;
+use std::sync::LazyLock;
+
+use crate::gpu::GpuFrame;
+
+/// A bind group layout and the entries it was created from: what [`render_pipeline`] checks
+/// a shader's bindings against.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout<'a> {
+    pub layout: &'a wgpu::BindGroupLayout,
+    pub entries: &'a [wgpu::BindGroupLayoutEntry],
+}
+
+/// A pass's own bind group layout (group 2) with its entries; derefs to the layout.
+#[derive(Debug)]
+pub struct GroupLayout {
+    pub layout: wgpu::BindGroupLayout,
+    pub entries: Vec<wgpu::BindGroupLayoutEntry>,
+}
+
+impl GroupLayout {
+    /// Creates the layout of `entries`.
+    pub fn new(
+        device: &wgpu::Device,
+        label: &str,
+        entries: Vec<wgpu::BindGroupLayoutEntry>,
+    ) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &entries,
+        });
+        GroupLayout { layout, entries }
+    }
+
+    /// The layout with its entries, for [`PipelineDesc::layouts`].
+    pub fn get(&self) -> Layout<'_> {
+        Layout {
+            layout: &self.layout,
+            entries: &self.entries,
+        }
+    }
+}
+
+impl std::ops::Deref for GroupLayout {
+    type Target = wgpu::BindGroupLayout;
+    fn deref(&self) -> &wgpu::BindGroupLayout {
+        &self.layout
+    }
+}
+
+/// Entries of the `scene` and `slice` externals' layouts: the caller supplies layouts created
+/// by [`crate::gpu::scene_layout`] and [`crate::gpu::slice_layout`] (as `SceneGpu` does).
+static SCENE_ENTRIES: LazyLock<Vec<wgpu::BindGroupLayoutEntry>> =
+    LazyLock::new(crate::gpu::scene_layout_entries);
+static SLICE_ENTRIES: LazyLock<Vec<wgpu::BindGroupLayoutEntry>> =
+    LazyLock::new(crate::gpu::slice_layout_entries);
+
+/// The slots of the shared scene data: the `scene` external, with `per_slice` also the
+/// `slice` external and the frame buffers whose stride gives each slice's offset.
+pub fn scene_slots(per_slice: bool) -> Vec<Slot> {
+    let mut slots = vec![Slot::external("scene")];
+    if per_slice {
+        slots.push(Slot::external("slice"));
+        slots.push(Slot::input::<GpuFrame>("gpu_frame"));
+    }
+    slots
+}
+
+/// The `scene` and (per slice) `slice` externals of a pass, resolved at prepare.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneHandles {
+    scene: ExternalHandle,
+    slice: Option<ExternalHandle>,
+}
+
+impl SceneHandles {
+    /// Resolves the slots [`scene_slots`] declared.
+    pub fn new(ctx: &PrepareContext<'_>, per_slice: bool) -> Result<Self, PassError> {
+        Ok(SceneHandles {
+            scene: ctx.external("scene")?,
+            slice: if per_slice {
+                Some(ctx.external("slice")?)
+            } else {
+                None
+            },
+        })
+    }
+
+    /// Layouts of groups 0 and 1 (left empty for frame-level passes) with their entries
+    /// ([`crate::gpu::scene_layout_entries`], [`crate::gpu::slice_layout_entries`]); the
+    /// pass's own group follows as group 2.
+    pub fn layouts<'a>(
+        &self,
+        ctx: &PrepareContext<'a>,
+    ) -> Result<Vec<Option<Layout<'a>>>, PassError> {
+        let scene = Self::scene_layout(ctx)?;
+        let slice = match self.slice {
+            Some(_) => Some(Layout {
+                layout: ctx.external_layout("slice")?,
+                entries: &SLICE_ENTRIES,
+            }),
+            None => None,
+        };
+        Ok(vec![Some(scene), slice])
+    }
+
+    /// The layout of group 0 alone (the `scene` external), with its entries.
+    pub fn scene_layout<'a>(ctx: &PrepareContext<'a>) -> Result<Layout<'a>, PassError> {
+        Ok(Layout {
+            layout: ctx.external_layout("scene")?,
+            entries: &SCENE_ENTRIES,
+        })
+    }
+
+    /// The `scene` bind group, and this slice's `slice` bind group with its dynamic offset.
+    pub fn groups<'a>(&self, ctx: &RecordContext<'a>) -> Result<SceneGroups<'a>, PassError> {
+        let scene = ctx.external_group(self.scene)?;
+        let slice = match (self.slice, ctx.slice()) {
+            (Some(handle), Some(s)) => {
+                let frame = ctx.get::<GpuFrame>()?;
+                Some((ctx.external_group(handle)?, frame.slice_offset(s.index)))
+            }
+            _ => None,
+        };
+        Ok(SceneGroups { scene, slice })
+    }
+}
+
+/// Groups 0 and 1 of one invocation.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneGroups<'a> {
+    pub scene: &'a wgpu::BindGroup,
+    pub slice: Option<(&'a wgpu::BindGroup, u32)>,
+}
+
+impl SceneGroups<'_> {
+    /// Sets groups 0 and 1 on `pass`.
+    pub fn set(&self, pass: &mut wgpu::RenderPass<'_>) {
+        pass.set_bind_group(0, self.scene, &[]);
+        if let Some((group, offset)) = self.slice {
+            pass.set_bind_group(1, group, &[offset]);
+        }
+    }
+}
+
+/// Entries of a layout of `n` unfilterable-float 2D textures (bindings 0..n), then
+/// optionally one parameter buffer (binding n, read-only storage: see
+/// [`crate::gpu::CONSTANTS`]), visible to the fragment stage.
+pub fn texture_layout_entries(n: u32, with_buffer: bool) -> Vec<wgpu::BindGroupLayoutEntry> {
+    let mut entries: Vec<wgpu::BindGroupLayoutEntry> = (0..n)
+        .map(|binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        })
+        .collect();
+    if with_buffer {
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding: n,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: crate::gpu::CONSTANTS,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        });
+    }
+    entries
+}
+
+/// The layout of [`texture_layout_entries`]`(n, with_buffer)`.
+pub fn texture_layout(
+    device: &wgpu::Device,
+    label: &str,
+    n: u32,
+    with_buffer: bool,
+) -> GroupLayout {
+    GroupLayout::new(device, label, texture_layout_entries(n, with_buffer))
+}
+
+/// A bind group of `layout` ([`texture_layout`]) holding the views of `textures` in order and
+/// an optional parameter buffer after them.
+pub fn texture_group(
+    ctx: &RecordContext<'_>,
+    layout: &wgpu::BindGroupLayout,
+    textures: &[TextureHandle],
+    uniform: Option<&wgpu::Buffer>,
+) -> Result<wgpu::BindGroup, PassError> {
+    let mut entries = Vec::with_capacity(textures.len() + 1);
+    for (i, &t) in textures.iter().enumerate() {
+        entries.push(wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: wgpu::BindingResource::TextureView(ctx.view(t)?),
+        });
+    }
+    if let Some(b) = uniform {
+        entries.push(wgpu::BindGroupEntry {
+            binding: textures.len() as u32,
+            resource: b.as_entire_binding(),
+        });
+    }
+    Ok(ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(ctx.node()),
+        layout,
+        entries: &entries,
+    }))
+}
+
+/// What a render pipeline is built from, beyond its shader.
+#[derive(Clone, Debug)]
+pub struct PipelineDesc<'a> {
+    /// Vertex and fragment entry points.
+    pub entries: (&'a str, &'a str),
+    /// Bind group layouts (with their entries) by group index.
+    pub layouts: &'a [Option<Layout<'a>>],
+    /// Colour targets.
+    pub targets: &'a [Option<wgpu::ColorTargetState>],
+    /// Depth attachment, if any.
+    pub depth: Option<wgpu::DepthStencilState>,
+}
+
+/// Checks that every binding the entry points `entries` of `shader` use is in `layouts`
+/// (layout entries by group index) with the same kind (texture dimension and sample type,
+/// sampler, uniform or read-only storage buffer), visible to the stages that use it, large
+/// enough, and filterable where a filtering sampler samples it. The error names the shader
+/// file and line of each global that disagrees, its group and binding, and both kinds.
+pub fn check_bindings(
+    library: &ShaderLibrary,
+    shader: &str,
+    entries: (&str, &str),
+    layouts: &[Option<&[wgpu::BindGroupLayoutEntry]>],
+) -> Result<(), PassError> {
+    let validated = library
+        .validated(shader)
+        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
+    check_validated(&validated, entries, layouts)
+}
+
+fn check_validated(
+    validated: &lightprop_gpu::Validated,
+    entries: (&str, &str),
+    layouts: &[Option<&[wgpu::BindGroupLayoutEntry]>],
+) -> Result<(), PassError> {
+    validated
+        .reflect()
+        .check_bindings(&[entries.0, entries.1], layouts)
+        .map_err(|e| {
+            PassError::new(format!(
+                "shader {} ({} / {}) does not fit its pipeline layout:\n{e}",
+                validated.name, entries.0, entries.1
+            ))
+        })
+}
+
+/// A render pipeline from `shader` in `library`, without vertex buffers (the fullscreen
+/// triangle of `slicing/fullscreen.wgsl`, or mesh triangles pulled from the `scene` group's
+/// storage buffer), culling nothing. The shader's bindings are checked against the layouts'
+/// entries first ([`check_bindings`]).
+pub fn render_pipeline(
+    ctx: &PrepareContext<'_>,
+    library: &ShaderLibrary,
+    shader: &str,
+    desc: &PipelineDesc<'_>,
+) -> Result<wgpu::RenderPipeline, PassError> {
+    let device = ctx.device();
+    let validated = library
+        .validated(shader)
+        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
+    let entries: Vec<_> = desc.layouts.iter().map(|l| l.map(|l| l.entries)).collect();
+    check_validated(&validated, desc.entries, &entries)?;
+    let module = validated.create_module(device);
+    let layouts: Vec<_> = desc.layouts.iter().map(|l| l.map(|l| l.layout)).collect();
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(ctx.node()),
+        bind_group_layouts: &layouts,
+        immediate_size: 0,
+    });
+    Ok(
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(ctx.node()),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some(desc.entries.0),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: desc.depth.clone(),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(desc.entries.1),
+                compilation_options: Default::default(),
+                targets: desc.targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        }),
+    )
+}
+
+/// A fullscreen pipeline (entry points `vs` and `fs`) with colour targets only.
+pub fn fullscreen_pipeline(
+    ctx: &PrepareContext<'_>,
+    library: &ShaderLibrary,
+    shader: &str,
+    layouts: &[Option<Layout<'_>>],
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> Result<wgpu::RenderPipeline, PassError> {
+    render_pipeline(
+        ctx,
+        library,
+        shader,
+        &PipelineDesc {
+            entries: ("vs", "fs"),
+            layouts,
+            targets,
+            depth: None,
+        },
+    )
+}
+
+/// An unblended colour target writing every channel of `format`.
+pub fn target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState {
+        format,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })
+}
+
+/// Whether `format` can be blended into on this device.
+pub fn blendable(device: &wgpu::Device, format: wgpu::TextureFormat) -> bool {
+    format
+        .guaranteed_format_features(device.features())
+        .flags
+        .contains(wgpu::TextureFormatFeatureFlags::BLENDABLE)
+}
+
+/// Begins a pass's single render pass over `targets` (view and load op each) with an
+/// optional depth attachment, carrying the executor's timestamp writes so the node gets its
+/// GPU time.
+pub fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    targets: &[(&wgpu::TextureView, wgpu::LoadOp<wgpu::Color>)],
+    depth: Option<wgpu::RenderPassDepthStencilAttachment<'_>>,
+    timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+) -> wgpu::RenderPass<'e> {
+    let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
+        .iter()
+        .map(|(view, load)| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: *load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        })
+        .collect();
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &attachments,
+        depth_stencil_attachment: depth,
+        timestamp_writes: timestamps,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+/// Sets groups 0–2 and draws one slice: the fullscreen triangle with `slab`, then the
+/// slice's semi-transparent triangles with `polygons` (when both exist).
+pub fn draw_slice(
+    pass: &mut wgpu::RenderPass<'_>,
+    groups: &SceneGroups<'_>,
+    inputs: &wgpu::BindGroup,
+    slab: &wgpu::RenderPipeline,
+    polygons: Option<(&wgpu::RenderPipeline, &[(u32, u32)])>,
+) {
+    pass.set_pipeline(slab);
+    groups.set(pass);
+    pass.set_bind_group(2, inputs, &[]);
+    pass.draw(0..3, 0..1);
+    if let Some((pipeline, ranges)) = polygons {
+        pass.set_pipeline(pipeline);
+        for &(first, count) in ranges {
+            pass.draw(first..first + count, 0..1);
+        }
+    }
+}
+
+/// A pass's parameter buffer (read-only storage, see [`crate::gpu::CONSTANTS`]) holding
+/// `bytes`, written once through the queue.
+pub fn params_buffer(ctx: &PrepareContext<'_>, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    let buffer = ctx.device().create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.len() as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    ctx.queue().write_buffer(&buffer, 0, bytes);
+    buffer
+}

@@ -1,0 +1,189 @@
+//! The `SlicePlanner` node: plans the slices of each frame (axis, order, spacing, planes,
+//! light-buffer frame) and writes the frame constants every pass reads.
+
+use glam::Vec3;
+use lightprop_frame_graph::{
+    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
+    RecordContext, Slot, UpdateContext,
+};
+use lightprop_scene::{Aabb, Material, Medium, Scene, TriMesh};
+use serde::Deserialize;
+
+use crate::gpu::{FrameUniforms, GpuFrame};
+use crate::plan::{MAX_SLICES, PlanInputs, SlicePlan, SliceSpacing};
+
+/// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
+pub const LIGHT_BUFFER: &str = "light";
+/// The buffer class of the eye buffer.
+pub const EYE_BUFFER: &str = "eye";
+
+/// The loaded scene, as the renderer hands it to the graph (an input on the frame data).
+#[derive(Debug)]
+pub struct SceneInputs {
+    pub scene: Scene,
+    pub medium: std::sync::Arc<Medium>,
+    /// The medium's non-empty extent (from its brick grid), if any.
+    pub nonempty: Option<Aabb>,
+    /// World-space triangles and materials of every mesh.
+    pub meshes: Vec<(TriMesh, Material)>,
+    /// Box around every kept (non-degenerate) mesh triangle.
+    pub mesh_bounds: Option<Aabb>,
+    /// Box around the semi-transparent ones.
+    pub transparent_bounds: Option<Aabb>,
+    /// Fail instead of warning when slicing is not valid for the view and light.
+    pub strict: bool,
+}
+
+impl Datum for SceneInputs {
+    const PRODUCER: &'static str = "the renderer (the loaded scene)";
+}
+
+impl Datum for SlicePlan {
+    const PRODUCER: &'static str = "a SlicePlanner node";
+}
+
+impl SceneInputs {
+    /// The box everything visible lies in: the sliced extent and every mesh.
+    pub fn scene_bounds(&self, plan: &SlicePlan) -> Aabb {
+        self.mesh_bounds
+            .map_or(plan.extent, |m| m.union(&plan.extent))
+    }
+}
+
+/// Which meshes the slices cover.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum SlicedMeshes {
+    /// Only semi-transparent meshes (they composite slice by slice); opaque ones are shaded
+    /// before or after the slices where they lie outside the medium (regions 1 and 3).
+    #[default]
+    Transparent,
+    /// Every mesh: the ablation without regions 1 and 3 (no slice is skipped either).
+    All,
+}
+
+/// Parameters of `SlicePlanner`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlicePlannerParams {
+    /// `VoxelSpacing(f)` (f voxels along the slice axis), `Count(n)` or `Spacing(d)` (world
+    /// units); default `VoxelSpacing(1.0)`.
+    #[serde(default)]
+    pub spacing: SliceSpacing,
+    /// Which meshes the slices cover; default `Transparent`.
+    #[serde(default)]
+    pub meshes: SlicedMeshes,
+}
+
+/// Plans each frame's slices from the scene and writes the frame constants.
+pub struct SlicePlanner {
+    params: SlicePlannerParams,
+}
+
+impl SlicePlanner {
+    /// The planner's parameters.
+    pub fn params(&self) -> &SlicePlannerParams {
+        &self.params
+    }
+
+    /// The box slices cover: the medium's non-empty extent and the sliced meshes. Without
+    /// either, the meshes' box (no slice runs; it only orients the light plane), else the
+    /// medium's whole box or a unit box.
+    pub fn extent(meshes: SlicedMeshes, inputs: &SceneInputs) -> Aabb {
+        let polygons = match meshes {
+            SlicedMeshes::Transparent => inputs.transparent_bounds,
+            SlicedMeshes::All => inputs.mesh_bounds,
+        };
+        let sliced = match (inputs.nonempty, polygons) {
+            (Some(a), Some(b)) => Some(a.union(&b)),
+            (a, b) => a.or(b),
+        };
+        sliced
+            .or(inputs.mesh_bounds)
+            .or_else(|| inputs.medium.bounds())
+            .unwrap_or(Aabb {
+                min: Vec3::splat(-0.5),
+                max: Vec3::splat(0.5),
+            })
+    }
+}
+
+fn positive(field: &str, value: f32) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            field,
+            format!("{value} must be a positive number"),
+        ))
+    }
+}
+
+impl PassType for SlicePlanner {
+    const NAME: &'static str = "SlicePlanner";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str =
+        "plans the half-angle slices (axis, order, spacing, planes) and writes the frame constants";
+    type Params = SlicePlannerParams;
+
+    fn new(params: SlicePlannerParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        match params.spacing {
+            SliceSpacing::VoxelSpacing(f) => positive("spacing", f)?,
+            SliceSpacing::Spacing(d) => positive("spacing", d)?,
+            SliceSpacing::Count(n) if n == 0 || n > MAX_SLICES => {
+                return Err(ParamError::new(
+                    "spacing",
+                    format!("Count({n}) must be between 1 and {MAX_SLICES}"),
+                ));
+            }
+            SliceSpacing::Count(_) => {}
+        }
+        Ok(SlicePlanner { params })
+    }
+}
+
+impl Pass for SlicePlanner {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::input::<SceneInputs>("scene_inputs"),
+            Slot::input::<GpuFrame>("gpu_frame"),
+            Slot::produce::<SlicePlan>("slice_plan").sink(),
+        ]
+    }
+
+    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let image = ctx.image_size();
+        let light_size = ctx.buffer_size(LIGHT_BUFFER);
+        let inputs = ctx.get::<SceneInputs>()?;
+        let extent = Self::extent(self.params.meshes, inputs);
+        let voxel = inputs
+            .medium
+            .min_voxel_size()
+            .unwrap_or(extent.size() / 64.0);
+        let mut plan = SlicePlan::new(&PlanInputs {
+            camera: &inputs.scene.camera,
+            aspect: image.0 as f32 / image.1 as f32,
+            light: inputs.scene.key_light(),
+            extent,
+            voxel,
+            spacing: self.params.spacing,
+        })
+        .map_err(|e| PassError::new(e.to_string()))?;
+        plan.all_meshes = self.params.meshes == SlicedMeshes::All;
+        if inputs.strict {
+            plan.strict().map_err(|e| PassError::new(e.to_string()))?;
+        }
+        let frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
+        let buffers = ctx.get::<GpuFrame>()?;
+        ctx.queue()
+            .write_buffer(&buffers.frame_buffer, 0, bytemuck::bytes_of(&frame));
+        ctx.put(plan)
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
