@@ -17,5 +17,6 @@ pub use lightprop_gpu as gpu;
 pub use lightprop_metrics as metrics;
 pub use lightprop_prepass as prepass;
 pub use lightprop_regions as regions;
+pub use lightprop_scatter as scatter;
 pub use lightprop_scene as scene;
 pub use lightprop_slicing as slicing;

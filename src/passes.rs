@@ -10,6 +10,7 @@ pub fn registry() -> PassRegistry {
     lightprop_regions::register(&mut registry);
     lightprop_prepass::register(&mut registry);
     lightprop_compositor::register(&mut registry);
+    lightprop_scatter::register(&mut registry);
     registry
 }
 

@@ -138,6 +138,7 @@ fn passes_lists_the_registry() {
         "LightSeed",
         "EyeComposite",
         "LightAttenuate",
+        "LightBlur",
         "SurfaceShade",
         "Resolve",
         "SliceLoop",

@@ -8,6 +8,7 @@ mod harness;
 mod images;
 mod mixed;
 mod pipelines;
+mod scatter;
 mod shaders;
 mod volume;
 mod volume_files;

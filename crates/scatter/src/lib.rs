@@ -1,0 +1,276 @@
+//! Scattering passes: per-slice convolutions of the light buffer (paper section 3).
+//!
+//! [`LightBlur`] is a separable Gaussian blur of chosen light-buffer channels, applied to the
+//! light buffer's next state after each slice's attenuation; its standard deviation is given
+//! in world units on the slice's plane. It is the first brick of the forward-scattering model.
+
+use lightprop_frame_graph::{
+    BuildContext, ParamError, Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext,
+    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
+};
+use lightprop_slicing::LIGHT_BUFFER;
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, begin_pass, render_pipeline, texture_layout,
+};
+use serde::Deserialize;
+
+/// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
+pub const SHADERS: &[(&str, &str)] = &[(
+    "scatter/light_blur.wgsl",
+    include_str!("../../../shaders/scatter/light_blur.wgsl"),
+)];
+
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut PassRegistry) {
+    registry.add::<LightBlur>();
+}
+
+/// Most taps on each side of a blur pass (so a huge radius costs at most 129 taps).
+pub const MAX_TAPS: u32 = 64;
+
+/// Which light-buffer channels a blur touches.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum Channels {
+    /// The medium's transmittance (rgb).
+    #[default]
+    Rgb,
+    /// The opaque-polygon channel (a).
+    A,
+    /// All four.
+    Rgba,
+}
+
+impl Channels {
+    fn mask(self) -> [f32; 4] {
+        match self {
+            Channels::Rgb => [1.0, 1.0, 1.0, 0.0],
+            Channels::A => [0.0, 0.0, 0.0, 1.0],
+            Channels::Rgba => [1.0; 4],
+        }
+    }
+}
+
+/// Parameters of `LightBlur`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightBlurParams {
+    /// Standard deviation of the Gaussian, in world units on the slice's plane.
+    pub radius: f32,
+    /// The channels blurred; default `Rgb`.
+    #[serde(default)]
+    pub channels: Channels,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct BlurUniform {
+    mask: [f32; 4],
+    params: [f32; 4],
+}
+
+/// Per slice: blurs the light buffer's next state in place (a `Modify` slot: it reads the
+/// version the attenuation wrote and writes the one the next slice starts from).
+pub struct LightBlur {
+    params: LightBlurParams,
+    format: wgpu::TextureFormat,
+    gpu: Option<BlurGpu>,
+}
+
+struct BlurGpu {
+    horizontal: wgpu::RenderPipeline,
+    vertical: wgpu::RenderPipeline,
+    /// Group 2 of each pass: source texture, uniform.
+    first: kit::GroupLayout,
+    uniform: wgpu::Buffer,
+    /// The horizontal pass's output, the vertical pass's input.
+    scratch: wgpu::TextureView,
+    second: wgpu::BindGroup,
+    input: TextureHandle,
+    output: TextureHandle,
+    scene: SceneHandles,
+}
+
+impl PassType for LightBlur {
+    const NAME: &'static str = "LightBlur";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str =
+        "blurs light-buffer channels by a Gaussian of `radius` world units, per slice";
+    type Params = LightBlurParams;
+
+    fn new(params: LightBlurParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if !(params.radius.is_finite() && params.radius >= 0.0) {
+            return Err(ParamError::new(
+                "radius",
+                format!(
+                    "{} must be a finite distance >= 0 in world units",
+                    params.radius
+                ),
+            ));
+        }
+        Ok(LightBlur {
+            params,
+            format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
+            gpu: None,
+        })
+    }
+}
+
+impl Pass for LightBlur {
+    fn slots(&self) -> Vec<Slot> {
+        let light = ResourceDesc::Texture2d {
+            format: self.format,
+            size: SizeRule::Buffer {
+                class: LIGHT_BUFFER,
+                scale: 1.0,
+            },
+        };
+        let mut slots = kit::scene_slots(true);
+        slots.push(Slot::modify("light", light).resource("light_next"));
+        slots
+    }
+
+    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+        let device = ctx.device();
+        let scene = SceneHandles::new(ctx, true)?;
+        let layout = texture_layout(device, "light blur inputs", 1, true);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let library = lightprop_slicing::shader_library(SHADERS);
+        let pass = |fs| {
+            render_pipeline(
+                ctx,
+                &library,
+                "scatter/light_blur.wgsl",
+                &PipelineDesc {
+                    entries: ("vs", fs),
+                    layouts: &layouts,
+                    targets: &[kit::target(self.format)],
+                    depth: None,
+                },
+            )
+        };
+        let (horizontal, vertical) = (pass("fs_h")?, pass("fs_v")?);
+        let size = ctx
+            .size("light")
+            .ok_or_else(|| PassError::new("slot `light` has no size"))?;
+        let scratch = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("light blur scratch"),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: self.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        let values = BlurUniform {
+            mask: self.params.channels.mask(),
+            params: [self.params.radius, MAX_TAPS as f32, 0.0, 0.0],
+        };
+        let uniform = kit::params_buffer(ctx, "light blur params", bytemuck::bytes_of(&values));
+        let second = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("light blur vertical"),
+            layout: &layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&scratch),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: uniform.as_entire_binding(),
+                },
+            ],
+        });
+        self.gpu = Some(BlurGpu {
+            horizontal,
+            vertical,
+            first: layout,
+            uniform,
+            scratch,
+            second,
+            input: ctx.input_texture("light")?,
+            output: ctx.texture("light")?,
+            scene,
+        });
+        Ok(())
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self
+            .gpu
+            .as_ref()
+            .ok_or_else(|| PassError::new("LightBlur was recorded before it was prepared"))?;
+        let first = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("light blur horizontal"),
+            layout: &gpu.first,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(ctx.view(gpu.input)?),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: gpu.uniform.as_entire_binding(),
+                },
+            ],
+        });
+        let scene = gpu.scene.groups(ctx)?;
+        let output = ctx.view(gpu.output)?;
+        let load = wgpu::LoadOp::Clear(wgpu::Color::WHITE);
+        for (pipeline, group, target) in [
+            (&gpu.horizontal, &first, &gpu.scratch),
+            (&gpu.vertical, &gpu.second, output),
+        ] {
+            let timestamps = ctx.timestamp_writes();
+            let mut pass = begin_pass(
+                ctx.encoder(),
+                "light blur",
+                &[(target, load)],
+                None,
+                timestamps,
+            );
+            pass.set_pipeline(pipeline);
+            scene.set(&mut pass);
+            pass.set_bind_group(2, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lightprop_gpu::reflect::compare_struct;
+    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+
+    #[test]
+    fn light_blur_pipelines_fit_their_layouts_and_params() {
+        let lib = lightprop_slicing::shader_library(SHADERS);
+        // As `prepare` builds them: scene, slice, the source texture and the params buffer.
+        let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
+        let own = kit::texture_layout_entries(1, true);
+        for fs in ["fs_h", "fs_v"] {
+            kit::check_bindings(
+                &lib,
+                "scatter/light_blur.wgsl",
+                ("vs", fs),
+                &[Some(&scene), Some(&slice), Some(&own)],
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        }
+        let v = lib.validated("scatter/light_blur.wgsl").unwrap();
+        let blur = v.reflect().struct_layout("Blur").expect("struct Blur");
+        compare_struct(
+            &blur,
+            "BlurUniform",
+            std::mem::size_of::<BlurUniform>(),
+            &lightprop_gpu::repr_c_fields!(BlurUniform { mask, params }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    }
+}
