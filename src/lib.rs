@@ -3,6 +3,8 @@
 //! from a RON pipeline file; this crate lists the pass crates ([`registry`]), loads scenes and
 //! runs frames ([`Renderer`]).
 
+#[cfg(feature = "bench")]
+pub mod bench;
 mod passes;
 mod renderer;
 
