@@ -2,13 +2,9 @@
 // alpha = 1 - exp(-sigma_t D / |d.s|); colour = albedo * alpha * (p * E * T_light + ambient),
 // premultiplied; the blend state gives front-to-back or back-to-front "over".
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {

@@ -8,6 +8,7 @@
 // opaque polygons from the light buffer's polygon channel (a) for medium samples and from
 // the shadow z-buffer for surfaces.
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 #include "slicing/surface.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
@@ -15,11 +16,6 @@
 @group(2) @binding(2) var gbuffer_normal: texture_2d<f32>;
 @group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
 @group(2) @binding(4) var light_depth: texture_2d<f32>;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {

@@ -4,15 +4,11 @@
 // ray not blocked by an opaque polygon up to this slice's interval end; vs_polygon/fs_polygon then multiply in the
 // semi-transparent polygons the interval holds (blend: dst * src).
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 #include "slicing/surface.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 @group(2) @binding(1) var light_depth: texture_2d<f32>;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {

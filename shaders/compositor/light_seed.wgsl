@@ -2,14 +2,10 @@
 // medium (rgb), and its opaque-polygon channel (a) is cut where a region-1 polygon (first hit
 // at or before the first slice's interval) blocks the light ray.
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 #include "slicing/surface.wgsl"
 
 @group(2) @binding(0) var light_depth: texture_2d<f32>;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {

@@ -1,6 +1,7 @@
 // Resolve: eye buffer over the background, exposure, tonemap, sRGB encode.
 // Keep the tonemaps in sync with lightprop_metrics::tonemap_pixel.
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 
 struct ResolveParams {
     exposure_scale: f32,
@@ -16,11 +17,6 @@ struct ResolveParams {
 struct ResolveOut {
     @location(0) display: vec4f,
     @location(1) hdr: vec4f,
-}
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
 }
 
 fn srgb_encode(c: vec3f) -> vec3f {

@@ -8,6 +8,7 @@
 // region-3 part next to the boundary, so opaque occluders come from the z-buffer alone.
 // Each surface goes in front of or behind the slices' result by the slice order.
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 #include "slicing/surface.wgsl"
 
 @group(2) @binding(0) var light_final: texture_2d<f32>;
@@ -16,11 +17,6 @@
 @group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
 @group(2) @binding(4) var light_depth: texture_2d<f32>;
 @group(2) @binding(5) var eye_in: texture_2d<f32>;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {

@@ -3,6 +3,7 @@
 // standard deviation is `blur.params.x` world units on this slice's plane: the light plane's
 // texel size scaled by the slice's distance from a point-like light over the plane's.
 #include "slicing/frame.wgsl"
+#include "slicing/fullscreen.wgsl"
 
 struct Blur {
     mask: vec4f,   // 1 for the channels blurred, 0 for those copied
@@ -12,11 +13,6 @@ struct Blur {
 @group(2) @binding(0) var source: texture_2d<f32>;
 // Read-only storage, not uniform, like every parameter buffer (see slicing/frame.wgsl).
 @group(2) @binding(1) var<storage, read> blur: Blur;
-
-@vertex
-fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    return FullscreenOut(fullscreen_position(vi));
-}
 
 // Sigma in texels along x and y at this slice.
 fn sigma_texels() -> vec2f {

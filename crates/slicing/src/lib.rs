@@ -39,4 +39,8 @@ pub const SHADERS: &[(&str, &str)] = &[
         "slicing/surface.wgsl",
         include_str!("../../../shaders/slicing/surface.wgsl"),
     ),
+    (
+        "slicing/fullscreen.wgsl",
+        include_str!("../../../shaders/slicing/fullscreen.wgsl"),
+    ),
 ];
