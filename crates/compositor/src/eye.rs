@@ -5,8 +5,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::SliceDraws;
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, begin_pass, draw_slice, render_pipeline, texture_group,
-    texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, draw_slice, render_pipeline,
+    texture_group, texture_layout,
 };
 use lightprop_slicing::{SliceOrder, SlicePlan};
 use serde::{Deserialize, Serialize};
@@ -114,17 +114,16 @@ impl Pass for EyeComposite {
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
         let format = ctx.format("eye").unwrap_or(self.formats.eye);
-        let shader = if self.surfaces {
+        let name = if self.surfaces {
             "compositor/eye_mixed.wgsl"
         } else {
             "compositor/eye_composite.wgsl"
         };
-        let library = library();
+        let shader = Shader::new(ctx, &library(), name)?;
         let pipeline = |entries, order| {
             render_pipeline(
                 ctx,
-                &library,
-                shader,
+                &shader,
                 &PipelineDesc {
                     entries,
                     layouts: &layouts,

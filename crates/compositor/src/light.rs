@@ -5,8 +5,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::SliceDraws;
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, begin_pass, blendable, draw_slice, fullscreen_pipeline,
-    render_pipeline, texture_group, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, blendable, draw_slice,
+    fullscreen_pipeline, render_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -75,8 +75,7 @@ impl Pass for LightSeed {
             let format = ctx.format("light").unwrap_or(self.formats.light);
             let pipeline = fullscreen_pipeline(
                 ctx,
-                &library(),
-                "compositor/light_seed.wgsl",
+                &Shader::new(ctx, &library(), "compositor/light_seed.wgsl")?,
                 &layouts,
                 &[kit::target(format)],
             )?;
@@ -187,13 +186,11 @@ impl Pass for LightAttenuate {
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
         let format = ctx.format("light_out").unwrap_or(self.formats.light);
-        let library = library();
-        let shader = "compositor/light_attenuate.wgsl";
+        let shader = Shader::new(ctx, &library(), "compositor/light_attenuate.wgsl")?;
         let fs = if self.occluders { "fs_occluders" } else { "fs" };
         let slab = render_pipeline(
             ctx,
-            &library,
-            shader,
+            &shader,
             &PipelineDesc {
                 entries: ("vs", fs),
                 layouts: &layouts,
@@ -217,8 +214,7 @@ impl Pass for LightAttenuate {
             })];
             Some(render_pipeline(
                 ctx,
-                &library,
-                shader,
+                &shader,
                 &PipelineDesc {
                     entries: ("vs_polygon", "fs_polygon"),
                     layouts: &layouts,

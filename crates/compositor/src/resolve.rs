@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_metrics::Tonemap;
 use lightprop_slicing::kit::{
-    self, SceneHandles, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
+    self, SceneHandles, Shader, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -111,8 +111,7 @@ impl Pass for Resolve {
         layouts.push(Some(layout.get()));
         let pipeline = fullscreen_pipeline(
             ctx,
-            &library(),
-            "compositor/resolve.wgsl",
+            &Shader::new(ctx, &library(), "compositor/resolve.wgsl")?,
             &layouts,
             &[
                 kit::target(wgpu::TextureFormat::Rgba8Unorm),

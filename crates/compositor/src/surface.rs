@@ -4,7 +4,7 @@ use lightprop_frame_graph::{
     Slot, TextureHandle,
 };
 use lightprop_slicing::kit::{
-    self, SceneHandles, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
+    self, SceneHandles, Shader, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -68,8 +68,7 @@ impl Pass for SurfaceShade {
         let format = ctx.format("eye_out").unwrap_or(self.formats.eye);
         let pipeline = fullscreen_pipeline(
             ctx,
-            &library(),
-            "compositor/surface_shade.wgsl",
+            &Shader::new(ctx, &library(), "compositor/surface_shade.wgsl")?,
             &layouts,
             &[kit::target(format)],
         )?;

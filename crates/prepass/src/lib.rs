@@ -15,7 +15,9 @@ use lightprop_frame_graph::{
 };
 use lightprop_scene::Camera;
 use lightprop_slicing::gpu::{GpuFrame, POLYGON_UNIFORMS_OFFSET, PolygonUniforms, SliceDraws};
-use lightprop_slicing::kit::{self, PipelineDesc, SceneHandles, begin_pass, render_pipeline};
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
+};
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use serde::{Deserialize, Serialize};
 
@@ -176,8 +178,7 @@ fn pipeline(
 ) -> Result<wgpu::RenderPipeline, PassError> {
     render_pipeline(
         ctx,
-        &lightprop_slicing::shader_library(SHADERS),
-        shader,
+        &Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?,
         &PipelineDesc {
             entries: ("vs", "fs"),
             layouts: &[Some(layout)],

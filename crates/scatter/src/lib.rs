@@ -10,7 +10,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::LIGHT_BUFFER;
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, begin_pass, render_pipeline, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
 };
 use serde::Deserialize;
 
@@ -135,12 +135,15 @@ impl Pass for LightBlur {
         let layout = texture_layout(device, "light blur inputs", 1, true);
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
-        let library = lightprop_slicing::shader_library(SHADERS);
+        let shader = Shader::new(
+            ctx,
+            &lightprop_slicing::shader_library(SHADERS),
+            "scatter/light_blur.wgsl",
+        )?;
         let pass = |fs| {
             render_pipeline(
                 ctx,
-                &library,
-                "scatter/light_blur.wgsl",
+                &shader,
                 &PipelineDesc {
                     entries: ("vs", fs),
                     layouts: &layouts,

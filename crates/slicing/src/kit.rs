@@ -272,23 +272,42 @@ fn check_validated(
         })
 }
 
-/// A render pipeline from `shader` in `library`, without vertex buffers (the fullscreen
-/// triangle of `slicing/fullscreen.wgsl`, or mesh triangles pulled from the `scene` group's
-/// storage buffer), culling nothing. The shader's bindings are checked against the layouts'
-/// entries first ([`check_bindings`]).
+/// A shader of a pass, composed and validated once with its wgpu module: every pipeline the
+/// pass builds from it shares them.
+#[derive(Debug)]
+pub struct Shader {
+    validated: lightprop_gpu::Validated,
+    module: wgpu::ShaderModule,
+}
+
+impl Shader {
+    /// Composes and validates `name` from `library` and creates its module.
+    pub fn new(
+        ctx: &PrepareContext<'_>,
+        library: &ShaderLibrary,
+        name: &str,
+    ) -> Result<Self, PassError> {
+        let validated = library
+            .validated(name)
+            .map_err(|e| PassError::new(format!("shader {name}: {e}")))?;
+        let module = validated.create_module(ctx.device());
+        Ok(Shader { validated, module })
+    }
+}
+
+/// A render pipeline from `shader`, without vertex buffers (the fullscreen triangle of
+/// `slicing/fullscreen.wgsl`, or mesh triangles pulled from the `scene` group's storage
+/// buffer), culling nothing. The shader's bindings are checked against the layouts' entries
+/// first ([`check_bindings`]).
 pub fn render_pipeline(
     ctx: &PrepareContext<'_>,
-    library: &ShaderLibrary,
-    shader: &str,
+    shader: &Shader,
     desc: &PipelineDesc<'_>,
 ) -> Result<wgpu::RenderPipeline, PassError> {
     let device = ctx.device();
-    let validated = library
-        .validated(shader)
-        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
     let entries: Vec<_> = desc.layouts.iter().map(|l| l.map(|l| l.entries)).collect();
-    check_validated(&validated, desc.entries, &entries)?;
-    let module = validated.create_module(device);
+    check_validated(&shader.validated, desc.entries, &entries)?;
+    let module = &shader.module;
     let layouts: Vec<_> = desc.layouts.iter().map(|l| l.map(|l| l.layout)).collect();
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(ctx.node()),
@@ -300,7 +319,7 @@ pub fn render_pipeline(
             label: Some(ctx.node()),
             layout: Some(&layout),
             vertex: wgpu::VertexState {
-                module: &module,
+                module,
                 entry_point: Some(desc.entries.0),
                 compilation_options: Default::default(),
                 buffers: &[],
@@ -309,7 +328,7 @@ pub fn render_pipeline(
             depth_stencil: desc.depth.clone(),
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {
-                module: &module,
+                module,
                 entry_point: Some(desc.entries.1),
                 compilation_options: Default::default(),
                 targets: desc.targets,
@@ -323,14 +342,12 @@ pub fn render_pipeline(
 /// A fullscreen pipeline (entry points `vs` and `fs`) with colour targets only.
 pub fn fullscreen_pipeline(
     ctx: &PrepareContext<'_>,
-    library: &ShaderLibrary,
-    shader: &str,
+    shader: &Shader,
     layouts: &[Option<Layout<'_>>],
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> Result<wgpu::RenderPipeline, PassError> {
     render_pipeline(
         ctx,
-        library,
         shader,
         &PipelineDesc {
             entries: ("vs", "fs"),
