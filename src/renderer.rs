@@ -5,7 +5,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_gpu::GpuContext;
 use lightprop_metrics::HdrImage;
-use lightprop_regions::{ClusteredMeshes, RegionPlan};
+use lightprop_regions::{ClusteredMeshes, RegionPlan, SceneMeshes};
 use lightprop_scene::{Medium, Scene, SceneError};
 use lightprop_slicing::gpu::{MeshData, SceneGpu};
 use lightprop_slicing::{SceneInputs, SlicePlan};
@@ -95,7 +95,7 @@ pub struct Renderer {
     externals: Externals,
     medium: Arc<Medium>,
     /// The meshes' triangles in upload order (one cluster per mesh).
-    meshes: ClusteredMeshes,
+    meshes: Arc<ClusteredMeshes>,
     options: RenderOptions,
     pipeline: String,
     /// Seconds spent generating or loading the medium.
@@ -214,9 +214,9 @@ impl Renderer {
             }
         }
         let world = scene.meshes_world()?;
-        // Cluster order does not depend on the cluster size, so the region classifier's
-        // clusters index this upload whatever its `cluster_triangles`.
-        let meshes = ClusteredMeshes::new(&world, u32::MAX);
+        // One cluster per mesh, in the order of the vertex buffer; the region classifier
+        // re-cuts it into its own cluster size (`ClusteredMeshes::rechunk`).
+        let meshes = Arc::new(ClusteredMeshes::new(&world, u32::MAX));
         let spot = scene.spot_texture()?;
         let spot_data = spot
             .as_ref()
@@ -246,10 +246,10 @@ impl Renderer {
             medium: medium.clone(),
             mesh_bounds: meshes.bounds(),
             transparent_bounds: meshes.transparent_bounds(),
-            meshes: world,
             strict: options.strict,
             scene,
         })
+        .insert(SceneMeshes(meshes.clone()))
         .insert(scene_gpu.frame_buffers());
         Ok(Renderer {
             graph,

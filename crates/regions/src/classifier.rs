@@ -10,11 +10,21 @@ use lightprop_scene::Aabb;
 use lightprop_slicing::gpu::{GpuFrame, SliceDraws, SliceUniforms};
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use serde::Deserialize;
+use std::sync::Arc;
 
 use crate::{ClusteredMeshes, RegionInputs, RegionPlan, classify_frame, occupied_boxes};
 
 impl Datum for RegionPlan {
     const PRODUCER: &'static str = "a RegionClassifier node";
+}
+
+/// The scene's meshes as the renderer uploaded them (its vertex buffer's order), an input the
+/// classifier re-cuts into clusters of its own size ([`ClusteredMeshes::rechunk`]).
+#[derive(Clone, Debug)]
+pub struct SceneMeshes(pub Arc<ClusteredMeshes>);
+
+impl Datum for SceneMeshes {
+    const PRODUCER: &'static str = "the renderer (the uploaded meshes)";
 }
 
 /// Parameters of `RegionClassifier`.
@@ -87,6 +97,7 @@ impl Pass for RegionClassifier {
     fn slots(&self) -> Vec<Slot> {
         vec![
             Slot::input::<SceneInputs>("scene_inputs"),
+            Slot::input::<SceneMeshes>("scene_meshes"),
             Slot::input::<GpuFrame>("gpu_frame"),
             Slot::consume::<SlicePlan>("slice_plan"),
             Slot::produce::<SliceCount>("slice_count"),
@@ -103,9 +114,10 @@ impl Pass for RegionClassifier {
         let image = ctx.image_size();
         let inputs = ctx.get::<SceneInputs>()?;
         let plan = ctx.get::<SlicePlan>()?;
+        let uploaded = ctx.get::<SceneMeshes>()?;
         let params = &self.params;
         let built = self.built.get_or_insert_with(|| Static {
-            meshes: ClusteredMeshes::new(&inputs.meshes, params.cluster_triangles),
+            meshes: uploaded.0.rechunk(params.cluster_triangles),
             occupied: occupied_boxes(&inputs.medium),
         });
         let regions = classify_frame(&RegionInputs {

@@ -138,6 +138,37 @@ impl ClusteredMeshes {
         }
     }
 
+    /// The same triangles (in the same order, so the same vertex buffer) cut into clusters of
+    /// at most `cluster_triangles`: every cluster of `self` split into consecutive chunks,
+    /// which is what [`ClusteredMeshes::new`] makes of the Morton-sorted triangles with that
+    /// size. The renderer uploads one clustering; the classifier re-cuts it for its own size.
+    pub fn rechunk(&self, cluster_triangles: u32) -> ClusteredMeshes {
+        let per = cluster_triangles.max(1) as usize * 3;
+        let mut clusters = Vec::with_capacity(self.clusters.len());
+        for c in &self.clusters {
+            let range = c.first_vertex as usize..(c.first_vertex + c.vertex_count) as usize;
+            let mut first = c.first_vertex;
+            for chunk in self.vertices[range].chunks(per) {
+                let bounds = bounds_of(chunk.iter().map(|v| Vec3::from_slice(&v.position[..3])))
+                    .unwrap_or(c.bounds);
+                clusters.push(Cluster {
+                    first_vertex: first,
+                    vertex_count: chunk.len() as u32,
+                    bounds,
+                    ..*c
+                });
+                first += chunk.len() as u32;
+            }
+        }
+        ClusteredMeshes {
+            vertices: self.vertices.clone(),
+            materials: self.materials.clone(),
+            clusters,
+            opaque_vertices: self.opaque_vertices,
+            degenerate: self.degenerate,
+        }
+    }
+
     /// Number of triangles kept.
     pub fn triangles(&self) -> u32 {
         self.vertices.len() as u32 / 3

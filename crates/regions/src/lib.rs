@@ -23,7 +23,7 @@ mod clusters;
 mod depth;
 mod plan;
 
-pub use classifier::{RegionClassifier, RegionClassifierParams};
+pub use classifier::{RegionClassifier, RegionClassifierParams, SceneMeshes};
 pub use clusters::{Cluster, ClusteredMeshes, bounds_of, is_degenerate};
 pub use depth::{LightDepthFrame, light_depth_frame};
 pub use plan::{

@@ -286,3 +286,28 @@ fn light_depth_frame_covers_every_mesh() {
     );
     assert!(f.z_lo < -1.0 && f.z_hi > 1.0);
 }
+
+/// Re-cutting the one-cluster-per-mesh upload gives what clustering the meshes directly at
+/// that size gives: the same vertex buffer and the same clusters.
+#[test]
+fn rechunked_clusters_equal_direct_clustering() {
+    let mut big = tri_at(0.0);
+    for i in 1..40 {
+        let t = tri_at(i as f32 * 0.1);
+        let base = big.positions.len() as u32;
+        big.positions.extend(t.positions);
+        big.normals.extend(t.normals);
+        big.indices
+            .extend(t.indices.iter().map(|tri| tri.map(|v| v + base)));
+    }
+    let meshes = [(big, material(1.0)), (tri_at(2.0), material(0.5))];
+    let uploaded = ClusteredMeshes::new(&meshes, u32::MAX);
+    assert_eq!(uploaded.clusters.len(), 2);
+    for per in [1, 7, 16, 64] {
+        let direct = ClusteredMeshes::new(&meshes, per);
+        let recut = uploaded.rechunk(per);
+        assert_eq!(recut.vertices, direct.vertices, "{per} triangles a cluster");
+        assert_eq!(recut.clusters, direct.clusters, "{per} triangles a cluster");
+        assert_eq!(recut.opaque_vertices, direct.opaque_vertices);
+    }
+}

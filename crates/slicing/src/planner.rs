@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
     RecordContext, Slot, UpdateContext,
 };
-use lightprop_scene::{Aabb, Material, Medium, Scene, TriMesh};
+use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
 
 use crate::gpu::{FrameUniforms, GpuFrame};
@@ -24,8 +24,6 @@ pub struct SceneInputs {
     pub medium: std::sync::Arc<Medium>,
     /// The medium's non-empty extent (from its brick grid), if any.
     pub nonempty: Option<Aabb>,
-    /// World-space triangles and materials of every mesh.
-    pub meshes: Vec<(TriMesh, Material)>,
     /// Box around every kept (non-degenerate) mesh triangle.
     pub mesh_bounds: Option<Aabb>,
     /// Box around the semi-transparent ones.
