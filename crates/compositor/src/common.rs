@@ -5,7 +5,7 @@ use lightprop_frame_graph::{
     BuildContext, PassError, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
     TextureHandle,
 };
-use lightprop_slicing::gpu::SliceDraws;
+use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, SliceDraws};
 use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER};
 
 /// The light and eye buffer formats of a pipeline (`buffers: {"light": (format: ...)}`);
@@ -14,19 +14,18 @@ use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER};
 pub(crate) struct Formats {
     pub light: wgpu::TextureFormat,
     pub eye: wgpu::TextureFormat,
-    /// The prepass's world-position G-buffer and light-depth map, as it writes them.
-    pub position: wgpu::TextureFormat,
+    /// The prepass's G-buffer and light-depth map, as it writes them.
+    pub gbuffer: [wgpu::TextureFormat; 3],
     pub depth: wgpu::TextureFormat,
 }
 
 impl Formats {
     pub fn new(ctx: &BuildContext<'_>) -> Self {
-        use lightprop_prepass_formats as p;
         Formats {
             light: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             eye: ctx.format(EYE_BUFFER, wgpu::TextureFormat::Rgba16Float),
-            position: ctx.renderable(p::POSITION.0, p::POSITION.1),
-            depth: ctx.renderable(p::LIGHT_DEPTH.0, p::LIGHT_DEPTH.1),
+            gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
+            depth: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
         }
     }
 
@@ -55,47 +54,40 @@ pub(crate) fn library() -> lightprop_gpu::ShaderLibrary {
     lightprop_slicing::shader_library(crate::SHADERS)
 }
 
-/// The prepass's own render targets (name, preferred format); `lightprop-prepass` writes them
-/// with the same names and formats, and both ask `BuildContext::renderable` for the format.
-mod lightprop_prepass_formats {
-    pub const POSITION: (&str, wgpu::TextureFormat) =
-        ("gbuffer_position", wgpu::TextureFormat::Rgba32Float);
-    pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) =
-        ("light_depth", wgpu::TextureFormat::R32Float);
-}
-
-/// Slots of the polygon prepass outputs a mixed-scene pass reads, in binding order after
-/// its first input.
-const SURFACE_INPUTS: [&str; 4] = [
-    "gbuffer_position",
-    "gbuffer_normal",
-    "gbuffer_albedo",
-    "light_depth",
-];
-
-/// Read slots of the prepass outputs, in the formats the prepass writes.
+/// Read slots of the prepass outputs (G-buffer, then light-depth map: the shaders' binding
+/// order after their first input), in the formats the prepass writes.
 pub(crate) fn surface_slots(formats: &Formats) -> Vec<Slot> {
-    let image = |format| ResourceDesc::Texture2d {
-        format,
-        size: SizeRule::Image { scale: 1.0 },
-    };
-    vec![
-        Slot::read("gbuffer_position", image(formats.position)),
-        Slot::read("gbuffer_normal", image(wgpu::TextureFormat::Rgba16Float)),
-        Slot::read("gbuffer_albedo", image(wgpu::TextureFormat::Rgba8Unorm)),
-        depth_slot(formats),
-    ]
+    let mut slots: Vec<Slot> = GBUFFER
+        .iter()
+        .zip(formats.gbuffer)
+        .map(|((name, _), format)| {
+            Slot::read(
+                name,
+                ResourceDesc::Texture2d {
+                    format,
+                    size: SizeRule::Image { scale: 1.0 },
+                },
+            )
+        })
+        .collect();
+    slots.push(depth_slot(formats));
+    slots
 }
 
 /// Handles of the [`surface_slots`], in binding order.
 pub(crate) fn surface_handles(ctx: &PrepareContext<'_>) -> Result<Vec<TextureHandle>, PassError> {
-    SURFACE_INPUTS.iter().map(|s| ctx.texture(s)).collect()
+    GBUFFER
+        .iter()
+        .map(|(name, _)| *name)
+        .chain([LIGHT_DEPTH.0])
+        .map(|s| ctx.texture(s))
+        .collect()
 }
 
 /// The read slot of the prepass's light-depth map (its size is the prepass's parameter).
 pub(crate) fn depth_slot(formats: &Formats) -> Slot {
     Slot::read(
-        "light_depth",
+        LIGHT_DEPTH.0,
         ResourceDesc::Texture2d {
             format: formats.depth,
             size: SizeRule::AsWritten,

@@ -3,7 +3,7 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::gpu::SliceDraws;
+use lightprop_slicing::gpu::{LIGHT_DEPTH, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, blendable, draw_slice,
     fullscreen_pipeline, render_pipeline, texture_group, texture_layout,
@@ -79,7 +79,7 @@ impl Pass for LightSeed {
                 &layouts,
                 &[kit::target(format)],
             )?;
-            Some((pipeline, inputs, ctx.texture("light_depth")?, scene))
+            Some((pipeline, inputs, ctx.texture(LIGHT_DEPTH.0)?, scene))
         } else {
             None
         };
@@ -179,7 +179,7 @@ impl Pass for LightAttenuate {
     fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
         let mut inputs = vec![ctx.texture("light_in")?];
         if self.occluders {
-            inputs.push(ctx.texture("light_depth")?);
+            inputs.push(ctx.texture(LIGHT_DEPTH.0)?);
         }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "light inputs", inputs.len() as u32, false);

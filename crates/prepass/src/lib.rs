@@ -14,7 +14,9 @@ use lightprop_frame_graph::{
     ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_scene::Camera;
-use lightprop_slicing::gpu::{GpuFrame, POLYGON_UNIFORMS_OFFSET, PolygonUniforms, SliceDraws};
+use lightprop_slicing::gpu::{
+    GBUFFER, GpuFrame, LIGHT_DEPTH, POLYGON_UNIFORMS_OFFSET, PolygonUniforms, SliceDraws,
+};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
 };
@@ -142,18 +144,11 @@ impl PassType for PolygonPrepass {
         Ok(PolygonPrepass {
             params,
             gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
-            depth_format: ctx.renderable("light_depth", wgpu::TextureFormat::R32Float),
+            depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
             gpu: None,
         })
     }
 }
-
-/// G-buffer slots and formats, in attachment order.
-const GBUFFER: [(&str, wgpu::TextureFormat); 3] = [
-    ("gbuffer_position", wgpu::TextureFormat::Rgba32Float),
-    ("gbuffer_normal", wgpu::TextureFormat::Rgba16Float),
-    ("gbuffer_albedo", wgpu::TextureFormat::Rgba8Unorm),
-];
 
 fn depth_view(device: &wgpu::Device, label: &str, size: wgpu::Extent3d) -> wgpu::TextureView {
     device
@@ -233,7 +228,7 @@ impl Pass for PolygonPrepass {
                 .map(|((name, _), f)| Slot::write(name, image(f))),
         );
         slots.push(Slot::write(
-            "light_depth",
+            LIGHT_DEPTH.0,
             ResourceDesc::Texture2d {
                 format: self.depth_format,
                 size: SizeRule::Fixed {
@@ -265,7 +260,7 @@ impl Pass for PolygonPrepass {
                 .ok_or_else(|| PassError::new(format!("slot `{slot}` has no size")))
         };
         let eye_depth = depth_view(ctx.device(), "prepass eye depth", size("gbuffer_position")?);
-        let light_depth = depth_view(ctx.device(), "prepass light depth", size("light_depth")?);
+        let light_depth = depth_view(ctx.device(), "prepass light depth", size(LIGHT_DEPTH.0)?);
         let targets = GBUFFER
             .iter()
             .map(|(n, _)| ctx.texture(n))
@@ -276,7 +271,7 @@ impl Pass for PolygonPrepass {
             eye_depth,
             light_depth,
             targets,
-            light_target: ctx.texture("light_depth")?,
+            light_target: ctx.texture(LIGHT_DEPTH.0)?,
             scene,
         });
         Ok(())

@@ -68,6 +68,19 @@ pub struct PolygonUniforms {
     pub depth_range: [f32; 4],
 }
 
+/// The polygon prepass's G-buffer attachments, in attachment order, as every pass that reads
+/// them names them: world position (w = coverage), shading normal (w = opacity), albedo; with
+/// their preferred formats (`BuildContext::renderable` gives the one used on an adapter).
+pub const GBUFFER: [(&str, wgpu::TextureFormat); 3] = [
+    ("gbuffer_position", wgpu::TextureFormat::Rgba32Float),
+    ("gbuffer_normal", wgpu::TextureFormat::Rgba16Float),
+    ("gbuffer_albedo", wgpu::TextureFormat::Rgba8Unorm),
+];
+
+/// The polygon prepass's light-depth map (the s.x of the first opaque hit per light ray) and
+/// its preferred format.
+pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) = ("light_depth", wgpu::TextureFormat::R32Float);
+
 /// Byte offset of [`FrameUniforms::polygons`] in the frame uniform buffer.
 pub const POLYGON_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, polygons) as u64;
 
@@ -511,6 +524,12 @@ impl SceneGpu {
         let uni = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let frame_buffer = buffer("frame", std::mem::size_of::<FrameUniforms>() as u64, uni);
         let medium_buffer = buffer("medium", std::mem::size_of::<MediumUniforms>() as u64, uni);
+        // The polygon part stays NONE unless a prepass writes it; the planner writes the rest.
+        queue.write_buffer(
+            &frame_buffer,
+            POLYGON_UNIFORMS_OFFSET,
+            bytemuck::bytes_of(&PolygonUniforms::NONE),
+        );
         queue.write_buffer(
             &medium_buffer,
             0,

@@ -9,7 +9,7 @@ use lightprop_frame_graph::{
 use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
 
-use crate::gpu::{FrameUniforms, GpuFrame};
+use crate::gpu::{FrameUniforms, GpuFrame, POLYGON_UNIFORMS_OFFSET};
 use crate::plan::{MAX_SLICES, PlanInputs, SlicePlan, SliceSpacing};
 
 /// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
@@ -176,8 +176,9 @@ impl Pass for SlicePlanner {
         }
         let frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
         let buffers = ctx.get::<GpuFrame>()?;
-        ctx.queue()
-            .write_buffer(&buffers.frame_buffer, 0, bytemuck::bytes_of(&frame));
+        // Everything but the polygon part, which the prepass owns.
+        let slicing = &bytemuck::bytes_of(&frame)[..POLYGON_UNIFORMS_OFFSET as usize];
+        ctx.queue().write_buffer(&buffers.frame_buffer, 0, slicing);
         ctx.put(plan)
     }
 
