@@ -351,13 +351,6 @@ impl<'a> UpdateContext<'a> {
         self.data.insert(value);
         Ok(())
     }
-
-    /// The value of `T` the node produced earlier (in an earlier frame, say), to update it in
-    /// place.
-    pub fn get_mut<T: Datum>(&mut self) -> Result<Option<&mut T>, PassError> {
-        declared::<T>(self.graph, self.node, true)?;
-        Ok(self.data.get_mut::<T>())
-    }
 }
 
 /// Given to `Pass::record` for one invocation: the encoder, the views of the node's bound

@@ -40,19 +40,6 @@ impl FrameData {
             .and_then(|v| v.downcast_ref::<T>())
     }
 
-    /// The value of type `T`, mutably.
-    pub fn get_mut<T: Datum>(&mut self) -> Option<&mut T> {
-        self.entries
-            .get_mut(&TypeId::of::<T>())
-            .and_then(|v| v.downcast_mut::<T>())
-    }
-
-    /// Takes the value of type `T` off the board.
-    pub fn remove<T: Datum>(&mut self) -> Option<T> {
-        let boxed = self.entries.remove(&TypeId::of::<T>())?;
-        boxed.downcast::<T>().ok().map(|b| *b)
-    }
-
     pub(crate) fn contains(&self, id: TypeId) -> bool {
         self.entries.contains_key(&id)
     }
@@ -62,10 +49,6 @@ impl FrameData {
 /// (the region classifier, in lightprop), or inserted by the caller.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SliceCount(pub u32);
-
-impl SliceCount {
-    pub(crate) const PRODUCER_TEXT: &'static str = <SliceCount as Datum>::PRODUCER;
-}
 
 impl Datum for SliceCount {
     const PRODUCER: &'static str = "a frame node that plans the slices (RegionClassifier)";

@@ -8,7 +8,7 @@ use crate::context::{Externals, RecordContext, SliceIndex, UpdateContext};
 use crate::data::{FrameData, SliceCount};
 use crate::draft::NodeLevel;
 use crate::error::{GraphError, Location};
-use crate::pass::{Pass, PassError};
+use crate::pass::{Datum, Pass, PassError};
 use crate::prepare::{ErrorScopes, GpuResource};
 use crate::resource::{Access, ResourceDesc};
 use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, TimingSource};
@@ -62,7 +62,7 @@ impl PreparedGraph {
                         stage: "update",
                         message: format!(
                             "no SliceCount on the frame data: {} must produce it",
-                            SliceCount::PRODUCER_TEXT
+                            SliceCount::PRODUCER
                         )
                         .into(),
                     });
@@ -184,18 +184,12 @@ impl PreparedGraph {
                 continue;
             };
             if res.writer.is_none() && !data.contains(desc.type_id) {
+                let (location, readers) = self.readers(res);
                 return Err(GraphError::MissingInput {
-                    location: res.readers.first().map_or_else(
-                        || Location::in_file(&graph.file),
-                        |&n| graph.nodes[n].location.clone(),
-                    ),
+                    location,
                     resource: res.name.as_str().into(),
                     type_name: desc.short_name().into(),
-                    readers: res
-                        .readers
-                        .iter()
-                        .map(|&n| graph.nodes[n].name.as_str().into())
-                        .collect(),
+                    readers,
                 });
             }
         }
@@ -211,15 +205,7 @@ impl PreparedGraph {
             .filter(|r| r.desc == ResourceDesc::External)
         {
             if externals.get(&res.name).is_none() {
-                let readers: Vec<Box<str>> = res
-                    .readers
-                    .iter()
-                    .map(|&n| graph.nodes[n].name.as_str().into())
-                    .collect();
-                let location = res.readers.first().map_or_else(
-                    || Location::in_file(&graph.file),
-                    |&n| graph.nodes[n].location.clone(),
-                );
+                let (location, readers) = self.readers(res);
                 return Err(GraphError::MissingExternal {
                     location,
                     resource: res.name.as_str().into(),
@@ -228,6 +214,22 @@ impl PreparedGraph {
             }
         }
         Ok(())
+    }
+
+    /// The first reader's location (the file without readers) and every reader's name, for
+    /// the errors about a resource the caller must supply.
+    fn readers(&self, res: &crate::compiled::CompiledResource) -> (Location, Vec<Box<str>>) {
+        let graph = &self.graph;
+        let location = res.readers.first().map_or_else(
+            || Location::in_file(&graph.file),
+            |&n| graph.nodes[n].location.clone(),
+        );
+        let readers = res
+            .readers
+            .iter()
+            .map(|&n| graph.nodes[n].name.as_str().into())
+            .collect();
+        (location, readers)
     }
 
     /// Timestamp queries one frame of `slices` slices may use.

@@ -58,11 +58,6 @@ impl ShaderLibrary {
         self.files.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
     }
 
-    /// The names of the library's files.
-    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.files.iter().map(|(n, _)| *n)
-    }
-
     /// Compose and validate `name`.
     pub fn composed(&self, name: &str) -> Result<Composed, ShaderError> {
         Ok(self.validated(name)?.composed)

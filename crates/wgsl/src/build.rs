@@ -52,13 +52,6 @@ pub fn compose_file(files: &BTreeMap<String, String>, name: &str) -> Result<Comp
     compose(if root.is_some() { ROOT } else { name }, &lookup)
 }
 
-/// [`compose_file`], then validates it with naga.
-pub fn check(files: &BTreeMap<String, String>, name: &str) -> Result<Composed, ShaderError> {
-    let c = compose_file(files, name)?;
-    validate_wgsl(&c)?;
-    Ok(c)
-}
-
 /// The workspace's `shaders/` directory, seen from a crate's manifest directory.
 fn shader_root(manifest: &Path) -> PathBuf {
     manifest
