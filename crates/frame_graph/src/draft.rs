@@ -45,6 +45,14 @@ pub(crate) struct DraftNode {
     pub removed: Option<String>,
 }
 
+impl DraftBinding {
+    /// Whether this binding is half `half` of a `Modify` slot on `resource` (`Some(false)` its
+    /// read, `Some(true)` its write) or, with `None`, a plain write of `resource`.
+    fn writes_half(&self, resource: &str, half: Option<bool>) -> bool {
+        self.resource == resource && self.modify == half && (half.is_some() || self.access.writes())
+    }
+}
+
 impl DraftNode {
     pub fn reads(&self) -> impl Iterator<Item = &DraftBinding> {
         self.bindings.iter().filter(|b| !b.access.writes())
@@ -150,28 +158,22 @@ impl Draft {
     /// follows versions, and the usual one-writer-per-resource check covers each version.
     fn chain_modifies(&mut self) -> Result<(), GraphError> {
         let mut modified: Vec<String> = Vec::new();
-        for node in &self.nodes {
-            for b in &node.bindings {
-                if b.modify == Some(true) && !modified.contains(&b.resource) {
-                    modified.push(b.resource.clone());
-                }
+        for b in self.nodes.iter().flat_map(|n| &n.bindings) {
+            if b.modify == Some(true) && !modified.contains(&b.resource) {
+                modified.push(b.resource.clone());
             }
         }
         for resource in modified {
-            let modifiers: Vec<usize> = (0..self.nodes.len())
-                .filter(|&i| {
-                    self.nodes[i]
-                        .bindings
-                        .iter()
-                        .any(|b| b.modify == Some(true) && b.resource == resource)
-                })
-                .collect();
-            let writer = (0..self.nodes.len()).find(|&i| {
+            let touches = |i: usize, half| {
                 self.nodes[i]
                     .bindings
                     .iter()
-                    .any(|b| b.modify.is_none() && b.access.writes() && b.resource == resource)
-            });
+                    .any(|b| b.writes_half(&resource, half))
+            };
+            let modifiers: Vec<usize> = (0..self.nodes.len())
+                .filter(|&i| touches(i, Some(true)))
+                .collect();
+            let writer = (0..self.nodes.len()).find(|&i| touches(i, None));
             let Some(writer) = writer else {
                 let first = &self.nodes[modifiers[0]];
                 return Err(GraphError::UnwrittenResource {
@@ -180,7 +182,7 @@ impl Draft {
                     slot: first
                         .bindings
                         .iter()
-                        .find(|b| b.modify.is_some() && b.resource == resource)
+                        .find(|b| b.writes_half(&resource, Some(true)))
                         .map_or("", |b| b.slot)
                         .into(),
                     resource: resource.as_str().into(),
@@ -194,7 +196,7 @@ impl Draft {
             for b in self.nodes[writer]
                 .bindings
                 .iter_mut()
-                .filter(|b| b.modify.is_none() && b.access.writes() && b.resource == resource)
+                .filter(|b| b.writes_half(&resource, None))
             {
                 sink |= std::mem::replace(&mut b.sink, false);
             }
@@ -213,7 +215,7 @@ impl Draft {
             for b in self.nodes[modifiers[last]]
                 .bindings
                 .iter_mut()
-                .filter(|b| b.modify == Some(true) && b.resource == resource)
+                .filter(|b| b.writes_half(&resource, Some(true)))
             {
                 b.sink |= sink;
             }
@@ -346,9 +348,11 @@ impl Draft {
 /// Renames the bindings of `node` to `resource` of modify half `half` (`None`: the plain
 /// writer) to `to`.
 fn rename(node: &mut DraftNode, resource: &str, half: Option<bool>, to: &str) {
-    for b in node.bindings.iter_mut().filter(|b| {
-        b.resource == resource && b.modify == half && (half.is_some() || b.access.writes())
-    }) {
+    for b in node
+        .bindings
+        .iter_mut()
+        .filter(|b| b.writes_half(resource, half))
+    {
         b.resource = to.to_owned();
     }
 }

@@ -78,15 +78,10 @@ pub struct SlicePlanner {
 }
 
 impl SlicePlanner {
-    /// The planner's parameters.
-    pub fn params(&self) -> &SlicePlannerParams {
-        &self.params
-    }
-
     /// The box slices cover: the medium's non-empty extent and the sliced meshes. Without
     /// either, the meshes' box (no slice runs; it only orients the light plane), else the
     /// medium's whole box or a unit box.
-    pub fn extent(meshes: SlicedMeshes, inputs: &SceneInputs) -> Aabb {
+    fn extent(meshes: SlicedMeshes, inputs: &SceneInputs) -> Aabb {
         let polygons = match meshes {
             SlicedMeshes::Transparent => inputs.transparent_bounds,
             SlicedMeshes::All => inputs.mesh_bounds,
