@@ -213,6 +213,12 @@ fn render(
         out.plan.spacing,
         out.plan.axis
     );
+    println!(
+        "  scatter   {}",
+        out.scattering
+            .as_deref()
+            .unwrap_or("single scattering (no Scattering node)")
+    );
     let m = renderer.meshes();
     if !m.clusters.is_empty() {
         let c = &out.regions.counts;

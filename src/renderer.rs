@@ -81,6 +81,9 @@ pub struct RenderOutput {
     pub plan: SlicePlan,
     /// Which slices ran and where each polygon cluster lies (regions 1, 2, 3).
     pub regions: RegionPlan,
+    /// The multiple-scattering model with its constants (a `Scattering` node's), or `None`
+    /// for single scattering.
+    pub scattering: Option<String>,
 }
 
 /// A scene loaded onto a device and a compiled, prepared pipeline: call [`Renderer::render`]
@@ -280,6 +283,10 @@ impl Renderer {
             .cloned()
             .ok_or_else(|| missing("slice plan", "SlicePlanner"))?;
         let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
+        let scattering = self
+            .data
+            .get::<lightprop_scatter::ScatterModel>()
+            .map(|m| m.description.clone());
         let (w, h) = self.options.size;
         let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
             RendererError::Readback {
@@ -303,6 +310,7 @@ impl Renderer {
             report,
             plan,
             regions,
+            scattering,
         })
     }
 

@@ -1,10 +1,15 @@
 // Per slice: composite the slab's in-scattered light into the eye buffer.
 // alpha = 1 - exp(-sigma_t D / |d.s|); colour = albedo * alpha * (p * E * T_light + ambient),
-// premultiplied; the blend state gives front-to-back or back-to-front "over".
+// premultiplied (with a scattering model, p * T becomes light_phase_sum: octaves and the
+// scattered channel); the blend state gives front-to-back or back-to-front "over".
 #include "slicing/frame.wgsl"
 #include "slicing/fullscreen.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
+// The scattering model's scattered light (read only when frame.scatter.x is 1).
+@group(2) @binding(1) var scatter_in: texture_2d<f32>;
+// Its back channel (read only when frame.scatter.w is 1).
+@group(2) @binding(2) var back_in: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -25,12 +30,15 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     }
     let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
     let light = light_at(x);
-    let transmittance = light_buffer_lookup(light_in, light_uv(x));
-    let p = phase_hg(frame.ambient.w, dot(light.dir, -ray.dir));
-    let colour = m.yzw * alpha * (p * light.irradiance * transmittance + frame.ambient.rgb);
+    let uv = light_uv(x);
+    let transmittance = light_buffer_lookup(light_in, uv);
+    let scattered = scattered_lookup(scatter_in, uv);
+    let back = back_lookup(back_in, uv);
+    let phased = light_phase_sum(transmittance, scattered, back, dot(light.dir, -ray.dir));
+    let colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
     if (medium.count.y == 0u) {
         return vec4f(colour, alpha);
     }
     let shade = gradient_term(x, m.x, -light.dir, -ray.dir);
-    return vec4f(colour + alpha * shade * light.irradiance * transmittance, alpha);
+    return vec4f(colour + alpha * shade * light.irradiance * (transmittance + scattered), alpha);
 }

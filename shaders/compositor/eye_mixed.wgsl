@@ -16,6 +16,10 @@
 @group(2) @binding(2) var gbuffer_normal: texture_2d<f32>;
 @group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
 @group(2) @binding(4) var light_depth: texture_2d<f32>;
+// The scattering model's scattered light (read only when frame.scatter.x is 1).
+@group(2) @binding(5) var scatter_in: texture_2d<f32>;
+// Its back channel (read only when frame.scatter.w is 1).
+@group(2) @binding(6) var back_in: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -38,11 +42,17 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
             if (m.x > 0.0) {
                 let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
                 let light = light_at(x);
-                let lb = light_buffer_lookup4(light_in, light_uv(x));
-                let p = phase_hg(frame.ambient.w, dot(light.dir, -ray.dir));
-                let reaching = light.irradiance * lb.rgb * lb.a;
-                var colour = m.yzw * alpha * (p * reaching + frame.ambient.rgb);
+                let uv = light_uv(x);
+                let lb = light_buffer_lookup4(light_in, uv);
+                // Scattered light is not masked by the polygon channel: opaque polygons
+                // stop it where they stand (ScatterPropagate), and it spreads behind them.
+                let scattered = scattered_lookup(scatter_in, uv);
+                let direct = lb.rgb * lb.a;
+                let back = back_lookup(back_in, uv);
+                let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
+                var colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
                 if (medium.count.y != 0u) {
+                    let reaching = light.irradiance * (direct + scattered);
                     colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
                 }
                 out = vec4f(colour, alpha);
@@ -54,8 +64,10 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
         if (zs > slice.lo && zs <= slice.hi) {
             let n = textureLoad(gbuffer_normal, texel, 0).xyz;
             let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
-            let lb = light_buffer_lookup4(light_in, light_uv(g.xyz));
-            let tr = lb.rgb * shadow_visibility(light_depth, g.xyz, n);
+            let uv = light_uv(g.xyz);
+            let lb = light_buffer_lookup4(light_in, uv);
+            let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
+            let tr = arriving * shadow_visibility(light_depth, g.xyz, n);
             let c = shade_surface(g.xyz, n, albedo, ray.dir, tr);
             out = vec4f(out.rgb + (1.0 - out.a) * c, 1.0);
         }
@@ -85,8 +97,10 @@ fn fs_polygon(in: PolygonOut) -> @location(0) vec4f {
         discard;
     }
     let m = mesh_materials[in.material];
-    let lb = light_buffer_lookup4(light_in, light_uv(in.world));
-    let tr = lb.rgb * shadow_visibility(light_depth, in.world, in.normal);
+    let uv = light_uv(in.world);
+    let lb = light_buffer_lookup4(light_in, uv);
+    let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
+    let tr = arriving * shadow_visibility(light_depth, in.world, in.normal);
     let c = shade_surface(in.world, in.normal, m.rgb, ray.dir, tr);
     return vec4f(c * m.a, m.a);
 }

@@ -17,6 +17,8 @@
 @group(2) @binding(3) var gbuffer_albedo: texture_2d<f32>;
 @group(2) @binding(4) var light_depth: texture_2d<f32>;
 @group(2) @binding(5) var eye_in: texture_2d<f32>;
+// The scattering model's final scattered light (read only when frame.scatter.x is 1).
+@group(2) @binding(6) var scatter_final: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -38,8 +40,9 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let z = shadow_visibility(light_depth, g.xyz, n);
     var tr = vec3f(z);
     if (after) {
-        let lb = light_buffer_lookup4(light_final, light_uv(g.xyz));
-        tr = lb.rgb * z;
+        let uv = light_uv(g.xyz);
+        let lb = light_buffer_lookup4(light_final, uv);
+        tr = (lb.rgb + scattered_lookup(scatter_final, uv)) * z;
     }
     let c = vec4f(shade_surface(g.xyz, n, albedo, ray.dir, tr), 1.0);
     // Front to back, region 1 lies in front of the slices and region 3 behind them; back to

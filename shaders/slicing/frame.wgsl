@@ -26,6 +26,9 @@ struct Frame {
     depth_params: vec4f, // texel world size on the light plane, bias and normal offset (texels), has meshes
     surface_range: vec4f, // region 1 if s.x <= x, region 3 if s.x > y; eye near z, far w
     depth_range: vec4f,  // s.x range of the light-depth attachment (x, y)
+    // Written by the scattering model's node (ScatterUniforms):
+    scatter: vec4f,      // x = 1 with a scattered-light channel, y = its phase g, z = octave count, w = 1 with a back channel
+    octaves: vec4f,      // octave constants a (extinction), b (scattering), c (phase g); w = back channel's phase g
 }
 
 struct VolumeParams {
@@ -213,6 +216,39 @@ fn phase_hg(g: f32, cos_theta: f32) -> f32 {
     return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
 }
 
+// t^e for transmittances t in [0, 1] and e > 0 (0 where t is 0; pow is undefined there).
+fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
+    return select(exp2(e * log2(max(t, vec3f(1e-38)))), vec3f(0.0), t <= vec3f(0.0));
+}
+
+// The phase-weighted fraction of the key light's irradiance that a medium sample scatters
+// toward the eye, per unit albedo: p(g) * T for single scattering. With octaves (Wrenninge et
+// al.), octave i scatters b^i of it with transmittance T^(a^i) and phase g c^i. `scattered`
+// is the scattered-light channel's value there (the model's forward-scattered light, taken as
+// travelling along the light; zero without one), shaded with the phase g frame.scatter.y;
+// `back` the back channel's (light travelling toward the light), with g frame.octaves.w.
+fn light_phase_sum(t: vec3f, scattered: vec3f, back: vec3f, cos_theta: f32) -> vec3f {
+    let g = frame.ambient.w;
+    var sum = phase_hg(g, cos_theta) * t;
+    let octaves = u32(frame.scatter.z);
+    var ai = 1.0;
+    var bi = 1.0;
+    var ci = 1.0;
+    for (var i = 1u; i < octaves; i++) {
+        ai *= frame.octaves.x;
+        bi *= frame.octaves.y;
+        ci *= frame.octaves.z;
+        sum += bi * phase_hg(g * ci, cos_theta) * pow_transmittance(t, ai);
+    }
+    if (frame.scatter.x > 0.5) {
+        sum += phase_hg(frame.scatter.y, cos_theta) * scattered;
+    }
+    if (frame.scatter.w > 0.5) {
+        sum += phase_hg(frame.octaves.w, -cos_theta) * back;
+    }
+    return sum;
+}
+
 fn sample_volume(i: u32, uvw: vec3f) -> f32 {
     switch i {
         case 0u: { return textureSampleLevel(volume0, linear_clamp, uvw, 0.0).r; }
@@ -382,6 +418,38 @@ fn light_buffer_lookup4(tex: texture_2d<f32>, uv: vec2f) -> vec4f {
 
 fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
     return light_buffer_lookup4(tex, uv).rgb;
+}
+
+// The scattered-light channel's rgb at light-buffer coordinate uv (bilinear, any size); zero
+// outside it and without a scattering model that keeps one.
+fn scattered_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
+    if (frame.scatter.x < 0.5) {
+        return vec3f(0.0);
+    }
+    return channel_lookup(tex, uv);
+}
+
+// The back channel's rgb at uv; zero without one.
+fn back_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
+    if (frame.scatter.w < 0.5) {
+        return vec3f(0.0);
+    }
+    return channel_lookup(tex, uv);
+}
+
+// Bilinear rgb of a scattering channel at uv; zero outside it.
+fn channel_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
+    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
+        return vec3f(0.0);
+    }
+    let fp = footprint(vec2i(textureDimensions(tex)), uv);
+    return bilinear4(
+        fp,
+        textureLoad(tex, fp.i0, 0),
+        textureLoad(tex, vec2i(fp.i1.x, fp.i0.y), 0),
+        textureLoad(tex, vec2i(fp.i0.x, fp.i1.y), 0),
+        textureLoad(tex, fp.i1, 0),
+    ).rgb;
 }
 
 struct FullscreenOut {

@@ -7,6 +7,7 @@ mod convergence;
 mod harness;
 mod images;
 mod mixed;
+mod multiple;
 mod pipelines;
 mod scatter;
 mod shaders;

@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
     TextureHandle,
 };
 use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, SliceDraws};
-use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER};
+use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER};
 
 /// The light and eye buffer formats of a pipeline (`buffers: {"light": (format: ...)}`);
 /// without one in the file, Rgba16Float.
@@ -47,6 +47,24 @@ impl Formats {
             size: SizeRule::Image { scale: 1.0 },
         }
     }
+}
+
+/// A read slot `slot` of one of the scattering model's channels, bound to `resource`
+/// (`scatter_buffer` or `back_buffer` per slice, `scatter_next` after the loop); its size is
+/// the model's.
+pub(crate) fn scatter_slot(
+    ctx: &BuildContext<'_>,
+    slot: &'static str,
+    resource: &'static str,
+) -> Slot {
+    Slot::read(
+        slot,
+        ResourceDesc::Texture2d {
+            format: ctx.format(SCATTER_BUFFER, wgpu::TextureFormat::Rgba32Float),
+            size: SizeRule::AsWritten,
+        },
+    )
+    .resource(resource)
 }
 
 /// The shader library the compositor's passes compile from.

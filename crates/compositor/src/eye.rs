@@ -1,4 +1,6 @@
-use crate::common::{Formats, library, slice_polygons, surface_handles, surface_slots, unprepared};
+use crate::common::{
+    Formats, library, scatter_slot, slice_polygons, surface_handles, surface_slots, unprepared,
+};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
@@ -20,12 +22,19 @@ pub struct EyeCompositeParams {
     /// interval), and draw the medium only in front of opaque surfaces.
     #[serde(default)]
     pub surfaces: bool,
+    /// Shade with the pipeline's scattering model (a `Scattering` node of crates/scatter):
+    /// its octaves and its scattered-light and back channels (`scatter_buffer`,
+    /// `back_buffer`), read at each slice.
+    #[serde(default)]
+    pub scattering: bool,
 }
 
 /// Composites one slab into the eye buffer, per slice.
 pub struct EyeComposite {
     formats: Formats,
     surfaces: bool,
+    /// The scattered and back channels' read slots, with `scattering`.
+    scattered: Option<[Slot; 2]>,
     gpu: Option<EyeGpu>,
 }
 
@@ -83,6 +92,12 @@ impl PassType for EyeComposite {
         Ok(EyeComposite {
             formats: Formats::new(ctx),
             surfaces: params.surfaces,
+            scattered: params.scattering.then(|| {
+                [
+                    scatter_slot(ctx, "scattered", "scatter_buffer"),
+                    scatter_slot(ctx, "back", "back_buffer"),
+                ]
+            }),
             gpu: None,
         })
     }
@@ -101,6 +116,7 @@ impl Pass for EyeComposite {
         if self.surfaces {
             slots.extend(surface_slots(&self.formats));
         }
+        slots.extend(self.scattered.into_iter().flatten());
         slots
     }
 
@@ -108,6 +124,13 @@ impl Pass for EyeComposite {
         let mut inputs = vec![ctx.texture("light")?];
         if self.surfaces {
             inputs.extend(surface_handles(ctx)?);
+        }
+        // The shaders' last bindings: the scattered and back channels, or the light buffer in
+        // their place (frame.scatter.x and .w are then 0 and they are not read).
+        if self.scattered.is_some() {
+            inputs.extend([ctx.texture("scattered")?, ctx.texture("back")?]);
+        } else {
+            inputs.extend([inputs[0], inputs[0]]);
         }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "eye inputs", inputs.len() as u32, false);

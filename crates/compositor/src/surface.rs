@@ -1,4 +1,4 @@
-use crate::common::{Formats, library, surface_handles, surface_slots, unprepared};
+use crate::common::{Formats, library, scatter_slot, surface_handles, surface_slots, unprepared};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
@@ -8,22 +8,29 @@ use lightprop_slicing::kit::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Parameters of `SurfaceShade` (none yet).
+/// Parameters of `SurfaceShade`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SurfaceShadeParams {}
+pub struct SurfaceShadeParams {
+    /// Region-3 surfaces also receive the scattering model's final scattered light
+    /// (`scatter_next`, after the last slice); region 1 lies before the medium and gets none.
+    #[serde(default)]
+    pub scattering: bool,
+}
 
 /// After the slices: shades the opaque surfaces of regions 1 and 3 in one step and places
 /// them in front of or behind the slices' result (paper section 4.1). Writes `eye_surfaces`.
 pub struct SurfaceShade {
     formats: Formats,
+    /// The final scattered channel's read slot, with `scattering`.
+    scattered: Option<Slot>,
     gpu: Option<SurfaceGpu>,
 }
 
 struct SurfaceGpu {
     pipeline: wgpu::RenderPipeline,
     layout: kit::GroupLayout,
-    /// light, the four prepass outputs, eye (the shader's binding order).
+    /// light, the four prepass outputs, eye, scattered (the shader's binding order).
     inputs: Vec<TextureHandle>,
     output: TextureHandle,
     scene: SceneHandles,
@@ -36,9 +43,12 @@ impl PassType for SurfaceShade {
         "shades region-1 and region-3 surfaces after the slices and composites them";
     type Params = SurfaceShadeParams;
 
-    fn new(_: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+    fn new(params: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(SurfaceShade {
             formats: Formats::new(ctx),
+            scattered: params
+                .scattering
+                .then(|| scatter_slot(ctx, "scattered", "scatter_next")),
             gpu: None,
         })
     }
@@ -54,6 +64,7 @@ impl Pass for SurfaceShade {
             Slot::write("eye_out", self.formats.eye()).resource("eye_surfaces"),
         ]);
         slots.extend(surface_slots(&self.formats));
+        slots.extend(self.scattered);
         slots
     }
 
@@ -61,6 +72,12 @@ impl Pass for SurfaceShade {
         let mut inputs = vec![ctx.texture("light")?];
         inputs.extend(surface_handles(ctx)?);
         inputs.push(ctx.texture("eye")?);
+        // The scattered channel, or the light buffer in its place (then not read).
+        inputs.push(if self.scattered.is_some() {
+            ctx.texture("scattered")?
+        } else {
+            inputs[0]
+        });
         let scene = SceneHandles::new(ctx, false)?;
         let layout = texture_layout(ctx.device(), "surface inputs", inputs.len() as u32, false);
         let mut layouts = scene.layouts(ctx)?;

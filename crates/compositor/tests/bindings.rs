@@ -23,7 +23,7 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/eye_composite.wgsl",
         entries: &[("vs", "fs")],
         per_slice: true,
-        textures: 1,
+        textures: 3,
         buffer: false,
     },
     Pipelines {
@@ -31,7 +31,7 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/eye_mixed.wgsl",
         entries: &[("vs", "fs"), ("vs_polygon", "fs_polygon")],
         per_slice: true,
-        textures: 5,
+        textures: 7,
         buffer: false,
     },
     Pipelines {
@@ -63,7 +63,7 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/surface_shade.wgsl",
         entries: &[("vs", "fs")],
         per_slice: false,
-        textures: 6,
+        textures: 7,
         buffer: false,
     },
     Pipelines {

@@ -30,6 +30,61 @@ pub fn compile(
     compile_keeping(spec, source, registry, config, requested_prunes, &[])
 }
 
+/// Every buffer class's size: classes relative to the image first, then those scaled `of`
+/// another class, in dependency order.
+fn class_sizes(
+    spec: &PipelineSpec,
+    source: &Source,
+    image: (u32, u32),
+) -> Result<BTreeMap<String, (u32, u32)>, GraphError> {
+    let invalid = |class: &str, message: String| GraphError::InvalidParam {
+        location: source.key_location("buffers"),
+        node: "pipeline".into(),
+        field: format!("buffers.{class}").into(),
+        message: message.into(),
+    };
+    let mut classes = BTreeMap::new();
+    let mut pending: Vec<_> = spec.buffers.iter().collect();
+    while !pending.is_empty() {
+        let before = pending.len();
+        let mut rest = Vec::new();
+        for (class, buffer) in pending {
+            let base = match &buffer.of {
+                None => Some(image),
+                Some(of) if !spec.buffers.contains_key(of) => {
+                    return Err(invalid(
+                        class,
+                        format!(
+                            "`of: \"{of}\"` names no buffer class of this pipeline (it has: {})",
+                            spec.buffers.keys().cloned().collect::<Vec<_>>().join(", ")
+                        ),
+                    ));
+                }
+                Some(of) => classes.get(of).copied(),
+            };
+            match base {
+                Some(base) => {
+                    let size = buffer.resolve(base).map_err(|m| invalid(class, m))?;
+                    classes.insert(class.clone(), size);
+                }
+                None => rest.push((class, buffer)),
+            }
+        }
+        if rest.len() == before {
+            let names: Vec<_> = rest.iter().map(|(c, _)| c.as_str()).collect();
+            return Err(invalid(
+                names[0],
+                format!(
+                    "classes {} are each scaled `of` another in a cycle: let one scale the image",
+                    names.join(", ")
+                ),
+            ));
+        }
+        pending = rest;
+    }
+    Ok(classes)
+}
+
 /// Like [`compile`], and the resources named in `keep_alive` live to the frame's end, so their
 /// final values can be read back after `execute` (tests and debugging read the light buffer);
 /// names that are not resources of the graph are ignored.
@@ -41,19 +96,7 @@ pub fn compile_keeping(
     requested_prunes: &[(String, String)],
     keep_alive: &[&str],
 ) -> Result<CompiledGraph, GraphError> {
-    let mut classes = BTreeMap::new();
-    for (class, buffer) in &spec.buffers {
-        let size =
-            buffer
-                .resolve(config.image_size)
-                .map_err(|message| GraphError::InvalidParam {
-                    location: source.key_location("buffers"),
-                    node: "pipeline".into(),
-                    field: format!("buffers.{class}").into(),
-                    message: message.into(),
-                })?;
-        classes.insert(class.clone(), size);
-    }
+    let classes = class_sizes(spec, source, config.image_size)?;
     let sizes = BaseSizes {
         image: config.image_size,
         classes,

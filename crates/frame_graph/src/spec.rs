@@ -154,13 +154,18 @@ impl From<TextureFormatSpec> for wgpu::TextureFormat {
     }
 }
 
-/// A buffer class: its size (`scale` of the image size, xor a fixed `size`) and texel format.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+/// A buffer class: its size (`scale` of the image size, or of class `of`'s size, xor a fixed
+/// `size`) and texel format.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BufferSpec {
-    /// Scale of the image size (default 1.0).
+    /// Scale of the image size, or of class `of` (default 1.0).
     #[serde(default)]
     pub scale: Option<f32>,
+    /// The class `scale` is relative to, e.g. `of: "light"` for a fraction of the light
+    /// buffer; default: the image.
+    #[serde(default)]
+    pub of: Option<String>,
     /// Fixed size in texels, instead of `scale`.
     #[serde(default)]
     pub size: Option<(u32, u32)>,
@@ -170,10 +175,14 @@ pub struct BufferSpec {
 }
 
 impl BufferSpec {
-    /// The class's size for image size `image`, or why the spec is invalid.
+    /// The class's size for base size `image` (the image's, or class `of`'s), or why the
+    /// spec is invalid.
     pub fn resolve(&self, image: (u32, u32)) -> Result<(u32, u32), String> {
         match (self.scale, self.size) {
             (Some(_), Some(_)) => Err("give either `scale` or `size`, not both".to_owned()),
+            (_, Some(_)) if self.of.is_some() => {
+                Err("`of` scales a class's size: give `scale` with it, not `size`".to_owned())
+            }
             (_, Some((w, h))) if w == 0 || h == 0 => {
                 Err(format!("size ({w}, {h}) must be at least (1, 1)"))
             }

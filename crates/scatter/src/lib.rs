@@ -1,8 +1,24 @@
-//! Scattering passes: per-slice convolutions of the light buffer (paper section 3).
+//! Scattering passes: multiple scattering as per-slice convolutions (paper section 3) and
+//! octaves, chosen in pipeline files.
 //!
-//! [`LightBlur`] is a separable Gaussian blur of chosen light-buffer channels, applied to the
-//! light buffer's next state after each slice's attenuation; its standard deviation is given
-//! in world units on the slice's plane. It is the first brick of the forward-scattering model.
+//! - [`Scattering`] (frame) picks the model (`Cone` or `Octaves`), resolves its constants
+//!   from the scene's Henyey-Greenstein g, writes the frame's scattering uniforms (which the
+//!   eye and surface passes read with `scattering: true`) and seeds the scattered-light
+//!   channel `scatter_buffer` (buffer class `scatter`).
+//! - [`ScatterPropagate`] (per slice, cone model) carries that channel one slab on: lateral
+//!   spread by variance, forward-cone scattering, the back-scattering window, attenuation.
+//! - [`LightBlur`] is a separable Gaussian blur of chosen light-buffer channels by a fixed
+//!   world-space radius per slice.
+
+mod model;
+mod propagate;
+
+pub use model::{
+    ConeConstants, ConeParams, DEFAULT_BACK_CONE, Kernel, Model, OctaveParams, SCATTER_FORMAT,
+    ScatterModel, ScatteredPhase, Scattering, ScatteringParams, default_cone, hg_cone_mass,
+    hg_cone_mean_cosine,
+};
+pub use propagate::{MAX_SPREAD_TAPS, ScatterPropagate, ScatterPropagateParams};
 
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext,
@@ -15,14 +31,23 @@ use lightprop_slicing::kit::{
 use serde::Deserialize;
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
-pub const SHADERS: &[(&str, &str)] = &[(
-    "scatter/light_blur.wgsl",
-    include_str!("../../../shaders/scatter/light_blur.wgsl"),
-)];
+pub const SHADERS: &[(&str, &str)] = &[
+    (
+        "scatter/light_blur.wgsl",
+        include_str!("../../../shaders/scatter/light_blur.wgsl"),
+    ),
+    (
+        "scatter/scatter_propagate.wgsl",
+        include_str!("../../../shaders/scatter/scatter_propagate.wgsl"),
+    ),
+];
 
 /// Adds this crate's passes to `registry`.
 pub fn register(registry: &mut PassRegistry) {
-    registry.add::<LightBlur>();
+    registry
+        .add::<LightBlur>()
+        .add::<Scattering>()
+        .add::<ScatterPropagate>();
 }
 
 /// Most taps on each side of a blur pass (so a huge radius costs at most 129 taps).

@@ -47,7 +47,36 @@ pub struct FrameUniforms {
     pub ambient: [f32; 4],
     /// Written by the polygon prepass, the node that owns them.
     pub polygons: PolygonUniforms,
+    /// Written by the scattering model's node (crates/scatter), the node that owns them.
+    pub scattering: ScatterUniforms,
 }
+
+/// The scattering model's part of [`FrameUniforms`], written by that node at
+/// [`SCATTER_UNIFORMS_OFFSET`]; without one they keep [`ScatterUniforms::NONE`] (single
+/// scattering). The eye and surface passes read them.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct ScatterUniforms {
+    /// x = 1 when a scattered-light channel (`scatter` buffer) holds light, y = the
+    /// Henyey-Greenstein g its light is shaded with toward the eye, z = octave count (at most
+    /// 1: single scattering only), w = 1 when a back channel (light travelling toward the
+    /// light) holds light.
+    pub scatter: [f32; 4],
+    /// Octave constants a (extinction), b (scattering), c (phase g), each raised to the
+    /// octave's index; w = the HG g the back channel is shaded with.
+    pub octaves: [f32; 4],
+}
+
+impl ScatterUniforms {
+    /// Single scattering: no scattered channel, one octave.
+    pub const NONE: ScatterUniforms = ScatterUniforms {
+        scatter: [0.0, 0.0, 1.0, 0.0],
+        octaves: [1.0, 1.0, 1.0, 0.0],
+    };
+}
+
+/// Byte offset of [`FrameUniforms::scattering`] in the frame uniform buffer.
+pub const SCATTER_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, scattering) as u64;
 
 /// The polygon prepass's part of [`FrameUniforms`] (its last five vectors), written by that
 /// node at [`POLYGON_UNIFORMS_OFFSET`]; without a prepass they keep [`PolygonUniforms::NONE`].
@@ -248,6 +277,7 @@ impl FrameUniforms {
             background: v4(scene.background, 0.0),
             ambient: v4(scene.ambient, scene.phase_g),
             polygons: PolygonUniforms::NONE,
+            scattering: ScatterUniforms::NONE,
         }
     }
 }
@@ -529,6 +559,11 @@ impl SceneGpu {
             &frame_buffer,
             POLYGON_UNIFORMS_OFFSET,
             bytemuck::bytes_of(&PolygonUniforms::NONE),
+        );
+        queue.write_buffer(
+            &frame_buffer,
+            SCATTER_UNIFORMS_OFFSET,
+            bytemuck::bytes_of(&ScatterUniforms::NONE),
         );
         queue.write_buffer(
             &medium_buffer,

@@ -11,7 +11,8 @@ mod plan;
 mod planner;
 
 pub use planner::{
-    EYE_BUFFER, LIGHT_BUFFER, SceneInputs, SlicePlanner, SlicePlannerParams, SlicedMeshes,
+    EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs, SlicePlanner, SlicePlannerParams,
+    SlicedMeshes,
 };
 
 /// Adds this crate's passes to `registry`.

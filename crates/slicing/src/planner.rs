@@ -16,6 +16,9 @@ use crate::plan::{MAX_SLICES, PlanInputs, SlicePlan, SliceSpacing};
 pub const LIGHT_BUFFER: &str = "light";
 /// The buffer class of the eye buffer.
 pub const EYE_BUFFER: &str = "eye";
+/// The buffer class of the scattered-light channel (crates/scatter's models), usually a
+/// fraction of the light buffer: `"scatter": (scale: 0.5, of: "light")`.
+pub const SCATTER_BUFFER: &str = "scatter";
 
 /// The loaded scene, as the renderer hands it to the graph (an input on the frame data).
 #[derive(Debug)]

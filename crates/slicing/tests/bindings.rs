@@ -62,6 +62,8 @@ fn frame_structs_match_their_rust_types() {
                 polygons.depth_params,
                 polygons.surface_range,
                 polygons.depth_range,
+                scattering.scatter,
+                scattering.octaves,
             }),
         ),
         compare_struct(

@@ -1,0 +1,305 @@
+//! `ScatterPropagate`: the cone model's per-slice step (shaders/scatter/scatter_propagate.wgsl).
+
+use crate::model::{Kernel, SCATTER_FORMAT, ScatterModel, scatter_desc};
+use lightprop_frame_graph::{
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
+    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+};
+use lightprop_slicing::gpu::LIGHT_DEPTH;
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
+};
+use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER};
+use serde::Deserialize;
+
+/// Most taps on each side of the lateral blur.
+pub const MAX_SPREAD_TAPS: u32 = 32;
+
+/// Parameters of `ScatterPropagate`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScatterPropagateParams {
+    /// Mixed scenes: opaque polygons (the prepass's light-depth map) stop scattered light at
+    /// the slice whose interval holds their first hit.
+    #[serde(default)]
+    pub occluders: bool,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct PropagateUniform {
+    fractions: [f32; 4],
+    params: [f32; 4],
+    back: [f32; 4],
+}
+
+/// Per slice: blurs the scattered channel by the spread the last slab owed, then adds this
+/// slab's forward (and returning back) scattering and attenuates it (`scatter_buffer` ->
+/// `scatter_next`, carried by the slice loop). Reads the light buffer before this slice's
+/// attenuation.
+pub struct ScatterPropagate {
+    occluders: bool,
+    light_format: wgpu::TextureFormat,
+    format: wgpu::TextureFormat,
+    depth_format: wgpu::TextureFormat,
+    gpu: Option<PropagateGpu>,
+}
+
+struct PropagateGpu {
+    blur_x: wgpu::RenderPipeline,
+    update: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    params: wgpu::Buffer,
+    /// The x blur's output, the update's input.
+    scratch: wgpu::TextureView,
+    input: TextureHandle,
+    back_input: TextureHandle,
+    back_output: TextureHandle,
+    light: TextureHandle,
+    depth: Option<TextureHandle>,
+    output: TextureHandle,
+    scene: SceneHandles,
+}
+
+impl PassType for ScatterPropagate {
+    const NAME: &'static str = "ScatterPropagate";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str = "carries the cone model's scattered light one slab on: lateral spread, forward and back scattering, attenuation";
+    type Params = ScatterPropagateParams;
+
+    fn new(params: ScatterPropagateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(ScatterPropagate {
+            occluders: params.occluders,
+            light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
+            format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
+            depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
+            gpu: None,
+        })
+    }
+}
+
+impl Pass for ScatterPropagate {
+    fn slots(&self) -> Vec<Slot> {
+        let as_written = |format| ResourceDesc::Texture2d {
+            format,
+            size: SizeRule::AsWritten,
+        };
+        let mut slots = kit::scene_slots(true);
+        slots.extend([
+            Slot::consume::<ScatterModel>("scatter_model"),
+            Slot::read("light", as_written(self.light_format)).resource("light_buffer"),
+            Slot::read("scattered_in", scatter_desc(self.format)).resource("scatter_buffer"),
+            Slot::write("scattered_out", scatter_desc(self.format)).resource("scatter_next"),
+            Slot::read("back_in", scatter_desc(self.format)).resource("back_buffer"),
+            Slot::write("back_out", scatter_desc(self.format)).resource("back_next"),
+        ]);
+        if self.occluders {
+            slots.push(Slot::read(LIGHT_DEPTH.0, as_written(self.depth_format)));
+        }
+        slots
+    }
+
+    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+        let device = ctx.device();
+        let scene = SceneHandles::new(ctx, true)?;
+        let layout = texture_layout(device, "scatter propagate inputs", 4, true);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let shader = Shader::new(
+            ctx,
+            &lightprop_slicing::shader_library(crate::SHADERS),
+            "scatter/scatter_propagate.wgsl",
+        )?;
+        let format = ctx.format("scattered_out").unwrap_or(self.format);
+        let pipeline = |fs, targets: &[Option<wgpu::ColorTargetState>]| {
+            render_pipeline(
+                ctx,
+                &shader,
+                &PipelineDesc {
+                    entries: ("vs", fs),
+                    layouts: &layouts,
+                    targets,
+                    depth: None,
+                },
+            )
+        };
+        let blur_x = pipeline("fs_blur_x", &[kit::target(format)])?;
+        let update = pipeline("fs_update", &[kit::target(format), kit::target(format)])?;
+        let size = ctx
+            .size("scattered_out")
+            .ok_or_else(|| PassError::new("slot `scattered_out` has no size"))?;
+        let scratch = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("scatter propagate scratch"),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        let params = kit::params_buffer(
+            ctx,
+            "scatter propagate params",
+            bytemuck::bytes_of(&PropagateUniform {
+                fractions: [0.0; 4],
+                params: [1.0, 0.0, MAX_SPREAD_TAPS as f32, 0.0],
+                back: [0.0; 4],
+            }),
+        );
+        self.gpu = Some(PropagateGpu {
+            blur_x,
+            update,
+            layout,
+            params,
+            scratch,
+            input: ctx.texture("scattered_in")?,
+            back_input: ctx.texture("back_in")?,
+            back_output: ctx.texture("back_out")?,
+            light: ctx.texture("light")?,
+            depth: if self.occluders {
+                Some(ctx.texture(LIGHT_DEPTH.0)?)
+            } else {
+                None
+            },
+            output: ctx.texture("scattered_out")?,
+            scene,
+        });
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let gpu = self
+            .gpu
+            .as_ref()
+            .ok_or_else(|| PassError::new("ScatterPropagate was updated before it was prepared"))?;
+        let model = ctx.get::<ScatterModel>()?;
+        let Some(c) = model.cone else {
+            return Err(PassError::new(format!(
+                "ScatterPropagate needs the Cone model, but the Scattering node runs {}: remove \
+                 the ScatterPropagate node (octaves need no per-slice work) or choose \
+                 `model: Cone(...)`",
+                model.description
+            )));
+        };
+        let tan = c.cone.tan();
+        let values = PropagateUniform {
+            fractions: [c.forward, c.back, tan * tan, c.max_free_path],
+            params: [
+                c.window as f32,
+                match c.kernel {
+                    Kernel::Gaussian => 0.0,
+                    Kernel::Box => 1.0,
+                },
+                MAX_SPREAD_TAPS as f32,
+                if self.occluders { 1.0 } else { 0.0 },
+            ],
+            back: [c.back_depth, 0.0, 0.0, 0.0],
+        };
+        ctx.queue()
+            .write_buffer(&gpu.params, 0, bytemuck::bytes_of(&values));
+        Ok(())
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| {
+            PassError::new("ScatterPropagate was recorded before it was prepared")
+        })?;
+        let light = ctx.view(gpu.light)?;
+        let depth = match gpu.depth {
+            Some(d) => ctx.view(d)?,
+            None => light,
+        };
+        let back = ctx.view(gpu.back_input)?;
+        let group = |source: &wgpu::TextureView| {
+            let view = |binding, v| wgpu::BindGroupEntry {
+                binding,
+                resource: wgpu::BindingResource::TextureView(v),
+            };
+            ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("scatter propagate"),
+                layout: &gpu.layout,
+                entries: &[
+                    view(0, source),
+                    view(1, light),
+                    view(2, depth),
+                    view(3, back),
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: gpu.params.as_entire_binding(),
+                    },
+                ],
+            })
+        };
+        let first = group(ctx.view(gpu.input)?);
+        let second = group(&gpu.scratch);
+        let scene = gpu.scene.groups(ctx)?;
+        let output = ctx.view(gpu.output)?;
+        let back_output = ctx.view(gpu.back_output)?;
+        let load = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
+        for (pipeline, group, targets) in [
+            (&gpu.blur_x, &first, &[(&gpu.scratch, load)][..]),
+            (
+                &gpu.update,
+                &second,
+                &[(output, load), (back_output, load)][..],
+            ),
+        ] {
+            let timestamps = ctx.timestamp_writes();
+            let mut pass = begin_pass(
+                ctx.encoder(),
+                "scatter propagate",
+                targets,
+                None,
+                timestamps,
+            );
+            pass.set_pipeline(pipeline);
+            scene.set(&mut pass);
+            pass.set_bind_group(2, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lightprop_gpu::reflect::compare_struct;
+    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+
+    #[test]
+    fn propagate_pipelines_fit_their_layouts_and_params() {
+        let lib = lightprop_slicing::shader_library(crate::SHADERS);
+        let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
+        let own = kit::texture_layout_entries(4, true);
+        for fs in ["fs_blur_x", "fs_update"] {
+            kit::check_bindings(
+                &lib,
+                "scatter/scatter_propagate.wgsl",
+                ("vs", fs),
+                &[Some(&scene), Some(&slice), Some(&own)],
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        }
+        let v = lib.validated("scatter/scatter_propagate.wgsl").unwrap();
+        let layout = v
+            .reflect()
+            .struct_layout("Propagate")
+            .expect("struct Propagate");
+        compare_struct(
+            &layout,
+            "PropagateUniform",
+            std::mem::size_of::<PropagateUniform>(),
+            &lightprop_gpu::repr_c_fields!(PropagateUniform {
+                fractions,
+                params,
+                back
+            }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    }
+}
