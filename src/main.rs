@@ -266,6 +266,11 @@ fn render(
             "  format    {target}: {used:?} instead of {asked:?} (this adapter cannot render {asked:?})"
         );
     }
+    // A node of the file that does not run is worth knowing: a Scattering node whose channels
+    // no EyeComposite(scattering: true) reads leaves single scattering in the image.
+    for (node, reason) in renderer.graph().graph().pruned() {
+        println!("  pruned    node `{node}`: {reason}");
+    }
     if out.plan.warnings.is_empty() {
         println!("  warnings  none");
     }

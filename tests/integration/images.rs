@@ -79,3 +79,39 @@ fn mixed_default_image() {
 fn bunny_in_a_translucent_cube_image() {
     check_with("fig12_bunny_cube.ron", "fig12_bunny_cube", "mixed_hard.ron");
 }
+
+#[test]
+fn clouds_backlit_forward_scattering_image() {
+    check_with(
+        "clouds_backlit.ron",
+        "clouds_backlit_forward",
+        "volume_forward.ron",
+    );
+}
+
+#[test]
+fn clouds_backlit_forward_and_back_scattering_image() {
+    check_with(
+        "clouds_backlit.ron",
+        "clouds_backlit_multiple",
+        "volume_multiple.ron",
+    );
+}
+
+#[test]
+fn clouds_backlit_octaves_image() {
+    check_with(
+        "clouds_backlit.ron",
+        "clouds_backlit_octaves",
+        "volume_octaves.ron",
+    );
+}
+
+#[test]
+fn airplane_in_clouds_multiple_scattering_image() {
+    check_with(
+        "fig14_airplane.ron",
+        "fig14_airplane_multiple",
+        "mixed_multiple.ron",
+    );
+}

@@ -42,3 +42,46 @@ fn shadows_are_a_pipeline_choice() {
     assert_eq!(order, vec!["eye", "light"]);
     assert_eq!(none.per_slice_order(), vec!["eye"]);
 }
+
+#[test]
+fn scattering_models_are_a_pipeline_choice() {
+    let compile = |name: &str| {
+        let p = PipelineFile::load(&root().join("pipelines").join(name)).unwrap();
+        lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let multiple = compile("volume_multiple.ron");
+    let mut forward = multiple.per_slice_order();
+    forward.sort();
+    assert_eq!(forward, vec!["eye", "light", "scatter"]);
+    // Octaves change only the shading: no per-slice work is added.
+    let octave_graph = compile("volume_octaves.ron");
+    let mut octaves = octave_graph.per_slice_order();
+    octaves.sort();
+    assert_eq!(octaves, vec!["eye", "light"]);
+    // The scattered channel is half the light buffer's size (`of: "light"`).
+    let g = compile("volume_forward.ron");
+    assert_eq!(g.buffer_size("scatter"), (32, 32));
+    assert_eq!(g.buffer_size("light"), (64, 64));
+}
+
+#[test]
+fn a_scattering_model_the_eye_does_not_read_is_pruned() {
+    let text = std::fs::read_to_string(root().join("pipelines/volume_forward.ron"))
+        .unwrap()
+        .replace("EyeComposite(scattering: true)", "EyeComposite()");
+    let p = PipelineFile::parse("volume_forward.ron (edited)", &text).unwrap();
+    let g = lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap();
+    assert!(
+        !g.frame_order().contains(&"scattering"),
+        "{:?}",
+        g.frame_order()
+    );
+    let mut order = g.per_slice_order();
+    order.sort();
+    assert_eq!(order, vec!["eye", "light"]);
+    let pruned: Vec<&str> = g.pruned().iter().map(|(n, _)| n.as_str()).collect();
+    assert!(
+        pruned.contains(&"scattering") && pruned.contains(&"scatter"),
+        "{pruned:?}"
+    );
+}

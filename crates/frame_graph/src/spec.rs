@@ -523,6 +523,12 @@ mod tests {
         };
         assert_eq!(fixed.resolve((9, 8)), Ok((3, 2)));
         assert_eq!(BufferSpec::default().resolve((9, 8)), Ok((9, 8)));
+        let sized_of = BufferSpec {
+            size: Some((3, 2)),
+            of: Some("light".into()),
+            ..Default::default()
+        };
+        assert!(sized_of.resolve((9, 8)).unwrap_err().contains("`of`"));
     }
 
     #[test]

@@ -607,3 +607,30 @@ fn data_read_as_another_kind_is_a_format_mismatch() {
         );
     }
 }
+
+#[test]
+fn buffer_class_scaled_of_an_unknown_class() {
+    let text = pipeline("", "").replace(
+        "    frame: [",
+        "    buffers: {\"light\": (scale: 0.5, of: \"shadow\")},\n    frame: [",
+    );
+    let e = error(&text, &[]);
+    assert_mentions(
+        &e,
+        &[
+            "test.ron:3:5",
+            "buffers.light",
+            "`of: \"shadow\"` names no buffer class",
+        ],
+    );
+}
+
+#[test]
+fn buffer_classes_scaled_of_each_other() {
+    let text = pipeline("", "").replace(
+        "    frame: [",
+        "    buffers: {\"a\": (scale: 0.5, of: \"b\"), \"b\": (scale: 2.0, of: \"a\")},\n    frame: [",
+    );
+    let e = error(&text, &[]);
+    assert_mentions(&e, &["buffers.a", "in a cycle"]);
+}
