@@ -85,3 +85,17 @@ fn a_scattering_model_the_eye_does_not_read_is_pruned() {
         "{pruned:?}"
     );
 }
+
+#[test]
+fn octaves_that_would_add_light_are_refused_at_their_field() {
+    let text = std::fs::read_to_string(root().join("pipelines/volume_octaves.ron"))
+        .unwrap()
+        .replace("b: 0.5, c: 0.5", "b: 0.8, c: 0.5");
+    let p = PipelineFile::parse("octaves.ron", &text).unwrap();
+    let e = lightprop::compile_pipeline(&p, (64, 64), &[])
+        .unwrap_err()
+        .to_string();
+    for part in ["octaves.ron:", "`scattering`", "`b`", "(0, a]"] {
+        assert!(e.contains(part), "{e}");
+    }
+}
