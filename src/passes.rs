@@ -32,6 +32,22 @@ pub const EMBEDDED_PIPELINES: &[(&str, &str)] = &[
         "mixed_unshadowed.ron",
         include_str!("../pipelines/mixed_unshadowed.ron"),
     ),
+    (
+        "volume_forward.ron",
+        include_str!("../pipelines/volume_forward.ron"),
+    ),
+    (
+        "volume_multiple.ron",
+        include_str!("../pipelines/volume_multiple.ron"),
+    ),
+    (
+        "volume_octaves.ron",
+        include_str!("../pipelines/volume_octaves.ron"),
+    ),
+    (
+        "mixed_multiple.ron",
+        include_str!("../pipelines/mixed_multiple.ron"),
+    ),
 ];
 
 /// A parsed pipeline file and its source text (kept for error positions).
