@@ -7,13 +7,16 @@
 pub mod bench;
 mod passes;
 mod renderer;
+mod sweep;
 
 pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};
 pub use renderer::{
     RenderOptions, RenderOutput, Renderer, RendererError, check_supported, compile_pipeline,
     unrenderable_formats,
 };
+pub use sweep::GpuBackend;
 
+pub use lightprop_ablation as ablation;
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;
 pub use lightprop_metrics as metrics;

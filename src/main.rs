@@ -90,6 +90,9 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Run an ablation sweep (scenes x pipelines x a parameter grid, timed and scored against
+    /// the path tracer), or merge shards of one, or write its report.
+    Sweep(SweepArgs),
     /// Compare two linear HDR images (test first, reference second): RMSE, relMSE, SSIM, FLIP.
     Compare {
         test: PathBuf,
@@ -103,6 +106,66 @@ enum Command {
         /// Exposure in stops before the tonemap.
         #[arg(long, default_value_t = 0.0)]
         exposure: f32,
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepArgs {
+    #[command(subcommand)]
+    action: Option<SweepAction>,
+    /// Sweep file (RON): scenes, pipelines, grid, size, repeats, reference.
+    #[arg(required = true)]
+    sweep: Option<PathBuf>,
+    /// Results folder (default target/sweeps/<sweep file stem>); a shard writes into
+    /// shard-<i>-of-<N> under it.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Run one shard: i/N (rows whose index is i mod N), or `env` for SLURM_ARRAY_TASK_ID /
+    /// SLURM_ARRAY_TASK_COUNT or JOB_COMPLETION_INDEX / LIGHTPROP_SHARD_COUNT.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Timed frames per configuration (overrides the sweep file's `repeats`).
+    #[arg(long)]
+    repeats: Option<u32>,
+    /// Discard earlier results in the folder and start over.
+    #[arg(long)]
+    force: bool,
+    /// Configurations prepared at once; their timed frames interleave in shuffled order.
+    #[arg(long, default_value_t = 8)]
+    batch: usize,
+    /// auto, gpu, cpu, or part of an adapter's name.
+    #[arg(long, default_value = "auto")]
+    adapter: AdapterChoice,
+    /// Write report.md and the charts into the folder when the sweep is done.
+    #[arg(long)]
+    report: bool,
+}
+
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Join the results folders of a sweep's shards into one (sorted; conflicting duplicates
+    /// are an error).
+    Merge {
+        /// Results folders, or folders holding shard-* results folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged results folder.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Overwrite results already in the output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Write report.md with Pareto and convergence charts (SVG and PNG) into a results folder.
+    Report {
+        dir: PathBuf,
+        /// The command that regenerates the results, quoted in the report.
+        #[arg(long)]
+        command: Option<String>,
+        /// Overwrite a report.md that `lightprop sweep report` did not write.
         #[arg(long)]
         force: bool,
     },
@@ -371,6 +434,114 @@ fn compare(
     Ok(())
 }
 
+fn sweep(args: &SweepArgs) -> Result<()> {
+    use lightprop::ablation::{self, Results, RunOptions, Shard, Sweep};
+    match &args.action {
+        Some(SweepAction::Merge {
+            dirs,
+            output,
+            force,
+        }) => {
+            let dirs = ablation::result_dirs(dirs)?;
+            let mut parts = Vec::new();
+            for d in &dirs {
+                let r = Results::read(d)?
+                    .with_context(|| format!("{}: no results.json", d.display()))?;
+                parts.push((d.clone(), r));
+            }
+            let merged = ablation::merge(&parts)?;
+            if Results::read(output)?.is_some() && !force {
+                bail!(
+                    "{} already holds results; pass --force to replace them with the merge",
+                    output.display()
+                );
+            }
+            merged.write(output)?;
+            println!(
+                "merged {} folder(s), {} rows into {}",
+                dirs.len(),
+                merged.rows.len(),
+                output.display()
+            );
+            Ok(())
+        }
+        Some(SweepAction::Report {
+            dir,
+            command,
+            force,
+        }) => {
+            let results = Results::read(dir)?.with_context(|| {
+                format!(
+                    "{}: no results.json (run `lightprop sweep` first)",
+                    dir.display()
+                )
+            })?;
+            let path = ablation::write_report(&results, dir, command.as_deref(), *force)?;
+            println!("wrote {}", path.display());
+            Ok(())
+        }
+        None => {
+            let Some(file) = &args.sweep else {
+                bail!("give a sweep file: lightprop sweep SWEEP.ron");
+            };
+            let sweep = Sweep::load(file)?;
+            let shard = args
+                .shard
+                .as_deref()
+                .map(|s| Shard::parse(s, &|k| std::env::var(k).ok()))
+                .transpose()
+                .map_err(anyhow::Error::msg)?;
+            let out = args.output.clone().unwrap_or_else(|| {
+                let stem = file.file_stem().unwrap_or_default();
+                Path::new("target/sweeps").join(stem)
+            });
+            let gpu = GpuContext::new(&args.adapter)?;
+            explain_wayland_noise(&gpu);
+            let backend = lightprop::GpuBackend::new(&gpu);
+            let opts = RunOptions {
+                out,
+                shard,
+                repeats: args.repeats,
+                force: args.force,
+                batch: args.batch,
+                progress: true,
+            };
+            let summary = ablation::run(&sweep, &backend, &opts)?;
+            println!("lightprop sweep {}", file.display());
+            println!("  adapter   {}", summary.adapter);
+            if let Some(s) = shard {
+                println!("  shard     {s}");
+            }
+            println!(
+                "  rows      {} run, {} already done, {} in {}",
+                summary.ran,
+                summary.resumed,
+                summary.rows_in_shard,
+                if shard.is_some() {
+                    "this shard"
+                } else {
+                    "the sweep"
+                }
+            );
+            for n in &summary.notes {
+                println!("  note      {n}");
+            }
+            println!(
+                "  wrote     {} and {}",
+                summary.dir.join(ablation::RESULTS_CSV).display(),
+                summary.dir.join(ablation::RESULTS_JSON).display()
+            );
+            if args.report {
+                let results = Results::read(&summary.dir)?
+                    .with_context(|| format!("{}: no results.json", summary.dir.display()))?;
+                let path = ablation::write_report(&results, &summary.dir, None, false)?;
+                println!("  report    {}", path.display());
+            }
+            Ok(())
+        }
+    }
+}
+
 /// Mesa's Vulkan device-select layer looks for a Wayland display while wgpu lists adapters,
 /// and libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`
 /// when there is no session. It changes nothing for an offscreen renderer: say so once,
@@ -449,6 +620,7 @@ fn main() {
             exposure,
             force,
         } => compare(test, reference, map.as_deref(), tonemap, *exposure, *force),
+        Command::Sweep(args) => sweep(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
