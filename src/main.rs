@@ -159,6 +159,8 @@ enum SweepAction {
         #[arg(long)]
         force: bool,
     },
+    /// Compare two results folders row by row, timing columns aside (exit 1 on a difference).
+    Diff { first: PathBuf, second: PathBuf },
     /// Write report.md with Pareto and convergence charts (SVG and PNG) into a results folder.
     Report {
         dir: PathBuf,
@@ -465,6 +467,31 @@ fn sweep(args: &SweepArgs) -> Result<()> {
             );
             Ok(())
         }
+        Some(SweepAction::Diff { first, second }) => {
+            let read = |d: &Path| -> Result<Results> {
+                Results::read(d)?.with_context(|| format!("{}: no results.json", d.display()))
+            };
+            let (a, b) = (read(first)?, read(second)?);
+            let differences = ablation::diff(&a, &b);
+            for d in &differences {
+                println!("{d}");
+            }
+            if !differences.is_empty() {
+                bail!(
+                    "{} and {} differ in {} place(s) (timings aside)",
+                    first.display(),
+                    second.display(),
+                    differences.len()
+                );
+            }
+            println!(
+                "{} and {} agree: {} rows, timings aside",
+                first.display(),
+                second.display(),
+                a.rows.len()
+            );
+            Ok(())
+        }
         Some(SweepAction::Report {
             dir,
             command,
@@ -534,7 +561,15 @@ fn sweep(args: &SweepArgs) -> Result<()> {
             if args.report {
                 let results = Results::read(&summary.dir)?
                     .with_context(|| format!("{}: no results.json", summary.dir.display()))?;
-                let path = ablation::write_report(&results, &summary.dir, None, false)?;
+                let command: Vec<String> = std::iter::once("lightprop".to_owned())
+                    .chain(std::env::args().skip(1))
+                    .collect();
+                let path = ablation::write_report(
+                    &results,
+                    &summary.dir,
+                    Some(&command.join(" ")),
+                    false,
+                )?;
                 println!("  report    {}", path.display());
             }
             Ok(())

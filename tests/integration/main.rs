@@ -10,5 +10,6 @@ mod mixed;
 mod pipelines;
 mod scatter;
 mod shaders;
+mod sweep;
 mod volume;
 mod volume_files;

@@ -29,7 +29,7 @@ pub use plan::{
 };
 pub use report::{REPORT_MARKER, write_report};
 pub use results::{
-    RESULTS_CSV, RESULTS_FORMAT, RESULTS_JSON, Results, Row, Settings, TruthInfo, merge,
+    RESULTS_CSV, RESULTS_FORMAT, RESULTS_JSON, Results, Row, Settings, TruthInfo, diff, merge,
     result_dirs,
 };
 pub use runner::{

@@ -174,13 +174,26 @@ pub struct TruthInfo {
     pub seconds: f64,
 }
 
+impl TruthInfo {
+    /// Whether two records describe the same truth (the render time aside).
+    pub fn same_truth(&self, other: &TruthInfo) -> bool {
+        TruthInfo {
+            seconds: 0.0,
+            ..self.clone()
+        } == TruthInfo {
+            seconds: 0.0,
+            ..other.clone()
+        }
+    }
+}
+
 impl Results {
     /// Sorts rows by index, then key.
     pub fn sort(&mut self) {
         self.rows
             .sort_by(|a, b| (a.index, a.key()).cmp(&(b.index, b.key())));
         self.truths.sort_by(|a, b| a.scene.cmp(&b.scene));
-        self.truths.dedup();
+        self.truths.dedup_by(|a, b| a.same_truth(b));
         self.skipped.sort();
         self.skipped.dedup();
     }
@@ -395,14 +408,16 @@ pub fn merge(parts: &[(PathBuf, Results)]) -> Result<Results, SweepError> {
         }
         for t in &part.truths {
             match truths.get(&t.scene) {
-                Some((other, odir)) if *other != t => {
+                Some((other, odir)) if !other.same_truth(t) => {
                     return Err(SweepError::new(format!(
-                        "scene `{}` has different truths in {} and {} (keys {:?} vs {:?}); rerun one of them",
+                        "scene `{}` has different truths in {} and {} (keys {:?}, noise {} vs keys {:?}, noise {}); rerun one of them",
                         t.scene,
                         odir.display(),
                         dir.display(),
                         other.keys,
-                        t.keys
+                        other.noise_rmse,
+                        t.keys,
+                        t.noise_rmse
                     )));
                 }
                 Some(_) => {}
@@ -434,6 +449,34 @@ pub fn merge(parts: &[(PathBuf, Results)]) -> Result<Results, SweepError> {
     merged.truths = truths.into_values().map(|(t, _)| t.clone()).collect();
     merged.sort();
     Ok(merged)
+}
+
+/// Row-by-row differences between two results, timing columns aside: rows only one side has,
+/// and the first differing column of rows both have. Empty when they agree.
+pub fn diff(a: &Results, b: &Results) -> Vec<String> {
+    let mut out = Vec::new();
+    if a.settings != b.settings {
+        out.push(format!(
+            "settings differ: {:?} vs {:?}",
+            a.settings, b.settings
+        ));
+    }
+    let left: BTreeMap<RowKey, &Row> = a.rows.iter().map(|r| (r.key(), r)).collect();
+    let right: BTreeMap<RowKey, &Row> = b.rows.iter().map(|r| (r.key(), r)).collect();
+    for (k, r) in &left {
+        match right.get(k) {
+            None => out.push(format!("only in the first: {k}")),
+            Some(o) => {
+                if let Some(d) = r.first_difference(o) {
+                    out.push(format!("{k}: {d}"));
+                }
+            }
+        }
+    }
+    for k in right.keys().filter(|k| !left.contains_key(*k)) {
+        out.push(format!("only in the second: {k}"));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -512,6 +555,23 @@ pub(crate) mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("different settings"), "{e}");
+    }
+
+    #[test]
+    fn diff_ignores_timings_only() {
+        let a = results(vec![row(0, "s", "A", 0.1), row(1, "s", "B", 0.2)]);
+        let mut b = a.clone();
+        b.rows[0].frame_ms = 1e6;
+        b.rows[0].node_gpu_ms[0].1 = 7.0;
+        assert!(diff(&a, &b).is_empty());
+        b.rows[1].ssim = 0.5;
+        b.rows.remove(0);
+        let d = diff(&a, &b);
+        assert_eq!(d.len(), 2, "{d:?}");
+        assert!(
+            d[0].starts_with("only in the first") && d[1].contains("ssim"),
+            "{d:?}"
+        );
     }
 
     #[test]
