@@ -203,11 +203,12 @@ fn pareto<DB: DrawingBackend>(
             .legend(move |(x, y)| TriangleMarker::new((x + 8, y), 5, grey.filled()));
         chart
             .draw_series(ladder.iter().map(|r| {
-                Text::new(
-                    short_label(r),
-                    (r.frame_ms, r.flip),
-                    ("sans-serif", 12).into_font().color(&grey),
-                )
+                EmptyElement::at((r.frame_ms, r.flip))
+                    + Text::new(
+                        short_label(r),
+                        (-10, 10),
+                        ("sans-serif", 12).into_font().color(&grey),
+                    )
             }))
             .map_err(err)?;
     }
