@@ -11,5 +11,6 @@ mod multiple;
 mod pipelines;
 mod scatter;
 mod shaders;
+mod sweep;
 mod volume;
 mod volume_files;
