@@ -216,6 +216,11 @@ fn phase_hg(g: f32, cos_theta: f32) -> f32 {
     return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
 }
 
+// Set (1) by the eye and surface passes that shade a scattering model (`scattering: true`):
+// without it their pipelines compile single scattering only, with no octave loop, channel
+// lookups or branches on frame.scatter (about 10% of the eye pass on lavapipe).
+override SCATTERING: bool = false;
+
 // t^e for transmittances t in [0, 1] and e > 0 (0 where t is 0; pow is undefined there).
 fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
     return select(exp2(e * log2(max(t, vec3f(1e-38)))), vec3f(0.0), t <= vec3f(0.0));
@@ -230,6 +235,9 @@ fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
 fn light_phase_sum(t: vec3f, scattered: vec3f, back: vec3f, cos_theta: f32) -> vec3f {
     let g = frame.ambient.w;
     var sum = phase_hg(g, cos_theta) * t;
+    if (!SCATTERING) {
+        return sum;
+    }
     let octaves = u32(frame.scatter.z);
     var ai = 1.0;
     var bi = 1.0;
@@ -423,7 +431,7 @@ fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
 // The scattered-light channel's rgb at light-buffer coordinate uv (bilinear, any size); zero
 // outside it and without a scattering model that keeps one.
 fn scattered_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
-    if (frame.scatter.x < 0.5) {
+    if (!SCATTERING || frame.scatter.x < 0.5) {
         return vec3f(0.0);
     }
     return channel_lookup(tex, uv);
@@ -431,7 +439,7 @@ fn scattered_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
 
 // The back channel's rgb at uv; zero without one.
 fn back_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
-    if (frame.scatter.w < 0.5) {
+    if (!SCATTERING || frame.scatter.w < 0.5) {
         return vec3f(0.0);
     }
     return channel_lookup(tex, uv);

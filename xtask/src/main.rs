@@ -1,9 +1,13 @@
 //! Developer tasks for lightprop, run as `cargo xtask <task>`:
 //! - `check`: cargo fmt --check, clippy with warnings denied, and the README's test command;
 //! - `bless`: re-render the committed golden images (tests/data/golden) on this machine's
-//!   adapter; look at the diff before committing.
+//!   adapter; look at the diff before committing;
+//! - `benchmarks`: run every pass's criterion bench (each pass crate's `benches/`) and write
+//!   the medians, with the adapter and machine, to docs/benchmarks.md.
 use anyhow::{Context, Result, bail};
-use std::process::Command;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
 fn cargo(args: &[&str], envs: &[(&str, &str)]) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -18,6 +22,157 @@ fn cargo(args: &[&str], envs: &[(&str, &str)]) -> Result<()> {
     if !status.success() {
         bail!("`cargo {}` failed ({status})", args.join(" "));
     }
+    Ok(())
+}
+
+fn root() -> Result<PathBuf> {
+    Ok(Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .context("workspace root")?
+        .to_path_buf())
+}
+
+/// Every criterion bench of a pass crate: (package, bench name), from `crates/*/benches/*.rs`.
+fn pass_benches(root: &Path) -> Result<Vec<(String, String)>> {
+    let mut benches = Vec::new();
+    for krate in std::fs::read_dir(root.join("crates"))? {
+        let dir = krate?.path();
+        let Ok(entries) = std::fs::read_dir(dir.join("benches")) else {
+            continue;
+        };
+        let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let package = format!("lightprop-{}", name.replace('_', "-"));
+        for e in entries {
+            let path = e?.path();
+            if path.extension().is_some_and(|x| x == "rs")
+                && let Some(stem) = path.file_stem().and_then(|s| s.to_str())
+            {
+                benches.push((package.clone(), stem.to_owned()));
+            }
+        }
+    }
+    benches.sort();
+    Ok(benches)
+}
+
+/// The median (ms) of every bench point criterion wrote for `group`:
+/// `target/criterion/<group>/<size>/<slices>/new/estimates.json`.
+fn medians(target: &Path, group: &str) -> Result<Vec<(String, String, f64)>> {
+    let mut points = Vec::new();
+    let dir = target.join("criterion").join(group);
+    for size in std::fs::read_dir(&dir).with_context(|| format!("{}", dir.display()))? {
+        let size = size?.path();
+        if !size.is_dir() || size.file_name().is_some_and(|n| n == "report") {
+            continue;
+        }
+        for slices in std::fs::read_dir(&size)? {
+            let slices = slices?.path();
+            let file = slices.join("new/estimates.json");
+            let Ok(text) = std::fs::read_to_string(&file) else {
+                continue;
+            };
+            let ns = median_ns(&text)
+                .with_context(|| format!("{}: no median point estimate", file.display()))?;
+            let name = |p: &Path| {
+                p.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned()
+            };
+            points.push((name(&size), name(&slices), ns / 1e6));
+        }
+    }
+    points.sort_by(|a, b| {
+        let key = |p: &(String, String, f64)| {
+            let n = |s: &str| s.split('x').next().and_then(|v| v.parse::<u32>().ok());
+            (n(&p.0), p.1.parse::<u32>().ok())
+        };
+        key(a).cmp(&key(b))
+    });
+    Ok(points)
+}
+
+/// `"median":{"confidence_interval":{...},"point_estimate":X` in criterion's estimates.json.
+fn median_ns(json: &str) -> Option<f64> {
+    let at = json.find("\"median\"")?;
+    let rest = &json[at..];
+    let p = rest.find("\"point_estimate\"")?;
+    let rest = rest[p + "\"point_estimate\"".len()..].trim_start_matches([':', ' ']);
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+')))
+        .unwrap_or(rest.len());
+    rest[..end].parse().ok()
+}
+
+fn benchmarks() -> Result<()> {
+    let root = root()?;
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"));
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut adapter = String::from("unknown adapter");
+    let mut rows = String::new();
+    for (package, bench) in pass_benches(&root)? {
+        eprintln!("xtask benchmarks: cargo bench -p {package} --bench {bench}");
+        let out = Command::new(&cargo)
+            .args(["bench", "-p", &package, "--bench", &bench])
+            .current_dir(&root)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .output()?;
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if !out.status.success() {
+            bail!("`cargo bench -p {package} --bench {bench}` failed:\n{stderr}");
+        }
+        if let Some(line) = stderr
+            .lines()
+            .find_map(|l| l.strip_prefix("bench adapter: "))
+        {
+            adapter = line.to_owned();
+        }
+        // Every group the bench printed (`<group>/<size>/<slices>` lines).
+        let mut groups: Vec<&str> = stdout
+            .lines()
+            .filter_map(|l| l.split_whitespace().next())
+            .filter(|w| w.matches('/').count() == 2)
+            .filter_map(|w| w.split('/').next())
+            .collect();
+        groups.sort_unstable();
+        groups.dedup();
+        for group in groups {
+            for (size, slices, ms) in medians(&target, group)? {
+                writeln!(
+                    rows,
+                    "| {group} | {package} | {size} | {slices} | {ms:.1} |"
+                )?;
+            }
+        }
+    }
+    let machine = format!(
+        "{} logical CPUs ({})",
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|c| c.lines().find_map(|l| l
+                .strip_prefix("model name")
+                .map(|m| m.trim_start_matches([' ', '\t', ':']).to_owned())))
+            .unwrap_or_else(|| "CPU model unknown".into())
+    );
+    let text = format!(
+        "# Pass benchmarks\n\n\
+         Median GPU time of one node per frame (summed over its invocations: one per slice for \
+         per-slice passes), from each pass crate's criterion bench (`crates/*/benches/`), on \
+         the scenes and pipelines each bench names. Planning nodes (slice_planner, \
+         region_classifier) are CPU update times.\n\n\
+         - Adapter: {adapter}\n- Machine: {machine}\n\
+         - Regenerate: `cargo xtask benchmarks` (rewrites this file)\n\n\
+         Software adapters are only good for ratios between rows of one run.\n\n\
+         | bench | crate | image | slices | median ms |\n|---|---|---|---|---|\n{rows}"
+    );
+    let path = root.join("docs/benchmarks.md");
+    std::fs::write(&path, text)?;
+    eprintln!("xtask benchmarks: wrote {}", path.display());
     Ok(())
 }
 
@@ -43,6 +198,19 @@ fn main() -> Result<()> {
             &["test", "--release", "--test", "integration", "images::"],
             &[("LIGHTPROP_BLESS", "1")],
         ),
-        other => bail!("unknown task `{other}`; tasks: check, bless"),
+        "benchmarks" => benchmarks(),
+        other => bail!("unknown task `{other}`; tasks: check, bless, benchmarks"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::median_ns;
+
+    #[test]
+    fn reads_the_median_not_the_mean() {
+        let json = r#"{"mean":{"confidence_interval":{"confidence_level":0.95,"lower_bound":1.0,"upper_bound":2.0},"point_estimate":1.5,"standard_error":0.1},"median":{"confidence_interval":{"confidence_level":0.95,"lower_bound":2.0,"upper_bound":3.0},"point_estimate":2.5e6,"standard_error":0.2},"median_abs_dev":{"point_estimate":9.0}}"#;
+        assert_eq!(median_ns(json), Some(2.5e6));
+        assert_eq!(median_ns(r#"{"mean":{"point_estimate":1.0}}"#), None);
     }
 }

@@ -67,6 +67,16 @@ pub(crate) fn scatter_slot(
     .resource(resource)
 }
 
+/// The fragment constants of a pass that shades the scattering model (`SCATTERING` in
+/// slicing/frame.wgsl), or none: single scattering.
+pub(crate) fn scattering_constants(scattering: bool) -> &'static [(&'static str, f64)] {
+    if scattering {
+        &[("SCATTERING", 1.0)]
+    } else {
+        &[]
+    }
+}
+
 /// The shader library the compositor's passes compile from.
 pub(crate) fn library() -> lightprop_gpu::ShaderLibrary {
     lightprop_slicing::shader_library(crate::SHADERS)

@@ -1,5 +1,6 @@
 use crate::common::{
-    Formats, library, scatter_slot, slice_polygons, surface_handles, surface_slots, unprepared,
+    Formats, library, scatter_slot, scattering_constants, slice_polygons, surface_handles,
+    surface_slots, unprepared,
 };
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
@@ -143,6 +144,7 @@ impl Pass for EyeComposite {
             "compositor/eye_composite.wgsl"
         };
         let shader = Shader::new(ctx, &library(), name)?;
+        let constants = scattering_constants(self.scattered.is_some());
         let pipeline = |entries, order| {
             render_pipeline(
                 ctx,
@@ -156,6 +158,7 @@ impl Pass for EyeComposite {
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
                     depth: None,
+                    constants,
                 },
             )
         };

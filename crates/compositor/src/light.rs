@@ -196,6 +196,7 @@ impl Pass for LightAttenuate {
                 layouts: &layouts,
                 targets: &[kit::target(format)],
                 depth: None,
+                constants: &[],
             },
         )?;
         let polygons = if self.occluders && blendable(ctx.device(), format) {
@@ -220,6 +221,7 @@ impl Pass for LightAttenuate {
                     layouts: &layouts,
                     targets: &target,
                     depth: None,
+                    constants: &[],
                 },
             )?)
         } else {

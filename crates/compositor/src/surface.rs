@@ -1,10 +1,14 @@
-use crate::common::{Formats, library, scatter_slot, surface_handles, surface_slots, unprepared};
+use crate::common::{
+    Formats, library, scatter_slot, scattering_constants, surface_handles, surface_slots,
+    unprepared,
+};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
 };
 use lightprop_slicing::kit::{
-    self, SceneHandles, Shader, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
+    texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -83,11 +87,16 @@ impl Pass for SurfaceShade {
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
         let format = ctx.format("eye_out").unwrap_or(self.formats.eye);
-        let pipeline = fullscreen_pipeline(
+        let pipeline = render_pipeline(
             ctx,
             &Shader::new(ctx, &library(), "compositor/surface_shade.wgsl")?,
-            &layouts,
-            &[kit::target(format)],
+            &PipelineDesc {
+                entries: ("vs", "fs"),
+                layouts: &layouts,
+                targets: &[kit::target(format)],
+                depth: None,
+                constants: scattering_constants(self.scattered.is_some()),
+            },
         )?;
         self.gpu = Some(SurfaceGpu {
             pipeline,

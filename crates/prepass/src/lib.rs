@@ -185,6 +185,7 @@ fn pipeline(
                 stencil: Default::default(),
                 bias: Default::default(),
             }),
+            constants: &[],
         },
     )
 }

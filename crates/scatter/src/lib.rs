@@ -174,6 +174,7 @@ impl Pass for LightBlur {
                     layouts: &layouts,
                     targets: &[kit::target(self.format)],
                     depth: None,
+                    constants: &[],
                 },
             )
         };

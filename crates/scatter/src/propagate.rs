@@ -120,6 +120,7 @@ impl Pass for ScatterPropagate {
                     layouts: &layouts,
                     targets,
                     depth: None,
+                    constants: &[],
                 },
             )
         };

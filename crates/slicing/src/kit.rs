@@ -237,6 +237,9 @@ pub struct PipelineDesc<'a> {
     pub targets: &'a [Option<wgpu::ColorTargetState>],
     /// Depth attachment, if any.
     pub depth: Option<wgpu::DepthStencilState>,
+    /// Values of the fragment stage's pipeline-overridable constants (`override` in WGSL, e.g.
+    /// `SCATTERING`); those not given keep their defaults.
+    pub constants: &'a [(&'a str, f64)],
 }
 
 /// Checks that every binding the entry points `entries` of `shader` use is in `layouts`
@@ -330,7 +333,10 @@ pub fn render_pipeline(
             fragment: Some(wgpu::FragmentState {
                 module,
                 entry_point: Some(desc.entries.1),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: desc.constants,
+                    ..Default::default()
+                },
                 targets: desc.targets,
             }),
             multiview_mask: None,
@@ -354,6 +360,7 @@ pub fn fullscreen_pipeline(
             layouts,
             targets,
             depth: None,
+            constants: &[],
         },
     )
 }
