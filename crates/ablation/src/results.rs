@@ -190,8 +190,7 @@ impl TruthInfo {
 impl Results {
     /// Sorts rows by index, then key.
     pub fn sort(&mut self) {
-        self.rows
-            .sort_by(|a, b| (a.index, a.key()).cmp(&(b.index, b.key())));
+        self.rows.sort_by_key(|r| (r.index, r.key()));
         self.truths.sort_by(|a, b| a.scene.cmp(&b.scene));
         self.truths.dedup_by(|a, b| a.same_truth(b));
         self.skipped.sort();
