@@ -414,6 +414,11 @@ fn light_buffer_lookup4(tex: texture_2d<f32>, uv: vec2f) -> vec4f {
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
         return vec4f(1.0);
     }
+    return bilinear_load(tex, uv);
+}
+
+// Bilinear lookup of any float texture at uv in [0,1]^2 with textureLoad.
+fn bilinear_load(tex: texture_2d<f32>, uv: vec2f) -> vec4f {
     let fp = footprint(vec2i(textureDimensions(tex)), uv);
     return bilinear4(
         fp,
@@ -450,14 +455,7 @@ fn channel_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
         return vec3f(0.0);
     }
-    let fp = footprint(vec2i(textureDimensions(tex)), uv);
-    return bilinear4(
-        fp,
-        textureLoad(tex, fp.i0, 0),
-        textureLoad(tex, vec2i(fp.i1.x, fp.i0.y), 0),
-        textureLoad(tex, vec2i(fp.i0.x, fp.i1.y), 0),
-        textureLoad(tex, fp.i1, 0),
-    ).rgb;
+    return bilinear_load(tex, uv).rgb;
 }
 
 struct FullscreenOut {

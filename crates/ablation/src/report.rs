@@ -102,12 +102,7 @@ pub fn write_report(
         "| scene | truth noise RMSE | smallest RMSE measured | ratio |\n|---|---|---|---|"
     );
     for t in &results.truths {
-        let least = results
-            .rows
-            .iter()
-            .filter(|r| r.scene == t.scene)
-            .map(|r| r.rmse)
-            .fold(f64::INFINITY, f64::min);
+        let least = results.least_rmse(&t.scene);
         let _ = writeln!(
             md,
             "| {} | {:.5} | {:.5} | {:.2} |",

@@ -188,6 +188,15 @@ impl TruthInfo {
 }
 
 impl Results {
+    /// The smallest RMSE any row of `scene` measured against its truth (infinite without rows).
+    pub fn least_rmse(&self, scene: &str) -> f64 {
+        self.rows
+            .iter()
+            .filter(|r| r.scene == scene)
+            .map(|r| r.rmse)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Sorts rows by index, then key.
     pub fn sort(&mut self) {
         self.rows.sort_by_key(|r| (r.index, r.key()));

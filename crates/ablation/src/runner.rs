@@ -417,12 +417,7 @@ pub fn run(
 pub fn noisy_truths(results: &Results, ratio: f64) -> Vec<String> {
     let mut out = Vec::new();
     for t in &results.truths {
-        let least = results
-            .rows
-            .iter()
-            .filter(|r| r.scene == t.scene)
-            .map(|r| r.rmse)
-            .fold(f64::INFINITY, f64::min);
+        let least = results.least_rmse(&t.scene);
         if least.is_finite() && t.noise_rmse > ratio * least {
             out.push(format!(
                 "warning: the truth of `{}` ({} spp x 2) has noise RMSE {:.5}, not below {ratio} x the smallest RMSE measured against it ({least:.5}): its errors are partly the truth's own noise",
