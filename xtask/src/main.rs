@@ -104,6 +104,15 @@ fn median_ns(json: &str) -> Option<f64> {
     rest[..end].parse().ok()
 }
 
+/// Milliseconds: one decimal from 10 ms, three below (CPU nodes take microseconds).
+fn format_ms(ms: f64) -> String {
+    if ms >= 10.0 {
+        format!("{ms:.1}")
+    } else {
+        format!("{ms:.3}")
+    }
+}
+
 fn benchmarks() -> Result<()> {
     let root = root()?;
     let target = std::env::var_os("CARGO_TARGET_DIR")
@@ -142,10 +151,8 @@ fn benchmarks() -> Result<()> {
         groups.dedup();
         for group in groups {
             for (size, slices, ms) in medians(&target, group)? {
-                writeln!(
-                    rows,
-                    "| {group} | {package} | {size} | {slices} | {ms:.1} |"
-                )?;
+                let ms = format_ms(ms);
+                writeln!(rows, "| {group} | {package} | {size} | {slices} | {ms} |")?;
             }
         }
     }
