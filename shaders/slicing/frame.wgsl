@@ -10,7 +10,7 @@ struct Frame {
     slices: vec4f,       // z0, count, order (+1 front to back), light plane z_ref
     light_pos: vec4f,    // w = kind: 0 directional, 1 point, 2 spot, 3 area (as centre)
     light_dir: vec4f,    // w = 1 for inverse-square falloff
-    light_color: vec4f,
+    light_color: vec4f,  // w = emitting area of an area light
     spot: vec4f,         // cos outer, cos inner, tan outer, has texture
     spot_right: vec4f,
     spot_up: vec4f,
@@ -29,6 +29,10 @@ struct Frame {
     // Written by the scattering model's node (ScatterUniforms):
     scatter: vec4f,      // x = 1 with a scattered-light channel, y = its phase g, z = octave count, w = 1 with a back channel
     octaves: vec4f,      // octave constants a (extinction), b (scattering), c (phase g); w = back channel's phase g
+    // Written by the soft-shadow node (SoftUniforms):
+    soft_shape: vec4f,   // the projected area light's half axes A (xy) and B (zw) on the light plane
+    soft_params: vec4f,  // x = shape (0 none, 1 rectangle, 2 disk), y = kernel (0 Gaussian, 1 box), zw = light variance along e1, e2
+    soft_extra: vec4f,   // x = s.p of the light plane, y = surface samples per axis, z = blocker samples per axis, w = most blur taps per side
 }
 
 struct VolumeParams {
@@ -50,6 +54,10 @@ struct Slice {
     index: u32,
     lo: f32,             // polygon fragments with lo < s.x <= hi composite at this slice
     hi: f32,
+    next: f32,           // s.x of the next running slice's plane
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
 }
 
 struct MeshVertex {
@@ -204,7 +212,10 @@ fn light_at(x: vec3f) -> LightAt {
             e = e * textureSampleLevel(spot_texture, linear_clamp, uv, 0.0).rgb;
         }
     } else if (kind > 2.5) {
-        e = e * max(dot(frame.light_dir.xyz, w), 0.0);
+        // An area light as its centre, times r^2 / (r^2 + A / pi): the exact on-axis factor
+        // of a disk of the same area (light_color.w), so a large light near the point does
+        // not give the point light's 1 / r^2.
+        e = e * max(dot(frame.light_dir.xyz, w), 0.0) * r2 / (r2 + frame.light_color.w / PI);
     }
     return LightAt(e, w);
 }

@@ -132,11 +132,17 @@ impl Pass for RegionClassifier {
         let records: Vec<SliceUniforms> = regions
             .slices
             .iter()
-            .map(|s| SliceUniforms {
+            .enumerate()
+            .map(|(i, s)| SliceUniforms {
                 z: s.z,
                 index: s.k,
                 lo: s.lo,
                 hi: s.hi,
+                next: regions
+                    .slices
+                    .get(i + 1)
+                    .map_or(s.z + plan.spacing, |n| n.z),
+                _pad: [0.0; 3],
             })
             .collect();
         ctx.get::<GpuFrame>()?.write_slices(ctx.queue(), &records);

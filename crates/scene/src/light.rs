@@ -88,6 +88,39 @@ impl Light {
         }
     }
 
+    /// The light's power term: irradiance, intensity or radiance, by kind.
+    pub fn color(&self) -> Vec3 {
+        match self {
+            Light::Directional { irradiance, .. } => *irradiance,
+            Light::Point { intensity, .. } | Light::Spot { intensity, .. } => *intensity,
+            Light::RectArea { radiance, .. } | Light::DiskArea { radiance, .. } => *radiance,
+        }
+    }
+
+    /// The same light with power term `c`.
+    pub fn with_color(&self, c: Vec3) -> Light {
+        let mut l = self.clone();
+        match &mut l {
+            Light::Directional { irradiance, .. } => *irradiance = c,
+            Light::Point { intensity, .. } | Light::Spot { intensity, .. } => *intensity = c,
+            Light::RectArea { radiance, .. } | Light::DiskArea { radiance, .. } => *radiance = c,
+        }
+        l
+    }
+
+    /// Whether `other` emits from the same place, in the same directions and with the same
+    /// shape (only the power may differ): then the two add exactly into one light.
+    pub fn same_emitter(&self, other: &Light) -> bool {
+        let (a, b) = (self.with_color(Vec3::ZERO), other.with_color(Vec3::ZERO));
+        match (&a, &b) {
+            (
+                Light::Directional { direction: d1, .. },
+                Light::Directional { direction: d2, .. },
+            ) => d1.normalize().dot(d2.normalize()) > 1.0 - 1e-7,
+            _ => a == b,
+        }
+    }
+
     /// Area of an area light's emitting surface (zero for other lights).
     pub fn area(&self) -> f32 {
         match self {
@@ -117,7 +150,8 @@ impl Light {
     }
 
     /// Light arriving at `p`, unoccluded. Area lights are treated as a point at their centre
-    /// with intensity L * A * cos(emission angle); the soft-shadow passes sample their size.
+    /// with intensity L * A * cos(emission angle), times r^2 / (r^2 + A / pi) (exact on the
+    /// axis of a disk of the same area); the reference samples their area instead.
     /// `texture` is the projected texture for spot lights (value in [0,1] per channel at
     /// uv), if one is loaded.
     pub fn sample_at(&self, p: Vec3, texture: Option<&dyn Fn(f32, f32) -> Vec3>) -> LightSample {
@@ -187,10 +221,12 @@ impl Light {
                 let r2 = d.length_squared().max(1e-12);
                 let w = d / r2.sqrt();
                 let cos_e = direction.normalize().dot(w).max(0.0);
+                // r^2 / (r^2 + A / pi): the exact on-axis factor of a disk of the same area.
+                let a = self.area();
                 LightSample {
                     propagation: w,
                     distance: r2.sqrt(),
-                    irradiance: *radiance * (self.area() * cos_e / r2),
+                    irradiance: *radiance * (a * cos_e / (r2 + a / PI)),
                 }
             }
         }

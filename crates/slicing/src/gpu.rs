@@ -28,7 +28,7 @@ pub struct FrameUniforms {
     pub light_pos: [f32; 4],
     /// Propagation direction (directional), spot axis or emitter normal; w = 1 for 1/r^2.
     pub light_dir: [f32; 4],
-    /// Irradiance, intensity, or radiance times area.
+    /// Irradiance, intensity, or radiance times area; w = an area light's area.
     pub light_color: [f32; 4],
     /// cos(outer), cos(inner), tan(outer), 1 when a projected texture is bound.
     pub spot: [f32; 4],
@@ -49,7 +49,46 @@ pub struct FrameUniforms {
     pub polygons: PolygonUniforms,
     /// Written by the scattering model's node (crates/scatter), the node that owns them.
     pub scattering: ScatterUniforms,
+    /// Written by the soft-shadow node (crates/soft_shadow), the node that owns them.
+    pub soft: SoftUniforms,
 }
+
+/// The soft-shadow part of [`FrameUniforms`], written by the `SoftShadows` node at
+/// [`SOFT_UNIFORMS_OFFSET`]; without one they keep [`SoftUniforms::NONE`] (hard shadows: the
+/// light is its centre).
+///
+/// The virtual light is the area light projected along the slice axis onto the plane through
+/// its centre parallel to the slices (the paper's section 5). A light point at offset `y` in
+/// that plane sees an occluder at distance `z_o` from the plane (along s) shifted, on the
+/// light-buffer plane at `z_ref`, by `(z_ref - s.p) * y * (1/z_o - 1/z_r)` for a receiver at
+/// `z_r`: the penumbra is the light's shape scaled by the difference of inverse distances.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct SoftUniforms {
+    /// The projected light's two half axes in light-plane coordinates (e1, e2): xy = A, zw =
+    /// B. A rectangle is `a A + b B` for a, b in [-1, 1]; a disk `r (cos t A + sin t B)`.
+    pub soft_shape: [f32; 4],
+    /// x = shape (0: none, hard shadows; 1 rectangle; 2 disk), y = per-slice kernel (0
+    /// Gaussian, 1 box of the same variance), zw = the projected light's variance along e1 and
+    /// e2 (world units squared).
+    pub soft_params: [f32; 4],
+    /// x = s.p (the light plane's offset along the slice axis), y = surface samples per axis
+    /// (percentage-closer filtering over the light's shape), z = blocker-search samples per
+    /// axis, w = most taps on each side of the per-slice blur.
+    pub soft_extra: [f32; 4],
+}
+
+impl SoftUniforms {
+    /// Hard shadows: no light shape.
+    pub const NONE: SoftUniforms = SoftUniforms {
+        soft_shape: [0.0; 4],
+        soft_params: [0.0; 4],
+        soft_extra: [0.0, 1.0, 1.0, 0.0],
+    };
+}
+
+/// Byte offset of [`FrameUniforms::soft`] in the frame uniform buffer.
+pub const SOFT_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, soft) as u64;
 
 /// The scattering model's part of [`FrameUniforms`], written by that node at
 /// [`SCATTER_UNIFORMS_OFFSET`]; without one they keep [`ScatterUniforms::NONE`] (single
@@ -110,6 +149,18 @@ pub const GBUFFER: [(&str, wgpu::TextureFormat); 3] = [
 /// its preferred format.
 pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) = ("light_depth", wgpu::TextureFormat::R32Float);
 
+/// The soft-shadow blocker channel beside the light buffer (same size), carried by the slice
+/// loop (`soft_buffer` -> `soft_next`): per light ray W (luminance lost), M (W times the
+/// inverse distance where it was lost), P (W times the variance its shadow has been blurred
+/// by); see shaders/slicing/soft.wgsl.
+pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
+    ("soft_buffer", wgpu::TextureFormat::Rgba32Float);
+
+/// The polygon prepass's light-exit map (`PolygonPrepass(exits: true)`): the s.x of the
+/// nearest back-facing opaque hit per light ray (where it leaves the first closed mesh it
+/// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
+pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) = ("light_exit", wgpu::TextureFormat::R32Float);
+
 /// Byte offset of [`FrameUniforms::polygons`] in the frame uniform buffer.
 pub const POLYGON_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, polygons) as u64;
 
@@ -151,6 +202,10 @@ pub struct SliceUniforms {
     /// over any skipped slices before it.
     pub lo: f32,
     pub hi: f32,
+    /// Plane offset s.x of the next running slice (this one's plus the spacing for the last):
+    /// where the light leaving this slice is next read.
+    pub next: f32,
+    pub _pad: [f32; 3],
 }
 
 fn v4(v: Vec3, w: f32) -> [f32; 4] {
@@ -255,7 +310,7 @@ impl FrameUniforms {
             slices: [plan.z0, plan.count as f32, order, lf.z_ref],
             light_pos: v4(pos, kind),
             light_dir: v4(if kind == 0.0 { plan.light_dir } else { dir }, falloff),
-            light_color: v4(color, 0.0),
+            light_color: v4(color, light.area()),
             spot,
             spot_right: v4(sr, 0.0),
             spot_up: v4(su, 0.0),
@@ -278,6 +333,7 @@ impl FrameUniforms {
             ambient: v4(scene.ambient, scene.phase_g),
             polygons: PolygonUniforms::NONE,
             scattering: ScatterUniforms::NONE,
+            soft: SoftUniforms::NONE,
         }
     }
 }
@@ -564,6 +620,11 @@ impl SceneGpu {
             &frame_buffer,
             SCATTER_UNIFORMS_OFFSET,
             bytemuck::bytes_of(&ScatterUniforms::NONE),
+        );
+        queue.write_buffer(
+            &frame_buffer,
+            SOFT_UNIFORMS_OFFSET,
+            bytemuck::bytes_of(&SoftUniforms::NONE),
         );
         queue.write_buffer(
             &medium_buffer,

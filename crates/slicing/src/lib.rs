@@ -41,6 +41,10 @@ pub const SHADERS: &[(&str, &str)] = &[
         include_str!("../../../shaders/slicing/surface.wgsl"),
     ),
     (
+        "slicing/soft.wgsl",
+        include_str!("../../../shaders/slicing/soft.wgsl"),
+    ),
+    (
         "slicing/fullscreen.wgsl",
         include_str!("../../../shaders/slicing/fullscreen.wgsl"),
     ),

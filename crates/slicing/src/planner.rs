@@ -155,10 +155,12 @@ impl Pass for SlicePlanner {
         let light_size = ctx.buffer_size(LIGHT_BUFFER);
         let inputs = ctx.get::<SceneInputs>()?;
         let extent = Self::extent(self.params.meshes, inputs);
-        let voxel = inputs
-            .medium
-            .min_voxel_size()
-            .unwrap_or(extent.size() / 64.0);
+        // Without a medium, 1/64 of the extent, at least 1/64 of its largest side: a flat
+        // extent (one plane alone) must not give a zero spacing.
+        let voxel = inputs.medium.min_voxel_size().unwrap_or_else(|| {
+            let size = extent.size();
+            (size / 64.0).max(glam::Vec3::splat(size.max_element().max(1e-6) / 64.0))
+        });
         let mut plan = SlicePlan::new(&PlanInputs {
             camera: &inputs.scene.camera,
             aspect: image.0 as f32 / image.1 as f32,

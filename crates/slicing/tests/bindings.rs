@@ -64,6 +64,9 @@ fn frame_structs_match_their_rust_types() {
                 polygons.depth_range,
                 scattering.scatter,
                 scattering.octaves,
+                soft.soft_shape,
+                soft.soft_params,
+                soft.soft_extra,
             }),
         ),
         compare_struct(
@@ -89,7 +92,13 @@ fn frame_structs_match_their_rust_types() {
             &layout("Slice"),
             "SliceUniforms",
             size_of::<SliceUniforms>(),
-            &repr_c_fields!(SliceUniforms { z, index, lo, hi }),
+            &repr_c_fields!(SliceUniforms {
+                z,
+                index,
+                lo,
+                hi,
+                next
+            }),
         ),
         compare_struct(
             &layout("MeshVertex"),
@@ -108,7 +117,13 @@ fn a_struct_that_drifts_is_reported_with_file_and_line() {
     let v = lib.validated("slicing/frame.wgsl").unwrap();
     let slice = v.reflect().struct_layout("Slice").unwrap();
     // Rust side with `index` and `lo` swapped: same size, other names at those offsets.
-    let mut fields = repr_c_fields!(SliceUniforms { z, index, lo, hi });
+    let mut fields = repr_c_fields!(SliceUniforms {
+        z,
+        index,
+        lo,
+        hi,
+        next
+    });
     fields.swap(1, 2);
     let err =
         compare_struct(&slice, "SliceUniforms", size_of::<SliceUniforms>(), &fields).unwrap_err();
