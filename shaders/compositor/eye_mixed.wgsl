@@ -20,6 +20,10 @@
 @group(2) @binding(5) var scatter_in: texture_2d<f32>;
 // Its back channel (read only when frame.scatter.w is 1).
 @group(2) @binding(6) var back_in: texture_2d<f32>;
+// The soft-shadow blocker channel (read only with SOFT_SHADOWS, slicing/soft.wgsl).
+@group(2) @binding(7) var soft_in: texture_2d<f32>;
+// Soft shadows: the exit map (the light-depth map in its place otherwise).
+@group(2) @binding(8) var light_exit: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -65,9 +69,9 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
             let n = textureLoad(gbuffer_normal, texel, 0).xyz;
             let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
             let uv = light_uv(g.xyz);
-            let lb = light_buffer_lookup4(light_in, uv);
+            let lb = soft_light_lookup(light_in, soft_in, uv, zs);
             let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
-            let tr = arriving * shadow_visibility(light_depth, g.xyz, n);
+            let tr = arriving * shadow_visibility(light_depth, light_exit, g.xyz, n);
             let c = shade_surface(g.xyz, n, albedo, ray.dir, tr);
             out = vec4f(out.rgb + (1.0 - out.a) * c, 1.0);
         }
@@ -98,9 +102,9 @@ fn fs_polygon(in: PolygonOut) -> @location(0) vec4f {
     }
     let m = mesh_materials[in.material];
     let uv = light_uv(in.world);
-    let lb = light_buffer_lookup4(light_in, uv);
+    let lb = soft_light_lookup(light_in, soft_in, uv, zs);
     let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
-    let tr = arriving * shadow_visibility(light_depth, in.world, in.normal);
+    let tr = arriving * shadow_visibility(light_depth, light_exit, in.world, in.normal);
     let c = shade_surface(in.world, in.normal, m.rgb, ray.dir, tr);
     return vec4f(c * m.a, m.a);
 }

@@ -9,6 +9,8 @@
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 @group(2) @binding(1) var light_depth: texture_2d<f32>;
+// fs_soft only: the exit map (PolygonPrepass(exits: true)), the second occluder layer.
+@group(2) @binding(2) var light_exit: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -35,6 +37,39 @@ fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     // the coverage of their union).
     let blocked = occluded_between(light_depth, uv, -3.0e38, slice.hi);
     return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), 1.0 - blocked);
+}
+
+// Soft pipelines (fs_soft, with a SoftShadows node): the polygon channel is the
+// percentage-closer soft shadow of the opaque polygons (slicing/surface.wgsl) where the ray
+// meets the next slice's plane, where the eye next reads it: blocker search and filter over
+// the light's shape in the light-depth and exit maps, so a closed mesh shadows as a solid and
+// region-1 polygons are included.
+// The filter takes 3/8 of the surfaces' samples per axis (3 of 8) and the blocker search 3/4
+// (3 of 4), at least 2: it runs per light texel and slice, where the ray meets medium.
+@fragment
+fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    let texel = vec2i(pos.xy);
+    let t = textureLoad(light_in, texel, 0);
+    let uv = pos.xy * frame.light_size.zw;
+    let x = light_ray_at(uv, slice.z);
+    let m = sample_medium(x);
+    let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
+    if (!soft_on()) {
+        // A point, spot or directional light: the hard channel, as fs_occluders.
+        let blocked = occluded_between(light_depth, uv, -3.0e38, slice.hi);
+        return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), 1.0 - blocked);
+    }
+    var open = 1.0;
+    let next = light_ray_at(uv, slice.next);
+    // Only medium samples read this channel (surfaces filter their own), so where the ray
+    // meets no medium at the next plane it stays open and costs nothing.
+    if (frame.depth_params.w > 0.5 && sample_medium(next).x > 0.0) {
+        let texel_world = frame.depth_params.x * light_spread(next);
+        let samples = max(i32(frame.soft_extra.y) * 3 / 8, 2);
+        let search = max(i32(frame.soft_extra.z) * 3 / 4, 2);
+        open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * frame.depth_params.y, samples, search);
+    }
+    return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), open);
 }
 
 @vertex

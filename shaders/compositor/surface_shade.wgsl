@@ -19,6 +19,10 @@
 @group(2) @binding(5) var eye_in: texture_2d<f32>;
 // The scattering model's final scattered light (read only when frame.scatter.x is 1).
 @group(2) @binding(6) var scatter_final: texture_2d<f32>;
+// The final soft-shadow blocker channel (read only with SOFT_SHADOWS, slicing/soft.wgsl).
+@group(2) @binding(7) var soft_final: texture_2d<f32>;
+// Soft shadows: the exit map (the light-depth map in its place otherwise).
+@group(2) @binding(8) var light_exit: texture_2d<f32>;
 
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
@@ -37,11 +41,11 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let ray = eye_ray(pos.xy);
     let n = textureLoad(gbuffer_normal, texel, 0).xyz;
     let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
-    let z = shadow_visibility(light_depth, g.xyz, n);
+    let z = shadow_visibility(light_depth, light_exit, g.xyz, n);
     var tr = vec3f(z);
     if (after) {
         let uv = light_uv(g.xyz);
-        let lb = light_buffer_lookup4(light_final, uv);
+        let lb = soft_light_lookup(light_final, soft_final, uv, zs);
         tr = (lb.rgb + scattered_lookup(scatter_final, uv)) * z;
     }
     let c = vec4f(shade_surface(g.xyz, n, albedo, ray.dir, tr), 1.0);

@@ -19,3 +19,36 @@ fn vs(@builtin(vertex_index) vi: u32) -> VertexOut {
 fn fs(in: VertexOut) -> @location(0) vec4f {
     return vec4f(dot(frame.axis.xyz, in.world), 0.0, 0.0, 1.0);
 }
+
+// The exit map (PolygonPrepass(exits: true)): the nearest back-facing hit (a face whose
+// geometric normal points along the light: where the ray leaves a mesh wound outward).
+// Soft shadows take it as a second occluder layer, so a closed mesh blocks the oblique rays
+// that pass its first surface's edge and leave through its side; NO_HIT where none.
+struct FaceOut {
+    @builtin(position) clip: vec4f,
+    @location(0) world: vec3f,
+    @location(1) @interpolate(flat) normal: vec3f,
+}
+
+@vertex
+fn vs_faces(@builtin(vertex_index) vi: u32) -> FaceOut {
+    let first = vi - vi % 3u;
+    let a = mesh_vertices[first].position.xyz;
+    let b = mesh_vertices[first + 1u].position.xyz;
+    let c = mesh_vertices[first + 2u].position.xyz;
+    let x = mesh_vertices[vi].position.xyz;
+    let clip = light_clip(x, frame.depth_rect, frame.depth_range.x, frame.depth_range.y);
+    return FaceOut(clip, x, cross(b - a, c - a));
+}
+
+@fragment
+fn fs_exit(in: FaceOut) -> @location(0) vec4f {
+    var l = frame.light_dir.xyz;
+    if (!is_directional()) {
+        l = in.world - frame.light_pos.xyz;
+    }
+    if (dot(in.normal, l) <= 0.0) {
+        discard;
+    }
+    return vec4f(dot(frame.axis.xyz, in.world), 0.0, 0.0, 1.0);
+}

@@ -1,6 +1,7 @@
 // Polygon helpers every pass that draws or shades meshes shares: eye and light projections
 // of world points, the shadow-map visibility test, and Lambertian surface shading (the
 // reference renderer's surface model). Include after slicing/frame.wgsl.
+#include "slicing/soft.wgsl"
 
 // Clip position of world point x for the eye (the inverse of eye_ray): depth 0 at the
 // prepass near plane, 1 at its far plane.
@@ -45,8 +46,9 @@ fn light_clip(x: vec3f, rect: vec4f, zlo: f32, zhi: f32) -> vec4f {
 
 // Fraction of the key light reaching surface point x (normal n, zero for volume samples)
 // past opaque polygons: 2x2 bilinear percentage-closer test against the first-hit s.x the
-// prepass stored per light ray.
-fn shadow_visibility(depth: texture_2d<f32>, x: vec3f, n: vec3f) -> f32 {
+// prepass stored per light ray. Under an area light (soft.wgsl) the soft shadow instead, which
+// also reads the exit map `exits` (`PolygonPrepass(exits: true)`; any texture otherwise).
+fn shadow_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f) -> f32 {
     if (frame.depth_params.w < 0.5) {
         return 1.0;
     }
@@ -67,10 +69,119 @@ fn shadow_visibility(depth: texture_2d<f32>, x: vec3f, n: vec3f) -> f32 {
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
         return 1.0;
     }
+    if (soft_on()) {
+        return soft_visibility(depth, exits, xo, n, texel * frame.depth_params.y, i32(frame.soft_extra.y), i32(frame.soft_extra.z));
+    }
     let zs = dot(frame.axis.xyz, xo) - texel * frame.depth_params.y;
     let fp = footprint(vec2i(textureDimensions(depth)), uv);
     let lit = select(vec4f(0.0), vec4f(1.0), vec4f(zs) <= depth_footprint(depth, fp));
     return dot(bilinear_weights(fp), lit);
+}
+
+// The s.x a hit along the light-centre ray through light-plane point q must lie before to
+// shadow x: where that ray meets the receiver's tangent plane at x (normal n; zero: the plane
+// s.x = const through x), so that a sloped receiver is not shadowed by itself away from x,
+// but never beyond x's own s.x (the tangent plane extended past the surface would put a
+// floor in front of a wall between the wall and the light).
+fn receiver_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
+    return min(tangent_depth(x, n, q), dot(frame.axis.xyz, x));
+}
+
+fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
+    let s = frame.axis.xyz;
+    let zx = dot(s, x);
+    if (dot(n, n) == 0.0) {
+        return zx;
+    }
+    let p = frame.light_pos.xyz;
+    let y = s * frame.slices.w + frame.light_e1.xyz * q.x + frame.light_e2.xyz * q.y;
+    let d = y - p;
+    let nd = dot(n, d);
+    if (abs(nd) < 1e-6 * length(n) * length(d)) {
+        return zx;
+    }
+    let t = dot(n, x - p) / nd;
+    if (t <= 0.0) {
+        return zx;
+    }
+    return dot(s, p + d * t);
+}
+
+// Percentage-closer soft shadow of opaque polygons at point x (normal n; zero for a medium
+// sample) from the area light (soft.wgsl), `samples` per axis (`search_samples` for the
+// blocker search), `bias` in s.x units. Two
+// occluder layers: the first hits (`depth`) and the back faces where rays leave the first
+// closed mesh (`exits`), so a closed mesh also blocks the oblique rays that pass its first
+// surface's edge and leave through its side. For each layer, search its map for blockers
+// over the light's shape scaled to the nearest mesh and take their mean zeta_b; then each
+// light sample is open where its ray passes both layers, each at the texel the sample sees
+// through it, shifted by Z_ref (zeta_b - zeta_r) times the sample's offset on the light. Exact
+// for one planar occluder parallel to the slices.
+fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f, bias: f32, samples: i32, search_samples: i32) -> f32 {
+    let zeta_r = soft_zeta(dot(frame.axis.xyz, x));
+    let q_r = light_plane_coords(x);
+    let a = frame.soft_shape.xy;
+    let b = frame.soft_shape.zw;
+    let zref = soft_zref();
+    let search = zref * max(soft_zeta(frame.depth_range.x) - zeta_r, 0.0);
+    let nb = max(search_samples, 1);
+    let size = vec2i(textureDimensions(depth));
+    var zeta_sum = vec2f(0.0);
+    var found = vec2f(0.0);
+    for (var j = 0; j < nb; j++) {
+        for (var i = 0; i < nb; i++) {
+            let f = (vec2f(f32(i), f32(j)) + 0.5) / f32(nb) * 2.0 - 1.0;
+            let y = soft_shape_point(f);
+            let q = q_r + search * (y.x * a + y.y * b);
+            let uv = (q - frame.depth_rect.xy) * frame.depth_rect.zw;
+            if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
+                continue;
+            }
+            let t = clamp(vec2i(uv * vec2f(size)), vec2i(0), size - 1);
+            let limit = receiver_depth(x, n, q) - bias;
+            let first = textureLoad(depth, t, 0).r;
+            let leave = textureLoad(exits, t, 0).r;
+            if (first < limit) {
+                zeta_sum.x += soft_zeta(first);
+                found.x += 1.0;
+            }
+            if (leave < limit) {
+                zeta_sum.y += soft_zeta(leave);
+                found.y += 1.0;
+            }
+        }
+    }
+    if (found.x == 0.0) {
+        return 1.0;
+    }
+    let width = zref * max(zeta_sum / max(found, vec2f(1.0)) - zeta_r, vec2f(0.0));
+    let np = max(samples, 1);
+    var lit = 0.0;
+    for (var j = 0; j < np; j++) {
+        for (var i = 0; i < np; i++) {
+            let f = (vec2f(f32(i), f32(j)) + 0.5) / f32(np) * 2.0 - 1.0;
+            let y = soft_shape_point(f);
+            var open = layer_open(depth, x, n, q_r + width.x * (y.x * a + y.y * b), bias);
+            if (found.y > 0.0) {
+                open *= layer_open(exits, x, n, q_r + width.y * (y.x * a + y.y * b), bias);
+            }
+            lit += open;
+        }
+    }
+    return lit / f32(np * np);
+}
+
+// The share of light-plane point q's 2x2 texels of occluder layer `layer` that a ray toward x
+// passes (their depth at or beyond x's receiver depth); 1 outside the map.
+fn layer_open(layer: texture_2d<f32>, x: vec3f, n: vec3f, q: vec2f, bias: f32) -> f32 {
+    let uv = (q - frame.depth_rect.xy) * frame.depth_rect.zw;
+    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
+        return 1.0;
+    }
+    let zs = receiver_depth(x, n, q) - bias;
+    let fp = footprint(vec2i(textureDimensions(layer)), uv);
+    let open = select(vec4f(0.0), vec4f(1.0), vec4f(zs) <= depth_footprint(layer, fp));
+    return dot(bilinear_weights(fp), open);
 }
 
 // First-hit s.x of a footprint's four texels, in bilinear4's order.

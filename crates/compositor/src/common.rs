@@ -5,7 +5,7 @@ use lightprop_frame_graph::{
     BuildContext, PassError, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
     TextureHandle,
 };
-use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, SliceDraws};
+use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SOFT_BUFFER, SliceDraws};
 use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER};
 
 /// The light and eye buffer formats of a pipeline (`buffers: {"light": (format: ...)}`);
@@ -67,14 +67,35 @@ pub(crate) fn scatter_slot(
     .resource(resource)
 }
 
+/// A read slot `slot` of the soft-shadow blocker channel (`soft_buffer` per slice,
+/// `soft_next` after the loop), the size of the light buffer it goes beside.
+pub(crate) fn soft_slot(
+    ctx: &BuildContext<'_>,
+    slot: &'static str,
+    resource: &'static str,
+) -> Slot {
+    Slot::read(
+        slot,
+        ResourceDesc::Texture2d {
+            format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
+            size: SizeRule::AsWritten,
+        },
+    )
+    .resource(resource)
+}
+
 /// The fragment constants of a pass that shades the scattering model (`SCATTERING` in
-/// slicing/frame.wgsl), or none: single scattering.
-pub(crate) fn scattering_constants(scattering: bool) -> &'static [(&'static str, f64)] {
+/// slicing/frame.wgsl) and reads the soft-shadow blocker channel (`SOFT_SHADOWS` in
+/// slicing/soft.wgsl); none for single scattering under hard shadows.
+pub(crate) fn shading_constants(scattering: bool, soft: bool) -> Vec<(&'static str, f64)> {
+    let mut c = Vec::new();
     if scattering {
-        &[("SCATTERING", 1.0)]
-    } else {
-        &[]
+        c.push(("SCATTERING", 1.0));
     }
+    if soft {
+        c.push(("SOFT_SHADOWS", 1.0));
+    }
+    c
 }
 
 /// The shader library the compositor's passes compile from.
@@ -116,6 +137,18 @@ pub(crate) fn surface_handles(ctx: &PrepareContext<'_>) -> Result<Vec<TextureHan
 pub(crate) fn depth_slot(formats: &Formats) -> Slot {
     Slot::read(
         LIGHT_DEPTH.0,
+        ResourceDesc::Texture2d {
+            format: formats.depth,
+            size: SizeRule::AsWritten,
+        },
+    )
+}
+
+/// The read slot of the prepass's exit map (`PolygonPrepass(exits: true)`), which soft
+/// shadows take as a second occluder layer.
+pub(crate) fn exit_slot(formats: &Formats) -> Slot {
+    Slot::read(
+        LIGHT_EXIT.0,
         ResourceDesc::Texture2d {
             format: formats.depth,
             size: SizeRule::AsWritten,

@@ -1,12 +1,12 @@
 use crate::common::{
-    Formats, library, scatter_slot, scattering_constants, slice_polygons, surface_handles,
-    surface_slots, unprepared,
+    Formats, exit_slot, library, scatter_slot, shading_constants, slice_polygons, soft_slot,
+    surface_handles, surface_slots, unprepared,
 };
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
 };
-use lightprop_slicing::gpu::SliceDraws;
+use lightprop_slicing::gpu::{LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, draw_slice, render_pipeline,
     texture_group, texture_layout,
@@ -28,6 +28,11 @@ pub struct EyeCompositeParams {
     /// `back_buffer`), read at each slice.
     #[serde(default)]
     pub scattering: bool,
+    /// Soft shadows (a `SoftShadows` node of crates/soft_shadow): surfaces read the light
+    /// buffer blurred by what their shadows still owe at their depth (the blocker channel
+    /// `soft_buffer`). Needs `surfaces`; volume samples read the per-slice blurred buffer as is.
+    #[serde(default)]
+    pub soft: bool,
 }
 
 /// Composites one slab into the eye buffer, per slice.
@@ -36,6 +41,8 @@ pub struct EyeComposite {
     surfaces: bool,
     /// The scattered and back channels' read slots, with `scattering`.
     scattered: Option<[Slot; 2]>,
+    /// The blocker channel's read slot, with `soft`.
+    soft: Option<Slot>,
     gpu: Option<EyeGpu>,
 }
 
@@ -90,7 +97,15 @@ impl PassType for EyeComposite {
     type Params = EyeCompositeParams;
 
     fn new(params: EyeCompositeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if params.soft && !params.surfaces {
+            return Err(ParamError::new(
+                "soft",
+                "only surfaces read the blocker channel; volume samples read the blurred light \
+                 buffer as is: set `surfaces: true` or leave `soft` out",
+            ));
+        }
         Ok(EyeComposite {
+            soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_buffer")),
             formats: Formats::new(ctx),
             surfaces: params.surfaces,
             scattered: params.scattering.then(|| {
@@ -118,6 +133,10 @@ impl Pass for EyeComposite {
             slots.extend(surface_slots(&self.formats));
         }
         slots.extend(self.scattered.into_iter().flatten());
+        if self.soft.is_some() {
+            slots.extend(self.soft.clone());
+            slots.push(exit_slot(&self.formats));
+        }
         slots
     }
 
@@ -133,6 +152,15 @@ impl Pass for EyeComposite {
         } else {
             inputs.extend([inputs[0], inputs[0]]);
         }
+        // Mixed shaders: then the blocker channel and the exit map, or the light buffer and the
+        // light-depth map in their place (not read without soft shadows).
+        if self.surfaces {
+            if self.soft.is_some() {
+                inputs.extend([ctx.texture("soft")?, ctx.texture(LIGHT_EXIT.0)?]);
+            } else {
+                inputs.extend([inputs[0], inputs[4]]);
+            }
+        }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "eye inputs", inputs.len() as u32, false);
         let mut layouts = scene.layouts(ctx)?;
@@ -144,7 +172,7 @@ impl Pass for EyeComposite {
             "compositor/eye_composite.wgsl"
         };
         let shader = Shader::new(ctx, &library(), name)?;
-        let constants = scattering_constants(self.scattered.is_some());
+        let constants = &shading_constants(self.scattered.is_some(), self.soft.is_some());
         let pipeline = |entries, order| {
             render_pipeline(
                 ctx,

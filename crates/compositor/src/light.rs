@@ -1,9 +1,9 @@
-use crate::common::{Formats, depth_slot, library, slice_polygons, unprepared};
+use crate::common::{Formats, depth_slot, exit_slot, library, slice_polygons, unprepared};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::gpu::{LIGHT_DEPTH, SliceDraws};
+use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, blendable, draw_slice,
     fullscreen_pipeline, render_pipeline, texture_group, texture_layout,
@@ -125,12 +125,19 @@ pub struct LightAttenuateParams {
     /// semi-transparent ones by multiplying rgb by 1 - opacity per layer.
     #[serde(default)]
     pub occluders: bool,
+    /// Soft pipelines (with a `SoftShadows` node): the polygon channel is the opaque
+    /// polygons' percentage-closer soft shadow at the next slice's plane, filtered over the
+    /// light's shape in the light-depth and exit maps (`PolygonPrepass(exits: true)`). Needs
+    /// `occluders`.
+    #[serde(default)]
+    pub soft: bool,
 }
 
 /// Attenuates every light ray by the slab it crosses, per slice (ping-pong).
 pub struct LightAttenuate {
     formats: Formats,
     occluders: bool,
+    soft: bool,
     gpu: Option<LightGpu>,
 }
 
@@ -154,9 +161,16 @@ impl PassType for LightAttenuate {
     type Params = LightAttenuateParams;
 
     fn new(params: LightAttenuateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if params.soft && !params.occluders {
+            return Err(ParamError::new(
+                "soft",
+                "soft shadows of polygons need their depth map: set `occluders: true` too",
+            ));
+        }
         Ok(LightAttenuate {
             formats: Formats::new(ctx),
             occluders: params.occluders,
+            soft: params.soft,
             gpu: None,
         })
     }
@@ -173,6 +187,9 @@ impl Pass for LightAttenuate {
         if self.occluders {
             slots.push(depth_slot(&self.formats));
         }
+        if self.soft {
+            slots.push(exit_slot(&self.formats));
+        }
         slots
     }
 
@@ -181,13 +198,20 @@ impl Pass for LightAttenuate {
         if self.occluders {
             inputs.push(ctx.texture(LIGHT_DEPTH.0)?);
         }
+        if self.soft {
+            inputs.push(ctx.texture(LIGHT_EXIT.0)?);
+        }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "light inputs", inputs.len() as u32, false);
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
         let format = ctx.format("light_out").unwrap_or(self.formats.light);
         let shader = Shader::new(ctx, &library(), "compositor/light_attenuate.wgsl")?;
-        let fs = if self.occluders { "fs_occluders" } else { "fs" };
+        let fs = match (self.occluders, self.soft) {
+            (_, true) => "fs_soft",
+            (true, false) => "fs_occluders",
+            (false, false) => "fs",
+        };
         let slab = render_pipeline(
             ctx,
             &shader,

@@ -1,11 +1,12 @@
 use crate::common::{
-    Formats, library, scatter_slot, scattering_constants, surface_handles, surface_slots,
-    unprepared,
+    Formats, exit_slot, library, scatter_slot, shading_constants, soft_slot, surface_handles,
+    surface_slots, unprepared,
 };
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
 };
+use lightprop_slicing::gpu::LIGHT_EXIT;
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
     texture_layout,
@@ -20,6 +21,10 @@ pub struct SurfaceShadeParams {
     /// (`scatter_next`, after the last slice); region 1 lies before the medium and gets none.
     #[serde(default)]
     pub scattering: bool,
+    /// Soft shadows: region-3 surfaces read the final light buffer blurred by what their
+    /// shadows still owe at their depth (the final blocker channel, `soft_next`).
+    #[serde(default)]
+    pub soft: bool,
 }
 
 /// After the slices: shades the opaque surfaces of regions 1 and 3 in one step and places
@@ -28,13 +33,16 @@ pub struct SurfaceShade {
     formats: Formats,
     /// The final scattered channel's read slot, with `scattering`.
     scattered: Option<Slot>,
+    /// The final blocker channel's read slot, with `soft`.
+    soft: Option<Slot>,
     gpu: Option<SurfaceGpu>,
 }
 
 struct SurfaceGpu {
     pipeline: wgpu::RenderPipeline,
     layout: kit::GroupLayout,
-    /// light, the four prepass outputs, eye, scattered (the shader's binding order).
+    /// light, the four prepass outputs, eye, scattered, soft, exit (the shader's binding
+    /// order).
     inputs: Vec<TextureHandle>,
     output: TextureHandle,
     scene: SceneHandles,
@@ -53,6 +61,7 @@ impl PassType for SurfaceShade {
             scattered: params
                 .scattering
                 .then(|| scatter_slot(ctx, "scattered", "scatter_next")),
+            soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_next")),
             gpu: None,
         })
     }
@@ -69,6 +78,10 @@ impl Pass for SurfaceShade {
         ]);
         slots.extend(surface_slots(&self.formats));
         slots.extend(self.scattered);
+        if self.soft.is_some() {
+            slots.extend(self.soft.clone());
+            slots.push(exit_slot(&self.formats));
+        }
         slots
     }
 
@@ -82,6 +95,11 @@ impl Pass for SurfaceShade {
         } else {
             inputs[0]
         });
+        if self.soft.is_some() {
+            inputs.extend([ctx.texture("soft")?, ctx.texture(LIGHT_EXIT.0)?]);
+        } else {
+            inputs.extend([inputs[0], inputs[4]]);
+        }
         let scene = SceneHandles::new(ctx, false)?;
         let layout = texture_layout(ctx.device(), "surface inputs", inputs.len() as u32, false);
         let mut layouts = scene.layouts(ctx)?;
@@ -95,7 +113,7 @@ impl Pass for SurfaceShade {
                 layouts: &layouts,
                 targets: &[kit::target(format)],
                 depth: None,
-                constants: scattering_constants(self.scattered.is_some()),
+                constants: &shading_constants(self.scattered.is_some(), self.soft.is_some()),
             },
         )?;
         self.gpu = Some(SurfaceGpu {

@@ -31,7 +31,7 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/eye_mixed.wgsl",
         entries: &[("vs", "fs"), ("vs_polygon", "fs_polygon")],
         per_slice: true,
-        textures: 7,
+        textures: 9,
         buffer: false,
     },
     Pipelines {
@@ -59,11 +59,19 @@ const PIPELINES: &[Pipelines] = &[
         buffer: false,
     },
     Pipelines {
+        pass: "LightAttenuate { occluders, soft }",
+        shader: "compositor/light_attenuate.wgsl",
+        entries: &[("vs", "fs_soft"), ("vs_polygon", "fs_polygon")],
+        per_slice: true,
+        textures: 3,
+        buffer: false,
+    },
+    Pipelines {
         pass: "SurfaceShade",
         shader: "compositor/surface_shade.wgsl",
         entries: &[("vs", "fs")],
         per_slice: false,
-        textures: 7,
+        textures: 9,
         buffer: false,
     },
     Pipelines {

@@ -15,7 +15,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_scene::Camera;
 use lightprop_slicing::gpu::{
-    GBUFFER, GpuFrame, LIGHT_DEPTH, POLYGON_UNIFORMS_OFFSET, PolygonUniforms, SliceDraws,
+    GBUFFER, GpuFrame, LIGHT_DEPTH, LIGHT_EXIT, POLYGON_UNIFORMS_OFFSET, PolygonUniforms,
+    SliceDraws,
 };
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
@@ -57,6 +58,11 @@ pub struct PolygonPrepassParams {
     /// z-buffer test passes (the unshadowed baseline).
     #[serde(default = "yes")]
     pub shadows: bool,
+    /// Also keep the nearest back-facing opaque hit per light ray (`light_exit`, where the ray
+    /// leaves the first closed mesh it meets; meshes wound outward): soft shadows take it as
+    /// a second occluder layer, so a closed mesh shadows as a solid.
+    #[serde(default)]
+    pub exits: bool,
     /// Shadow-map depth bias and normal offset, in light-depth texels.
     #[serde(default = "default_bias")]
     pub depth_bias: f32,
@@ -82,6 +88,7 @@ impl Default for PolygonPrepassParams {
         PolygonPrepassParams {
             light_depth_size: default_depth_size(),
             shadows: true,
+            exits: false,
             depth_bias: default_bias(),
             normal_offset: default_offset(),
         }
@@ -129,6 +136,8 @@ struct PrepassGpu {
     light_depth: wgpu::TextureView,
     targets: Vec<TextureHandle>,
     light_target: TextureHandle,
+    /// With `exits`: the nearest-back-face pipeline, its depth view and target.
+    exit: Option<(wgpu::RenderPipeline, wgpu::TextureView, TextureHandle)>,
     scene: SceneHandles,
 }
 
@@ -168,20 +177,22 @@ fn depth_view(device: &wgpu::Device, label: &str, size: wgpu::Extent3d) -> wgpu:
 fn pipeline(
     ctx: &PrepareContext<'_>,
     shader: &str,
+    entries: (&str, &str),
     layout: kit::Layout<'_>,
     targets: &[Option<wgpu::ColorTargetState>],
+    depth_compare: wgpu::CompareFunction,
 ) -> Result<wgpu::RenderPipeline, PassError> {
     render_pipeline(
         ctx,
         &Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?,
         &PipelineDesc {
-            entries: ("vs", "fs"),
+            entries,
             layouts: &[Some(layout)],
             targets,
             depth: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
                 depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
+                depth_compare: Some(depth_compare),
                 stencil: Default::default(),
                 bias: Default::default(),
             }),
@@ -228,16 +239,17 @@ impl Pass for PolygonPrepass {
                 .zip(self.gbuffer)
                 .map(|((name, _), f)| Slot::write(name, image(f))),
         );
-        slots.push(Slot::write(
-            LIGHT_DEPTH.0,
-            ResourceDesc::Texture2d {
-                format: self.depth_format,
-                size: SizeRule::Fixed {
-                    width: self.params.light_depth_size,
-                    height: self.params.light_depth_size,
-                },
+        let depth_map = ResourceDesc::Texture2d {
+            format: self.depth_format,
+            size: SizeRule::Fixed {
+                width: self.params.light_depth_size,
+                height: self.params.light_depth_size,
             },
-        ));
+        };
+        slots.push(Slot::write(LIGHT_DEPTH.0, depth_map.clone()));
+        if self.params.exits {
+            slots.push(Slot::write(LIGHT_EXIT.0, depth_map));
+        }
         slots
     }
 
@@ -249,12 +261,16 @@ impl Pass for PolygonPrepass {
             .zip(self.gbuffer)
             .map(|((name, _), f)| kit::target(ctx.format(name).unwrap_or(f)))
             .collect();
-        let gbuffer = pipeline(ctx, "prepass/gbuffer.wgsl", layout, &formats)?;
+        let less = wgpu::CompareFunction::Less;
+        let main = ("vs", "fs");
+        let gbuffer = pipeline(ctx, "prepass/gbuffer.wgsl", main, layout, &formats, less)?;
         let light = pipeline(
             ctx,
             "prepass/light_depth.wgsl",
+            main,
             layout,
             &[kit::target(self.depth_format)],
+            less,
         )?;
         let size = |slot| {
             ctx.size(slot)
@@ -266,6 +282,20 @@ impl Pass for PolygonPrepass {
             .iter()
             .map(|(n, _)| ctx.texture(n))
             .collect::<Result<Vec<_>, _>>()?;
+        let exit = if self.params.exits {
+            let pipeline = pipeline(
+                ctx,
+                "prepass/light_depth.wgsl",
+                ("vs_faces", "fs_exit"),
+                layout,
+                &[kit::target(self.depth_format)],
+                less,
+            )?;
+            let view = depth_view(ctx.device(), "prepass light exit", size(LIGHT_EXIT.0)?);
+            Some((pipeline, view, ctx.texture(LIGHT_EXIT.0)?))
+        } else {
+            None
+        };
         self.gpu = Some(PrepassGpu {
             gbuffer,
             light,
@@ -273,6 +303,7 @@ impl Pass for PolygonPrepass {
             light_depth,
             targets,
             light_target: ctx.texture(LIGHT_DEPTH.0)?,
+            exit,
             scene,
         });
         Ok(())
@@ -327,6 +358,10 @@ impl Pass for PolygonPrepass {
             .map(|&t| ctx.view(t))
             .collect::<Result<Vec<_>, _>>()?;
         let light_view = ctx.view(gpu.light_target)?;
+        let exit_view = match &gpu.exit {
+            Some((_, _, target)) => Some(ctx.view(*target)?),
+            None => None,
+        };
         let timestamps = ctx.timestamp_writes();
         let encoder = ctx.encoder();
         {
@@ -336,7 +371,7 @@ impl Pass for PolygonPrepass {
                 encoder,
                 "prepass g-buffer",
                 &targets,
-                Some(depth_attachment(&gpu.eye_depth)),
+                Some(depth_attachment(&gpu.eye_depth, 1.0)),
                 timestamps,
             );
             if vertices > 0 {
@@ -351,27 +386,52 @@ impl Pass for PolygonPrepass {
             b: 0.0,
             a: 1.0,
         });
-        let mut pass = begin_pass(
-            encoder,
-            "prepass light depth",
-            &[(light_view, no_hit)],
-            Some(depth_attachment(&gpu.light_depth)),
-            None,
-        );
-        if vertices > 0 && self.params.shadows {
-            pass.set_pipeline(&gpu.light);
-            scene.set(&mut pass);
-            pass.draw(0..vertices, 0..1);
+        {
+            let mut pass = begin_pass(
+                encoder,
+                "prepass light depth",
+                &[(light_view, no_hit)],
+                Some(depth_attachment(&gpu.light_depth, 1.0)),
+                None,
+            );
+            if vertices > 0 && self.params.shadows {
+                pass.set_pipeline(&gpu.light);
+                scene.set(&mut pass);
+                pass.draw(0..vertices, 0..1);
+            }
+        }
+        if let (Some((pipeline, depth, _)), Some(exit_view)) = (&gpu.exit, exit_view) {
+            let no_exit = wgpu::LoadOp::Clear(wgpu::Color {
+                r: NO_HIT,
+                g: 0.0,
+                b: 0.0,
+                a: 1.0,
+            });
+            let mut pass = begin_pass(
+                encoder,
+                "prepass light exit",
+                &[(exit_view, no_exit)],
+                Some(depth_attachment(depth, 1.0)),
+                None,
+            );
+            if vertices > 0 && self.params.shadows {
+                pass.set_pipeline(pipeline);
+                scene.set(&mut pass);
+                pass.draw(0..vertices, 0..1);
+            }
         }
         Ok(())
     }
 }
 
-fn depth_attachment(view: &wgpu::TextureView) -> wgpu::RenderPassDepthStencilAttachment<'_> {
+fn depth_attachment(
+    view: &wgpu::TextureView,
+    clear: f32,
+) -> wgpu::RenderPassDepthStencilAttachment<'_> {
     wgpu::RenderPassDepthStencilAttachment {
         view,
         depth_ops: Some(wgpu::Operations {
-            load: wgpu::LoadOp::Clear(1.0),
+            load: wgpu::LoadOp::Clear(clear),
             store: wgpu::StoreOp::Discard,
         }),
         stencil_ops: None,

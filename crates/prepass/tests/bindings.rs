@@ -15,4 +15,12 @@ fn prepass_pipelines_fit_the_scene_layout() {
         check_bindings(&lib, name, ("vs", "fs"), &[Some(&scene)]).unwrap_or_else(|e| panic!("{e}"));
     }
     assert_eq!(shaders, 2, "gbuffer.wgsl and light_depth.wgsl");
+    // The exit map's pipeline (`exits: true`).
+    check_bindings(
+        &lib,
+        "prepass/light_depth.wgsl",
+        ("vs_faces", "fs_exit"),
+        &[Some(&scene)],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
 }
