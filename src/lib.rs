@@ -25,3 +25,4 @@ pub use lightprop_regions as regions;
 pub use lightprop_scatter as scatter;
 pub use lightprop_scene as scene;
 pub use lightprop_slicing as slicing;
+pub use lightprop_soft_shadow as soft_shadow;

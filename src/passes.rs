@@ -11,6 +11,7 @@ pub fn registry() -> PassRegistry {
     lightprop_prepass::register(&mut registry);
     lightprop_compositor::register(&mut registry);
     lightprop_scatter::register(&mut registry);
+    lightprop_soft_shadow::register(&mut registry);
     registry
 }
 
@@ -47,6 +48,18 @@ pub const EMBEDDED_PIPELINES: &[(&str, &str)] = &[
     (
         "mixed_multiple.ron",
         include_str!("../pipelines/mixed_multiple.ron"),
+    ),
+    (
+        "volume_soft.ron",
+        include_str!("../pipelines/volume_soft.ron"),
+    ),
+    (
+        "mixed_soft.ron",
+        include_str!("../pipelines/mixed_soft.ron"),
+    ),
+    (
+        "mixed_soft_multiple.ron",
+        include_str!("../pipelines/mixed_soft_multiple.ron"),
     ),
 ];
 

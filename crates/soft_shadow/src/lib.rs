@@ -1,0 +1,443 @@
+//! Soft shadows from area lights by convolution between slices (the paper's section 5).
+//!
+//! - `SoftShadows` (frame scope): projects the scene's area light along the slice axis onto
+//!   the plane through its centre parallel to the slices (the virtual light), writes
+//!   [`SoftUniforms`] and clears the blocker channel `soft_buffer`. With [`SoftUniforms`]
+//!   written, every surface's shadow test (`shadow_visibility` in
+//!   shaders/slicing/surface.wgsl) becomes a percentage-closer soft shadow of the opaque
+//!   polygons over the light's shape, and `LightAttenuate(soft: true)` gives the medium the
+//!   same.
+//! - `SoftShadow` (per slice, after `LightAttenuate`): blurs the light buffer's transmittance
+//!   (what the medium and semi-transparent polygons leave) and the blocker channel by the
+//!   variance their shadows owe at the next slice (shaders/soft_shadow/soft_blur.wgsl) and
+//!   adds what the slab removed to the channel.
+//!
+//! The approximation, where it holds and where it breaks, is in docs/ARCHITECTURE.md
+//! ("Soft shadows").
+
+mod light;
+
+pub use light::{Shape, VirtualLight};
+
+use lightprop_frame_graph::{
+    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
+    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+};
+use lightprop_slicing::gpu::{GpuFrame, SOFT_BUFFER, SOFT_UNIFORMS_OFFSET, SoftUniforms};
+use lightprop_slicing::kit::{
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
+};
+use lightprop_slicing::{LIGHT_BUFFER, SceneInputs, SlicePlan};
+use serde::Deserialize;
+
+/// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
+pub const SHADERS: &[(&str, &str)] = &[(
+    "soft_shadow/soft_blur.wgsl",
+    include_str!("../../../shaders/soft_shadow/soft_blur.wgsl"),
+)];
+
+/// Most taps on each side of the per-slice blur (wider kernels take strided taps).
+pub const MAX_BLUR_TAPS: u32 = 11;
+
+/// Adds this crate's passes to `registry`.
+pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
+    registry.add::<SoftShadows>();
+    registry.add::<SoftShadow>();
+}
+
+fn library() -> lightprop_gpu::ShaderLibrary {
+    lightprop_slicing::shader_library(SHADERS)
+}
+
+/// Shape of the per-slice kernel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum Kernel {
+    /// A Gaussian of the owed variance.
+    #[default]
+    Gaussian,
+    /// A box of the same variance (half width sqrt(3) sigma).
+    Box,
+}
+
+/// Parameters of `SoftShadows`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoftShadowsParams {
+    /// The per-slice kernel's shape.
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// Samples per axis of the light's shape in a surface's percentage-closer filter (n^2
+    /// shadow-map tests of 2x2 texels each).
+    #[serde(default = "default_surface_samples")]
+    pub surface_samples: u32,
+    /// Samples per axis of the blocker search before it.
+    #[serde(default = "default_blocker_samples")]
+    pub blocker_samples: u32,
+}
+
+fn default_surface_samples() -> u32 {
+    8
+}
+
+fn default_blocker_samples() -> u32 {
+    4
+}
+
+impl Default for SoftShadowsParams {
+    fn default() -> Self {
+        SoftShadowsParams {
+            kernel: Kernel::Gaussian,
+            surface_samples: default_surface_samples(),
+            blocker_samples: default_blocker_samples(),
+        }
+    }
+}
+
+/// The soft-shadow model of a frame (frame data): what the render summary prints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoftShadowModel {
+    pub description: String,
+    pub light: VirtualLight,
+}
+
+impl Datum for SoftShadowModel {
+    const PRODUCER: &'static str = "a SoftShadows node";
+}
+
+fn soft_desc(format: wgpu::TextureFormat) -> ResourceDesc {
+    ResourceDesc::Texture2d {
+        format,
+        size: SizeRule::Buffer {
+            class: LIGHT_BUFFER,
+            scale: 1.0,
+        },
+    }
+}
+
+fn unprepared(kind: &str) -> PassError {
+    PassError::new(format!("{kind} was recorded before it was prepared"))
+}
+
+/// Frame node: the virtual light, its uniforms, and the blocker channel's first state.
+pub struct SoftShadows {
+    params: SoftShadowsParams,
+    format: wgpu::TextureFormat,
+    output: Option<TextureHandle>,
+}
+
+impl PassType for SoftShadows {
+    const NAME: &'static str = "SoftShadows";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "projects the area light onto the light plane (soft shadows), \
+                                   writes its uniforms and seeds the blocker channel";
+    type Params = SoftShadowsParams;
+
+    fn new(params: SoftShadowsParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if !(1..=16).contains(&params.surface_samples) {
+            return Err(ParamError::new(
+                "surface_samples",
+                format!("{} must lie in 1..=16", params.surface_samples),
+            ));
+        }
+        if !(1..=8).contains(&params.blocker_samples) {
+            return Err(ParamError::new(
+                "blocker_samples",
+                format!("{} must lie in 1..=8", params.blocker_samples),
+            ));
+        }
+        Ok(SoftShadows {
+            params,
+            format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
+            output: None,
+        })
+    }
+}
+
+impl Pass for SoftShadows {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::input::<SceneInputs>("scene_inputs"),
+            Slot::input::<GpuFrame>("gpu_frame"),
+            Slot::consume::<SlicePlan>("slice_plan"),
+            Slot::write("soft", soft_desc(self.format)).resource(SOFT_BUFFER.0),
+            Slot::produce::<SoftShadowModel>("soft_model"),
+        ]
+    }
+
+    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+        self.output = Some(ctx.texture("soft")?);
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let inputs = ctx.get::<SceneInputs>()?;
+        let plan = ctx.get::<SlicePlan>()?;
+        let light = inputs.scene.key_light();
+        let lf = &plan.light_frame;
+        let v = VirtualLight::new(light, plan.axis, lf.e1, lf.e2);
+        let var = v.variance();
+        let sp = light.position().map_or(0.0, |p| plan.axis.dot(p));
+        let uniforms = SoftUniforms {
+            soft_shape: [v.a.x, v.a.y, v.b.x, v.b.y],
+            soft_params: [
+                v.code(),
+                match self.params.kernel {
+                    Kernel::Gaussian => 0.0,
+                    Kernel::Box => 1.0,
+                },
+                var.x,
+                var.y,
+            ],
+            soft_extra: [
+                sp,
+                self.params.surface_samples as f32,
+                self.params.blocker_samples as f32,
+                MAX_BLUR_TAPS as f32,
+            ],
+        };
+        let description = describe(&v, light, &self.params);
+        let frame = ctx.get::<GpuFrame>()?;
+        ctx.queue().write_buffer(
+            &frame.frame_buffer,
+            SOFT_UNIFORMS_OFFSET,
+            bytemuck::bytes_of(&uniforms),
+        );
+        ctx.put(SoftShadowModel {
+            description,
+            light: v,
+        })
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let output = self.output.ok_or_else(|| unprepared(Self::NAME))?;
+        let view = ctx.view(output)?;
+        let timestamps = ctx.timestamp_writes();
+        // Nothing lost yet; w (how far the channel has been spread) is 0.
+        begin_pass(
+            ctx.encoder(),
+            "soft shadow seed",
+            &[(view, wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT))],
+            None,
+            timestamps,
+        );
+        Ok(())
+    }
+}
+
+/// The render summary's line for the model.
+fn describe(v: &VirtualLight, light: &lightprop_scene::Light, p: &SoftShadowsParams) -> String {
+    let kind = match light {
+        lightprop_scene::Light::RectArea { size, .. } => {
+            format!("rect light {} x {}", size.0, size.1)
+        }
+        lightprop_scene::Light::DiskArea { radius, .. } => format!("disk light r {radius}"),
+        _ => return "the light is a point: hard shadows".to_owned(),
+    };
+    let sd = v.variance().map(f32::sqrt);
+    format!(
+        "{kind}, {:.1} deg from the slices (its depth +-{:.3} placed in the centre's plane), \
+         projected sd {:.3} x {:.3}; {:?} kernel per slice, {n}x{n} surface samples",
+        v.tilt.to_degrees(),
+        v.half_depth,
+        sd.x,
+        sd.y,
+        p.kernel,
+        n = p.surface_samples
+    )
+}
+
+/// Parameters of `SoftShadow` (none yet).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SoftShadowParams {}
+
+/// Per slice, after the light buffer's attenuation: blurs `light_next` and the blocker
+/// channel (`soft_buffer` -> `soft_next`, carried by the slice loop) by what their shadows owe
+/// at the next slice, and adds this slab's losses to the channel.
+pub struct SoftShadow {
+    light_format: wgpu::TextureFormat,
+    format: wgpu::TextureFormat,
+    gpu: Option<BlurGpu>,
+}
+
+struct BlurGpu {
+    blur_x: wgpu::RenderPipeline,
+    blur_y: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    /// The x blur's outputs (light, blocker channel), the y blur's inputs.
+    scratch: [wgpu::TextureView; 2],
+    before: TextureHandle,
+    after: TextureHandle,
+    output: TextureHandle,
+    aux_in: TextureHandle,
+    aux_out: TextureHandle,
+    scene: SceneHandles,
+}
+
+impl PassType for SoftShadow {
+    const NAME: &'static str = "SoftShadow";
+    const SCOPE: PassScope = PassScope::PerSlice;
+    const SUMMARY: &'static str = "blurs the light buffer by the variance its shadows owe at \
+                                   the next slice (soft shadows) and tracks their blockers";
+    type Params = SoftShadowParams;
+
+    fn new(_: SoftShadowParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(SoftShadow {
+            light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
+            format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
+            gpu: None,
+        })
+    }
+}
+
+impl Pass for SoftShadow {
+    fn slots(&self) -> Vec<Slot> {
+        let light = ResourceDesc::Texture2d {
+            format: self.light_format,
+            size: SizeRule::Buffer {
+                class: LIGHT_BUFFER,
+                scale: 1.0,
+            },
+        };
+        let mut slots = kit::scene_slots(true);
+        slots.extend([
+            Slot::consume::<SoftShadowModel>("soft_model"),
+            Slot::read("before", light.clone()).resource("light_buffer"),
+            Slot::modify("light", light).resource("light_next"),
+            Slot::read("soft_in", soft_desc(self.format)).resource(SOFT_BUFFER.0),
+            Slot::write("soft_out", soft_desc(self.format)).resource("soft_next"),
+        ]);
+        slots
+    }
+
+    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+        let device = ctx.device();
+        let scene = SceneHandles::new(ctx, true)?;
+        let layout = texture_layout(device, "soft shadow inputs", 5, false);
+        let mut layouts = scene.layouts(ctx)?;
+        layouts.push(Some(layout.get()));
+        let shader = Shader::new(ctx, &library(), "soft_shadow/soft_blur.wgsl")?;
+        let light_format = ctx.format("light").unwrap_or(self.light_format);
+        let format = ctx.format("soft_out").unwrap_or(self.format);
+        let targets = [kit::target(light_format), kit::target(format)];
+        let pipeline = |fs| {
+            render_pipeline(
+                ctx,
+                &shader,
+                &PipelineDesc {
+                    entries: ("vs", fs),
+                    layouts: &layouts,
+                    targets: &targets,
+                    depth: None,
+                    constants: &[],
+                },
+            )
+        };
+        let (blur_x, blur_y) = (pipeline("fs_x")?, pipeline("fs_y")?);
+        let size = ctx
+            .size("soft_out")
+            .ok_or_else(|| PassError::new("slot `soft_out` has no size"))?;
+        let scratch = |label, format| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size,
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        self.gpu = Some(BlurGpu {
+            blur_x,
+            blur_y,
+            layout,
+            scratch: [
+                scratch("soft shadow light scratch", light_format),
+                scratch("soft shadow blocker scratch", format),
+            ],
+            before: ctx.texture("before")?,
+            after: ctx.input_texture("light")?,
+            output: ctx.texture("light")?,
+            aux_in: ctx.texture("soft_in")?,
+            aux_out: ctx.texture("soft_out")?,
+            scene,
+        });
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        ctx.get::<SoftShadowModel>()?;
+        Ok(())
+    }
+
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let before = ctx.view(gpu.before)?;
+        let after = ctx.view(gpu.after)?;
+        let aux_start = ctx.view(gpu.aux_in)?;
+        let group = |light: &wgpu::TextureView, aux: &wgpu::TextureView| {
+            let entries: Vec<wgpu::BindGroupEntry> = [light, aux, before, after, aux_start]
+                .into_iter()
+                .enumerate()
+                .map(|(i, v)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: wgpu::BindingResource::TextureView(v),
+                })
+                .collect();
+            ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("soft shadow"),
+                layout: &gpu.layout,
+                entries: &entries,
+            })
+        };
+        let first = group(after, aux_start);
+        let second = group(&gpu.scratch[0], &gpu.scratch[1]);
+        let scene = gpu.scene.groups(ctx)?;
+        let output = ctx.view(gpu.output)?;
+        let aux_out = ctx.view(gpu.aux_out)?;
+        let load = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
+        for (pipeline, group, targets) in [
+            (
+                &gpu.blur_x,
+                &first,
+                [(&gpu.scratch[0], load), (&gpu.scratch[1], load)],
+            ),
+            (&gpu.blur_y, &second, [(output, load), (aux_out, load)]),
+        ] {
+            let timestamps = ctx.timestamp_writes();
+            let mut pass = begin_pass(ctx.encoder(), "soft shadow", &targets, None, timestamps);
+            pass.set_pipeline(pipeline);
+            scene.set(&mut pass);
+            pass.set_bind_group(2, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+
+    #[test]
+    fn blur_pipelines_fit_their_layouts() {
+        let lib = library();
+        let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
+        let own = kit::texture_layout_entries(5, false);
+        for fs in ["fs_x", "fs_y"] {
+            kit::check_bindings(
+                &lib,
+                "soft_shadow/soft_blur.wgsl",
+                ("vs", fs),
+                &[Some(&scene), Some(&slice), Some(&own)],
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+}
