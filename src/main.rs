@@ -284,6 +284,26 @@ fn render(
             .as_deref()
             .unwrap_or("single scattering (no Scattering node)")
     );
+    println!(
+        "  shadows   {}",
+        out.soft_shadows
+            .as_deref()
+            .map_or("hard (no SoftShadows node)".to_owned(), |s| format!(
+                "soft: {s}"
+            ))
+    );
+    if out.lights.len() > 1 {
+        for l in &out.lights {
+            let who: Vec<String> = l.members.iter().map(|i| format!("lights[{i}]")).collect();
+            println!(
+                "  light     {}: {}, {:.1} ms, {} slices",
+                who.join(" + "),
+                l.description,
+                l.frame_ms,
+                l.slices
+            );
+        }
+    }
     let m = renderer.meshes();
     if !m.clusters.is_empty() {
         let c = &out.regions.counts;

@@ -84,6 +84,56 @@ pub struct RenderOutput {
     /// The multiple-scattering model with its constants (a `Scattering` node's), or `None`
     /// for single scattering.
     pub scattering: Option<String>,
+    /// The soft-shadow model (a `SoftShadows` node's), or `None` for hard shadows.
+    pub soft_shadows: Option<String>,
+    /// One entry per light sweep: each light (or group of lights that emit identically)
+    /// gets its own slicing and light buffer, and the eye images add.
+    pub lights: Vec<LightCost>,
+}
+
+/// What one light's sweep cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightCost {
+    /// The scene's lights this sweep renders (indices into `lights`): one, or several that
+    /// differ only in power.
+    pub members: Vec<usize>,
+    /// The light's kind and where it is.
+    pub description: String,
+    /// Wall time of the sweep's graph execution.
+    pub frame_ms: f64,
+    /// Slices that ran.
+    pub slices: usize,
+}
+
+/// The scene's lights grouped into sweeps: lights that emit from the same place in the same
+/// way (only their power differs) add exactly into one light and share one sweep.
+pub fn light_sweeps(
+    lights: &[lightprop_scene::Light],
+) -> Vec<(lightprop_scene::Light, Vec<usize>)> {
+    let mut sweeps: Vec<(lightprop_scene::Light, Vec<usize>)> = Vec::new();
+    for (i, l) in lights.iter().enumerate() {
+        match sweeps.iter_mut().find(|(s, _)| s.same_emitter(l)) {
+            Some((s, members)) => {
+                *s = s.with_color(s.color() + l.color());
+                members.push(i);
+            }
+            None => sweeps.push((l.clone(), vec![i])),
+        }
+    }
+    sweeps
+}
+
+fn describe_light(l: &lightprop_scene::Light) -> String {
+    use lightprop_scene::Light as L;
+    match l {
+        L::Directional { direction, .. } => format!("directional along {direction}"),
+        L::Point { position, .. } => format!("point at {position}"),
+        L::Spot { position, .. } => format!("spot at {position}"),
+        L::RectArea { center, size, .. } => {
+            format!("rect {} x {} at {center}", size.0, size.1)
+        }
+        L::DiskArea { center, radius, .. } => format!("disk r {radius} at {center}"),
+    }
 }
 
 /// A scene loaded onto a device and a compiled, prepared pipeline: call [`Renderer::render`]
@@ -96,6 +146,10 @@ pub struct Renderer {
     /// produce each frame.
     data: FrameData,
     externals: Externals,
+    /// The loaded scene with every light; each sweep renders a copy holding one light.
+    inputs: SceneInputs,
+    /// The light sweeps: a light with the scene lights it stands for.
+    sweeps: Vec<(lightprop_scene::Light, Vec<usize>)>,
     medium: Arc<Medium>,
     /// The meshes' triangles in upload order (one cluster per mesh).
     meshes: Arc<ClusteredMeshes>,
@@ -133,13 +187,22 @@ pub fn check_supported(
             ),
         });
     }
-    if scene.lights.len() > 1 {
+    if let Some(i) = scene.lights.iter().skip(1).position(|l| {
+        matches!(
+            l,
+            lightprop_scene::Light::Spot {
+                texture: Some(_),
+                ..
+            }
+        )
+    }) {
         return Err(RendererError::Unsupported {
             scene: scene.source_name.clone(),
             pipeline: pipeline.to_owned(),
             what: format!(
-                "{} lights (the slicer renders lights[0] only)",
-                scene.lights.len()
+                "a projected texture on lights[{}]; only the first light (lights[0]) may \
+                 project one: move that light first or remove the texture",
+                i + 1
             ),
         });
     }
@@ -243,22 +306,25 @@ impl Renderer {
         externals
             .insert("scene", External::bind_group(scene_gpu.scene_group.clone()))
             .insert("slice", External::bind_group(scene_gpu.slice_group.clone()));
-        let mut data = FrameData::new();
-        data.insert(SceneInputs {
+        let sweeps = light_sweeps(&scene.lights);
+        let inputs = SceneInputs {
             nonempty: medium.nonempty_bounds(),
             medium: medium.clone(),
             mesh_bounds: meshes.bounds(),
             transparent_bounds: meshes.transparent_bounds(),
             strict: options.strict,
             scene,
-        })
-        .insert(SceneMeshes(meshes.clone()))
-        .insert(scene_gpu.frame_buffers());
+        };
+        let mut data = FrameData::new();
+        data.insert(SceneMeshes(meshes.clone()))
+            .insert(scene_gpu.frame_buffers());
         Ok(Renderer {
             graph,
             scene_gpu,
             data,
             externals,
+            inputs,
+            sweeps,
             medium,
             meshes,
             options,
@@ -267,38 +333,110 @@ impl Renderer {
         })
     }
 
-    /// Render one frame: run the graph, read its outputs.
+    /// The scene as sweep `i` renders it: its one light; the background and the ambient light
+    /// belong to the first sweep only, so that the sweeps' images add.
+    fn sweep_inputs(&self, i: usize) -> SceneInputs {
+        let mut scene = self.inputs.scene.clone();
+        scene.lights = vec![self.sweeps[i].0.clone()];
+        if i > 0 {
+            scene.background = glam::Vec3::ZERO;
+            scene.ambient = glam::Vec3::ZERO;
+        }
+        SceneInputs {
+            scene,
+            medium: self.inputs.medium.clone(),
+            nonempty: self.inputs.nonempty,
+            mesh_bounds: self.inputs.mesh_bounds,
+            transparent_bounds: self.inputs.transparent_bounds,
+            strict: self.inputs.strict,
+        }
+    }
+
+    /// Render one frame: run the graph once per light sweep, add the radiance, read the
+    /// outputs (the slicing and regions reported are the first light's).
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
-        let report =
-            self.graph
-                .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
-        let missing = |what, node| RendererError::MissingOutput {
-            pipeline: self.pipeline.clone(),
-            what,
-            node,
+        let (w, h) = self.options.size;
+        let mut total: Option<(HdrImage, FrameReport, SlicePlan, RegionPlan)> = None;
+        let mut lights = Vec::with_capacity(self.sweeps.len());
+        for i in 0..self.sweeps.len() {
+            let inputs = self.sweep_inputs(i);
+            self.data.insert(inputs);
+            let report =
+                self.graph
+                    .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
+            let plan = self.data.get::<SlicePlan>().cloned().ok_or_else(|| {
+                RendererError::MissingOutput {
+                    pipeline: self.pipeline.clone(),
+                    what: "slice plan",
+                    node: "SlicePlanner",
+                }
+            })?;
+            let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
+            let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
+                RendererError::Readback {
+                    resource: "hdr".into(),
+                    message: e.to_string(),
+                }
+            })?;
+            lights.push(LightCost {
+                members: self.sweeps[i].1.clone(),
+                description: describe_light(&self.sweeps[i].0),
+                frame_ms: report.frame_ms,
+                slices: regions.slices.len(),
+            });
+            match &mut total {
+                None => total = Some((hdr, report, plan, regions)),
+                Some((sum, sum_report, _, _)) => {
+                    for (a, b) in sum.data.iter_mut().zip(&hdr.data) {
+                        for c in 0..3 {
+                            a[c] += b[c];
+                        }
+                    }
+                    sum_report.absorb(&report);
+                }
+            }
+        }
+        let Some((hdr, report, plan, regions)) = total else {
+            return Err(RendererError::MissingOutput {
+                pipeline: self.pipeline.clone(),
+                what: "light sweep (the scene has no light)",
+                node: "SlicePlanner",
+            });
         };
-        let plan = self
-            .data
-            .get::<SlicePlan>()
-            .cloned()
-            .ok_or_else(|| missing("slice plan", "SlicePlanner"))?;
-        let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
         let scattering = self
             .data
             .get::<lightprop_scatter::ScatterModel>()
             .map(|m| m.description.clone());
-        let (w, h) = self.options.size;
-        let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
-            RendererError::Readback {
-                resource: "hdr".into(),
-                message: e.to_string(),
-            }
-        })?;
-        let display_f = self.read("output", gpu)?;
-        let bytes: Vec<u8> = display_f
-            .iter()
-            .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
-            .collect();
+        let soft_shadows = self
+            .data
+            .get::<lightprop_soft_shadow::SoftShadowModel>()
+            .map(|m| m.description.clone());
+        let bytes: Vec<u8> = if self.sweeps.len() == 1 {
+            self.read("output", gpu)?
+                .iter()
+                .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+                .collect()
+        } else {
+            // The GPU display image is the last sweep's alone: apply the Resolve node's
+            // transform to the sum.
+            let t = self
+                .data
+                .get::<lightprop_compositor::DisplayTransform>()
+                .copied()
+                .ok_or_else(|| RendererError::MissingOutput {
+                    pipeline: self.pipeline.clone(),
+                    what: "display transform",
+                    node: "Resolve",
+                })?;
+            hdr.data
+                .iter()
+                .flat_map(|p| {
+                    let d = lightprop_metrics::tonemap_pixel(*p, t.tonemap, t.exposure);
+                    [d[0], d[1], d[2], 1.0]
+                })
+                .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+                .collect()
+        };
         let display =
             image::RgbaImage::from_raw(w, h, bytes).ok_or_else(|| RendererError::Readback {
                 resource: "output".into(),
@@ -311,6 +449,8 @@ impl Renderer {
             plan,
             regions,
             scattering,
+            soft_shadows,
+            lights,
         })
     }
 

@@ -20,7 +20,7 @@ mod surface;
 
 pub use eye::{EyeComposite, EyeCompositeParams};
 pub use light::{LightAttenuate, LightAttenuateParams, LightSeed, LightSeedParams};
-pub use resolve::{Resolve, ResolveParams};
+pub use resolve::{DisplayTransform, Resolve, ResolveParams};
 pub use surface::{SurfaceShade, SurfaceShadeParams};
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].

@@ -2,7 +2,7 @@ use crate::common::{Formats, library, unprepared};
 use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    ResourceDesc, SizeRule, Slot, TextureHandle,
+    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_metrics::Tonemap;
 use lightprop_slicing::kit::{
@@ -42,6 +42,19 @@ impl ResolveParams {
         }
         Ok(())
     }
+}
+
+/// The display transform a `Resolve` node applies (frame data, a graph output): the renderer
+/// applies it on the CPU to the sum of several lights' radiance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DisplayTransform {
+    pub tonemap: Tonemap,
+    /// Stops.
+    pub exposure: f32,
+}
+
+impl lightprop_frame_graph::Datum for DisplayTransform {
+    const PRODUCER: &'static str = "a Resolve node";
 }
 
 #[repr(C)]
@@ -99,6 +112,7 @@ impl Pass for Resolve {
             Slot::write("output", image(wgpu::TextureFormat::Rgba8Unorm)).sink(),
             // Linear radiance at the eye buffer's precision.
             Slot::write("hdr", self.formats.eye()).sink(),
+            Slot::produce::<DisplayTransform>("display").sink(),
         ]);
         slots
     }
@@ -139,6 +153,13 @@ impl Pass for Resolve {
             scene,
         });
         Ok(())
+    }
+
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        ctx.put(DisplayTransform {
+            tonemap: self.params.tonemap,
+            exposure: self.params.exposure,
+        })
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
