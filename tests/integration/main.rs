@@ -11,6 +11,7 @@ mod multiple;
 mod pipelines;
 mod scatter;
 mod shaders;
+mod soft;
 mod sweep;
 mod volume;
 mod volume_files;
