@@ -90,6 +90,12 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Write a scene for another renderer, to measure lightprop against its peers on the same
+    /// scenes.
+    Export {
+        #[command(subcommand)]
+        target: ExportTarget,
+    },
     /// Run an ablation sweep (scenes x pipelines x a parameter grid, timed and scored against
     /// the path tracer), or merge shards of one, or write its report.
     Sweep(SweepArgs),
@@ -106,6 +112,36 @@ enum Command {
         /// Exposure in stops before the tonemap.
         #[arg(long, default_value_t = 0.0)]
         exposure: f32,
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum ExportTarget {
+    /// Mitsuba 3: scene.xml, world-space OBJ meshes, the medium baked to σt and albedo .vol
+    /// grids, background.txt, and README.txt listing every parameter and what Mitsuba cannot
+    /// express (also printed).
+    Mitsuba {
+        /// Scene file (RON).
+        scene: PathBuf,
+        /// Output folder (created; a non-empty one needs --force).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Samples per pixel (the `spp` default in scene.xml; `mitsuba -D spp=N` overrides it).
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+        /// Film size, WxH (the `resx`/`resy` defaults in scene.xml).
+        #[arg(long, default_value = "512x512", value_parser = parse_size)]
+        size: (u32, u32),
+        /// volpath max_depth 2: one scattering event lit by every emitter, ambient occluded
+        /// (default: -1, full multiple scattering).
+        #[arg(long, conflicts_with = "max_depth")]
+        single: bool,
+        /// volpath max_depth as Mitsuba counts it (1: emitters only, 2: single scattering, ...).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        max_depth: Option<u32>,
+        /// Write into a folder that already holds files (replaces an earlier export's files).
         #[arg(long)]
         force: bool,
     },
@@ -447,6 +483,35 @@ fn compare(
     Ok(())
 }
 
+fn export(target: &ExportTarget) -> Result<()> {
+    use lightprop_export::{Depth, MitsubaOptions};
+    let ExportTarget::Mitsuba {
+        scene,
+        output,
+        spp,
+        size,
+        single,
+        max_depth,
+        force,
+    } = target;
+    let loaded = Scene::load(scene)?;
+    let medium = lightprop::scene::Medium::from_scene(&loaded)?;
+    let depth = match (single, max_depth) {
+        (true, _) => Depth::Single,
+        (false, Some(n)) => Depth::Max(*n),
+        (false, None) => Depth::Unbounded,
+    };
+    let opts = MitsubaOptions {
+        size: *size,
+        spp: *spp,
+        depth,
+        force: *force,
+    };
+    let report = lightprop_export::export_mitsuba(&loaded, &medium, output, &opts)?;
+    print!("{report}");
+    Ok(())
+}
+
 fn sweep(args: &SweepArgs) -> Result<()> {
     use lightprop::ablation::{self, Results, RunOptions, Shard, Sweep};
     match &args.action {
@@ -666,6 +731,7 @@ fn main() {
             exposure,
             force,
         } => compare(test, reference, map.as_deref(), tonemap, *exposure, *force),
+        Command::Export { target } => export(target),
         Command::Sweep(args) => sweep(args),
     };
     if let Err(e) = result {
