@@ -1,4 +1,4 @@
-//! The `lightprop` binary: default render, overwrite refusal, graph and validate.
+//! The `lightprop` binary: default render, overwrite refusal, graph, validate and export.
 use crate::harness::{gpu, gpu_lock, root};
 use std::process::Command;
 
@@ -183,5 +183,65 @@ fn default_scene_renders_on_gl_and_agrees_with_vulkan() {
         .unwrap()
         .flip_mean;
     assert!(flip < 0.015, "GL vs Vulkan FLIP {flip}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn export_mitsuba_writes_a_scene_folder_and_refuses_to_overwrite() {
+    let dir = std::env::temp_dir().join(format!("lightprop-export-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let scene = root().join("scenes/clouds_backlit.ron");
+    let export = |extra: &[&str]| {
+        lightprop()
+            .args(["export", "mitsuba"])
+            .arg(&scene)
+            .arg("-o")
+            .arg(&dir)
+            .args(["--size", "64x48", "--spp", "3"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let r = export(&["--single"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    for key in [
+        "Parameters written",
+        "Not expressible",
+        "volpath",
+        "hg, g = 0.5",
+    ] {
+        assert!(stdout.contains(key), "report lacks `{key}`:\n{stdout}");
+    }
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).unwrap();
+    for key in [
+        "<scene version=\"3.0.0\">",
+        "<default name=\"spp\" value=\"3\"/>",
+        "<default name=\"resx\" value=\"64\"/>",
+        "<default name=\"resy\" value=\"48\"/>",
+        "<default name=\"max_depth\" value=\"2\"/>",
+        "type=\"heterogeneous\"",
+    ] {
+        assert!(xml.contains(key), "scene.xml lacks `{key}`");
+    }
+    assert!(dir.join("volumes/medium_0_sigma_t.vol").is_file());
+
+    let r = export(&[]);
+    assert!(!r.status.success());
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        stderr.contains(&dir.display().to_string()) && stderr.contains("--force"),
+        "{stderr}"
+    );
+    let r = export(&["--force"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+
+    let r = lightprop()
+        .args(["export", "mitsuba", "scenes/does_not_exist.ron", "-o"])
+        .arg(dir.join("other"))
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("does_not_exist.ron"));
     std::fs::remove_dir_all(&dir).ok();
 }
