@@ -67,7 +67,12 @@ fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
         let texel_world = frame.depth_params.x * light_spread(next);
         let samples = max(i32(frame.soft_extra.y) * 3 / 8, 2);
         let search = max(i32(frame.soft_extra.z) * 3 / 4, 2);
-        open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * frame.depth_params.y, samples, search);
+        // A few samples per texel, at an offset in their cells that moves from slice to slice
+        // (a 2D golden-ratio sequence): the eye adds many slices, so its pixels average the
+        // light's shape more finely than one slice samples it (fixed cell centres would
+        // shrink the light to (n - 1) / n of its size and darken the penumbrae).
+        let jitter = fract(vec2f(0.5) + f32(slice.index) * vec2f(0.7548777, 0.5698403));
+        open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * frame.depth_params.y, samples, search, jitter);
     }
     return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), open);
 }

@@ -70,7 +70,7 @@ fn shadow_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n
         return 1.0;
     }
     if (soft_on()) {
-        return soft_visibility(depth, exits, xo, n, texel * frame.depth_params.y, i32(frame.soft_extra.y), i32(frame.soft_extra.z));
+        return soft_visibility(depth, exits, xo, n, texel * frame.depth_params.y, i32(frame.soft_extra.y), i32(frame.soft_extra.z), vec2f(0.5));
     }
     let zs = dot(frame.axis.xyz, xo) - texel * frame.depth_params.y;
     let fp = footprint(vec2i(textureDimensions(depth)), uv);
@@ -109,7 +109,7 @@ fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
 
 // Percentage-closer soft shadow of opaque polygons at point x (normal n; zero for a medium
 // sample) from the area light (soft.wgsl), `samples` per axis (`search_samples` for the
-// blocker search), `bias` in s.x units. Two
+// blocker search) at `jitter` in their cells (0.5: the centres), `bias` in s.x units. Two
 // occluder layers: the first hits (`depth`) and the back faces where rays leave the first
 // closed mesh (`exits`), so a closed mesh also blocks the oblique rays that pass its first
 // surface's edge and leave through its side. For each layer, search its map for blockers
@@ -117,7 +117,7 @@ fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
 // light sample is open where its ray passes both layers, each at the texel the sample sees
 // through it, shifted by Z_ref (zeta_b - zeta_r) times the sample's offset on the light. Exact
 // for one planar occluder parallel to the slices.
-fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f, bias: f32, samples: i32, search_samples: i32) -> f32 {
+fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f, bias: f32, samples: i32, search_samples: i32, jitter: vec2f) -> f32 {
     let zeta_r = soft_zeta(dot(frame.axis.xyz, x));
     let q_r = light_plane_coords(x);
     let a = frame.soft_shape.xy;
@@ -130,7 +130,7 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     var found = vec2f(0.0);
     for (var j = 0; j < nb; j++) {
         for (var i = 0; i < nb; i++) {
-            let f = (vec2f(f32(i), f32(j)) + 0.5) / f32(nb) * 2.0 - 1.0;
+            let f = (vec2f(f32(i), f32(j)) + jitter) / f32(nb) * 2.0 - 1.0;
             let y = soft_shape_point(f);
             let q = q_r + search * (y.x * a + y.y * b);
             let uv = (q - frame.depth_rect.xy) * frame.depth_rect.zw;
@@ -159,7 +159,7 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     var lit = 0.0;
     for (var j = 0; j < np; j++) {
         for (var i = 0; i < np; i++) {
-            let f = (vec2f(f32(i), f32(j)) + 0.5) / f32(np) * 2.0 - 1.0;
+            let f = (vec2f(f32(i), f32(j)) + jitter) / f32(np) * 2.0 - 1.0;
             let y = soft_shape_point(f);
             var open = layer_open(depth, x, n, q_r + width.x * (y.x * a + y.y * b), bias);
             if (found.y > 0.0) {

@@ -100,7 +100,18 @@ fn blur_along(texel: vec2i, step: vec2i, sigma_light: f32, sigma_aux: f32) -> Bl
 // The zeta^2 variance the blocker channel is blurred by this step: the widest shadow (from
 // the nearest possible blocker) grows from `spread` (what the channel has had, its w) to its
 // width at the next slice.
+// The channel only has to stay ahead of the shadows, and what it has had is recorded, so it
+// is spread every AUX_EVERY-th slice (by all it owes then): a quarter of its taps.
+const AUX_EVERY: u32 = 4u;
+
+fn aux_spreads() -> bool {
+    return slice.index % AUX_EVERY == 0u;
+}
+
 fn aux_increment(spread: f32) -> f32 {
+    if (!aux_spreads()) {
+        return 0.0;
+    }
     return max(soft_widest(slice.next) - spread, 0.0);
 }
 
@@ -143,5 +154,9 @@ fn fs_y(@builtin(position) pos: vec4f) -> Blurred {
     aux.z += (aux.x + lost) * owed;
     aux.x += lost;
     aux.y += lost * soft_zeta(slice.z);
-    return Blurred(b.light, vec4f(aux, max(soft_widest(slice.next), spread)));
+    var spread_now = spread;
+    if (aux_spreads()) {
+        spread_now = max(soft_widest(slice.next), spread);
+    }
+    return Blurred(b.light, vec4f(aux, spread_now));
 }

@@ -390,10 +390,10 @@ fn several_lights_add_and_match_the_reference() {
     right_scene.ambient = glam::Vec3::ZERO;
     let right = render(gpu, right_scene, &hard, REF_SIZE).hdr;
     let mut worst = 0.0f32;
-    for (i, p) in out.hdr.data.iter().enumerate() {
-        for c in 0..3 {
-            let sum = left.data[i][c] + right.data[i][c];
-            worst = worst.max((p[c] - sum).abs() / sum.abs().max(1e-3));
+    for ((p, l), r) in out.hdr.data.iter().zip(&left.data).zip(&right.data) {
+        for ((p, l), r) in p.iter().zip(l).zip(r) {
+            let sum = l + r;
+            worst = worst.max((p - sum).abs() / sum.abs().max(1e-3));
         }
     }
     assert!(

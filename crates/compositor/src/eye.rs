@@ -134,7 +134,7 @@ impl Pass for EyeComposite {
         }
         slots.extend(self.scattered.into_iter().flatten());
         if self.soft.is_some() {
-            slots.extend(self.soft.clone());
+            slots.extend(self.soft);
             slots.push(exit_slot(&self.formats));
         }
         slots

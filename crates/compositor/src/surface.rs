@@ -79,7 +79,7 @@ impl Pass for SurfaceShade {
         slots.extend(surface_slots(&self.formats));
         slots.extend(self.scattered);
         if self.soft.is_some() {
-            slots.extend(self.soft.clone());
+            slots.extend(self.soft);
             slots.push(exit_slot(&self.formats));
         }
         slots

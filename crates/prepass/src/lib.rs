@@ -246,7 +246,7 @@ impl Pass for PolygonPrepass {
                 height: self.params.light_depth_size,
             },
         };
-        slots.push(Slot::write(LIGHT_DEPTH.0, depth_map.clone()));
+        slots.push(Slot::write(LIGHT_DEPTH.0, depth_map));
         if self.params.exits {
             slots.push(Slot::write(LIGHT_EXIT.0, depth_map));
         }

@@ -302,7 +302,7 @@ impl Pass for SoftShadow {
         let mut slots = kit::scene_slots(true);
         slots.extend([
             Slot::consume::<SoftShadowModel>("soft_model"),
-            Slot::read("before", light.clone()).resource("light_buffer"),
+            Slot::read("before", light).resource("light_buffer"),
             Slot::modify("light", light).resource("light_next"),
             Slot::read("soft_in", soft_desc(self.format)).resource(SOFT_BUFFER.0),
             Slot::write("soft_out", soft_desc(self.format)).resource("soft_next"),
