@@ -12,31 +12,32 @@
 // fs_soft only: the exit map (PolygonPrepass(exits: true)), the second occluder layer.
 @group(2) @binding(2) var light_exit: texture_2d<f32>;
 
+// The transmittance through this slab of the light ray of fragment `pos`: T * exp(-sigma_t D /
+// |l.s|), sampled where the ray meets this slice.
+fn attenuated(pos: vec4f) -> vec3f {
+    let t = textureLoad(light_in, vec2i(pos.xy), 0).rgb;
+    let uv = pos.xy * frame.light_size.zw;
+    let m = sample_medium(light_ray_at(uv, slice.z));
+    let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
+    return t * exp(-m.x * frame.axis.w / cos_l);
+}
+
+// The polygon channel of the hard pipelines: the fraction of the ray's footprint whose first
+// opaque hit lies at or before this slice's interval end, taken whole from the light-depth
+// map, not multiplied slice by slice (partial coverages in several slices would not multiply
+// to the coverage of their union).
+fn hard_open(pos: vec4f) -> f32 {
+    return 1.0 - occluded_between(light_depth, pos.xy * frame.light_size.zw, -3.0e38, slice.hi);
+}
+
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    let texel = vec2i(pos.xy);
-    let t = textureLoad(light_in, texel, 0);
-    let uv = pos.xy * frame.light_size.zw;
-    let x = light_ray_at(uv, slice.z);
-    let m = sample_medium(x);
-    let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
-    return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), 1.0);
+    return vec4f(attenuated(pos), 1.0);
 }
 
 @fragment
 fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    let texel = vec2i(pos.xy);
-    let t = textureLoad(light_in, texel, 0);
-    let uv = pos.xy * frame.light_size.zw;
-    let x = light_ray_at(uv, slice.z);
-    let m = sample_medium(x);
-    let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
-    // The polygon channel is the fraction of the ray's footprint whose first opaque hit
-    // lies at or before this slice's interval end: taken whole from the light-depth map, not
-    // multiplied slice by slice (partial coverages in several slices would not multiply to
-    // the coverage of their union).
-    let blocked = occluded_between(light_depth, uv, -3.0e38, slice.hi);
-    return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), 1.0 - blocked);
+    return vec4f(attenuated(pos), hard_open(pos));
 }
 
 // Soft pipelines (fs_soft, with a SoftShadows node): the polygon channel is the
@@ -48,33 +49,29 @@ fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 // (3 of 4), at least 2: it runs per light texel and slice, where the ray meets medium.
 @fragment
 fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    let texel = vec2i(pos.xy);
-    let t = textureLoad(light_in, texel, 0);
-    let uv = pos.xy * frame.light_size.zw;
-    let x = light_ray_at(uv, slice.z);
-    let m = sample_medium(x);
-    let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
     if (!soft_on()) {
-        // A point, spot or directional light: the hard channel, as fs_occluders.
-        let blocked = occluded_between(light_depth, uv, -3.0e38, slice.hi);
-        return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), 1.0 - blocked);
+        // A point, spot or directional light: the hard channel.
+        return vec4f(attenuated(pos), hard_open(pos));
     }
     var open = 1.0;
-    let next = light_ray_at(uv, slice.next);
+    let next = light_ray_at(pos.xy * frame.light_size.zw, slice.next);
     // Only medium samples read this channel (surfaces filter their own), so where the ray
     // meets no medium at the next plane it stays open and costs nothing.
     if (frame.depth_params.w > 0.5 && sample_medium(next).x > 0.0) {
         let texel_world = frame.depth_params.x * light_spread(next);
         let samples = max(i32(frame.soft_extra.y) * 3 / 8, 2);
         let search = max(i32(frame.soft_extra.z) * 3 / 4, 2);
-        // A few samples per texel, at an offset in their cells that moves from slice to slice
-        // (a 2D golden-ratio sequence): the eye adds many slices, so its pixels average the
-        // light's shape more finely than one slice samples it (fixed cell centres would
-        // shrink the light to (n - 1) / n of its size and darken the penumbrae).
-        let jitter = fract(vec2f(0.5) + f32(slice.index) * vec2f(0.7548777, 0.5698403));
+        // A few samples per texel, at an offset in their cells that changes from texel to
+        // texel (interleaved gradient noise) and from slice to slice (a 2D golden-ratio
+        // sequence): the eye's bilinear lookups and its many slices average the light's shape
+        // more finely than one texel samples it (fixed cell centres would shrink the light to
+        // (n - 1) / n of its size and darken the penumbrae; one offset per slice bands).
+        let p = pos.xy + vec2f(5.588, 4.123) * f32(slice.index % 64u);
+        let ign = fract(52.9829189 * fract(dot(p, vec2f(0.06711056, 0.00583715))));
+        let jitter = fract(vec2f(ign, fract(ign * 1.618034 + 0.5)) + f32(slice.index) * vec2f(0.7548777, 0.5698403));
         open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * frame.depth_params.y, samples, search, jitter);
     }
-    return vec4f(t.rgb * exp(-m.x * frame.axis.w / cos_l), open);
+    return vec4f(attenuated(pos), open);
 }
 
 @vertex

@@ -115,3 +115,17 @@ fn airplane_in_clouds_multiple_scattering_image() {
         "mixed_multiple.ron",
     );
 }
+
+#[test]
+fn mushrooms_under_an_area_light_image() {
+    check_with(
+        "fig19_mushrooms_soft.ron",
+        "fig19_mushrooms_soft",
+        "mixed_soft.ron",
+    );
+}
+
+#[test]
+fn three_lights_image() {
+    check_with("three_lights.ron", "three_lights_soft", "mixed_soft.ron");
+}

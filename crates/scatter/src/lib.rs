@@ -182,19 +182,7 @@ impl Pass for LightBlur {
         let size = ctx
             .size("light")
             .ok_or_else(|| PassError::new("slot `light` has no size"))?;
-        let scratch = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("light blur scratch"),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: self.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
+        let scratch = kit::scratch_view(device, "light blur scratch", size, self.format);
         let values = BlurUniform {
             mask: self.params.channels.mask(),
             params: [self.params.radius, MAX_TAPS as f32, 0.0, 0.0],

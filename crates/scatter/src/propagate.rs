@@ -129,19 +129,7 @@ impl Pass for ScatterPropagate {
         let size = ctx
             .size("scattered_out")
             .ok_or_else(|| PassError::new("slot `scattered_out` has no size"))?;
-        let scratch = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("scatter propagate scratch"),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
+        let scratch = kit::scratch_view(device, "scatter propagate scratch", size, format);
         let params = kit::params_buffer(
             ctx,
             "scatter propagate params",

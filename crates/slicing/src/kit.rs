@@ -439,6 +439,28 @@ pub fn draw_slice(
 
 /// A pass's parameter buffer (read-only storage, see [`crate::gpu::CONSTANTS`]) holding
 /// `bytes`, written once through the queue.
+/// A pass's own intermediate render target (not graph-managed): a texture of `size` and
+/// `format` that is rendered to and then read, as a view.
+pub fn scratch_view(
+    device: &wgpu::Device,
+    label: &str,
+    size: wgpu::Extent3d,
+    format: wgpu::TextureFormat,
+) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
 pub fn params_buffer(ctx: &PrepareContext<'_>, label: &str, bytes: &[u8]) -> wgpu::Buffer {
     let buffer = ctx.device().create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),

@@ -337,21 +337,7 @@ impl Pass for SoftShadow {
         let size = ctx
             .size("soft_out")
             .ok_or_else(|| PassError::new("slot `soft_out` has no size"))?;
-        let scratch = |label, format| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size,
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
-        };
+        let scratch = |label, format| kit::scratch_view(device, label, size, format);
         self.gpu = Some(BlurGpu {
             blur_x,
             blur_y,
