@@ -54,16 +54,6 @@ fn texel_world() -> vec2f {
     return max(scale / (frame.light_rect.zw * size), vec2f(1e-12));
 }
 
-// The kernel's weight at offset i (texels) for taps `stride` texels apart.
-fn kernel_weight(i: f32, sigma: f32, stride: f32) -> f32 {
-    if (model.params.y < 0.5) {
-        return exp(-0.5 * i * i / (sigma * sigma));
-    }
-    // A box of the same variance: half width sqrt(3) sigma, its end taps weighted by the part
-    // of their stride it covers.
-    return clamp((sqrt(3.0) * sigma + 0.5 * stride - abs(i)) / stride, 0.0, 1.0);
-}
-
 // S at texel blurred along `step` by the variance it owes (its alpha, world units squared);
 // alpha is passed on unchanged for the other axis. Wide kernels take every `stride`-th texel
 // (at most 2/3 sigma apart, so at most 11 Gaussian taps): the cost per texel stays bounded
@@ -76,14 +66,13 @@ fn blurred(texel: vec2i, step: vec2i, texel_size: f32) -> vec4f {
     }
     let size = vec2i(textureDimensions(scatter_src));
     let box = model.params.y > 0.5;
-    let stride = max(1, i32(floor(sigma / 1.5)));
-    let reach = select(3.0 * sigma, sqrt(3.0) * sigma + 0.5 * f32(stride), box);
-    let taps = i32(min(ceil(reach / f32(stride)), model.params.z));
+    let taps = blur_taps(sigma, box, model.params.z);
+    let stride = taps.stride;
     var sum = vec3f(0.0);
     var weights = 0.0;
-    for (var k = -taps; k <= taps; k++) {
+    for (var k = -taps.count; k <= taps.count; k++) {
         let i = k * stride;
-        let w = kernel_weight(f32(i), sigma, f32(stride));
+        let w = blur_weight(f32(i), sigma, f32(stride), box);
         let at = clamp(texel + step * i, vec2i(0), size - vec2i(1));
         sum += w * textureLoad(scatter_src, at, 0).rgb;
         weights += w;

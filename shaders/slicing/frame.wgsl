@@ -398,6 +398,31 @@ fn gradient_term(x: vec3f, sigma: f32, to_light: vec3f, to_eye: vec3f) -> vec3f 
     return sum;
 }
 
+// The separable blurs' kernel (scatter/scatter_propagate.wgsl, soft_shadow/soft_blur.wgsl):
+// the weight at offset i (texels) for taps `stride` texels apart, of a Gaussian of standard
+// deviation sigma or (box) a box of the same variance, half width sqrt(3) sigma, its end taps
+// weighted by the part of their stride it covers.
+fn blur_weight(i: f32, sigma: f32, stride: f32, box: bool) -> f32 {
+    if (!box) {
+        return exp(-0.5 * i * i / (sigma * sigma));
+    }
+    return clamp((sqrt(3.0) * sigma + 0.5 * stride - abs(i)) / stride, 0.0, 1.0);
+}
+
+// Its taps: every `stride`-th texel (at least 2/3 sigma and 3 sigma / most apart, so at most 5
+// Gaussian taps per side and never more than `most`), `count` on each side, so the cost per
+// texel stays bounded as kernels widen.
+struct BlurTaps {
+    stride: i32,
+    count: i32,
+}
+
+fn blur_taps(sigma: f32, box: bool, most: f32) -> BlurTaps {
+    let stride = max(1, i32(floor(max(sigma / 1.5, sigma * 3.0 / most))));
+    let reach = select(3.0 * sigma, sqrt(3.0) * sigma + 0.5 * f32(stride), box);
+    return BlurTaps(stride, i32(min(ceil(reach / f32(stride)), most)));
+}
+
 // The 2x2 texels and weights of a bilinear lookup at uv in [0,1]^2 of a size-texel image
 // (texel centres at (i + 0.5) / size, clamped at the edges).
 struct Footprint {

@@ -67,16 +67,6 @@ fn soft_widest(z: f32) -> f32 {
     return d * d;
 }
 
-// The kernel's weight at offset i (texels) for taps `stride` texels apart: a Gaussian of
-// standard deviation sigma, or (soft_params.y = 1) a box of the same variance, its end taps
-// weighted by the part of their stride it covers.
-fn soft_kernel_weight(i: f32, sigma: f32, stride: f32) -> f32 {
-    if (frame.soft_params.y < 0.5) {
-        return exp(-0.5 * i * i / (sigma * sigma));
-    }
-    return clamp((sqrt(3.0) * sigma + 0.5 * stride - abs(i)) / stride, 0.0, 1.0);
-}
-
 // The light buffer at uv for a surface at plane offset z: blurred by the variance its shadows
 // still owe there (the buffer was blurred up to the plane it was written for; a region-3
 // surface lies behind the last slice). A 5x5 grid of bilinear taps over +-2 sigma.

@@ -37,27 +37,22 @@ struct Blurred {
     @location(1) aux: vec4f,
 }
 
-// Taps along `step` of one kernel of standard deviation sigma (texels), at most `most` per
-// side: wide kernels take every `stride`-th texel (at least 2/3 sigma and 3 sigma / most
-// apart: at most 5 Gaussian taps per side), so the cost per texel stays bounded.
-struct Taps {
-    stride: i32,
-    count: i32,
-}
-
-fn taps_for(sigma: f32, most: f32) -> Taps {
-    if (sigma < 0.05) {
-        return Taps(1, 0);
-    }
-    let box = frame.soft_params.y > 0.5;
-    let stride = max(1, i32(floor(max(sigma / 1.5, sigma * 3.0 / most))));
-    let reach = select(3.0 * sigma, sqrt(3.0) * sigma + 0.5 * f32(stride), box);
-    return Taps(stride, i32(min(ceil(reach / f32(stride)), most)));
-}
-
 // Most taps per side of the blocker channel's blur: it only has to carry a smooth estimate of
 // where and how deep the blockers are.
 const AUX_TAPS: f32 = 4.0;
+
+// The taps of a kernel of standard deviation sigma (frame.wgsl's blur_taps), none below
+// 0.05 texels.
+fn soft_taps(sigma: f32, most: f32) -> BlurTaps {
+    if (sigma < 0.05) {
+        return BlurTaps(1, 0);
+    }
+    return blur_taps(sigma, soft_box(), most);
+}
+
+fn soft_box() -> bool {
+    return frame.soft_params.y > 0.5;
+}
 
 fn at(texel: vec2i, step: vec2i, i: i32) -> vec2i {
     return clamp(texel + step * i, vec2i(0), vec2i(textureDimensions(light_src)) - vec2i(1));
@@ -70,25 +65,25 @@ fn at(texel: vec2i, step: vec2i, i: i32) -> vec2i {
 fn blur_along(texel: vec2i, step: vec2i, sigma_light: f32, sigma_aux: f32) -> Blurred {
     let centre = Blurred(textureLoad(light_src, texel, 0), textureLoad(aux_src, texel, 0));
     var out = centre;
-    let tl = taps_for(sigma_light, frame.soft_extra.w);
+    let tl = soft_taps(sigma_light, frame.soft_extra.w);
     if (tl.count > 0) {
         var light = vec4f(0.0);
         var weights = 0.0;
         for (var k = -tl.count; k <= tl.count; k++) {
             let i = k * tl.stride;
-            let w = soft_kernel_weight(f32(i), sigma_light, f32(tl.stride));
+            let w = blur_weight(f32(i), sigma_light, f32(tl.stride), soft_box());
             light += w * textureLoad(light_src, at(texel, step, i), 0);
             weights += w;
         }
         out.light = vec4f(light.rgb / max(weights, 1e-12), centre.light.a);
     }
-    let ta = taps_for(sigma_aux, AUX_TAPS);
+    let ta = soft_taps(sigma_aux, AUX_TAPS);
     if (ta.count > 0) {
         var aux = vec3f(0.0);
         var weights = 0.0;
         for (var k = -ta.count; k <= ta.count; k++) {
             let i = k * ta.stride;
-            let w = soft_kernel_weight(f32(i), sigma_aux, f32(ta.stride));
+            let w = blur_weight(f32(i), sigma_aux, f32(ta.stride), soft_box());
             aux += w * textureLoad(aux_src, at(texel, step, i), 0).xyz;
             weights += w;
         }

@@ -6,7 +6,7 @@ use crate::harness::{gpu, gpu_lock, root, scene};
 use lightprop::gpu::GpuContext;
 use lightprop::metrics::{HdrImage, Tonemap, compare};
 use lightprop::scene::Scene;
-use lightprop::{PipelineFile, RenderOptions, RenderOutput, Renderer};
+use lightprop::{PipelineFile, RenderOutput};
 use lightprop_reference::{Mode, ReferenceCache, RenderSettings};
 
 /// `pipelines/<name>.ron`, with `edit` applied to its text.
@@ -21,19 +21,7 @@ fn pipeline(name: &str) -> PipelineFile {
 }
 
 fn render(gpu: &GpuContext, scene: Scene, p: &PipelineFile, size: (u32, u32)) -> RenderOutput {
-    let mut r = Renderer::new(
-        gpu,
-        scene,
-        p,
-        RenderOptions {
-            size,
-            strict: false,
-            keep_alive: Vec::new(),
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", p.spec.name));
-    r.render(gpu)
-        .unwrap_or_else(|e| panic!("{}: {e}", p.spec.name))
+    crate::harness::render(gpu, scene, p, size).1
 }
 
 /// The single-scattering reference (cached under target/lightprop-cache/reference).

@@ -49,6 +49,17 @@ impl Formats {
     }
 }
 
+/// A read slot `slot` of a texture in `format` whose size is its writer's (`SizeRule::AsWritten`).
+fn written_slot(slot: &'static str, format: wgpu::TextureFormat) -> Slot {
+    Slot::read(
+        slot,
+        ResourceDesc::Texture2d {
+            format,
+            size: SizeRule::AsWritten,
+        },
+    )
+}
+
 /// A read slot `slot` of one of the scattering model's channels, bound to `resource`
 /// (`scatter_buffer` or `back_buffer` per slice, `scatter_next` after the loop); its size is
 /// the model's.
@@ -57,12 +68,9 @@ pub(crate) fn scatter_slot(
     slot: &'static str,
     resource: &'static str,
 ) -> Slot {
-    Slot::read(
+    written_slot(
         slot,
-        ResourceDesc::Texture2d {
-            format: ctx.format(SCATTER_BUFFER, wgpu::TextureFormat::Rgba32Float),
-            size: SizeRule::AsWritten,
-        },
+        ctx.format(SCATTER_BUFFER, wgpu::TextureFormat::Rgba32Float),
     )
     .resource(resource)
 }
@@ -74,14 +82,7 @@ pub(crate) fn soft_slot(
     slot: &'static str,
     resource: &'static str,
 ) -> Slot {
-    Slot::read(
-        slot,
-        ResourceDesc::Texture2d {
-            format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
-            size: SizeRule::AsWritten,
-        },
-    )
-    .resource(resource)
+    written_slot(slot, ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1)).resource(resource)
 }
 
 /// The fragment constants of a pass that shades the scattering model (`SCATTERING` in
@@ -135,25 +136,13 @@ pub(crate) fn surface_handles(ctx: &PrepareContext<'_>) -> Result<Vec<TextureHan
 
 /// The read slot of the prepass's light-depth map (its size is the prepass's parameter).
 pub(crate) fn depth_slot(formats: &Formats) -> Slot {
-    Slot::read(
-        LIGHT_DEPTH.0,
-        ResourceDesc::Texture2d {
-            format: formats.depth,
-            size: SizeRule::AsWritten,
-        },
-    )
+    written_slot(LIGHT_DEPTH.0, formats.depth)
 }
 
 /// The read slot of the prepass's exit map (`PolygonPrepass(exits: true)`), which soft
 /// shadows take as a second occluder layer.
 pub(crate) fn exit_slot(formats: &Formats) -> Slot {
-    Slot::read(
-        LIGHT_EXIT.0,
-        ResourceDesc::Texture2d {
-            format: formats.depth,
-            size: SizeRule::AsWritten,
-        },
-    )
+    written_slot(LIGHT_EXIT.0, formats.depth)
 }
 
 /// The vertex ranges of semi-transparent triangles this slice invocation draws (none outside

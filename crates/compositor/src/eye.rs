@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
     Slot, TextureHandle,
 };
-use lightprop_slicing::gpu::{LIGHT_EXIT, SliceDraws};
+use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, draw_slice, render_pipeline,
     texture_group, texture_layout,
@@ -158,7 +158,7 @@ impl Pass for EyeComposite {
             if self.soft.is_some() {
                 inputs.extend([ctx.texture("soft")?, ctx.texture(LIGHT_EXIT.0)?]);
             } else {
-                inputs.extend([inputs[0], inputs[4]]);
+                inputs.extend([inputs[0], ctx.texture(LIGHT_DEPTH.0)?]);
             }
         }
         let scene = SceneHandles::new(ctx, true)?;

@@ -371,7 +371,7 @@ impl Pass for PolygonPrepass {
                 encoder,
                 "prepass g-buffer",
                 &targets,
-                Some(depth_attachment(&gpu.eye_depth, 1.0)),
+                Some(depth_attachment(&gpu.eye_depth)),
                 timestamps,
             );
             if vertices > 0 {
@@ -380,58 +380,67 @@ impl Pass for PolygonPrepass {
                 pass.draw(0..vertices, 0..1);
             }
         }
-        let no_hit = wgpu::LoadOp::Clear(wgpu::Color {
-            r: NO_HIT,
-            g: 0.0,
-            b: 0.0,
-            a: 1.0,
-        });
-        {
-            let mut pass = begin_pass(
-                encoder,
-                "prepass light depth",
-                &[(light_view, no_hit)],
-                Some(depth_attachment(&gpu.light_depth, 1.0)),
-                None,
-            );
-            if vertices > 0 && self.params.shadows {
-                pass.set_pipeline(&gpu.light);
-                scene.set(&mut pass);
-                pass.draw(0..vertices, 0..1);
-            }
-        }
+        let draws = vertices > 0 && self.params.shadows;
+        light_map_pass(
+            encoder,
+            "prepass light depth",
+            light_view,
+            &gpu.light_depth,
+            draws.then_some(&gpu.light),
+            &scene,
+            vertices,
+        );
         if let (Some((pipeline, depth, _)), Some(exit_view)) = (&gpu.exit, exit_view) {
-            let no_exit = wgpu::LoadOp::Clear(wgpu::Color {
-                r: NO_HIT,
-                g: 0.0,
-                b: 0.0,
-                a: 1.0,
-            });
-            let mut pass = begin_pass(
+            light_map_pass(
                 encoder,
                 "prepass light exit",
-                &[(exit_view, no_exit)],
-                Some(depth_attachment(depth, 1.0)),
-                None,
+                exit_view,
+                depth,
+                draws.then_some(pipeline),
+                &scene,
+                vertices,
             );
-            if vertices > 0 && self.params.shadows {
-                pass.set_pipeline(pipeline);
-                scene.set(&mut pass);
-                pass.draw(0..vertices, 0..1);
-            }
         }
         Ok(())
     }
 }
 
-fn depth_attachment(
-    view: &wgpu::TextureView,
-    clear: f32,
-) -> wgpu::RenderPassDepthStencilAttachment<'_> {
+/// One light-space map (first hits or exits): cleared to NO_HIT, then the opaque triangles
+/// drawn with `pipeline` (none: left empty, the unshadowed baseline or no meshes).
+fn light_map_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    label: &str,
+    target: &wgpu::TextureView,
+    depth: &wgpu::TextureView,
+    pipeline: Option<&wgpu::RenderPipeline>,
+    scene: &kit::SceneGroups<'_>,
+    vertices: u32,
+) {
+    let no_hit = wgpu::LoadOp::Clear(wgpu::Color {
+        r: NO_HIT,
+        g: 0.0,
+        b: 0.0,
+        a: 1.0,
+    });
+    let mut pass = begin_pass(
+        encoder,
+        label,
+        &[(target, no_hit)],
+        Some(depth_attachment(depth)),
+        None,
+    );
+    if let Some(pipeline) = pipeline {
+        pass.set_pipeline(pipeline);
+        scene.set(&mut pass);
+        pass.draw(0..vertices, 0..1);
+    }
+}
+
+fn depth_attachment(view: &wgpu::TextureView) -> wgpu::RenderPassDepthStencilAttachment<'_> {
     wgpu::RenderPassDepthStencilAttachment {
         view,
         depth_ops: Some(wgpu::Operations {
-            load: wgpu::LoadOp::Clear(clear),
+            load: wgpu::LoadOp::Clear(1.0),
             store: wgpu::StoreOp::Discard,
         }),
         stencil_ops: None,
