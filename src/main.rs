@@ -43,6 +43,10 @@ enum Command {
         /// Treat slicing-validity warnings as errors.
         #[arg(long)]
         strict: bool,
+        /// Render this many frames and report the median warm frame (the first frame pays for
+        /// the driver's lazy shader compiles and is reported apart); the image is the last.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10000))]
+        frames: u32,
     },
     /// Print a compiled pipeline: nodes, resources with sizes, order.
     Graph {
@@ -256,6 +260,7 @@ fn render(
     adapter: &AdapterChoice,
     force: bool,
     strict: bool,
+    frames: u32,
 ) -> Result<()> {
     let ext = output
         .extension()
@@ -280,7 +285,19 @@ fn render(
             keep_alive: Vec::new(),
         },
     )?;
-    let out = renderer.render(&gpu)?;
+    let mut out = renderer.render(&gpu)?;
+    // Frame times: the first (cold) frame, then the warm ones; the report printed is the warm
+    // frame of median time.
+    let first_ms = out.report.frame_ms;
+    let mut warm = Vec::new();
+    for _ in 1..frames {
+        out = renderer.render(&gpu)?;
+        warm.push(out.report.clone());
+    }
+    let median_report = (!warm.is_empty()).then(|| {
+        warm.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
+        warm[warm.len() / 2].clone()
+    });
     match ext.as_deref() {
         Some("exr") => out
             .hdr
@@ -381,7 +398,18 @@ fn render(
             u.bytes as f64 / (1 << 20) as f64
         );
     }
-    print!("{}", out.report);
+    match &median_report {
+        None => print!("{}", out.report),
+        Some(median) => {
+            println!(
+                "  frames    {frames}: first {first_ms:.1} ms (with lazy shader compiles), warm median {:.1} ms (min {:.1}, max {:.1}); the table is the median warm frame's",
+                median.frame_ms,
+                warm[0].frame_ms,
+                warm[warm.len() - 1].frame_ms
+            );
+            print!("{median}");
+        }
+    }
     for (target, (asked, used)) in renderer.graph().graph().format_fallbacks() {
         println!(
             "  format    {target}: {used:?} instead of {asked:?} (this adapter cannot render {asked:?})"
@@ -701,6 +729,7 @@ fn main() {
             adapter,
             force,
             strict,
+            frames,
         } => render(
             scene.as_deref(),
             pipeline.as_deref(),
@@ -709,6 +738,7 @@ fn main() {
             adapter,
             *force,
             *strict,
+            *frames,
         ),
         Command::Graph {
             pipeline,
