@@ -301,6 +301,26 @@ impl Renderer {
         layouts
             .insert("scene", scene_gpu.scene_layout.clone())
             .insert("slice", scene_gpu.slice_layout.clone());
+        // What the scene holds, for the shaders to compile out the rest (frame.wgsl).
+        let projects_texture = scene.lights.iter().any(|l| {
+            matches!(
+                l,
+                lightprop_scene::Light::Spot {
+                    texture: Some(_),
+                    ..
+                }
+            )
+        });
+        layouts
+            .constant(
+                "VOLUMES",
+                medium.volumes.len().min(lightprop_scene::MAX_VOLUMES) as f64,
+            )
+            .constant(
+                "GRADIENT",
+                f64::from(u8::from(medium.volumes.iter().any(|v| v.shading.is_some()))),
+            )
+            .constant("SPOT_TEXTURE", f64::from(u8::from(projects_texture)));
         let graph = compiled.prepare(&gpu.device, &gpu.queue, &layouts)?;
         let mut externals = Externals::new();
         externals

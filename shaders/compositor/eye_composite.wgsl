@@ -36,7 +36,7 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let back = back_lookup(back_in, uv);
     let phased = light_phase_sum(transmittance, scattered, back, dot(light.dir, -ray.dir));
     let colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
-    if (medium.count.y == 0u) {
+    if (!GRADIENT || medium.count.y == 0u) {
         return vec4f(colour, alpha);
     }
     let shade = gradient_term(x, m.x, -light.dir, -ray.dir);

@@ -55,7 +55,7 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
                 let back = back_lookup(back_in, uv);
                 let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
                 var colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
-                if (medium.count.y != 0u) {
+                if (GRADIENT && medium.count.y != 0u) {
                     let reaching = light.irradiance * (direct + scattered);
                     colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
                 }

@@ -38,9 +38,7 @@ struct Frame {
 struct VolumeParams {
     box_min: vec4f,      // w = density scale
     box_max: vec4f,
-    counts: vec4u,       // extinction points, albedo points
-    extinction: array<vec4f, 16>,
-    albedo: array<vec4f, 16>,
+    table: vec4f,        // tf_table row: density at entry 0, 1 / density span (0: one value), extinction of r = 1
     shading: vec4f,      // gradient shading: diffuse, specular, shininess, gain (0: off)
 }
 
@@ -79,9 +77,23 @@ struct MeshVertex {
 @group(0) @binding(7) var spot_texture: texture_2d<f32>;
 @group(0) @binding(8) var<storage, read> mesh_vertices: array<MeshVertex>;
 @group(0) @binding(9) var<storage, read> mesh_materials: array<vec4f>; // albedo rgb, opacity
+// The volumes' transfer functions, one row each (crates/slicing/src/gpu.rs, tf_table):
+// r = extinction / the row's largest, gba = albedo, over the row's density span.
+@group(0) @binding(10) var tf_table: texture_2d<f32>;
 @group(1) @binding(0) var<storage, read> slice: Slice;
 
 const PI: f32 = 3.14159265358979;
+
+// What the scene holds, fixed for a renderer's life and given to every pipeline by the pass
+// kit (crates/slicing/src/kit.rs, the renderer's pipeline constants), so the code for what a
+// scene lacks is compiled out: lavapipe runs both sides of a branch and every case of a switch
+// on a value it cannot prove uniform, so each volume slot's texture was sampled and each
+// light's spot texture read at every fragment. The defaults (everything on) are correct for
+// any scene. VOLUMES: volumes in the medium (at most 4); GRADIENT: any volume has gradient
+// shading; SPOT_TEXTURE: any light projects a texture.
+override VOLUMES: u32 = 4u;
+override GRADIENT: bool = true;
+override SPOT_TEXTURE: bool = true;
 
 struct Ray {
     origin: vec3f,
@@ -205,7 +217,7 @@ fn light_at(x: vec3f) -> LightAt {
             cone = 0.0;
         }
         e = e * cone;
-        if (frame.spot.w > 0.5 && cone > 0.0) {
+        if (SPOT_TEXTURE && frame.spot.w > 0.5 && cone > 0.0) {
             let z = max(c, 1e-6);
             let uv = vec2f(0.5 + 0.5 * dot(frame.spot_right.xyz, w) / z / frame.spot.z,
                            0.5 - 0.5 * dot(frame.spot_up.xyz, w) / z / frame.spot.z);
@@ -277,70 +289,50 @@ fn sample_volume(i: u32, uvw: vec3f) -> f32 {
     }
 }
 
-// Piecewise-linear transfer function lookups (clamped at the end points), as
-// lightprop_scene::TransferFunction.
-fn tf_extinction(v: u32, rho: f32) -> f32 {
-    let n = medium.volumes[v].counts.x;
-    var prev = medium.volumes[v].extinction[0];
-    if (rho <= prev.x) {
-        return prev.y;
-    }
-    for (var i = 1u; i < n; i++) {
-        let p = medium.volumes[v].extinction[i];
-        if (rho <= p.x) {
-            let span = p.x - prev.x;
-            var t = 1.0;
-            if (span > 0.0) {
-                t = (rho - prev.x) / span;
-            }
-            return mix(prev.y, p.y, t);
-        }
-        prev = p;
-    }
-    return prev.y;
+// Volume v's transfer function at density rho: extinction (x, density scale applied) and
+// albedo (yzw), as lightprop_scene::TransferFunction, from its row of tf_table with linear
+// filtering (exact between control points; clamped at the ends like the curves).
+fn classify(v: u32, rho: f32) -> vec4f {
+    let t = medium.volumes[v].table;
+    let width = f32(textureDimensions(tf_table).x);
+    let u = clamp((rho - t.x) * t.y, 0.0, 1.0);
+    let coord = vec2f((0.5 + u * (width - 1.0)) / width, (f32(v) + 0.5) / f32(textureDimensions(tf_table).y));
+    let c = textureSampleLevel(tf_table, linear_clamp, coord, 0.0);
+    return vec4f(c.x * t.z, c.yzw);
 }
 
-fn tf_albedo(v: u32, rho: f32) -> vec3f {
-    let n = medium.volumes[v].counts.y;
-    var prev = medium.volumes[v].albedo[0];
-    if (rho <= prev.x) {
-        return prev.yzw;
+// Extinction (x) and extinction times albedo (yzw) of volume v at x; zero outside its box.
+fn volume_at(v: u32, x: vec3f) -> vec4f {
+    let lo = medium.volumes[v].box_min.xyz;
+    let hi = medium.volumes[v].box_max.xyz;
+    if (v >= medium.count.x || any(x < lo) || any(x > hi)) {
+        return vec4f(0.0);
     }
-    for (var i = 1u; i < n; i++) {
-        let p = medium.volumes[v].albedo[i];
-        if (rho <= p.x) {
-            let span = p.x - prev.x;
-            var t = 1.0;
-            if (span > 0.0) {
-                t = (rho - prev.x) / span;
-            }
-            return mix(prev.yzw, p.yzw, t);
-        }
-        prev = p;
-    }
-    return prev.yzw;
+    let c = classify(v, sample_volume(v, (x - lo) / (hi - lo)));
+    return vec4f(c.x, c.yzw * c.x);
 }
 
 // Extinction (x) and extinction-weighted albedo (yzw) of all volumes at x, as
-// lightprop_scene::Medium::sample.
+// lightprop_scene::Medium::sample. Unrolled over the VOLUMES slots, so each reads its own
+// texture only.
 fn sample_medium(x: vec3f) -> vec4f {
-    var sigma = 0.0;
-    var weighted = vec3f(0.0);
-    for (var v = 0u; v < medium.count.x; v++) {
-        let lo = medium.volumes[v].box_min.xyz;
-        let hi = medium.volumes[v].box_max.xyz;
-        if (any(x < lo) || any(x > hi)) {
-            continue;
-        }
-        let rho = sample_volume(v, (x - lo) / (hi - lo));
-        let s = tf_extinction(v, rho) * medium.volumes[v].box_min.w;
-        sigma += s;
-        weighted += tf_albedo(v, rho) * s;
+    var sum = vec4f(0.0);
+    if (VOLUMES > 0u) {
+        sum += volume_at(0u, x);
     }
-    if (sigma <= 0.0) {
+    if (VOLUMES > 1u) {
+        sum += volume_at(1u, x);
+    }
+    if (VOLUMES > 2u) {
+        sum += volume_at(2u, x);
+    }
+    if (VOLUMES > 3u) {
+        sum += volume_at(3u, x);
+    }
+    if (sum.x <= 0.0) {
         return vec4f(0.0);
     }
-    return vec4f(sigma, weighted / sigma);
+    return vec4f(sum.x, sum.yzw / sum.x);
 }
 
 fn volume_dims(i: u32) -> vec3f {
@@ -359,43 +351,57 @@ fn volume_dims(i: u32) -> vec3f {
 // slab's alpha. The reference renderer does not model this term.
 fn gradient_term(x: vec3f, sigma: f32, to_light: vec3f, to_eye: vec3f) -> vec3f {
     var sum = vec3f(0.0);
-    if (sigma <= 0.0) {
+    if (!GRADIENT || sigma <= 0.0) {
         return sum;
     }
     let half_vector = to_light + to_eye;
     let h = half_vector / max(length(half_vector), 1e-6);
-    for (var v = 0u; v < medium.count.x; v++) {
-        let sh = medium.volumes[v].shading;
-        let lo = medium.volumes[v].box_min.xyz;
-        let hi = medium.volumes[v].box_max.xyz;
-        if (sh.w <= 0.0 || any(x < lo) || any(x > hi)) {
-            continue;
-        }
-        let size = hi - lo;
-        let uvw = (x - lo) / size;
-        let step = 1.0 / volume_dims(v);
-        let voxel = size * step;
-        let dx = vec3f(step.x, 0.0, 0.0);
-        let dy = vec3f(0.0, step.y, 0.0);
-        let dz = vec3f(0.0, 0.0, step.z);
-        let grad = vec3f(
-            sample_volume(v, uvw + dx) - sample_volume(v, uvw - dx),
-            sample_volume(v, uvw + dy) - sample_volume(v, uvw - dy),
-            sample_volume(v, uvw + dz) - sample_volume(v, uvw - dz),
-        ) / (2.0 * voxel);
-        let magnitude = length(grad);
-        if (magnitude <= 0.0) {
-            continue;
-        }
-        let weight = clamp(magnitude * (voxel.x + voxel.y + voxel.z) / 3.0 * sh.w, 0.0, 1.0);
-        let n = -grad / magnitude;
-        let rho = sample_volume(v, uvw);
-        let share = tf_extinction(v, rho) * medium.volumes[v].box_min.w / sigma;
-        let diffuse = tf_albedo(v, rho) * (sh.x * max(dot(n, to_light), 0.0) / PI);
-        let specular = sh.y * pow(max(dot(n, h), 0.0), sh.z);
-        sum += share * weight * (diffuse + vec3f(specular));
+    if (VOLUMES > 0u) {
+        sum += volume_gradient_term(0u, x, sigma, to_light, h);
+    }
+    if (VOLUMES > 1u) {
+        sum += volume_gradient_term(1u, x, sigma, to_light, h);
+    }
+    if (VOLUMES > 2u) {
+        sum += volume_gradient_term(2u, x, sigma, to_light, h);
+    }
+    if (VOLUMES > 3u) {
+        sum += volume_gradient_term(3u, x, sigma, to_light, h);
     }
     return sum;
+}
+
+// Volume v's part of gradient_term (h: the half vector).
+fn volume_gradient_term(v: u32, x: vec3f, sigma: f32, to_light: vec3f, h: vec3f) -> vec3f {
+    let sh = medium.volumes[v].shading;
+    let lo = medium.volumes[v].box_min.xyz;
+    let hi = medium.volumes[v].box_max.xyz;
+    if (v >= medium.count.x || sh.w <= 0.0 || any(x < lo) || any(x > hi)) {
+        return vec3f(0.0);
+    }
+    let size = hi - lo;
+    let uvw = (x - lo) / size;
+    let step = 1.0 / volume_dims(v);
+    let voxel = size * step;
+    let dx = vec3f(step.x, 0.0, 0.0);
+    let dy = vec3f(0.0, step.y, 0.0);
+    let dz = vec3f(0.0, 0.0, step.z);
+    let grad = vec3f(
+        sample_volume(v, uvw + dx) - sample_volume(v, uvw - dx),
+        sample_volume(v, uvw + dy) - sample_volume(v, uvw - dy),
+        sample_volume(v, uvw + dz) - sample_volume(v, uvw - dz),
+    ) / (2.0 * voxel);
+    let magnitude = length(grad);
+    if (magnitude <= 0.0) {
+        return vec3f(0.0);
+    }
+    let weight = clamp(magnitude * (voxel.x + voxel.y + voxel.z) / 3.0 * sh.w, 0.0, 1.0);
+    let n = -grad / magnitude;
+    let c = classify(v, sample_volume(v, uvw));
+    let share = c.x / sigma;
+    let diffuse = c.yzw * (sh.x * max(dot(n, to_light), 0.0) / PI);
+    let specular = sh.y * pow(max(dot(n, h), 0.0), sh.z);
+    return share * weight * (diffuse + vec3f(specular));
 }
 
 // The separable blurs' kernel (scatter/scatter_propagate.wgsl, soft_shadow/soft_blur.wgsl):

@@ -63,10 +63,13 @@ impl Externals {
 }
 
 /// Bind group layouts of the externals by resource name, given to `prepare` because pipeline
-/// layouts need them before any bind group exists.
+/// layouts need them before any bind group exists; and the caller's pipeline constants, fixed
+/// for the graph's life (what the externals hold that shaders may specialise on, such as how
+/// many volumes a scene has).
 #[derive(Clone, Debug, Default)]
 pub struct ExternalLayouts {
     entries: BTreeMap<String, wgpu::BindGroupLayout>,
+    constants: Vec<(String, f64)>,
 }
 
 impl ExternalLayouts {
@@ -84,6 +87,20 @@ impl ExternalLayouts {
     /// The layout of external `name`.
     pub fn get(&self, name: &str) -> Option<&wgpu::BindGroupLayout> {
         self.entries.get(name)
+    }
+
+    /// Sets (or replaces) pipeline constant `name` (a WGSL `override`) for every pipeline
+    /// whose shader declares it; see [`PrepareContext::constants`].
+    pub fn constant(&mut self, name: impl Into<String>, value: f64) -> &mut Self {
+        let name = name.into();
+        self.constants.retain(|(n, _)| *n != name);
+        self.constants.push((name, value));
+        self
+    }
+
+    /// The pipeline constants, in the order set.
+    pub fn constants(&self) -> &[(String, f64)] {
+        &self.constants
     }
 }
 
@@ -168,6 +185,12 @@ impl<'a> PrepareContext<'a> {
     /// The node's name, for labels.
     pub fn node(&self) -> &'a str {
         self.node
+    }
+
+    /// The caller's pipeline constants ([`ExternalLayouts::constant`]): WGSL `override`
+    /// values a pass gives every pipeline whose shader declares them.
+    pub fn constants(&self) -> &'a [(String, f64)] {
+        self.layouts.constants()
     }
 
     fn undeclared(&self, slot: &str, what: &str) -> PassError {

@@ -4,10 +4,10 @@ use crate::plan::{SliceOrder, SlicePlan};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use lightprop_gpu::{VolumeTexel, upload_2d_rgba8, upload_3d};
-use lightprop_scene::{Camera, GridData, Light, MAX_VOLUMES, Medium, Scene};
+use lightprop_scene::{Camera, GridData, Light, MAX_VOLUMES, Medium, Scene, TransferFunction};
 
-/// Most transfer-function control points per curve on the GPU.
-pub const GPU_TF_POINTS: usize = 16;
+/// Entries per volume of the transfer-function table ([`tf_table`]).
+pub const TF_TABLE_WIDTH: u32 = 4096;
 
 /// Camera, light, slicing and light-buffer constants for one frame.
 #[repr(C)]
@@ -171,12 +171,10 @@ pub struct VolumeUniform {
     /// Box minimum; w = density scale.
     pub box_min: [f32; 4],
     pub box_max: [f32; 4],
-    /// Extinction and albedo control-point counts.
-    pub counts: [u32; 4],
-    /// (density, extinction, 0, 0).
-    pub extinction: [[f32; 4]; GPU_TF_POINTS],
-    /// (density, r, g, b).
-    pub albedo: [[f32; 4]; GPU_TF_POINTS],
+    /// The volume's row of the transfer-function table ([`tf_table`]): the density at its
+    /// first entry, entries per unit density over the table's span (0: one value), the
+    /// extinction its 1 stands for (density scale applied), 0.
+    pub table: [f32; 4],
     /// Gradient shading: diffuse, specular, shininess, gain (all zero: off).
     pub shading: [f32; 4],
 }
@@ -358,19 +356,74 @@ impl MediumUniforms {
             let tf = &v.transfer;
             slot.box_min = v4(v.bounds.min, tf.density_scale);
             slot.box_max = v4(v.bounds.max, 0.0);
-            slot.counts = [tf.extinction.len() as u32, tf.albedo.len() as u32, 0, 0];
-            for (d, (k, e)) in slot.extinction.iter_mut().zip(&tf.extinction) {
-                *d = [*k, *e, 0.0, 0.0];
-            }
-            for (d, (k, a)) in slot.albedo.iter_mut().zip(&tf.albedo) {
-                *d = [*k, a.x, a.y, a.z];
-            }
+            let (lo, hi) = tf_domain(tf);
+            let inv = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
+            slot.table = [lo, inv, tf.max_sigma_t(lo, hi), 0.0];
             if let Some(s) = &v.shading {
                 slot.shading = s.params();
                 m.count[1] += 1;
             }
         }
         m
+    }
+}
+
+/// The densities a transfer function's table spans: from the first control point of either
+/// curve to the last (both curves are clamped beyond their end points).
+fn tf_domain(tf: &TransferFunction) -> (f32, f32) {
+    let firsts = [
+        tf.extinction.first().map(|p| p.0),
+        tf.albedo.first().map(|p| p.0),
+    ];
+    let lasts = [
+        tf.extinction.last().map(|p| p.0),
+        tf.albedo.last().map(|p| p.0),
+    ];
+    let lo = firsts.into_iter().flatten().fold(f32::INFINITY, f32::min);
+    let hi = lasts
+        .into_iter()
+        .flatten()
+        .fold(f32::NEG_INFINITY, f32::max);
+    if lo.is_finite() && hi.is_finite() && hi >= lo {
+        (lo, hi)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// The medium's transfer functions tabulated for the shaders (`tf_table` in
+/// shaders/slicing/frame.wgsl): one row of [`TF_TABLE_WIDTH`] RGBA entries per volume, entry
+/// i at density `lo + i / (W - 1) (hi - lo)` over [`tf_domain`], holding the extinction over
+/// the row's largest (r; so the f16 table keeps its relative precision at any scale) and
+/// the albedo (gba). Read with linear filtering, a row reproduces the piecewise-linear
+/// curves exactly but within the one entry that holds a control point, where it rounds the
+/// corner over 1/4095 of the span. One lookup replaces the per-fragment walks over control
+/// points.
+pub fn tf_table(medium: &Medium) -> Vec<half::f16> {
+    let w = TF_TABLE_WIDTH as usize;
+    let mut out = vec![half::f16::ZERO; w * MAX_VOLUMES * 4];
+    for (row, v) in out.chunks_mut(w * 4).zip(&medium.volumes) {
+        tf_row(&v.transfer, row);
+    }
+    out
+}
+
+/// One volume's row of [`tf_table`] into `row` (4 values per entry).
+fn tf_row(tf: &TransferFunction, row: &mut [half::f16]) {
+    let w = row.len() / 4;
+    let (lo, hi) = tf_domain(tf);
+    let max = tf.max_sigma_t(lo, hi);
+    for (i, e) in row.chunks_mut(4).enumerate() {
+        let rho = lo + (hi - lo) * i as f32 / (w - 1) as f32;
+        let sigma = if max > 0.0 {
+            tf.sigma_t(rho) / max
+        } else {
+            0.0
+        };
+        let a = tf.albedo(rho);
+        for (d, x) in e.iter_mut().zip([sigma, a.x, a.y, a.z]) {
+            *d = half::f16::from_f32(x);
+        }
     }
 }
 
@@ -431,6 +484,8 @@ impl std::fmt::Debug for SceneGpu {
 pub const MESH_VERTEX_BINDING: u32 = 4 + MAX_VOLUMES as u32;
 /// Binding of the material storage buffer in the `scene` group.
 pub const MESH_MATERIAL_BINDING: u32 = 5 + MAX_VOLUMES as u32;
+/// Binding of the transfer-function table ([`tf_table`]) in the `scene` group.
+pub const TF_TABLE_BINDING: u32 = 6 + MAX_VOLUMES as u32;
 
 /// How the frame, medium and slice constants (and every pass's own parameters) are bound:
 /// read-only storage buffers. Mesa 22.3's lavapipe specialises a shader on the values of
@@ -492,6 +547,7 @@ pub fn scene_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
             count: None,
         });
     }
+    entries.push(tex(TF_TABLE_BINDING, wgpu::TextureViewDimension::D2));
     entries
 }
 
@@ -553,6 +609,36 @@ fn volume_texel<'a>(
             Some("f32 stored as R16Float (adapter lacks FLOAT32_FILTERABLE)".into()),
         ),
     }
+}
+
+/// The [`tf_table`] as an Rgba16Float texture (filterable everywhere).
+fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) -> wgpu::Texture {
+    let size = wgpu::Extent3d {
+        width: TF_TABLE_WIDTH,
+        height: MAX_VOLUMES as u32,
+        depth_or_array_layers: 1,
+    };
+    let tex = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("transfer-function table"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba16Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    queue.write_texture(
+        tex.as_image_copy(),
+        bytemuck::cast_slice(&tf_table(medium)),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(TF_TABLE_WIDTH * 8),
+            rows_per_image: Some(MAX_VOLUMES as u32),
+        },
+        size,
+    );
+    tex
 }
 
 impl SceneGpu {
@@ -698,6 +784,12 @@ impl SceneGpu {
             binding: MESH_MATERIAL_BINDING,
             resource: material_buffer.as_entire_binding(),
         });
+        let table = upload_tf_table(device, queue, medium);
+        let table_view = table.create_view(&Default::default());
+        entries.push(wgpu::BindGroupEntry {
+            binding: TF_TABLE_BINDING,
+            resource: wgpu::BindingResource::TextureView(&table_view),
+        });
         let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
             layout: &scene_layout,
@@ -705,6 +797,7 @@ impl SceneGpu {
         });
         textures.push(dummy3);
         textures.push(spot);
+        textures.push(table);
         let limits = device.limits();
         let align = limits
             .min_uniform_buffer_offset_alignment
@@ -821,4 +914,72 @@ pub struct SliceDraws {
 
 impl lightprop_frame_graph::Datum for SliceDraws {
     const PRODUCER: &'static str = "a RegionClassifier node";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shader's `classify`: a linearly filtered lookup of the row at density `rho`.
+    fn lookup(tf: &TransferFunction, row: &[half::f16], rho: f32) -> (f32, Vec3) {
+        let (lo, hi) = tf_domain(tf);
+        let inv = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
+        let w = row.len() / 4;
+        let t = ((rho - lo) * inv).clamp(0.0, 1.0) * (w - 1) as f32;
+        let i = (t.floor() as usize).min(w - 2);
+        let f = t - i as f32;
+        let at = |k: usize, c: usize| row[4 * k + c].to_f32();
+        let mix = |c: usize| at(i, c) * (1.0 - f) + at(i + 1, c) * f;
+        let sigma = mix(0) * tf.max_sigma_t(lo, hi);
+        (sigma, Vec3::new(mix(1), mix(2), mix(3)))
+    }
+
+    #[test]
+    fn the_table_reproduces_a_transfer_function_between_its_control_points() {
+        let tf = TransferFunction {
+            extinction: vec![(0.1, 0.0), (0.3, 4.0), (0.3, 9.0), (0.8, 1.0)],
+            albedo: vec![(0.0, Vec3::new(0.2, 0.5, 0.9)), (0.6, Vec3::splat(0.99))],
+            density_scale: 250.0,
+        };
+        let mut row = vec![half::f16::ZERO; TF_TABLE_WIDTH as usize * 4];
+        tf_row(&tf, &mut row);
+        let cell = 0.8 / (TF_TABLE_WIDTH - 1) as f32;
+        let keys = [0.0, 0.1, 0.3, 0.6, 0.8];
+        let mut checked = 0;
+        for k in 0..=2000 {
+            let rho = -0.2 + 1.2 * k as f32 / 2000.0;
+            if keys.iter().any(|c| (rho - c).abs() < 1.5 * cell) {
+                continue;
+            }
+            let (sigma, albedo) = lookup(&tf, &row, rho);
+            let want = tf.sigma_t(rho);
+            assert!(
+                (sigma - want).abs() <= 1e-3 * want.max(1.0),
+                "extinction at {rho}: table {sigma}, curve {want}"
+            );
+            let a = tf.albedo(rho);
+            assert!(
+                (albedo - a).abs().max_element() <= 1e-3,
+                "albedo at {rho}: table {albedo}, curve {a}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 1900, "{checked} densities checked");
+    }
+
+    #[test]
+    fn a_single_point_or_constant_function_is_one_value() {
+        let tf = TransferFunction {
+            extinction: vec![(0.5, 3.0)],
+            albedo: vec![(0.5, Vec3::splat(0.7))],
+            density_scale: 2.0,
+        };
+        let mut row = vec![half::f16::ZERO; 64 * 4];
+        tf_row(&tf, &mut row);
+        for rho in [-1.0, 0.0, 0.5, 2.0] {
+            let (sigma, albedo) = lookup(&tf, &row, rho);
+            assert!((sigma - 6.0).abs() < 1e-5, "{sigma}");
+            assert!((albedo - Vec3::splat(0.7)).abs().max_element() < 1e-3);
+        }
+    }
 }

@@ -312,6 +312,7 @@ pub fn render_pipeline(
     check_validated(&shader.validated, desc.entries, &entries)?;
     let module = &shader.module;
     let layouts: Vec<_> = desc.layouts.iter().map(|l| l.map(|l| l.layout)).collect();
+    let constants = pipeline_constants(ctx, shader, desc.constants);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(ctx.node()),
         bind_group_layouts: &layouts,
@@ -324,7 +325,10 @@ pub fn render_pipeline(
             vertex: wgpu::VertexState {
                 module,
                 entry_point: Some(desc.entries.0),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    ..Default::default()
+                },
                 buffers: &[],
             },
             primitive: wgpu::PrimitiveState::default(),
@@ -334,7 +338,7 @@ pub fn render_pipeline(
                 module,
                 entry_point: Some(desc.entries.1),
                 compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: desc.constants,
+                    constants: &constants,
                     ..Default::default()
                 },
                 targets: desc.targets,
@@ -343,6 +347,31 @@ pub fn render_pipeline(
             cache: None,
         }),
     )
+}
+
+/// The pass's own constants, then the caller's scene constants
+/// ([`PrepareContext::constants`]: `VOLUMES`, `GRADIENT`, `SPOT_TEXTURE` of
+/// shaders/slicing/frame.wgsl) that the shader declares as overrides and the pass left unset.
+fn pipeline_constants<'x>(
+    ctx: &'x PrepareContext<'_>,
+    shader: &Shader,
+    own: &[(&'x str, f64)],
+) -> Vec<(&'x str, f64)> {
+    let declared = |name: &str| {
+        shader
+            .validated
+            .module
+            .overrides
+            .iter()
+            .any(|(_, o)| o.name.as_deref() == Some(name))
+    };
+    let mut constants = own.to_vec();
+    for (name, value) in ctx.constants() {
+        if declared(name) && !own.iter().any(|(n, _)| n == name) {
+            constants.push((name.as_str(), *value));
+        }
+    }
+    constants
 }
 
 /// A fullscreen pipeline (entry points `vs` and `fs`) with colour targets only.

@@ -76,9 +76,7 @@ fn frame_structs_match_their_rust_types() {
             &repr_c_fields!(VolumeUniform {
                 box_min,
                 box_max,
-                counts,
-                extinction,
-                albedo,
+                table,
                 shading
             }),
         ),
