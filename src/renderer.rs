@@ -321,6 +321,21 @@ impl Renderer {
                 f64::from(u8::from(medium.volumes.iter().any(|v| v.shading.is_some()))),
             )
             .constant("SPOT_TEXTURE", f64::from(u8::from(projects_texture)));
+        let kinds: Vec<u32> = scene
+            .lights
+            .iter()
+            .map(lightprop_slicing::gpu::light_kind)
+            .collect();
+        if let Some(&k) = kinds.first().filter(|&&k| kinds.iter().all(|&o| o == k)) {
+            layouts.constant("LIGHT_KIND", f64::from(k));
+        }
+        layouts.constant(
+            "ORTHOGRAPHIC",
+            f64::from(u8::from(matches!(
+                scene.camera,
+                lightprop_scene::Camera::Orthographic { .. }
+            ))),
+        );
         let graph = compiled.prepare(&gpu.device, &gpu.queue, &layouts)?;
         let mut externals = Externals::new();
         externals

@@ -18,7 +18,7 @@ struct Blur {
 fn sigma_texels() -> vec2f {
     let texel_world = 1.0 / (frame.light_rect.zw * frame.light_size.xy);
     var scale = 1.0;
-    if (frame.light_pos.w > 0.5) {
+    if (light_kind() > 0.5) {
         let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
         scale = abs((slice.z - sp) / (frame.slices.w - sp));
     }

@@ -47,7 +47,7 @@ struct Propagated {
 fn texel_world() -> vec2f {
     let size = vec2f(textureDimensions(scatter_src));
     var scale = 1.0;
-    if (frame.light_pos.w > 0.5) {
+    if (light_kind() > 0.5) {
         let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
         scale = abs((slice.z - sp) / (frame.slices.w - sp));
     }

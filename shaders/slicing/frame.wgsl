@@ -91,9 +91,28 @@ const PI: f32 = 3.14159265358979;
 // light's spot texture read at every fragment. The defaults (everything on) are correct for
 // any scene. VOLUMES: volumes in the medium (at most 4); GRADIENT: any volume has gradient
 // shading; SPOT_TEXTURE: any light projects a texture.
+// LIGHT_KIND: the kind (frame.light_pos.w) that every light of the scene has, -1 when they
+// differ; ORTHOGRAPHIC: 1 or 0 for the camera, -1 to read frame.cam_pos.w.
 override VOLUMES: u32 = 4u;
 override GRADIENT: bool = true;
 override SPOT_TEXTURE: bool = true;
+override LIGHT_KIND: i32 = -1;
+override ORTHOGRAPHIC: i32 = -1;
+
+// The key light's kind: 0 directional, 1 point, 2 spot, 3 area (as its centre).
+fn light_kind() -> f32 {
+    if (LIGHT_KIND >= 0) {
+        return f32(LIGHT_KIND);
+    }
+    return frame.light_pos.w;
+}
+
+fn is_orthographic() -> bool {
+    if (ORTHOGRAPHIC >= 0) {
+        return ORTHOGRAPHIC == 1;
+    }
+    return frame.cam_pos.w > 0.5;
+}
 
 struct Ray {
     origin: vec3f,
@@ -105,7 +124,7 @@ struct Ray {
 fn eye_ray(frag: vec2f) -> Ray {
     let ndc = vec2f(frag.x * frame.image.z * 2.0 - 1.0, 1.0 - frag.y * frame.image.w * 2.0);
     let offset = frame.cam_right.xyz * ndc.x + frame.cam_up.xyz * ndc.y;
-    if (frame.cam_pos.w > 0.5) {
+    if (is_orthographic()) {
         return Ray(frame.cam_pos.xyz + offset, frame.cam_fwd.xyz);
     }
     return Ray(frame.cam_pos.xyz, normalize(frame.cam_fwd.xyz + offset));
@@ -118,7 +137,7 @@ fn light_plane_point(uv: vec2f) -> vec3f {
 }
 
 fn is_directional() -> bool {
-    return frame.light_pos.w < 0.5;
+    return light_kind() < 0.5;
 }
 
 // Propagation direction of the light ray through light-buffer coordinate uv.
@@ -189,7 +208,7 @@ struct LightAt {
 }
 
 fn light_at(x: vec3f) -> LightAt {
-    let kind = frame.light_pos.w;
+    let kind = light_kind();
     if (kind < 0.5) {
         return LightAt(frame.light_color.rgb, frame.light_dir.xyz);
     }

@@ -14,7 +14,7 @@ fn eye_clip(x: vec3f) -> vec4f {
     let far = frame.surface_range.w;
     let px = dot(d, r) / dot(r, r);
     let py = dot(d, u) / dot(u, u);
-    if (frame.cam_pos.w > 0.5) {
+    if (is_orthographic()) {
         return vec4f(px, py, (z - near) / (far - near), 1.0);
     }
     return vec4f(px, py, (z - near) * far / (far - near), z);

@@ -218,17 +218,16 @@ impl FrameUniforms {
         let (r, u, f) = cam.basis();
         let (hx, hy) = cam.half_extent(aspect);
         let light = scene.key_light();
-        let (kind, pos, dir, color, falloff) = match light {
+        let (pos, dir, color, falloff) = match light {
             Light::Directional {
                 direction,
                 irradiance,
-            } => (0.0, Vec3::ZERO, direction.normalize(), *irradiance, 0.0),
+            } => (Vec3::ZERO, direction.normalize(), *irradiance, 0.0),
             Light::Point {
                 position,
                 intensity,
                 falloff,
             } => (
-                1.0,
                 *position,
                 Vec3::ZERO,
                 *intensity,
@@ -241,7 +240,6 @@ impl FrameUniforms {
                 falloff,
                 ..
             } => (
-                2.0,
                 *position,
                 direction.normalize(),
                 *intensity,
@@ -259,7 +257,6 @@ impl FrameUniforms {
                 radiance,
                 ..
             } => (
-                3.0,
                 *center,
                 direction.normalize(),
                 *radiance * light.area(),
@@ -306,8 +303,15 @@ impl FrameUniforms {
             cam_fwd: v4(f, 0.0),
             axis: v4(plan.axis, plan.spacing),
             slices: [plan.z0, plan.count as f32, order, lf.z_ref],
-            light_pos: v4(pos, kind),
-            light_dir: v4(if kind == 0.0 { plan.light_dir } else { dir }, falloff),
+            light_pos: v4(pos, light_kind(light) as f32),
+            light_dir: v4(
+                if light_kind(light) == 0 {
+                    plan.light_dir
+                } else {
+                    dir
+                },
+                falloff,
+            ),
             light_color: v4(color, light.area()),
             spot,
             spot_right: v4(sr, 0.0),
@@ -365,6 +369,17 @@ impl MediumUniforms {
             }
         }
         m
+    }
+}
+
+/// The light kind the shaders see in `frame.light_pos.w` (and the `LIGHT_KIND` pipeline
+/// constant): 0 directional, 1 point, 2 spot, 3 area.
+pub fn light_kind(light: &Light) -> u32 {
+    match light {
+        Light::Directional { .. } => 0,
+        Light::Point { .. } => 1,
+        Light::Spot { .. } => 2,
+        Light::RectArea { .. } | Light::DiskArea { .. } => 3,
     }
 }
 
