@@ -40,6 +40,48 @@ fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return vec4f(attenuated(pos), hard_open(pos));
 }
 
+// The hard pipelines draw the buffer in two parts: fs_copy (fs_occluders_copy) over all of
+// it, which passes the light on where the slice meets no medium (what fs would give there,
+// exp(0) = 1, without sampling the medium), then vs_slab with fs (fs_occluders) over the
+// slice's polygon inside the medium's non-empty bounds (slice.polygon). lavapipe runs every
+// fragment of a draw through all of its shader, so the medium is sampled only where it can be.
+@fragment
+fn fs_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    return vec4f(textureLoad(light_in, vec2i(pos.xy), 0).rgb, 1.0);
+}
+
+@fragment
+fn fs_occluders_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    return vec4f(textureLoad(light_in, vec2i(pos.xy), 0).rgb, hard_open(pos));
+}
+
+// The slice's polygon in the light buffer as a fan of up to 4 triangles (12 vertices; those
+// past slice.corners degenerate). Where a corner lies on or behind the light's plane (a point
+// light between the slices), the first triangle covers the whole buffer instead.
+@vertex
+fn vs_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let tri = vi / 3u;
+    let corner = vi % 3u;
+    var behind = false;
+    if (!is_directional()) {
+        for (var i = 0u; i < slice.corners; i++) {
+            behind = behind || dot(frame.axis.xyz, slice.polygon[i].xyz - frame.light_pos.xyz) <= 1e-6;
+        }
+    }
+    if (behind) {
+        if (tri == 0u) {
+            return FullscreenOut(fullscreen_position(corner));
+        }
+        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+    }
+    if (tri + 2u >= slice.corners + 0u || slice.corners < 3u) {
+        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+    }
+    let k = select(0u, tri + corner, corner > 0u);
+    let c = light_clip(slice.polygon[k].xyz, frame.light_rect, 0.0, 1.0);
+    return FullscreenOut(vec4f(c.xy, 0.5 * c.w, c.w));
+}
+
 // Soft pipelines (fs_soft, with a SoftShadows node): the polygon channel is the
 // percentage-closer soft shadow of the opaque polygons (slicing/surface.wgsl) where the ray
 // meets the next slice's plane, where the eye next reads it: blocker search and filter over

@@ -53,9 +53,10 @@ struct Slice {
     lo: f32,             // polygon fragments with lo < s.x <= hi composite at this slice
     hi: f32,
     next: f32,           // s.x of the next running slice's plane
-    pad0: f32,
+    corners: u32,        // of polygon in use (0 to 6)
     pad1: f32,
     pad2: f32,
+    polygon: array<vec4f, 6>, // the plane inside the medium's non-empty bounds, corners in order
 }
 
 struct MeshVertex {

@@ -142,6 +142,9 @@ pub struct LightAttenuate {
 }
 
 struct LightGpu {
+    /// The hard pipelines' pass-through of the whole buffer, drawn before `slab`, which then
+    /// covers only the slice's polygon inside the medium.
+    copy: Option<wgpu::RenderPipeline>,
     slab: wgpu::RenderPipeline,
     /// Semi-transparent polygons, multiplied in; `None` where the light-buffer format cannot
     /// blend on this device (then scenes that need it are refused in `update`).
@@ -212,17 +215,31 @@ impl Pass for LightAttenuate {
             (true, false) => "fs_occluders",
             (false, false) => "fs",
         };
-        let slab = render_pipeline(
-            ctx,
-            &shader,
-            &PipelineDesc {
-                entries: ("vs", fs),
-                layouts: &layouts,
-                targets: &[kit::target(format)],
-                depth: None,
-                constants: &[],
-            },
-        )?;
+        let pipeline = |entries| {
+            render_pipeline(
+                ctx,
+                &shader,
+                &PipelineDesc {
+                    entries,
+                    layouts: &layouts,
+                    targets: &[kit::target(format)],
+                    depth: None,
+                    constants: &[],
+                },
+            )
+        };
+        // The hard pipelines copy the buffer and attenuate only the slice's polygon inside the
+        // medium (vs_slab); the soft one filters the polygon channel everywhere.
+        let (copy, slab) = if self.soft {
+            (None, pipeline(("vs", fs))?)
+        } else {
+            let copy = if self.occluders {
+                "fs_occluders_copy"
+            } else {
+                "fs_copy"
+            };
+            (Some(pipeline(("vs", copy))?), pipeline(("vs_slab", fs))?)
+        };
         let polygons = if self.occluders && blendable(ctx.device(), format) {
             let multiply = wgpu::BlendComponent {
                 src_factor: wgpu::BlendFactor::Zero,
@@ -252,6 +269,7 @@ impl Pass for LightAttenuate {
             None
         };
         self.gpu = Some(LightGpu {
+            copy,
             slab,
             polygons,
             layout,
@@ -293,7 +311,23 @@ impl Pass for LightAttenuate {
             None,
             timestamps,
         );
-        draw_slice(&mut pass, &scene, &inputs, &gpu.slab, polygons);
+        match &gpu.copy {
+            Some(copy) => {
+                pass.set_pipeline(copy);
+                scene.set(&mut pass);
+                pass.set_bind_group(2, &inputs, &[]);
+                pass.draw(0..3, 0..1);
+                pass.set_pipeline(&gpu.slab);
+                pass.draw(0..12, 0..1);
+                if let Some((pipeline, ranges)) = polygons {
+                    pass.set_pipeline(pipeline);
+                    for &(first, count) in ranges {
+                        pass.draw(first..first + count, 0..1);
+                    }
+                }
+            }
+            None => draw_slice(&mut pass, &scene, &inputs, &gpu.slab, polygons),
+        }
         Ok(())
     }
 }

@@ -129,20 +129,37 @@ impl Pass for RegionClassifier {
             meshes: &built.meshes,
             skip_empty: params.skip_empty_slices && !plan.all_meshes,
         });
+        // The light pass meets medium only inside its non-empty bounds: padded by 1% so that
+        // the polygon's rasterization never drops a texel whose ray the shader finds inside.
+        let medium_box = inputs.nonempty.map(|b| {
+            let pad = b.size() * 0.01 + glam::Vec3::splat(1e-6);
+            lightprop_scene::Aabb {
+                min: b.min - pad,
+                max: b.max + pad,
+            }
+        });
         let records: Vec<SliceUniforms> = regions
             .slices
             .iter()
             .enumerate()
-            .map(|(i, s)| SliceUniforms {
-                z: s.z,
-                index: s.k,
-                lo: s.lo,
-                hi: s.hi,
-                next: regions
-                    .slices
-                    .get(i + 1)
-                    .map_or(s.z + plan.spacing, |n| n.z),
-                _pad: [0.0; 3],
+            .map(|(i, s)| {
+                SliceUniforms {
+                    z: s.z,
+                    index: s.k,
+                    lo: s.lo,
+                    hi: s.hi,
+                    next: regions
+                        .slices
+                        .get(i + 1)
+                        .map_or(s.z + plan.spacing, |n| n.z),
+                    corners: 0,
+                    _pad: [0.0; 2],
+                    polygon: [[0.0; 4]; 6],
+                }
+                .with_polygon(
+                    &medium_box.map_or(Vec::new(), |b| plan.slice_polygon(s.k, &b)),
+                    plan.axis,
+                )
             })
             .collect();
         ctx.get::<GpuFrame>()?.write_slices(ctx.queue(), &records);

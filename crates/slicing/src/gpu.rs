@@ -203,7 +203,57 @@ pub struct SliceUniforms {
     /// Plane offset s.x of the next running slice (this one's plus the spacing for the last):
     /// where the light leaving this slice is next read.
     pub next: f32,
-    pub _pad: [f32; 3],
+    /// Corners of `polygon` in use (0 to 6).
+    pub corners: u32,
+    pub _pad: [f32; 2],
+    /// The slice plane's polygon inside the medium's non-empty bounds (padded by 1%), corners
+    /// in order around it (xyz; w unused): where the light pass can meet medium. The light
+    /// pass draws it as a triangle fan and copies the rest of the buffer.
+    pub polygon: [[f32; 4]; 6],
+}
+
+impl SliceUniforms {
+    /// Sets `polygon` and `corners` from a convex polygon's corners in any order.
+    pub fn with_polygon(mut self, corners: &[Vec3], axis: Vec3) -> Self {
+        let ordered = order_around(corners, axis);
+        self.corners = ordered.len().min(6) as u32;
+        for (d, p) in self.polygon.iter_mut().zip(&ordered) {
+            *d = v4(*p, 1.0);
+        }
+        self
+    }
+}
+
+/// The corners of a convex polygon in a plane of normal `axis`, in order around its centre
+/// (duplicates closer than 1e-6 of its size dropped).
+pub fn order_around(corners: &[Vec3], axis: Vec3) -> Vec<Vec3> {
+    if corners.len() < 3 {
+        return Vec::new();
+    }
+    let centre = corners.iter().copied().sum::<Vec3>() / corners.len() as f32;
+    let (u, v) = axis.normalize_or(Vec3::Z).any_orthonormal_pair();
+    let mut sorted: Vec<(f32, Vec3)> = corners
+        .iter()
+        .map(|&p| {
+            let d = p - centre;
+            (d.dot(v).atan2(d.dot(u)), p)
+        })
+        .collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let size = corners
+        .iter()
+        .map(|p| (*p - centre).length())
+        .fold(0.0f32, f32::max);
+    let mut out: Vec<Vec3> = Vec::with_capacity(sorted.len());
+    for (_, p) in sorted {
+        if out.last().is_none_or(|q| (*q - p).length() > 1e-6 * size) {
+            out.push(p);
+        }
+    }
+    if out.len() > 1 && (out[0] - out[out.len() - 1]).length() <= 1e-6 * size {
+        out.pop();
+    }
+    if out.len() < 3 { Vec::new() } else { out }
 }
 
 fn v4(v: Vec3, w: f32) -> [f32; 4] {
@@ -996,5 +1046,35 @@ mod tests {
             assert!((sigma - 6.0).abs() < 1e-5, "{sigma}");
             assert!((albedo - Vec3::splat(0.7)).abs().max_element() < 1e-3);
         }
+    }
+
+    #[test]
+    fn polygon_corners_are_ordered_around_the_centre() {
+        // A hexagon's corners shuffled, one duplicated, in a tilted plane.
+        let axis = Vec3::new(1.0, 2.0, 2.0).normalize();
+        let (u, v) = axis.any_orthonormal_pair();
+        let ring: Vec<Vec3> = (0..6)
+            .map(|i| {
+                let a = i as f32 * std::f32::consts::TAU / 6.0;
+                Vec3::splat(3.0) + u * a.cos() + v * a.sin()
+            })
+            .collect();
+        let shuffled = [
+            ring[3], ring[0], ring[5], ring[1], ring[1], ring[4], ring[2],
+        ];
+        let out = order_around(&shuffled, axis);
+        assert_eq!(out.len(), 6);
+        let centre = out.iter().copied().sum::<Vec3>() / 6.0;
+        for i in 0..6 {
+            let (a, b) = (out[i] - centre, out[(i + 1) % 6] - centre);
+            assert!(
+                a.cross(b).dot(axis) > 0.0,
+                "corners {i} and {} are out of order",
+                (i + 1) % 6
+            );
+        }
+        assert!(order_around(&[ring[0], ring[1]], axis).is_empty());
+        let rec = SliceUniforms::zeroed().with_polygon(&shuffled, axis);
+        assert_eq!(rec.corners, 6);
     }
 }

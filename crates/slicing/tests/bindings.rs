@@ -95,7 +95,9 @@ fn frame_structs_match_their_rust_types() {
                 index,
                 lo,
                 hi,
-                next
+                next,
+                corners,
+                polygon
             }),
         ),
         compare_struct(
