@@ -1,7 +1,8 @@
 // Per slice, mixed scenes: composite the slab's in-scattered light and the polygon fragments
 // of this slice's interval (lo, hi] into the eye buffer (paper section 4.1, region 2).
-// fs: the medium sample on this slice's plane, only in front of the pixel's opaque surface
-// (the z-test), then that surface if its s.x falls in the interval, with opacity 1.
+// fs_medium: the medium sample on this slice's plane, only in front of the pixel's opaque
+// surface (the z-test); fs_surface: that surface if its s.x falls in the interval, with
+// opacity 1.
 // vs_polygon/fs_polygon: semi-transparent triangles clipped to the interval, in front of
 // the opaque surface, with alpha = opacity.
 // Light at a point: medium and semi-transparent transmittance from the light buffer (rgb);
@@ -25,61 +26,66 @@
 // Soft shadows: the exit map (the light-depth map in its place otherwise).
 @group(2) @binding(8) var light_exit: texture_2d<f32>;
 
+// The slab is drawn in two parts that blend to the same result as one: fs_medium over the
+// slice's polygon in the medium (vs_eye_slab), the medium sample in front of the pixel's
+// opaque surface; fs_surface over the slice's rectangle, the surface where its s.x falls in
+// the interval, with opacity 1 (after fs_medium front to back, before it back to front).
 @fragment
-fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let ray = eye_ray(pos.xy);
-    let texel = vec2i(pos.xy);
-    let g = textureLoad(gbuffer_position, texel, 0);
-    let has_surface = g.w > 0.5;
+    let g = textureLoad(gbuffer_position, vec2i(pos.xy), 0);
     var t_surface = 3.0e38;
-    if (has_surface) {
+    if (g.w > 0.5) {
         t_surface = eye_t(ray, g.xyz);
     }
-    var out = vec4f(0.0);
     let s = frame.axis.xyz;
     let ds = dot(s, ray.dir);
-    if (abs(ds) > 1e-6) {
-        let t = (slice.z - dot(s, ray.origin)) / ds;
-        if (t > 0.0 && t < t_surface) {
-            let x = ray.origin + ray.dir * t;
-            let m = sample_medium(x);
-            if (m.x > 0.0) {
-                let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
-                let light = light_at(x);
-                let uv = light_uv(x);
-                let lb = light_buffer_lookup4(light_in, uv);
-                // Scattered light is not masked by the polygon channel: opaque polygons
-                // stop it where they stand (ScatterPropagate), and it spreads behind them.
-                let scattered = scattered_lookup(scatter_in, uv);
-                let direct = lb.rgb * lb.a;
-                let back = back_lookup(back_in, uv);
-                let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
-                var colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
-                if (GRADIENT && medium.count.y != 0u) {
-                    let reaching = light.irradiance * (direct + scattered);
-                    colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
-                }
-                out = vec4f(colour, alpha);
-            }
-        }
-    }
-    if (has_surface) {
-        let zs = dot(s, g.xyz);
-        if (zs > slice.lo && zs <= slice.hi) {
-            let n = textureLoad(gbuffer_normal, texel, 0).xyz;
-            let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
-            let uv = light_uv(g.xyz);
-            let lb = soft_light_lookup(light_in, soft_in, uv, zs);
-            let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
-            let tr = arriving * shadow_visibility(light_depth, light_exit, g.xyz, n);
-            let c = shade_surface(g.xyz, n, albedo, ray.dir, tr);
-            out = vec4f(out.rgb + (1.0 - out.a) * c, 1.0);
-        }
-    }
-    if (out.a <= 0.0) {
+    if (abs(ds) <= 1e-6) {
         discard;
     }
-    return out;
+    let t = (slice.z - dot(s, ray.origin)) / ds;
+    if (!(t > 0.0 && t < t_surface)) {
+        discard;
+    }
+    let x = ray.origin + ray.dir * t;
+    let m = sample_medium(x);
+    if (m.x <= 0.0) {
+        discard;
+    }
+    let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
+    let light = light_at(x);
+    let uv = light_uv(x);
+    let lb = light_buffer_lookup4(light_in, uv);
+    // Scattered light is not masked by the polygon channel: opaque polygons stop it where
+    // they stand (ScatterPropagate), and it spreads behind them.
+    let scattered = scattered_lookup(scatter_in, uv);
+    let direct = lb.rgb * lb.a;
+    let back = back_lookup(back_in, uv);
+    let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
+    var colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
+    if (GRADIENT && medium.count.y != 0u) {
+        let reaching = light.irradiance * (direct + scattered);
+        colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
+    }
+    return vec4f(colour, alpha);
+}
+
+@fragment
+fn fs_surface(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    let texel = vec2i(pos.xy);
+    let g = textureLoad(gbuffer_position, texel, 0);
+    let zs = dot(frame.axis.xyz, g.xyz);
+    if (!(g.w > 0.5 && zs > slice.lo && zs <= slice.hi)) {
+        discard;
+    }
+    let ray = eye_ray(pos.xy);
+    let n = textureLoad(gbuffer_normal, texel, 0).xyz;
+    let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
+    let uv = light_uv(g.xyz);
+    let lb = soft_light_lookup(light_in, soft_in, uv, zs);
+    let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
+    let tr = arriving * shadow_visibility(light_depth, light_exit, g.xyz, n);
+    return vec4f(shade_surface(g.xyz, n, albedo, ray.dir, tr), 1.0);
 }
 
 @vertex

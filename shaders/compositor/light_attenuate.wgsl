@@ -42,7 +42,7 @@ fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 
 // The hard pipelines draw the buffer in two parts: fs_copy (fs_occluders_copy) over all of
 // it, which passes the light on where the slice meets no medium (what fs would give there,
-// exp(0) = 1, without sampling the medium), then vs_slab with fs (fs_occluders) over the
+// exp(0) = 1, without sampling the medium), then vs_light_slab with fs (fs_occluders) over the
 // slice's polygon inside the medium's non-empty bounds (slice.polygon). lavapipe runs every
 // fragment of a draw through all of its shader, so the medium is sampled only where it can be.
 @fragment
@@ -59,7 +59,7 @@ fn fs_occluders_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 // past slice.corners degenerate). Where a corner lies on or behind the light's plane (a point
 // light between the slices), the first triangle covers the whole buffer instead.
 @vertex
-fn vs_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     let tri = vi / 3u;
     let corner = vi % 3u;
     var behind = false;

@@ -1,7 +1,35 @@
-// The vertex stage of every fullscreen pass: `vs` draws one triangle covering the viewport.
+// The vertex stages of the slice passes: `vs` draws one triangle covering the viewport;
+// `vs_eye_slab` the slice's polygon inside the medium's non-empty bounds (slice.polygon) on
+// the image, as a fan of up to 4 triangles (12 vertices; those past slice.corners
+// degenerate). lavapipe runs every fragment of a draw through all of its shader, so the medium
+// passes draw only where a pixel's ray can meet medium on the slice's plane.
 #include "slicing/frame.wgsl"
 
 @vertex
 fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     return FullscreenOut(fullscreen_position(vi));
+}
+
+@vertex
+fn vs_eye_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let tri = vi / 3u;
+    let corner = vi % 3u;
+    if (slice.corners < 3u || tri + 2u >= slice.corners) {
+        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+    }
+    let k = select(0u, tri + corner, corner > 0u);
+    return FullscreenOut(eye_slab_clip(slice.polygon[k].xyz));
+}
+
+// Clip position of world point x for the eye (the inverse of eye_ray) with z = w / 2: the
+// slab draws use no depth, and a corner behind the eye (w < 0) is clipped.
+fn eye_slab_clip(x: vec3f) -> vec4f {
+    let d = x - frame.cam_pos.xyz;
+    let r = frame.cam_right.xyz;
+    let u = frame.cam_up.xyz;
+    var w = 1.0;
+    if (!is_orthographic()) {
+        w = dot(d, frame.cam_fwd.xyz);
+    }
+    return vec4f(dot(d, r) / dot(r, r), dot(d, u) / dot(u, u), 0.5 * w, w);
 }

@@ -8,8 +8,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, draw_slice, render_pipeline,
-    texture_group, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
+    texture_layout,
 };
 use lightprop_slicing::{SliceOrder, SlicePlan};
 use serde::{Deserialize, Serialize};
@@ -62,7 +62,11 @@ impl Ordered {
 }
 
 struct EyeGpu {
+    /// The medium, over the slice's polygon in it.
     slab: Ordered,
+    /// Opaque surfaces of the slice's interval (mixed scenes only), over its rectangle: after
+    /// `slab` front to back, before it back to front, which blends to one draw's result.
+    surface: Option<Ordered>,
     /// Semi-transparent polygons (mixed scenes only).
     polygons: Option<Ordered>,
     layout: kit::GroupLayout,
@@ -196,7 +200,16 @@ impl Pass for EyeComposite {
                 back_to_front: pipeline(entries, SliceOrder::BackToFront)?,
             })
         };
-        let slab = ordered(("vs", "fs"))?;
+        // The medium over the slice's polygon in it (vs_eye_slab); mixed scenes' surfaces,
+        // which lie anywhere in the slice's rectangle, in a draw of their own.
+        let (slab, surface) = if self.surfaces {
+            (
+                ordered(("vs_eye_slab", "fs_medium"))?,
+                Some(ordered(("vs", "fs_surface"))?),
+            )
+        } else {
+            (ordered(("vs_eye_slab", "fs"))?, None)
+        };
         let polygons = if self.surfaces {
             Some(ordered(("vs_polygon", "fs_polygon"))?)
         } else {
@@ -204,6 +217,7 @@ impl Pass for EyeComposite {
         };
         self.gpu = Some(EyeGpu {
             slab,
+            surface,
             polygons,
             layout,
             inputs,
@@ -243,7 +257,25 @@ impl Pass for EyeComposite {
             }
             pass.set_scissor_rect(x, y, w, h);
         }
-        draw_slice(&mut pass, &scene, &inputs, gpu.slab.get(order), polygons);
+        scene.set(&mut pass);
+        pass.set_bind_group(2, &inputs, &[]);
+        let surface = gpu.surface.as_ref().map(|s| s.get(order));
+        if let (Some(surface), SliceOrder::BackToFront) = (surface, order) {
+            pass.set_pipeline(surface);
+            pass.draw(0..3, 0..1);
+        }
+        pass.set_pipeline(gpu.slab.get(order));
+        pass.draw(0..12, 0..1);
+        if let (Some(surface), SliceOrder::FrontToBack) = (surface, order) {
+            pass.set_pipeline(surface);
+            pass.draw(0..3, 0..1);
+        }
+        if let Some((pipeline, ranges)) = polygons {
+            pass.set_pipeline(pipeline);
+            for &(first, count) in ranges {
+                pass.draw(first..first + count, 0..1);
+            }
+        }
         Ok(())
     }
 }

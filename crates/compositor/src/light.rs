@@ -229,7 +229,7 @@ impl Pass for LightAttenuate {
             )
         };
         // The hard pipelines copy the buffer and attenuate only the slice's polygon inside the
-        // medium (vs_slab); the soft one filters the polygon channel everywhere.
+        // medium (vs_light_slab); the soft one filters the polygon channel everywhere.
         let (copy, slab) = if self.soft {
             (None, pipeline(("vs", fs))?)
         } else {
@@ -238,7 +238,10 @@ impl Pass for LightAttenuate {
             } else {
                 "fs_copy"
             };
-            (Some(pipeline(("vs", copy))?), pipeline(("vs_slab", fs))?)
+            (
+                Some(pipeline(("vs", copy))?),
+                pipeline(("vs_light_slab", fs))?,
+            )
         };
         let polygons = if self.occluders && blendable(ctx.device(), format) {
             let multiply = wgpu::BlendComponent {

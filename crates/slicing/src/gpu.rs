@@ -464,9 +464,9 @@ fn tf_domain(tf: &TransferFunction) -> (f32, f32) {
 /// curves exactly but within the one entry that holds a control point, where it rounds the
 /// corner over 1/4095 of the span. One lookup replaces the per-fragment walks over control
 /// points.
-pub fn tf_table(medium: &Medium) -> Vec<half::f16> {
+pub fn tf_table(medium: &Medium) -> Vec<f32> {
     let w = TF_TABLE_WIDTH as usize;
-    let mut out = vec![half::f16::ZERO; w * MAX_VOLUMES * 4];
+    let mut out = vec![0.0; w * MAX_VOLUMES * 4];
     for (row, v) in out.chunks_mut(w * 4).zip(&medium.volumes) {
         tf_row(&v.transfer, row);
     }
@@ -474,7 +474,7 @@ pub fn tf_table(medium: &Medium) -> Vec<half::f16> {
 }
 
 /// One volume's row of [`tf_table`] into `row` (4 values per entry).
-fn tf_row(tf: &TransferFunction, row: &mut [half::f16]) {
+fn tf_row(tf: &TransferFunction, row: &mut [f32]) {
     let w = row.len() / 4;
     let (lo, hi) = tf_domain(tf);
     let max = tf.max_sigma_t(lo, hi);
@@ -486,9 +486,7 @@ fn tf_row(tf: &TransferFunction, row: &mut [half::f16]) {
             0.0
         };
         let a = tf.albedo(rho);
-        for (d, x) in e.iter_mut().zip([sigma, a.x, a.y, a.z]) {
-            *d = half::f16::from_f32(x);
-        }
+        e.copy_from_slice(&[sigma, a.x, a.y, a.z]);
     }
 }
 
@@ -676,8 +674,12 @@ fn volume_texel<'a>(
     }
 }
 
-/// The [`tf_table`] as an Rgba16Float texture (filterable everywhere).
+/// The [`tf_table`] as a texture: Rgba32Float where the device filters it
+/// (`FLOAT32_FILTERABLE`), else Rgba16Float (relative precision 5e-4).
 fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) -> wgpu::Texture {
+    let full = device
+        .features()
+        .contains(wgpu::Features::FLOAT32_FILTERABLE);
     let size = wgpu::Extent3d {
         width: TF_TABLE_WIDTH,
         height: MAX_VOLUMES as u32,
@@ -689,16 +691,28 @@ fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) 
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba16Float,
+        format: if full {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        },
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
+    let table = tf_table(medium);
+    let half: Vec<half::f16>;
+    let bytes: &[u8] = if full {
+        bytemuck::cast_slice(&table)
+    } else {
+        half = table.iter().map(|&x| half::f16::from_f32(x)).collect();
+        bytemuck::cast_slice(&half)
+    };
     queue.write_texture(
         tex.as_image_copy(),
-        bytemuck::cast_slice(&tf_table(medium)),
+        bytes,
         wgpu::TexelCopyBufferLayout {
             offset: 0,
-            bytes_per_row: Some(TF_TABLE_WIDTH * 8),
+            bytes_per_row: Some(TF_TABLE_WIDTH * if full { 16 } else { 8 }),
             rows_per_image: Some(MAX_VOLUMES as u32),
         },
         size,
@@ -986,14 +1000,15 @@ mod tests {
     use super::*;
 
     /// The shader's `classify`: a linearly filtered lookup of the row at density `rho`.
-    fn lookup(tf: &TransferFunction, row: &[half::f16], rho: f32) -> (f32, Vec3) {
+    fn lookup(tf: &TransferFunction, row: &[f32], rho: f32) -> (f32, Vec3) {
         let (lo, hi) = tf_domain(tf);
         let inv = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
         let w = row.len() / 4;
         let t = ((rho - lo) * inv).clamp(0.0, 1.0) * (w - 1) as f32;
         let i = (t.floor() as usize).min(w - 2);
         let f = t - i as f32;
-        let at = |k: usize, c: usize| row[4 * k + c].to_f32();
+        // As the Rgba16Float table holds it (the Rgba32Float one is exact).
+        let at = |k: usize, c: usize| half::f16::from_f32(row[4 * k + c]).to_f32();
         let mix = |c: usize| at(i, c) * (1.0 - f) + at(i + 1, c) * f;
         let sigma = mix(0) * tf.max_sigma_t(lo, hi);
         (sigma, Vec3::new(mix(1), mix(2), mix(3)))
@@ -1006,7 +1021,7 @@ mod tests {
             albedo: vec![(0.0, Vec3::new(0.2, 0.5, 0.9)), (0.6, Vec3::splat(0.99))],
             density_scale: 250.0,
         };
-        let mut row = vec![half::f16::ZERO; TF_TABLE_WIDTH as usize * 4];
+        let mut row = vec![0.0; TF_TABLE_WIDTH as usize * 4];
         tf_row(&tf, &mut row);
         let cell = 0.8 / (TF_TABLE_WIDTH - 1) as f32;
         let keys = [0.0, 0.1, 0.3, 0.6, 0.8];
@@ -1039,7 +1054,7 @@ mod tests {
             albedo: vec![(0.5, Vec3::splat(0.7))],
             density_scale: 2.0,
         };
-        let mut row = vec![half::f16::ZERO; 64 * 4];
+        let mut row = vec![0.0; 64 * 4];
         tf_row(&tf, &mut row);
         for rho in [-1.0, 0.0, 0.5, 2.0] {
             let (sigma, albedo) = lookup(&tf, &row, rho);
