@@ -21,7 +21,7 @@ const PIPELINES: &[Pipelines] = &[
     Pipelines {
         pass: "EyeComposite",
         shader: "compositor/eye_composite.wgsl",
-        entries: &[("vs", "fs")],
+        entries: &[("vs_eye_slab", "fs")],
         per_slice: true,
         textures: 3,
         buffer: false,
@@ -29,7 +29,11 @@ const PIPELINES: &[Pipelines] = &[
     Pipelines {
         pass: "EyeComposite { surfaces }",
         shader: "compositor/eye_mixed.wgsl",
-        entries: &[("vs", "fs"), ("vs_polygon", "fs_polygon")],
+        entries: &[
+            ("vs_eye_slab", "fs_medium"),
+            ("vs", "fs_surface"),
+            ("vs_polygon", "fs_polygon"),
+        ],
         per_slice: true,
         textures: 9,
         buffer: false,
@@ -45,7 +49,7 @@ const PIPELINES: &[Pipelines] = &[
     Pipelines {
         pass: "LightAttenuate",
         shader: "compositor/light_attenuate.wgsl",
-        entries: &[("vs", "fs")],
+        entries: &[("vs", "fs_copy"), ("vs_light_slab", "fs")],
         per_slice: true,
         textures: 1,
         buffer: false,
@@ -53,7 +57,11 @@ const PIPELINES: &[Pipelines] = &[
     Pipelines {
         pass: "LightAttenuate { occluders }",
         shader: "compositor/light_attenuate.wgsl",
-        entries: &[("vs", "fs_occluders"), ("vs_polygon", "fs_polygon")],
+        entries: &[
+            ("vs", "fs_occluders_copy"),
+            ("vs_light_slab", "fs_occluders"),
+            ("vs_polygon", "fs_polygon"),
+        ],
         per_slice: true,
         textures: 2,
         buffer: false,
