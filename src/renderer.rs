@@ -313,6 +313,7 @@ impl Renderer {
             mesh_bounds: meshes.bounds(),
             transparent_bounds: meshes.transparent_bounds(),
             strict: options.strict,
+            order: None,
             scene,
         };
         let mut data = FrameData::new();
@@ -349,7 +350,38 @@ impl Renderer {
             mesh_bounds: self.inputs.mesh_bounds,
             transparent_bounds: self.inputs.transparent_bounds,
             strict: self.inputs.strict,
+            order: None,
         }
+    }
+
+    /// Runs the graph once for `inputs` and reads back the slice plan, regions and `hdr`.
+    fn execute_sweep(
+        &mut self,
+        gpu: &GpuContext,
+        inputs: SceneInputs,
+    ) -> Result<(HdrImage, FrameReport, SlicePlan, RegionPlan), RendererError> {
+        let (w, h) = self.options.size;
+        self.data.insert(inputs);
+        let report =
+            self.graph
+                .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
+        let plan =
+            self.data
+                .get::<SlicePlan>()
+                .cloned()
+                .ok_or_else(|| RendererError::MissingOutput {
+                    pipeline: self.pipeline.clone(),
+                    what: "slice plan",
+                    node: "SlicePlanner",
+                })?;
+        let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
+        let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
+            RendererError::Readback {
+                resource: "hdr".into(),
+                message: e.to_string(),
+            }
+        })?;
+        Ok((hdr, report, plan, regions))
     }
 
     /// Render one frame: run the graph once per light sweep, add the radiance, read the
@@ -358,26 +390,33 @@ impl Renderer {
         let (w, h) = self.options.size;
         let mut total: Option<(HdrImage, FrameReport, SlicePlan, RegionPlan)> = None;
         let mut lights = Vec::with_capacity(self.sweeps.len());
+        // Whether the GPU's display image is not the image returned (several sweeps, or a
+        // flip blend): then the display transform is applied on the CPU.
+        let mut combined = self.sweeps.len() > 1;
         for i in 0..self.sweeps.len() {
             let inputs = self.sweep_inputs(i);
-            self.data.insert(inputs);
-            let report =
-                self.graph
-                    .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
-            let plan = self.data.get::<SlicePlan>().cloned().ok_or_else(|| {
-                RendererError::MissingOutput {
-                    pipeline: self.pipeline.clone(),
-                    what: "slice plan",
-                    node: "SlicePlanner",
+            let (mut hdr, mut report, plan, regions) = self.execute_sweep(gpu, inputs)?;
+            // The flip blend: near v.l = 0 the planner asks for the other slice order too
+            // and this render keeps `w` of the sum.
+            if let Some(w) = plan.flip_weight.filter(|w| *w < 1.0) {
+                let mut other = self.sweep_inputs(i);
+                other.order = Some(match plan.order {
+                    lightprop_slicing::SliceOrder::FrontToBack => {
+                        lightprop_slicing::SliceOrder::BackToFront
+                    }
+                    lightprop_slicing::SliceOrder::BackToFront => {
+                        lightprop_slicing::SliceOrder::FrontToBack
+                    }
+                });
+                let (second, second_report, _, _) = self.execute_sweep(gpu, other)?;
+                for (a, b) in hdr.data.iter_mut().zip(&second.data) {
+                    for c in 0..3 {
+                        a[c] = w * a[c] + (1.0 - w) * b[c];
+                    }
                 }
-            })?;
-            let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
-            let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
-                RendererError::Readback {
-                    resource: "hdr".into(),
-                    message: e.to_string(),
-                }
-            })?;
+                report.absorb(&second_report);
+                combined = true;
+            }
             lights.push(LightCost {
                 members: self.sweeps[i].1.clone(),
                 description: describe_light(&self.sweeps[i].0),
@@ -411,14 +450,14 @@ impl Renderer {
             .data
             .get::<lightprop_soft_shadow::SoftShadowModel>()
             .map(|m| m.description.clone());
-        let bytes: Vec<u8> = if self.sweeps.len() == 1 {
+        let bytes: Vec<u8> = if !combined {
             self.read("output", gpu)?
                 .iter()
                 .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
                 .collect()
         } else {
-            // The GPU display image is the last sweep's alone: apply the Resolve node's
-            // transform to the sum.
+            // The GPU display image is the last render's alone: apply the Resolve node's
+            // transform to the sum (or blend).
             let t = self
                 .data
                 .get::<lightprop_compositor::DisplayTransform>()
@@ -469,6 +508,14 @@ impl Renderer {
                 message: e.to_string(),
             }
         })
+    }
+
+    /// Replaces the scene's lights for the next frames, the medium, meshes and graph staying
+    /// as they are (a light moving through an animation; `lightprop stability` sweeps one).
+    /// A spot light's projected texture stays the one uploaded by [`Renderer::new`].
+    pub fn set_lights(&mut self, lights: Vec<lightprop_scene::Light>) {
+        self.sweeps = light_sweeps(&lights);
+        self.inputs.scene.lights = lights;
     }
 
     /// The light-buffer size in texels.

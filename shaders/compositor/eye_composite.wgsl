@@ -19,7 +19,7 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     if (abs(ds) < 1e-6) {
         discard;
     }
-    let t = (slice.z - dot(s, ray.origin)) / ds;
+    let t = (slice.z + slab_offset(pos.xy) - dot(s, ray.origin)) / ds;
     if (t <= 0.0) {
         discard;
     }

@@ -39,7 +39,7 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let s = frame.axis.xyz;
     let ds = dot(s, ray.dir);
     if (abs(ds) > 1e-6) {
-        let t = (slice.z - dot(s, ray.origin)) / ds;
+        let t = (slice.z + slab_offset(pos.xy) - dot(s, ray.origin)) / ds;
         if (t > 0.0 && t < t_surface) {
             let x = ray.origin + ray.dir * t;
             let m = sample_medium(x);

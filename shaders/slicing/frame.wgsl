@@ -5,7 +5,7 @@ struct Frame {
     cam_pos: vec4f,      // w = 1 orthographic
     cam_right: vec4f,    // scaled by half width
     cam_up: vec4f,       // scaled by half height
-    cam_fwd: vec4f,
+    cam_fwd: vec4f,      // w = 1 with jittered slab offsets (slab_offset)
     axis: vec4f,         // slice axis s, w = slab spacing D
     slices: vec4f,       // z0, count, order (+1 front to back), light plane z_ref
     light_pos: vec4f,    // w = kind: 0 directional, 1 point, 2 spot, 3 area (as centre)
@@ -319,6 +319,15 @@ fn tf_albedo(v: u32, rho: f32) -> vec3f {
         prev = p;
     }
     return prev.yzw;
+}
+
+// Jittered slab offsets (SlicePlanner(jitter: true) sets frame.cam_fwd.w = 1; else 0): how far
+// from the slice plane along s the fragment at `frag` samples the medium, in [-D/2, D/2):
+// interleaved gradient noise of the position, the same at every slice, so a hard-edged
+// medium's slab steps (wood-grain bands) turn into fine noise (docs/stability.md).
+fn slab_offset(frag: vec2f) -> f32 {
+    let ign = fract(52.9829189 * fract(dot(floor(frag), vec2f(0.06711056, 0.00583715))));
+    return (ign - 0.5) * frame.cam_fwd.w * frame.axis.w;
 }
 
 // Extinction (x) and extinction-weighted albedo (yzw) of all volumes at x, as

@@ -19,6 +19,7 @@ pub struct FrameUniforms {
     pub cam_right: [f32; 4],
     /// Camera up axis scaled by the image plane's half height.
     pub cam_up: [f32; 4],
+    /// Camera forward axis; w = 1 with jittered slab offsets (`SlicePlanner(jitter: true)`).
     pub cam_fwd: [f32; 4],
     /// Slice axis s; w = slab spacing D.
     pub axis: [f32; 4],

@@ -27,7 +27,7 @@ pub fn shader_library(own: &[(&'static str, &'static str)]) -> lightprop_gpu::Sh
 
 pub use plan::{
     LightBufferFrame, MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SlicePlanError, SliceSpacing,
-    SliceWarning,
+    SliceWarning, flip_blend_weight,
 };
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].

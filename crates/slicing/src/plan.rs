@@ -122,6 +122,19 @@ pub struct SlicePlan {
     /// Whether that box covers every mesh (`SlicePlanner(meshes: All)`), not only the
     /// semi-transparent ones: then no polygon lies in region 1 or 3 by design.
     pub all_meshes: bool,
+    /// The flip blend (`SlicePlanner(flip_blend: deg)`): this render's weight in a blend of
+    /// both slice orders, or `None` when the frame renders one order only. Near v.l = 0 the
+    /// renderer renders the other order too and adds `1 - weight` of it.
+    pub flip_weight: Option<f32>,
+}
+
+/// The weight of front-to-back slicing in a flip blend of half-width `half_deg` degrees:
+/// `smoothstep(-B, B, asin(v.l))` in degrees, so 1/2 at the flip (v.l = 0), 1 from B degrees on
+/// the front-to-back side and 0 from B degrees on the other. Back to front gets `1 - w`.
+pub fn flip_blend_weight(view: Vec3, light_dir: Vec3, half_deg: f32) -> f32 {
+    let offset = view.dot(light_dir).clamp(-1.0, 1.0).asin().to_degrees();
+    let t = ((offset + half_deg) / (2.0 * half_deg)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }
 
 impl Default for SliceSpacing {
@@ -136,6 +149,16 @@ const MIN_COS: f32 = 0.15;
 impl SlicePlan {
     /// Plan the slices for a view, a light and a medium extent.
     pub fn new(inp: &PlanInputs<'_>) -> Result<SlicePlan, SlicePlanError> {
+        Self::new_ordered(inp, None)
+    }
+
+    /// [`SlicePlan::new`] with the slice order given instead of chosen by the sign of v.l
+    /// (the second render of a flip blend; valid only near v.l = 0, where both orders meet
+    /// every ray in order).
+    pub fn new_ordered(
+        inp: &PlanInputs<'_>,
+        order: Option<SliceOrder>,
+    ) -> Result<SlicePlan, SlicePlanError> {
         let centre = inp.extent.center();
         let (_, _, fwd) = inp.camera.basis();
         let v = match inp.camera {
@@ -143,7 +166,11 @@ impl SlicePlan {
             Camera::Perspective { eye, .. } => (centre - *eye).normalize_or(fwd),
         };
         let l = inp.light.propagation_toward(centre);
-        let (axis, order) = if v.dot(l) >= 0.0 {
+        let front_to_back = match order {
+            Some(o) => o == SliceOrder::FrontToBack,
+            None => v.dot(l) >= 0.0,
+        };
+        let (axis, order) = if front_to_back {
             ((v + l).normalize(), SliceOrder::FrontToBack)
         } else {
             ((l - v).normalize(), SliceOrder::BackToFront)
@@ -195,6 +222,7 @@ impl SlicePlan {
             warnings,
             extent: inp.extent,
             all_meshes: false,
+            flip_weight: None,
         })
     }
 
@@ -405,6 +433,71 @@ mod tests {
             spacing,
         })
         .unwrap()
+    }
+
+    #[test]
+    fn flip_blend_weight_is_a_smoothstep_across_the_flip() {
+        let v = Vec3::new(0.0, 0.0, -1.0);
+        let at = |deg: f32| {
+            let a = deg.to_radians();
+            Vec3::new(a.cos(), 0.0, 0.0) + v * a.sin()
+        };
+        // One half at the flip, symmetric about it, 0 and 1 from the half-width on.
+        assert!((flip_blend_weight(v, at(0.0), 3.0) - 0.5).abs() < 1e-6);
+        for d in [0.5f32, 1.0, 2.0, 2.9] {
+            let (p, m) = (
+                flip_blend_weight(v, at(d), 3.0),
+                flip_blend_weight(v, at(-d), 3.0),
+            );
+            assert!((p + m - 1.0).abs() < 1e-5, "{d}: {p} + {m}");
+            assert!(p > 0.5 && p < 1.0, "{d}: {p}");
+        }
+        assert_eq!(flip_blend_weight(v, at(3.0), 3.0), 1.0);
+        assert_eq!(flip_blend_weight(v, at(10.0), 3.0), 1.0);
+        assert_eq!(flip_blend_weight(v, at(-3.0), 3.0), 0.0);
+        assert_eq!(flip_blend_weight(v, at(-45.0), 3.0), 0.0);
+        // Monotonic, with zero slope at the ends (smoothstep).
+        let mut last = 0.0;
+        for i in -40..=40 {
+            let w = flip_blend_weight(v, at(i as f32 * 0.1), 3.0);
+            assert!(w >= last, "{i}");
+            last = w;
+        }
+        let slope = flip_blend_weight(v, at(-2.95), 3.0) - flip_blend_weight(v, at(-3.0), 3.0);
+        assert!(slope < 1e-3, "{slope}");
+    }
+
+    #[test]
+    fn the_other_order_is_valid_near_the_flip() {
+        let cam = Camera::Orthographic {
+            eye: Vec3::new(0.0, 0.0, 5.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            height: 3.0,
+        };
+        // Light 1 degree on the front-to-back side of the flip.
+        let a = 1f32.to_radians();
+        let light = Light::Directional {
+            direction: Vec3::new(-a.cos(), 0.0, -a.sin()),
+            irradiance: Vec3::ONE,
+        };
+        let inputs = PlanInputs {
+            camera: &cam,
+            aspect: 1.0,
+            light: &light,
+            extent: cube(),
+            voxel: Vec3::splat(0.02),
+            spacing: SliceSpacing::Count(10),
+        };
+        let own = SlicePlan::new(&inputs).unwrap();
+        assert_eq!(own.order, SliceOrder::FrontToBack);
+        let other = SlicePlan::new_ordered(&inputs, Some(SliceOrder::BackToFront)).unwrap();
+        assert_eq!(other.order, SliceOrder::BackToFront);
+        // Light still travels along +s; the eye now looks against s (back to front).
+        assert!(other.axis.dot(other.light_dir) > 0.5);
+        assert!(other.axis.dot(other.view) < -0.5);
+        assert!(own.axis.dot(own.view) > 0.5);
+        assert_eq!(own.count, other.count);
     }
 
     #[test]

@@ -10,7 +10,7 @@ use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
 
 use crate::gpu::{FrameUniforms, GpuFrame, POLYGON_UNIFORMS_OFFSET};
-use crate::plan::{MAX_SLICES, PlanInputs, SlicePlan, SliceSpacing};
+use crate::plan::{MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SliceSpacing, flip_blend_weight};
 
 /// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
 pub const LIGHT_BUFFER: &str = "light";
@@ -33,6 +33,9 @@ pub struct SceneInputs {
     pub transparent_bounds: Option<Aabb>,
     /// Fail instead of warning when slicing is not valid for the view and light.
     pub strict: bool,
+    /// The slice order to use instead of the planner's choice: `None` always, except for the
+    /// renderer's second render of a flip blend (`SlicePlanner(flip_blend: ...)`).
+    pub order: Option<SliceOrder>,
 }
 
 impl Datum for SceneInputs {
@@ -73,6 +76,19 @@ pub struct SlicePlannerParams {
     /// Which meshes the slices cover; default `Transparent`.
     #[serde(default)]
     pub meshes: SlicedMeshes,
+    /// Half-width in degrees of the flip blend (default 0: off). Within this many degrees of
+    /// v.l = 0, where the slicing switches between front to back and back to front, the frame
+    /// is rendered in both orders and blended with a smooth weight ([`flip_blend_weight`]), so
+    /// the image does not jump as the light or camera crosses the flip; those frames cost two
+    /// renders. Measured by `lightprop stability` (docs/stability.md).
+    #[serde(default)]
+    pub flip_blend: f32,
+    /// Jittered slab offsets (default false): each pixel and light texel samples the medium
+    /// at its own offset in [-D/2, D/2) from the slice plane along s (interleaved gradient
+    /// noise, fixed across slices), so the slab steps of a hard-edged medium (wood-grain
+    /// banding) become fine noise. `frame.cam_fwd.w` carries it to the shaders.
+    #[serde(default)]
+    pub jitter: bool,
 }
 
 /// Plans each frame's slices from the scene and writes the frame constants.
@@ -133,6 +149,15 @@ impl PassType for SlicePlanner {
             }
             SliceSpacing::Count(_) => {}
         }
+        if !(params.flip_blend.is_finite() && (0.0..=45.0).contains(&params.flip_blend)) {
+            return Err(ParamError::new(
+                "flip_blend",
+                format!(
+                    "{} must be a half-width in degrees between 0 (off) and 45",
+                    params.flip_blend
+                ),
+            ));
+        }
         Ok(SlicePlanner { params })
     }
 }
@@ -161,20 +186,32 @@ impl Pass for SlicePlanner {
             let size = extent.size();
             (size / 64.0).max(glam::Vec3::splat(size.max_element().max(1e-6) / 64.0))
         });
-        let mut plan = SlicePlan::new(&PlanInputs {
-            camera: &inputs.scene.camera,
-            aspect: image.0 as f32 / image.1 as f32,
-            light: inputs.scene.key_light(),
-            extent,
-            voxel,
-            spacing: self.params.spacing,
-        })
+        let mut plan = SlicePlan::new_ordered(
+            &PlanInputs {
+                camera: &inputs.scene.camera,
+                aspect: image.0 as f32 / image.1 as f32,
+                light: inputs.scene.key_light(),
+                extent,
+                voxel,
+                spacing: self.params.spacing,
+            },
+            inputs.order,
+        )
         .map_err(|e| PassError::new(e.to_string()))?;
         plan.all_meshes = self.params.meshes == SlicedMeshes::All;
+        if self.params.flip_blend > 0.0 {
+            let w = flip_blend_weight(plan.view, plan.light_dir, self.params.flip_blend);
+            plan.flip_weight = Some(if plan.order == SliceOrder::FrontToBack {
+                w
+            } else {
+                1.0 - w
+            });
+        }
         if inputs.strict {
             plan.strict().map_err(|e| PassError::new(e.to_string()))?;
         }
-        let frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
+        let mut frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
+        frame.cam_fwd[3] = if self.params.jitter { 1.0 } else { 0.0 };
         let buffers = ctx.get::<GpuFrame>()?;
         // Everything but the polygon part, which the prepass owns.
         let slicing = &bytemuck::bytes_of(&frame)[..POLYGON_UNIFORMS_OFFSET as usize];
