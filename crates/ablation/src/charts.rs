@@ -383,6 +383,133 @@ fn both(
     Ok(())
 }
 
+/// A chart of named lines (x, y) with optional horizontal bound lines, for reports other than a
+/// sweep's (`lightprop stability`).
+#[derive(Clone, Debug, Default)]
+pub struct LineChart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// Log-scaled y axis (every y must then be positive; others are left out).
+    pub log_y: bool,
+    /// (name, points) per line.
+    pub lines: Vec<(String, Vec<(f64, f64)>)>,
+    /// (name, y) per horizontal line (a stated bound, say), drawn dashed grey.
+    pub bounds: Vec<(String, f64)>,
+}
+
+fn line_chart<DB: DrawingBackend>(area: &Draw<DB>, c: &LineChart) -> Result<(), SweepError> {
+    area.fill(&WHITE).map_err(err)?;
+    let ok = |y: f64| y.is_finite() && (!c.log_y || y > 0.0);
+    let xs: Vec<f64> = c
+        .lines
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.0))
+        .filter(|x| x.is_finite())
+        .collect();
+    let ys: Vec<f64> = c
+        .lines
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.1))
+        .chain(c.bounds.iter().map(|b| b.1))
+        .filter(|y| ok(*y))
+        .collect();
+    let lo_hi = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi - lo < 1e-12 {
+            (lo - 0.5, hi + 0.5)
+        } else {
+            let m = 0.05 * (hi - lo);
+            (lo - m, hi + m)
+        }
+    };
+    let (x0, x1) = lo_hi(&xs);
+    let mut chart = ChartBuilder::on(area);
+    chart
+        .caption(&c.title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70);
+    macro_rules! draw_lines {
+        ($chart:expr, $xr:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(c.x_label.as_str())
+                .y_desc(c.y_label.as_str())
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(err)?;
+            for (k, (name, pts)) in c.lines.iter().enumerate() {
+                let color = COLORS[k % COLORS.len()];
+                let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| ok(p.1)).collect();
+                chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                    .map_err(err)?
+                    .label(name.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                    });
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                    .map_err(err)?;
+            }
+            let grey = RGBColor(120, 120, 120);
+            for (name, y) in &c.bounds {
+                let (a, b) = $xr;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(a, *y), (b, *y)],
+                        6,
+                        4,
+                        grey.stroke_width(1),
+                    ))
+                    .map_err(err)?
+                    .label(name.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 16, y)], grey.stroke_width(1))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+        }};
+    }
+    if c.log_y {
+        let y = log_range(ys.iter().copied());
+        draw_lines!(
+            chart
+                .build_cartesian_2d(x0..x1, (y.0..y.1).log_scale())
+                .map_err(err)?,
+            (x0, x1)
+        );
+    } else {
+        let (y0, y1) = lo_hi(&ys);
+        draw_lines!(
+            chart.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?,
+            (x0, x1)
+        );
+    }
+    area.present().map_err(err)
+}
+
+/// Writes `stem.svg` and `stem.png` of a [`LineChart`] into `dir`.
+pub fn write_line_chart(dir: &Path, stem: &str, chart: &LineChart) -> Result<(), SweepError> {
+    register_font()?;
+    std::fs::create_dir_all(dir).map_err(|e| SweepError::io(dir, "creating", e))?;
+    both(dir, stem, (960, 540), &|a| line_chart(a, chart), &|a| {
+        line_chart(a, chart)
+    })
+}
+
 /// Writes every chart of `results` into `dir`.
 pub fn write_charts(results: &Results, dir: &Path) -> Result<ChartFiles, SweepError> {
     register_font()?;

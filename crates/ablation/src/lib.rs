@@ -20,7 +20,7 @@ mod spec;
 #[cfg(test)]
 mod testing;
 
-pub use charts::{ChartFiles, write_charts};
+pub use charts::{ChartFiles, LineChart, write_charts, write_line_chart};
 pub use error::SweepError;
 pub use params::{BUFFER_FIELDS, ParamPath};
 pub use pareto::pareto_front;
@@ -30,7 +30,7 @@ pub use plan::{
 pub use report::{REPORT_MARKER, write_report};
 pub use results::{
     RESULTS_CSV, RESULTS_FORMAT, RESULTS_JSON, Results, Row, Settings, TruthInfo, diff, merge,
-    result_dirs,
+    result_dirs, write_atomic,
 };
 pub use runner::{
     Backend, Frame, Prepared, RunOptions, RunSummary, Shuffle, median, noisy_truths, run,
