@@ -7,6 +7,7 @@
 pub mod bench;
 mod passes;
 mod renderer;
+pub mod stability;
 mod sweep;
 
 pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};

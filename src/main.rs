@@ -99,6 +99,23 @@ enum Command {
     /// Run an ablation sweep (scenes x pipelines x a parameter grid, timed and scored against
     /// the path tracer), or merge shards of one, or write its report.
     Sweep(SweepArgs),
+    /// Run the stability suite: every known failure mode of slicing rendered, measured against
+    /// a stated bound (pass or fail), with report.md, results.json, charts and pictures
+    /// (docs/stability.md). Exits non-zero when a case fails.
+    Stability {
+        /// Output folder (created); default target/stability.
+        #[arg(short, long, default_value = "target/stability")]
+        output: PathBuf,
+        /// Write into a folder holding files that `lightprop stability` did not write.
+        #[arg(long)]
+        force: bool,
+        /// Fewer steps, slice counts and samples: well under a minute on lavapipe.
+        #[arg(long)]
+        quick: bool,
+        /// auto, gpu, cpu, or part of an adapter's name.
+        #[arg(long, default_value = "auto")]
+        adapter: AdapterChoice,
+    },
     /// Compare two linear HDR images (test first, reference second): RMSE, relMSE, SSIM, FLIP.
     Compare {
         test: PathBuf,
@@ -532,6 +549,68 @@ fn export(target: &ExportTarget) -> Result<()> {
     Ok(())
 }
 
+fn stability(output: &Path, force: bool, quick: bool, adapter: &AdapterChoice) -> Result<()> {
+    use lightprop::stability::{self, StabilityOptions};
+    // A bad folder fails before the device opens.
+    stability::prepare_output(output, force)?;
+    let gpu = GpuContext::new(adapter)?;
+    explain_wayland_noise(&gpu);
+    let command: Vec<String> = std::iter::once("lightprop".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect();
+    let report = stability::run(
+        &gpu,
+        &StabilityOptions {
+            out: output.to_path_buf(),
+            force,
+            quick,
+            command: Some(command.join(" ")),
+            progress: true,
+        },
+    )?;
+    println!("lightprop stability{}", if quick { " --quick" } else { "" });
+    println!("  adapter   {}", report.adapter);
+    for c in &report.cases {
+        let failed: Vec<&str> = c
+            .checks
+            .iter()
+            .filter(|k| !k.pass)
+            .map(|k| k.name.as_str())
+            .collect();
+        println!(
+            "  {:<14} {} ({} of {} checks, {:.1} s){}",
+            c.id,
+            if c.pass { "pass" } else { "FAIL" },
+            c.checks.len() - failed.len(),
+            c.checks.len(),
+            c.seconds,
+            if failed.is_empty() {
+                String::new()
+            } else {
+                format!(": failed {}", failed.join("; "))
+            }
+        );
+        for n in c.notes.iter().filter(|n| n.starts_with("error")) {
+            println!("                 {n}");
+        }
+    }
+    println!(
+        "  result    {} of {} cases pass in {:.1} s",
+        report.passed,
+        report.cases.len(),
+        report.seconds
+    );
+    println!("  wrote     {}", output.join("report.md").display());
+    if report.failed > 0 {
+        bail!(
+            "{} stability case(s) failed; see {}",
+            report.failed,
+            output.join("report.md").display()
+        );
+    }
+    Ok(())
+}
+
 fn sweep(args: &SweepArgs) -> Result<()> {
     use lightprop::ablation::{self, Results, RunOptions, Shard, Sweep};
     match &args.action {
@@ -753,6 +832,12 @@ fn main() {
         } => compare(test, reference, map.as_deref(), tonemap, *exposure, *force),
         Command::Export { target } => export(target),
         Command::Sweep(args) => sweep(args),
+        Command::Stability {
+            output,
+            force,
+            quick,
+            adapter,
+        } => stability(output, *force, *quick, adapter),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -12,6 +12,7 @@ mod pipelines;
 mod scatter;
 mod shaders;
 mod soft;
+mod stability;
 mod sweep;
 mod volume;
 mod volume_files;

@@ -3,7 +3,10 @@
 //! - `bless`: re-render the committed golden images (tests/data/golden) on this machine's
 //!   adapter; look at the diff before committing;
 //! - `benchmarks`: run every pass's criterion bench (each pass crate's `benches/`) and write
-//!   the medians, with the adapter and machine, to docs/benchmarks.md.
+//!   the medians, with the adapter and machine, to docs/benchmarks.md;
+//! - `stability [-o DIR] [--force] [--quick] [--adapter A]`: the stability suite
+//!   (`lightprop stability`, docs/stability.md), built in release; DIR defaults to
+//!   target/stability.
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -183,6 +186,55 @@ fn benchmarks() -> Result<()> {
     Ok(())
 }
 
+/// `cargo xtask stability ...`: runs `lightprop stability` in release with the arguments
+/// given, `-o` resolved against the folder xtask was started in (cargo runs it from the
+/// workspace root) and defaulting to target/stability.
+fn stability(args: &[String]) -> Result<()> {
+    let root = root()?;
+    let cwd = std::env::current_dir()?;
+    let mut pass: Vec<String> = Vec::new();
+    let mut out: Option<PathBuf> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-o" | "--output" => {
+                let dir = it
+                    .next()
+                    .context("-o needs a folder: cargo xtask stability -o DIR")?;
+                out = Some(cwd.join(dir));
+            }
+            "--force" | "--quick" => pass.push(a.clone()),
+            "--adapter" => {
+                pass.push(a.clone());
+                pass.push(
+                    it.next()
+                        .context("--adapter needs a value (auto, gpu, cpu or part of a name)")?
+                        .clone(),
+                );
+            }
+            other => bail!(
+                "cargo xtask stability: unknown argument `{other}`; use -o DIR, --force, --quick, --adapter A"
+            ),
+        }
+    }
+    let out = out.unwrap_or_else(|| root.join("target/stability"));
+    let out = out
+        .to_str()
+        .context("the output folder is not valid UTF-8")?;
+    let mut cargo_args = vec![
+        "run",
+        "--release",
+        "-p",
+        "lightprop",
+        "--",
+        "stability",
+        "-o",
+        out,
+    ];
+    cargo_args.extend(pass.iter().map(String::as_str));
+    cargo(&cargo_args, &[])
+}
+
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
     match task.as_str() {
@@ -206,7 +258,11 @@ fn main() -> Result<()> {
             &[("LIGHTPROP_BLESS", "1")],
         ),
         "benchmarks" => benchmarks(),
-        other => bail!("unknown task `{other}`; tasks: check, bless, benchmarks"),
+        "stability" => {
+            let args: Vec<String> = std::env::args().skip(2).collect();
+            stability(&args)
+        }
+        other => bail!("unknown task `{other}`; tasks: check, bless, benchmarks, stability"),
     }
 }
 
