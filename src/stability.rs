@@ -649,6 +649,23 @@ pub fn banding(img: &HdrImage, truth: &HdrImage) -> f64 {
     (sum / f64::from((w * h).max(1))).sqrt() / mean_luminance(truth).max(1e-12)
 }
 
+/// The `q` quantile of the per-pixel |luminance error| against `truth`, over the truth's mean
+/// luminance: where a mean hides a few bad pixels, this does not.
+pub fn percentile_error(img: &HdrImage, truth: &HdrImage, q: f64) -> f64 {
+    let mut e: Vec<f64> = img
+        .data
+        .iter()
+        .zip(&truth.data)
+        .map(|(a, b)| (luminance(*a) - luminance(*b)).abs())
+        .collect();
+    if e.is_empty() {
+        return f64::NAN;
+    }
+    e.sort_by(f64::total_cmp);
+    let i = ((e.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    e[i] / mean_luminance(truth).max(1e-12)
+}
+
 fn median(v: &[f64]) -> f64 {
     let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if s.is_empty() {
@@ -1488,6 +1505,7 @@ fn case_wide_fov(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
         "FLIP vs truth",
         "non-finite pixels",
         "planner warnings",
+        "99th percentile luminance error / mean",
     ]
     .map(String::from)
     .to_vec();
@@ -1521,11 +1539,21 @@ fn case_wide_fov(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
             0.0,
             "no NaN or infinity where eye rays run nearly along the slices",
         );
+        case.check(
+            format!("fov {fov}°: planner warnings"),
+            out.plan.warnings.len() as f64,
+            Op::AtLeast,
+            1.0,
+            "eye rays that meet the slices at grazing angles or out of order degrade the picture locally (specks and streaks the mean FLIP averages away); the planner must say so",
+        );
+        let p99 = percentile_error(&out.hdr, &truth, 0.99);
+        case.value(format!("{fov}/p99_error"), p99);
         case.table.rows.push(vec![
             format!("{fov}°"),
             fmt_num(f),
             fmt_num(nf),
             out.plan.warnings.len().to_string(),
+            fmt_num(p99),
         ]);
         images.push(out.hdr);
         images.push(truth);
