@@ -631,6 +631,35 @@ mod tests {
         assert_eq!(png, (1100, 480));
     }
 
+    #[test]
+    fn line_chart_writes_svg_and_png_with_lines_and_bounds() {
+        let d = crate::testing::TempDir::new("line-chart");
+        let mut chart = LineChart {
+            title: "neighbour FLIP".into(),
+            x_label: "degrees".into(),
+            y_label: "FLIP".into(),
+            lines: vec![
+                ("off".into(), vec![(-1.0, 0.02), (0.0, 0.04), (1.0, 0.02)]),
+                (
+                    "blend".into(),
+                    vec![(-1.0, 0.02), (0.0, 0.021), (1.0, 0.02)],
+                ),
+            ],
+            bounds: vec![("bound".into(), 0.03)],
+            ..LineChart::default()
+        };
+        write_line_chart(d.path(), "flip", &chart).unwrap();
+        let svg = std::fs::read_to_string(d.path().join("flip.svg")).unwrap();
+        assert!(svg.contains("neighbour FLIP") && svg.contains("blend") && svg.contains("bound"));
+        assert_eq!(image_size(&d.path().join("flip.png")), (960, 540));
+        // A log axis leaves out values it cannot show instead of failing; so does an empty chart.
+        chart.log_y = true;
+        chart.lines[0].1.push((2.0, 0.0));
+        chart.lines[1].1.push((2.0, f64::NAN));
+        write_line_chart(d.path(), "log", &chart).unwrap();
+        write_line_chart(d.path(), "empty", &LineChart::default()).unwrap();
+    }
+
     fn image_size(p: &Path) -> (u32, u32) {
         let b = std::fs::read(p).unwrap();
         assert_eq!(&b[1..4], b"PNG");
