@@ -204,6 +204,9 @@ impl StabilityReport {
 /// no `report.md` that `lightprop stability` did not write and no other files unless `force`.
 /// Needs no device, so a bad `-o` fails before anything renders.
 pub fn prepare_output(out: &Path, force: bool) -> Result<()> {
+    if out.as_os_str().is_empty() {
+        bail!("the output folder is empty; give -o a folder, e.g. -o target/stability");
+    }
     if out.exists() && !out.is_dir() {
         bail!(
             "{} exists and is not a folder; give -o a folder (it is created when missing)",
@@ -522,6 +525,9 @@ impl Ctx<'_> {
         images: &[&HdrImage],
         caption: String,
     ) -> Result<()> {
+        if images.is_empty() {
+            return Ok(());
+        }
         let (w, h) = images.first().map_or(self.size, |i| (i.width, i.height));
         let up = (192 / w.max(1)).max(1);
         let mut strip = image::RgbImage::new(
@@ -1740,6 +1746,7 @@ mod tests {
         std::fs::remove_file(dir.join("report.md")).unwrap();
         std::fs::write(dir.join("mine.txt"), "x").unwrap();
         assert!(prepare_output(&dir, false).is_err());
+        assert!(prepare_output(Path::new(""), true).is_err());
         // A file where the folder should be.
         let e = prepare_output(&dir.join("mine.txt"), true)
             .unwrap_err()
