@@ -17,7 +17,7 @@
 fn attenuated(pos: vec4f) -> vec3f {
     let t = textureLoad(light_in, vec2i(pos.xy), 0).rgb;
     let uv = pos.xy * frame.light_size.zw;
-    let m = sample_medium(light_ray_at(uv, slice.z));
+    let m = sample_medium(light_ray_at(uv, slice.z + slab_offset(pos.xy)));
     let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
     return t * exp(-m.x * frame.axis.w / cos_l);
 }
@@ -57,12 +57,14 @@ fn fs_occluders_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 
 // The slice's polygon in the light buffer as a fan of up to 4 triangles (12 vertices; those
 // past slice.corners degenerate). Where a corner lies on or behind the light's plane (a point
-// light between the slices), the first triangle covers the whole buffer instead.
+// light between the slices), or with jittered slab offsets, the first triangle covers the
+// whole buffer instead.
 @vertex
 fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     let tri = vi / 3u;
     let corner = vi % 3u;
-    var behind = false;
+    // Jittered slab offsets (frame.cam_fwd.w = 1) move samples off the plane: all texels.
+    var behind = frame.cam_fwd.w > 0.5;
     if (!is_directional()) {
         for (var i = 0u; i < slice.corners; i++) {
             behind = behind || dot(frame.axis.xyz, slice.polygon[i].xyz - frame.light_pos.xyz) <= 1e-6;

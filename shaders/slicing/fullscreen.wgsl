@@ -10,10 +10,18 @@ fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     return FullscreenOut(fullscreen_position(vi));
 }
 
+// With jittered slab offsets (frame.cam_fwd.w = 1) samples leave the plane by up to half a
+// slab, so the first triangle covers the viewport instead (the scissor rectangle still holds).
 @vertex
 fn vs_eye_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     let tri = vi / 3u;
     let corner = vi % 3u;
+    if (frame.cam_fwd.w > 0.5) {
+        if (tri == 0u) {
+            return FullscreenOut(fullscreen_position(corner));
+        }
+        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+    }
     if (slice.corners < 3u || tri + 2u >= slice.corners) {
         return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
     }
