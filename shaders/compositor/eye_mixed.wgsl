@@ -2,7 +2,7 @@
 // of this slice's interval (lo, hi] into the eye buffer (paper section 4.1, region 2).
 // fs_medium: the medium sample on this slice's plane, only in front of the pixel's opaque
 // surface (the z-test); fs_surface: that surface if its s.x falls in the interval, with
-// opacity 1.
+// opacity 1 (the surface window's depth and stencil tests pick those pixels).
 // vs_polygon/fs_polygon: semi-transparent triangles clipped to the interval, in front of
 // the opaque surface, with alpha = opacity.
 // Light at a point: medium and semi-transparent transmittance from the light buffer (rgb);
@@ -70,14 +70,39 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return vec4f(colour, alpha);
 }
 
+// The surface window (crates/compositor/src/eye.rs, Window): depth of s.x in (0, 1) over the
+// loop's surface range (lo, hi], and 1 (never passing) outside it.
+fn window_depth(z: f32) -> f32 {
+    let r = frame.surface_range;
+    return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
+}
+
+// At the frame's first slice: each pixel's opaque surface s.x, where the loop composites it.
+@fragment
+fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
+    let g = textureLoad(gbuffer_position, vec2i(pos.xy), 0);
+    let zs = dot(frame.axis.xyz, g.xyz);
+    let r = frame.surface_range;
+    if (g.w > 0.5 && zs > r.x && zs <= r.y) {
+        return window_depth(zs);
+    }
+    return 1.0;
+}
+
+// The window's tests (depth of this slice's hi >= the surface's, stencil not yet set) pass
+// only pixels whose surface composites at this slice: no discard here, so that lavapipe tests
+// depth and stencil before it shades.
+@vertex
+fn vs_surface(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let p = fullscreen_position(vi);
+    return FullscreenOut(vec4f(p.xy, window_depth(slice.hi), 1.0));
+}
+
 @fragment
 fn fs_surface(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let texel = vec2i(pos.xy);
     let g = textureLoad(gbuffer_position, texel, 0);
     let zs = dot(frame.axis.xyz, g.xyz);
-    if (!(g.w > 0.5 && zs > slice.lo && zs <= slice.hi)) {
-        discard;
-    }
     let ray = eye_ray(pos.xy);
     let n = textureLoad(gbuffer_normal, texel, 0).xyz;
     let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;

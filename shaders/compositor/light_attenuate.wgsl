@@ -40,19 +40,55 @@ fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return vec4f(attenuated(pos), hard_open(pos));
 }
 
-// The hard pipelines draw the buffer in two parts: fs_copy (fs_occluders_copy) over all of
-// it, which passes the light on where the slice meets no medium (what fs would give there,
-// exp(0) = 1, without sampling the medium), then vs_light_slab with fs (fs_occluders) over the
-// slice's polygon inside the medium's non-empty bounds (slice.polygon). lavapipe runs every
-// fragment of a draw through all of its shader, so the medium is sampled only where it can be.
+// The hard pipelines draw the buffer in parts: fs_copy over all of it, which passes the light
+// and the polygon channel on where the slice meets no medium (what fs gives there, exp(0) = 1,
+// without sampling the medium), then vs_light_slab with fs (fs_occluders) over the slice's
+// polygon inside the medium's non-empty bounds (slice.polygon); with occluders, the occluder
+// window then recomputes the polygon channel where it can change (fs_occluder_window, see
+// crates/compositor/src/light.rs, OccluderWindow). lavapipe runs every fragment of a draw
+// through all of its shader, so each draw covers only where its work can matter.
 @fragment
 fn fs_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    return vec4f(textureLoad(light_in, vec2i(pos.xy), 0).rgb, 1.0);
+    return textureLoad(light_in, vec2i(pos.xy), 0);
 }
 
+// The occluder window's depth of s.x: (0, 1) over the loop's surface range (lo, hi].
+fn occluder_window_depth(z: f32) -> f32 {
+    let r = frame.surface_range;
+    return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
+}
+
+// At the frame's first slice: the nearest first hit of the texel's 2x2 light-depth footprint
+// (as occluded_between reads it); 1 where hard_open stays 1 at every slice.
 @fragment
-fn fs_occluders_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    return vec4f(textureLoad(light_in, vec2i(pos.xy), 0).rgb, hard_open(pos));
+fn fs_occluder_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
+    if (frame.depth_params.w < 0.5) {
+        return 1.0;
+    }
+    let d = depth_uv_of_light_uv(pos.xy * frame.light_size.zw);
+    if (any(d < vec2f(0.0)) || any(d > vec2f(1.0))) {
+        return 1.0;
+    }
+    let h = depth_footprint(light_depth, footprint(vec2i(textureDimensions(light_depth)), d));
+    let nearest = min(min(h.x, h.y), min(h.z, h.w));
+    if (nearest >= 1.0e37) {
+        return 1.0;
+    }
+    return occluder_window_depth(nearest);
+}
+
+// Drawn at the depth of this slice's hi: the depth test passes texels with a first hit at or
+// before it. No discard, so lavapipe tests depth before it shades.
+@vertex
+fn vs_occluder_window(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let p = fullscreen_position(vi);
+    return FullscreenOut(vec4f(p.xy, occluder_window_depth(slice.hi), 1.0));
+}
+
+// The polygon channel alone (the pipeline writes alpha only).
+@fragment
+fn fs_occluder_window(@builtin(position) pos: vec4f) -> @location(0) vec4f {
+    return vec4f(0.0, 0.0, 0.0, hard_open(pos));
 }
 
 // The slice's polygon in the light buffer as a fan of up to 4 triangles (12 vertices; those

@@ -67,12 +67,101 @@ struct EyeGpu {
     /// Opaque surfaces of the slice's interval (mixed scenes only), over its rectangle: after
     /// `slab` front to back, before it back to front, which blends to one draw's result.
     surface: Option<Ordered>,
+    /// Mixed scenes: the surface window's depth-stencil view and the pipeline that writes its
+    /// depth at the frame's first slice.
+    window: Option<(wgpu::TextureView, wgpu::RenderPipeline)>,
     /// Semi-transparent polygons (mixed scenes only).
     polygons: Option<Ordered>,
     layout: kit::GroupLayout,
     inputs: Vec<TextureHandle>,
     eye: TextureHandle,
     scene: SceneHandles,
+}
+
+/// The surface window of mixed scenes. lavapipe shades every fragment of a draw (a discard
+/// only masks it), so an opaque surface's shading ran at every slice for every pixel of the
+/// rectangle, for the one slice whose interval holds it. Instead the frame's first slice
+/// writes each pixel's surface s.x into a depth buffer (`fs_window_depth`: mapped into
+/// (0, 1) over the loop's surface range, 1 where no surface composites in the loop), and
+/// `fs_surface` draws at depth `hi` of its slice (slices run in increasing s.x) with depth
+/// test `>=` and stencil `!= 1`, setting the stencil to 1 where it passes: each pixel's
+/// surface shades once, at the first slice whose interval ends at or beyond it, and early
+/// depth and stencil tests cull the rest before the shader runs.
+const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WindowTest {
+    /// Neither tests nor writes (the medium and semi-transparent polygons).
+    Off,
+    /// Writes the window's depth (`fs_window_depth`).
+    Setup,
+    /// The surface draw's depth and stencil tests.
+    Surface,
+}
+
+struct Window;
+
+impl Window {
+    fn new(device: &wgpu::Device, size: Option<wgpu::Extent3d>) -> wgpu::TextureView {
+        let size = size.unwrap_or(wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        });
+        device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("eye surface window"),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: WINDOW_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+    }
+}
+
+fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
+    let face = |compare, pass_op| wgpu::StencilFaceState {
+        compare,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op,
+    };
+    let (write, compare, stencil) = match test {
+        WindowTest::Off => (
+            false,
+            wgpu::CompareFunction::Always,
+            face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep),
+        ),
+        WindowTest::Setup => (
+            true,
+            wgpu::CompareFunction::Always,
+            face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep),
+        ),
+        WindowTest::Surface => (
+            false,
+            wgpu::CompareFunction::GreaterEqual,
+            face(
+                wgpu::CompareFunction::NotEqual,
+                wgpu::StencilOperation::Replace,
+            ),
+        ),
+    };
+    wgpu::DepthStencilState {
+        format: WINDOW_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil: wgpu::StencilState {
+            front: stencil,
+            back: stencil,
+            read_mask: 0xff,
+            write_mask: 0xff,
+        },
+        bias: Default::default(),
+    }
 }
 
 fn blend(order: SliceOrder) -> wgpu::BlendState {
@@ -177,7 +266,12 @@ impl Pass for EyeComposite {
         };
         let shader = Shader::new(ctx, &library(), name)?;
         let constants = &shading_constants(self.scattered.is_some(), self.soft.is_some());
-        let pipeline = |entries, order| {
+        // Mixed scenes draw with the surface window (depth and stencil, see `Window`).
+        let window = self
+            .surfaces
+            .then(|| Window::new(ctx.device(), ctx.size("eye")));
+        let windowed = window.is_some();
+        let pipeline = |entries, order, test: WindowTest| {
             render_pipeline(
                 ctx,
                 &shader,
@@ -187,37 +281,53 @@ impl Pass for EyeComposite {
                     targets: &[Some(wgpu::ColorTargetState {
                         format,
                         blend: Some(blend(order)),
-                        write_mask: wgpu::ColorWrites::ALL,
+                        write_mask: if test == WindowTest::Setup {
+                            wgpu::ColorWrites::empty()
+                        } else {
+                            wgpu::ColorWrites::ALL
+                        },
                     })],
-                    depth: None,
+                    depth: windowed.then(|| window_state(test)),
                     constants,
                 },
             )
         };
-        let ordered = |entries| -> Result<Ordered, PassError> {
+        let ordered = |entries, test| -> Result<Ordered, PassError> {
             Ok(Ordered {
-                front_to_back: pipeline(entries, SliceOrder::FrontToBack)?,
-                back_to_front: pipeline(entries, SliceOrder::BackToFront)?,
+                front_to_back: pipeline(entries, SliceOrder::FrontToBack, test)?,
+                back_to_front: pipeline(entries, SliceOrder::BackToFront, test)?,
             })
         };
         // The medium over the slice's polygon in it (vs_eye_slab); mixed scenes' surfaces,
         // which lie anywhere in the slice's rectangle, in a draw of their own.
         let (slab, surface) = if self.surfaces {
             (
-                ordered(("vs_eye_slab", "fs_medium"))?,
-                Some(ordered(("vs", "fs_surface"))?),
+                ordered(("vs_eye_slab", "fs_medium"), WindowTest::Off)?,
+                Some(ordered(("vs_surface", "fs_surface"), WindowTest::Surface)?),
             )
         } else {
-            (ordered(("vs_eye_slab", "fs"))?, None)
+            (ordered(("vs_eye_slab", "fs"), WindowTest::Off)?, None)
         };
         let polygons = if self.surfaces {
-            Some(ordered(("vs_polygon", "fs_polygon"))?)
+            Some(ordered(("vs_polygon", "fs_polygon"), WindowTest::Off)?)
         } else {
             None
+        };
+        let window = match window {
+            Some(texture) => Some((
+                texture,
+                pipeline(
+                    ("vs", "fs_window_depth"),
+                    SliceOrder::FrontToBack,
+                    WindowTest::Setup,
+                )?,
+            )),
+            None => None,
         };
         self.gpu = Some(EyeGpu {
             slab,
             surface,
+            window,
             polygons,
             layout,
             inputs,
@@ -243,13 +353,40 @@ impl Pass for EyeComposite {
             .slice()
             .and_then(|s| draws.eye_rects.get(s.index as usize).copied());
         let timestamps = ctx.timestamp_writes();
+        let first = ctx.slice().is_none_or(|s| s.index == 0);
+        let depth = gpu.window.as_ref().map(|(view, _)| {
+            let (depth, stencil) = if first {
+                (wgpu::LoadOp::Clear(1.0), wgpu::LoadOp::Clear(0))
+            } else {
+                (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
+            };
+            wgpu::RenderPassDepthStencilAttachment {
+                view,
+                depth_ops: Some(wgpu::Operations {
+                    load: depth,
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: Some(wgpu::Operations {
+                    load: stencil,
+                    store: wgpu::StoreOp::Store,
+                }),
+            }
+        });
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",
             &[(view, wgpu::LoadOp::Load)],
-            None,
+            depth,
             timestamps,
         );
+        scene.set(&mut pass);
+        pass.set_bind_group(2, &inputs, &[]);
+        // The frame's first slice writes the surface window over the whole image.
+        if let (Some((_, setup)), true) = (&gpu.window, first) {
+            pass.set_pipeline(setup);
+            pass.draw(0..3, 0..1);
+        }
+        pass.set_stencil_reference(1);
         // Only the pixels slice k's polygon covers can composite anything.
         if let Some([x, y, w, h]) = rect {
             if w == 0 || h == 0 {
@@ -257,8 +394,6 @@ impl Pass for EyeComposite {
             }
             pass.set_scissor_rect(x, y, w, h);
         }
-        scene.set(&mut pass);
-        pass.set_bind_group(2, &inputs, &[]);
         let surface = gpu.surface.as_ref().map(|s| s.get(order));
         if let (Some(surface), SliceOrder::BackToFront) = (surface, order) {
             pass.set_pipeline(surface);

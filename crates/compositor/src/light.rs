@@ -141,7 +141,69 @@ pub struct LightAttenuate {
     gpu: Option<LightGpu>,
 }
 
+/// The occluder window of the hard pipelines with occluders. lavapipe shades every fragment of
+/// a draw, and the polygon channel's `hard_open` (a 2x2 test of the light-depth map) cost a
+/// third of a mixed scene's light pass when every texel ran it at every slice, though it can
+/// only change where the slice's interval reaches a texel's nearest first hit. The frame's
+/// first slice writes, per light texel, the smallest first-hit s.x of its 2x2 footprint into
+/// a depth buffer (`fs_occluder_window_depth`, mapped into (0, 1) over the loop's range, 1
+/// where nothing is hit); each slice then recomputes the channel (alpha only) in a draw at
+/// the depth of its `hi` with depth test `>=` (`vs_occluder_window`), which early depth tests
+/// cull before the shader for texels whose footprint the slices have not reached. Elsewhere
+/// the copy carries the channel on unchanged, which is what `hard_open` gives there.
+struct OccluderWindow {
+    view: wgpu::TextureView,
+    setup: wgpu::RenderPipeline,
+    open: wgpu::RenderPipeline,
+}
+
+const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WindowTest {
+    Off,
+    Setup,
+    Test,
+}
+
+fn window_view(device: &wgpu::Device, size: Option<wgpu::Extent3d>) -> wgpu::TextureView {
+    let size = size.unwrap_or(wgpu::Extent3d {
+        width: 1,
+        height: 1,
+        depth_or_array_layers: 1,
+    });
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("light occluder window"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: WINDOW_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
+    let (write, compare) = match test {
+        WindowTest::Off => (false, wgpu::CompareFunction::Always),
+        WindowTest::Setup => (true, wgpu::CompareFunction::Always),
+        WindowTest::Test => (false, wgpu::CompareFunction::GreaterEqual),
+    };
+    wgpu::DepthStencilState {
+        format: WINDOW_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil: Default::default(),
+        bias: Default::default(),
+    }
+}
+
 struct LightGpu {
+    /// With occluders (hard): the occluder window.
+    window: Option<OccluderWindow>,
     /// The hard pipelines' pass-through of the whole buffer, drawn before `slab`, which then
     /// covers only the slice's polygon inside the medium.
     copy: Option<wgpu::RenderPipeline>,
@@ -215,33 +277,52 @@ impl Pass for LightAttenuate {
             (true, false) => "fs_occluders",
             (false, false) => "fs",
         };
-        let pipeline = |entries| {
+        // The hard pipelines with occluders draw with the occluder window (`OccluderWindow`).
+        let windowed = self.occluders && !self.soft;
+        let pipeline = |entries, test: WindowTest, write_mask| {
             render_pipeline(
                 ctx,
                 &shader,
                 &PipelineDesc {
                     entries,
                     layouts: &layouts,
-                    targets: &[kit::target(format)],
-                    depth: None,
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask,
+                    })],
+                    depth: windowed.then(|| window_state(test)),
                     constants: &[],
                 },
             )
         };
+        let all = wgpu::ColorWrites::ALL;
         // The hard pipelines copy the buffer and attenuate only the slice's polygon inside the
         // medium (vs_light_slab); the soft one filters the polygon channel everywhere.
         let (copy, slab) = if self.soft {
-            (None, pipeline(("vs", fs))?)
+            (None, pipeline(("vs", fs), WindowTest::Off, all)?)
         } else {
-            let copy = if self.occluders {
-                "fs_occluders_copy"
-            } else {
-                "fs_copy"
-            };
             (
-                Some(pipeline(("vs", copy))?),
-                pipeline(("vs_light_slab", fs))?,
+                Some(pipeline(("vs", "fs_copy"), WindowTest::Off, all)?),
+                pipeline(("vs_light_slab", fs), WindowTest::Off, all)?,
             )
+        };
+        let window = if windowed {
+            Some(OccluderWindow {
+                view: window_view(ctx.device(), ctx.size("light_out")),
+                setup: pipeline(
+                    ("vs", "fs_occluder_window_depth"),
+                    WindowTest::Setup,
+                    wgpu::ColorWrites::empty(),
+                )?,
+                open: pipeline(
+                    ("vs_occluder_window", "fs_occluder_window"),
+                    WindowTest::Test,
+                    wgpu::ColorWrites::ALPHA,
+                )?,
+            })
+        } else {
+            None
         };
         let polygons = if self.occluders && blendable(ctx.device(), format) {
             let multiply = wgpu::BlendComponent {
@@ -264,7 +345,7 @@ impl Pass for LightAttenuate {
                     entries: ("vs_polygon", "fs_polygon"),
                     layouts: &layouts,
                     targets: &target,
-                    depth: None,
+                    depth: windowed.then(|| window_state(WindowTest::Off)),
                     constants: &[],
                 },
             )?)
@@ -272,6 +353,7 @@ impl Pass for LightAttenuate {
             None
         };
         self.gpu = Some(LightGpu {
+            window,
             copy,
             slab,
             polygons,
@@ -307,21 +389,45 @@ impl Pass for LightAttenuate {
         let scene = gpu.scene.groups(ctx)?;
         let view = ctx.view(gpu.output)?;
         let timestamps = ctx.timestamp_writes();
+        let first = ctx.slice().is_none_or(|s| s.index == 0);
+        let depth = gpu
+            .window
+            .as_ref()
+            .map(|w| wgpu::RenderPassDepthStencilAttachment {
+                view: &w.view,
+                depth_ops: Some(wgpu::Operations {
+                    load: if first {
+                        wgpu::LoadOp::Clear(1.0)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            });
         let mut pass = begin_pass(
             ctx.encoder(),
             "light attenuate",
             &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
-            None,
+            depth,
             timestamps,
         );
         match &gpu.copy {
             Some(copy) => {
-                pass.set_pipeline(copy);
                 scene.set(&mut pass);
                 pass.set_bind_group(2, &inputs, &[]);
+                if let (Some(w), true) = (&gpu.window, first) {
+                    pass.set_pipeline(&w.setup);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_pipeline(copy);
                 pass.draw(0..3, 0..1);
                 pass.set_pipeline(&gpu.slab);
                 pass.draw(0..12, 0..1);
+                if let Some(w) = &gpu.window {
+                    pass.set_pipeline(&w.open);
+                    pass.draw(0..3, 0..1);
+                }
                 if let Some((pipeline, ranges)) = polygons {
                     pass.set_pipeline(pipeline);
                     for &(first, count) in ranges {

@@ -31,7 +31,8 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/eye_mixed.wgsl",
         entries: &[
             ("vs_eye_slab", "fs_medium"),
-            ("vs", "fs_surface"),
+            ("vs_surface", "fs_surface"),
+            ("vs", "fs_window_depth"),
             ("vs_polygon", "fs_polygon"),
         ],
         per_slice: true,
@@ -58,7 +59,9 @@ const PIPELINES: &[Pipelines] = &[
         pass: "LightAttenuate { occluders }",
         shader: "compositor/light_attenuate.wgsl",
         entries: &[
-            ("vs", "fs_occluders_copy"),
+            ("vs", "fs_copy"),
+            ("vs", "fs_occluder_window_depth"),
+            ("vs_occluder_window", "fs_occluder_window"),
             ("vs_light_slab", "fs_occluders"),
             ("vs_polygon", "fs_polygon"),
         ],
