@@ -269,16 +269,26 @@ fn refuse_overwrite(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
+/// How `render` runs: overwrite the output, treat warnings as errors, frames to render.
+struct RenderRun {
+    force: bool,
+    strict: bool,
+    frames: u32,
+}
+
 fn render(
     scene: Option<&Path>,
     pipeline: Option<&Path>,
     output: &Path,
     size: (u32, u32),
     adapter: &AdapterChoice,
-    force: bool,
-    strict: bool,
-    frames: u32,
+    run: RenderRun,
 ) -> Result<()> {
+    let RenderRun {
+        force,
+        strict,
+        frames,
+    } = run;
     let ext = output
         .extension()
         .and_then(|e| e.to_str())
@@ -815,9 +825,11 @@ fn main() {
             output,
             *size,
             adapter,
-            *force,
-            *strict,
-            *frames,
+            RenderRun {
+                force: *force,
+                strict: *strict,
+                frames: *frames,
+            },
         ),
         Command::Graph {
             pipeline,

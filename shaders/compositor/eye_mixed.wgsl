@@ -70,13 +70,6 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return vec4f(colour, alpha);
 }
 
-// The surface window (crates/compositor/src/eye.rs, Window): depth of s.x in (0, 1) over the
-// loop's surface range (lo, hi], and 1 (never passing) outside it.
-fn window_depth(z: f32) -> f32 {
-    let r = frame.surface_range;
-    return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
-}
-
 // At the frame's first slice: each pixel's opaque surface s.x, where the loop composites it.
 @fragment
 fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {

@@ -52,12 +52,6 @@ fn fs_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return textureLoad(light_in, vec2i(pos.xy), 0);
 }
 
-// The occluder window's depth of s.x: (0, 1) over the loop's surface range (lo, hi].
-fn occluder_window_depth(z: f32) -> f32 {
-    let r = frame.surface_range;
-    return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
-}
-
 // At the frame's first slice: the nearest first hit of the texel's 2x2 light-depth footprint
 // (as occluded_between reads it); 1 where hard_open stays 1 at every slice.
 @fragment
@@ -74,7 +68,7 @@ fn fs_occluder_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_dept
     if (nearest >= 1.0e37) {
         return 1.0;
     }
-    return occluder_window_depth(nearest);
+    return window_depth(nearest);
 }
 
 // Drawn at the depth of this slice's hi: the depth test passes texels with a first hit at or
@@ -82,7 +76,7 @@ fn fs_occluder_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_dept
 @vertex
 fn vs_occluder_window(@builtin(vertex_index) vi: u32) -> FullscreenOut {
     let p = fullscreen_position(vi);
-    return FullscreenOut(vec4f(p.xy, occluder_window_depth(slice.hi), 1.0));
+    return FullscreenOut(vec4f(p.xy, window_depth(slice.hi), 1.0));
 }
 
 // The polygon channel alone (the pipeline writes alpha only).

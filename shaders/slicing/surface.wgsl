@@ -213,6 +213,14 @@ fn shade_surface(x: vec3f, n_in: vec3f, albedo: vec3f, view_dir: vec3f, transmit
 }
 
 // Eye-ray parameter of world point x on the ray through its pixel.
+// The depth of s.x in the windows of the eye and light passes (crates/compositor/src/eye.rs,
+// light.rs): (0, 1) over the slice loop's surface range (frame.surface_range.xy), monotonic,
+// so a depth test of a slice's end against it compares s.x.
+fn window_depth(z: f32) -> f32 {
+    let r = frame.surface_range;
+    return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
+}
+
 fn eye_t(ray: Ray, x: vec3f) -> f32 {
     return dot(x - ray.origin, ray.dir);
 }

@@ -78,7 +78,7 @@ struct EyeGpu {
     scene: SceneHandles,
 }
 
-/// The surface window of mixed scenes. lavapipe shades every fragment of a draw (a discard
+/// The surface window of mixed scenes (with `kit::depth_target`). lavapipe shades every fragment of a draw (a discard
 /// only masks it), so an opaque surface's shading ran at every slice for every pixel of the
 /// rectangle, for the one slice whose interval holds it. Instead the frame's first slice
 /// writes each pixel's surface s.x into a depth buffer (`fs_window_depth`: mapped into
@@ -97,30 +97,6 @@ enum WindowTest {
     Setup,
     /// The surface draw's depth and stencil tests.
     Surface,
-}
-
-struct Window;
-
-impl Window {
-    fn new(device: &wgpu::Device, size: Option<wgpu::Extent3d>) -> wgpu::TextureView {
-        let size = size.unwrap_or(wgpu::Extent3d {
-            width: 1,
-            height: 1,
-            depth_or_array_layers: 1,
-        });
-        device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("eye surface window"),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: WINDOW_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-            .create_view(&Default::default())
-    }
 }
 
 fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
@@ -267,9 +243,14 @@ impl Pass for EyeComposite {
         let shader = Shader::new(ctx, &library(), name)?;
         let constants = &shading_constants(self.scattered.is_some(), self.soft.is_some());
         // Mixed scenes draw with the surface window (depth and stencil, see `Window`).
-        let window = self
-            .surfaces
-            .then(|| Window::new(ctx.device(), ctx.size("eye")));
+        let window = self.surfaces.then(|| {
+            kit::depth_target(
+                ctx.device(),
+                "eye surface window",
+                ctx.size("eye"),
+                WINDOW_FORMAT,
+            )
+        });
         let windowed = window.is_some();
         let pipeline = |entries, order, test: WindowTest| {
             render_pipeline(
@@ -354,24 +335,10 @@ impl Pass for EyeComposite {
             .and_then(|s| draws.eye_rects.get(s.index as usize).copied());
         let timestamps = ctx.timestamp_writes();
         let first = ctx.slice().is_none_or(|s| s.index == 0);
-        let depth = gpu.window.as_ref().map(|(view, _)| {
-            let (depth, stencil) = if first {
-                (wgpu::LoadOp::Clear(1.0), wgpu::LoadOp::Clear(0))
-            } else {
-                (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
-            };
-            wgpu::RenderPassDepthStencilAttachment {
-                view,
-                depth_ops: Some(wgpu::Operations {
-                    load: depth,
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: Some(wgpu::Operations {
-                    load: stencil,
-                    store: wgpu::StoreOp::Store,
-                }),
-            }
-        });
+        let depth = gpu
+            .window
+            .as_ref()
+            .map(|(view, _)| kit::window_attachment(view, first, true));
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",

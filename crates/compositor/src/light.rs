@@ -166,26 +166,6 @@ enum WindowTest {
     Test,
 }
 
-fn window_view(device: &wgpu::Device, size: Option<wgpu::Extent3d>) -> wgpu::TextureView {
-    let size = size.unwrap_or(wgpu::Extent3d {
-        width: 1,
-        height: 1,
-        depth_or_array_layers: 1,
-    });
-    device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some("light occluder window"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: WINDOW_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
-}
-
 fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
     let (write, compare) = match test {
         WindowTest::Off => (false, wgpu::CompareFunction::Always),
@@ -309,7 +289,12 @@ impl Pass for LightAttenuate {
         };
         let window = if windowed {
             Some(OccluderWindow {
-                view: window_view(ctx.device(), ctx.size("light_out")),
+                view: kit::depth_target(
+                    ctx.device(),
+                    "light occluder window",
+                    ctx.size("light_out"),
+                    WINDOW_FORMAT,
+                ),
                 setup: pipeline(
                     ("vs", "fs_occluder_window_depth"),
                     WindowTest::Setup,
@@ -393,18 +378,7 @@ impl Pass for LightAttenuate {
         let depth = gpu
             .window
             .as_ref()
-            .map(|w| wgpu::RenderPassDepthStencilAttachment {
-                view: &w.view,
-                depth_ops: Some(wgpu::Operations {
-                    load: if first {
-                        wgpu::LoadOp::Clear(1.0)
-                    } else {
-                        wgpu::LoadOp::Load
-                    },
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            });
+            .map(|w| kit::window_attachment(&w.view, first, false));
         let mut pass = begin_pass(
             ctx.encoder(),
             "light attenuate",

@@ -160,18 +160,7 @@ impl PassType for PolygonPrepass {
 }
 
 fn depth_view(device: &wgpu::Device, label: &str, size: wgpu::Extent3d) -> wgpu::TextureView {
-    device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
+    kit::depth_target(device, label, Some(size), DEPTH_FORMAT)
 }
 
 fn pipeline(

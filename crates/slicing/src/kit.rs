@@ -476,6 +476,44 @@ pub fn scratch_view(
     size: wgpu::Extent3d,
     format: wgpu::TextureFormat,
 ) -> wgpu::TextureView {
+    own_view(
+        device,
+        label,
+        size,
+        format,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+    )
+}
+
+/// A pass's own depth (or depth-stencil) attachment of `size` (1x1 when unknown), never
+/// sampled: the prepass's depth buffers, the windows of the eye and light passes.
+pub fn depth_target(
+    device: &wgpu::Device,
+    label: &str,
+    size: Option<wgpu::Extent3d>,
+    format: wgpu::TextureFormat,
+) -> wgpu::TextureView {
+    let size = size.unwrap_or(wgpu::Extent3d {
+        width: 1,
+        height: 1,
+        depth_or_array_layers: 1,
+    });
+    own_view(
+        device,
+        label,
+        size,
+        format,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    )
+}
+
+fn own_view(
+    device: &wgpu::Device,
+    label: &str,
+    size: wgpu::Extent3d,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::TextureView {
     device
         .create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -484,10 +522,34 @@ pub fn scratch_view(
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            usage,
             view_formats: &[],
         })
         .create_view(&Default::default())
+}
+
+/// The attachment of a [`depth_target`] that persists over the frame's slices: cleared (depth
+/// 1, stencil 0 with `stencil`) at the `first` slice, loaded after, stored.
+pub fn window_attachment(
+    view: &wgpu::TextureView,
+    first: bool,
+    stencil: bool,
+) -> wgpu::RenderPassDepthStencilAttachment<'_> {
+    fn ops<V>(first: bool, clear: V) -> wgpu::Operations<V> {
+        wgpu::Operations {
+            load: if first {
+                wgpu::LoadOp::Clear(clear)
+            } else {
+                wgpu::LoadOp::Load
+            },
+            store: wgpu::StoreOp::Store,
+        }
+    }
+    wgpu::RenderPassDepthStencilAttachment {
+        view,
+        depth_ops: Some(ops(first, 1.0)),
+        stencil_ops: stencil.then(|| ops(first, 0)),
+    }
 }
 
 pub fn params_buffer(ctx: &PrepareContext<'_>, label: &str, bytes: &[u8]) -> wgpu::Buffer {
