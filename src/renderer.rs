@@ -60,6 +60,11 @@ pub enum RendererError {
         dims: (u32, u32, u32),
         limit: u32,
     },
+    #[error(
+        "the renderer's shaders were specialised for its scene's lights at construction ({was}), \
+         and these lights are {now}: build a new Renderer for them"
+    )]
+    LightsChanged { was: String, now: String },
     #[error("pipeline `{pipeline}` produced no {what}: it needs a {node} node")]
     MissingOutput {
         pipeline: String,
@@ -123,6 +128,61 @@ pub fn light_sweeps(
     sweeps
 }
 
+/// What the shaders are specialised on in a scene's lights (pipeline constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LightSpecialisation {
+    /// The kind all lights share (`gpu::light_kind`), or `None` when they differ.
+    kind: Option<u32>,
+    /// Whether a spot light projects a texture.
+    projects_texture: bool,
+}
+
+impl LightSpecialisation {
+    fn of(lights: &[lightprop_scene::Light]) -> Self {
+        let kinds: Vec<u32> = lights
+            .iter()
+            .map(lightprop_slicing::gpu::light_kind)
+            .collect();
+        LightSpecialisation {
+            kind: kinds
+                .first()
+                .copied()
+                .filter(|&k| kinds.iter().all(|&o| o == k)),
+            projects_texture: lights.iter().any(|l| {
+                matches!(
+                    l,
+                    lightprop_scene::Light::Spot {
+                        texture: Some(_),
+                        ..
+                    }
+                )
+            }),
+        }
+    }
+
+    /// Whether shaders specialised for `self` render lights of `other` correctly.
+    fn admits(&self, other: &LightSpecialisation) -> bool {
+        (self.kind.is_none() || self.kind == other.kind)
+            && (self.projects_texture || !other.projects_texture)
+    }
+
+    fn describe(&self) -> String {
+        let kind = match self.kind {
+            Some(0) => "all directional",
+            Some(1) => "all point",
+            Some(2) => "all spot",
+            Some(_) => "all area",
+            None => "of several kinds",
+        };
+        let texture = if self.projects_texture {
+            "a projected texture"
+        } else {
+            "no projected texture"
+        };
+        format!("{kind}, {texture}")
+    }
+}
+
 fn describe_light(l: &lightprop_scene::Light) -> String {
     use lightprop_scene::Light as L;
     match l {
@@ -150,6 +210,8 @@ pub struct Renderer {
     inputs: SceneInputs,
     /// The light sweeps: a light with the scene lights it stands for.
     sweeps: Vec<(lightprop_scene::Light, Vec<usize>)>,
+    /// What the shaders were specialised on in the lights ([`Renderer::set_lights`]).
+    lights: LightSpecialisation,
     medium: Arc<Medium>,
     /// The meshes' triangles in upload order (one cluster per mesh).
     meshes: Arc<ClusteredMeshes>,
@@ -302,15 +364,8 @@ impl Renderer {
             .insert("scene", scene_gpu.scene_layout.clone())
             .insert("slice", scene_gpu.slice_layout.clone());
         // What the scene holds, for the shaders to compile out the rest (frame.wgsl).
-        let projects_texture = scene.lights.iter().any(|l| {
-            matches!(
-                l,
-                lightprop_scene::Light::Spot {
-                    texture: Some(_),
-                    ..
-                }
-            )
-        });
+        let lights = LightSpecialisation::of(&scene.lights);
+        let projects_texture = lights.projects_texture;
         layouts
             .constant(
                 "VOLUMES",
@@ -321,12 +376,7 @@ impl Renderer {
                 f64::from(u8::from(medium.volumes.iter().any(|v| v.shading.is_some()))),
             )
             .constant("SPOT_TEXTURE", f64::from(u8::from(projects_texture)));
-        let kinds: Vec<u32> = scene
-            .lights
-            .iter()
-            .map(lightprop_slicing::gpu::light_kind)
-            .collect();
-        if let Some(&k) = kinds.first().filter(|&&k| kinds.iter().all(|&o| o == k)) {
+        if let Some(k) = lights.kind {
             layouts.constant("LIGHT_KIND", f64::from(k));
         }
         layouts.constant(
@@ -361,6 +411,7 @@ impl Renderer {
             externals,
             inputs,
             sweeps,
+            lights,
             medium,
             meshes,
             options,
@@ -548,9 +599,21 @@ impl Renderer {
     /// Replaces the scene's lights for the next frames, the medium, meshes and graph staying
     /// as they are (a light moving through an animation; `lightprop stability` sweeps one).
     /// A spot light's projected texture stays the one uploaded by [`Renderer::new`].
-    pub fn set_lights(&mut self, lights: Vec<lightprop_scene::Light>) {
+    ///
+    /// The shaders were specialised for the lights the renderer was built with (one kind for
+    /// all, a projected texture or none: `LIGHT_KIND` and `SPOT_TEXTURE` in frame.wgsl), so
+    /// lights that need other code are refused with [`RendererError::LightsChanged`].
+    pub fn set_lights(&mut self, lights: Vec<lightprop_scene::Light>) -> Result<(), RendererError> {
+        let now = LightSpecialisation::of(&lights);
+        if !self.lights.admits(&now) {
+            return Err(RendererError::LightsChanged {
+                was: self.lights.describe(),
+                now: now.describe(),
+            });
+        }
         self.sweeps = light_sweeps(&lights);
         self.inputs.scene.lights = lights;
+        Ok(())
     }
 
     /// The light-buffer size in texels.

@@ -762,7 +762,7 @@ fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
                 r.set_lights(vec![Light::Directional {
                     direction: flip_light(a),
                     irradiance: Vec3::splat(3.0),
-                }]);
+                }])?;
                 let out = r.render(ctx.gpu)?;
                 case.warnings(&format!("{label}, {a:+} deg"), &out);
                 ms.push(out.report.frame_ms);

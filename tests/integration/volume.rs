@@ -321,3 +321,59 @@ fn spot_light_projects_its_texture() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The shaders are specialised for the lights a renderer is built with (`LIGHT_KIND`):
+/// `set_lights` takes lights of that kind and renders them as a new renderer would, and
+/// refuses another kind instead of rendering it with the wrong code.
+#[test]
+fn set_lights_keeps_the_light_kind_the_shaders_were_built_for() {
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let _g = gpu_lock();
+    let camera = "Orthographic(eye: (0.0, 0.0, 3.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), height: 2.5)";
+    let volume = slab_volume(0.5, 2.0);
+    let moved = Vec3::new(0.3, -1.0, -0.2);
+    let p = pipeline("volume_hard.ron", "Count(32)");
+    let (mut r, _) = render(
+        gpu,
+        scene(&slab_scene(camera, Vec3::new(0.0, -1.0, -0.3), &volume)),
+        &p,
+        (48, 48),
+    );
+    r.set_lights(vec![lightprop::scene::Light::Directional {
+        direction: moved,
+        irradiance: Vec3::ONE,
+    }])
+    .expect("a directional light for a directional renderer");
+    let swept = r.render(gpu).unwrap_or_else(|e| panic!("{e}"));
+    let (_, fresh) = render(
+        gpu,
+        scene(&slab_scene(camera, moved, &volume)),
+        &p,
+        (48, 48),
+    );
+    let rms = swept
+        .hdr
+        .data
+        .iter()
+        .zip(&fresh.hdr.data)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>())
+        .sum::<f32>()
+        .sqrt();
+    assert!(
+        rms < 1e-5,
+        "the moved light renders as a new renderer would: {rms}"
+    );
+    let err = r
+        .set_lights(vec![lightprop::scene::Light::Point {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            intensity: Vec3::ONE,
+            falloff: true,
+        }])
+        .expect_err("a point light for a renderer built for a directional one");
+    assert!(
+        err.to_string().contains("all directional") && err.to_string().contains("all point"),
+        "{err}"
+    );
+}
