@@ -45,6 +45,64 @@ fn render_refuses_to_overwrite_without_force() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `render --frames N` renders N frames, reports the first apart and prints the median warm
+/// frame's node table (one eye invocation per slice in it, not N times as many), and
+/// refuses 0 frames.
+#[test]
+fn render_frames_reports_the_first_frame_apart_from_the_warm_median() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("frames.png");
+    let r = lightprop()
+        .args([
+            "render", "--size", "32x32", "--frames", "3", "--force", "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    let line = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("frames"))
+        .unwrap_or_else(|| panic!("no frames line:\n{stdout}"));
+    assert!(
+        line.contains("3: first") && line.contains("warm median"),
+        "{line}"
+    );
+    let slices: u32 = stdout
+        .lines()
+        .find_map(|l| l.trim_start().strip_prefix("slices"))
+        .and_then(|l| l.split_whitespace().next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no slices line:\n{stdout}"));
+    let eye_calls: u32 = stdout
+        .lines()
+        .find_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.first() == Some(&"eye")).then(|| f.get(2)?.parse().ok())?
+        })
+        .unwrap_or_else(|| panic!("no eye row:\n{stdout}"));
+    assert_eq!(eye_calls, slices, "one frame's eye invocations:\n{stdout}");
+    let r = lightprop()
+        .args([
+            "render", "--size", "32x32", "--frames", "0", "--force", "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("--frames"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn graph_prints_order_and_dot() {
     let p = root().join("pipelines/volume_hard.ron");
