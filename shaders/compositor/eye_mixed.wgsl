@@ -82,15 +82,8 @@ fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
     return 1.0;
 }
 
-// The window's tests (depth of this slice's hi >= the surface's, stencil not yet set) pass
-// only pixels whose surface composites at this slice: no discard here, so that lavapipe tests
-// depth and stencil before it shades.
-@vertex
-fn vs_surface(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    let p = fullscreen_position(vi);
-    return FullscreenOut(vec4f(p.xy, window_depth(slice.hi), 1.0));
-}
-
+// Drawn with vs_window: the window's tests (this slice's hi >= the surface's s.x, stencil not
+// yet set) pass only pixels whose surface composites at this slice.
 @fragment
 fn fs_surface(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let texel = vec2i(pos.xy);

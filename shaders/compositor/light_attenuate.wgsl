@@ -1,7 +1,8 @@
 // Per slice: attenuate every light ray (one texel each) by the slab it crosses:
 // T_next = T * exp(-sigma_t D / |l.s|), sampled where the ray meets this slice.
-// fs_occluders (mixed scenes) also sets the opaque-polygon channel (a): the part of the light
-// ray not blocked by an opaque polygon up to this slice's interval end; vs_polygon/fs_polygon then multiply in the
+// With occluders (mixed scenes) the opaque-polygon channel (a) is the part of the light ray
+// not blocked by an opaque polygon up to this slice's interval end (hard_open, drawn by the
+// occluder window's fs_occluder_window); vs_polygon/fs_polygon then multiply in the
 // semi-transparent polygons the interval holds (blend: dst * src).
 #include "slicing/frame.wgsl"
 #include "slicing/fullscreen.wgsl"
@@ -35,14 +36,10 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return vec4f(attenuated(pos), 1.0);
 }
 
-@fragment
-fn fs_occluders(@builtin(position) pos: vec4f) -> @location(0) vec4f {
-    return vec4f(attenuated(pos), hard_open(pos));
-}
 
 // The hard pipelines draw the buffer in parts: fs_copy over all of it, which passes the light
 // and the polygon channel on where the slice meets no medium (what fs gives there, exp(0) = 1,
-// without sampling the medium), then vs_light_slab with fs (fs_occluders) over the slice's
+// without sampling the medium), then vs_light_slab with fs (rgb only, with occluders) over the slice's
 // polygon inside the medium's non-empty bounds (slice.polygon); with occluders, the occluder
 // window then recomputes the polygon channel where it can change (fs_occluder_window, see
 // crates/compositor/src/light.rs, OccluderWindow). lavapipe runs every fragment of a draw
@@ -69,14 +66,6 @@ fn fs_occluder_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_dept
         return 1.0;
     }
     return window_depth(nearest);
-}
-
-// Drawn at the depth of this slice's hi: the depth test passes texels with a first hit at or
-// before it. No discard, so lavapipe tests depth before it shades.
-@vertex
-fn vs_occluder_window(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    let p = fullscreen_position(vi);
-    return FullscreenOut(vec4f(p.xy, window_depth(slice.hi), 1.0));
 }
 
 // The polygon channel alone (the pipeline writes alpha only).
@@ -106,10 +95,10 @@ fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
         }
         return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
     }
-    if (tri + 2u >= slice.corners + 0u || slice.corners < 3u) {
+    let k = slab_fan_corner(vi);
+    if (k < 0) {
         return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
     }
-    let k = select(0u, tri + corner, corner > 0u);
     let c = light_clip(slice.polygon[k].xyz, frame.light_rect, 0.0, 1.0);
     return FullscreenOut(vec4f(c.xy, 0.5 * c.w, c.w));
 }

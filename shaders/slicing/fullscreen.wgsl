@@ -22,11 +22,22 @@ fn vs_eye_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
         }
         return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
     }
-    if (slice.corners < 3u || tri + 2u >= slice.corners) {
+    let k = slab_fan_corner(vi);
+    if (k < 0) {
         return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
     }
-    let k = select(0u, tri + corner, corner > 0u);
     return FullscreenOut(eye_slab_clip(slice.polygon[k].xyz));
+}
+
+// The corner of slice.polygon that vertex vi of its fan of up to 4 triangles (12 vertices)
+// stands at; -1 for the vertices of triangles past slice.corners (drawn degenerate).
+fn slab_fan_corner(vi: u32) -> i32 {
+    let tri = vi / 3u;
+    let corner = vi % 3u;
+    if (slice.corners < 3u || tri + 2u >= slice.corners) {
+        return -1;
+    }
+    return i32(select(0u, tri + corner, corner > 0u));
 }
 
 // Clip position of world point x for the eye (the inverse of eye_ray) with z = w / 2: the

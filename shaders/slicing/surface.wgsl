@@ -221,6 +221,15 @@ fn window_depth(z: f32) -> f32 {
     return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
 }
 
+// A window's test draw (kit::WindowTest::Test): the full-screen triangle at the depth of this
+// slice's interval end, so the depth test passes where the window holds s.x <= slice.hi.
+// Its fragment shaders must not discard, so that lavapipe tests depth before it shades.
+@vertex
+fn vs_window(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let p = fullscreen_position(vi);
+    return FullscreenOut(vec4f(p.xy, window_depth(slice.hi), 1.0));
+}
+
 fn eye_t(ray: Ray, x: vec3f) -> f32 {
     return dot(x - ray.origin, ray.dir);
 }

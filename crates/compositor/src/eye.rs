@@ -8,8 +8,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
-    texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, draw_polygons,
+    render_pipeline, texture_group, texture_layout, window_state,
 };
 use lightprop_slicing::{SliceOrder, SlicePlan};
 use serde::{Deserialize, Serialize};
@@ -88,57 +88,6 @@ struct EyeGpu {
 /// surface shades once, at the first slice whose interval ends at or beyond it, and early
 /// depth and stencil tests cull the rest before the shader runs.
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum WindowTest {
-    /// Neither tests nor writes (the medium and semi-transparent polygons).
-    Off,
-    /// Writes the window's depth (`fs_window_depth`).
-    Setup,
-    /// The surface draw's depth and stencil tests.
-    Surface,
-}
-
-fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
-    let face = |compare, pass_op| wgpu::StencilFaceState {
-        compare,
-        fail_op: wgpu::StencilOperation::Keep,
-        depth_fail_op: wgpu::StencilOperation::Keep,
-        pass_op,
-    };
-    let (write, compare, stencil) = match test {
-        WindowTest::Off => (
-            false,
-            wgpu::CompareFunction::Always,
-            face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep),
-        ),
-        WindowTest::Setup => (
-            true,
-            wgpu::CompareFunction::Always,
-            face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep),
-        ),
-        WindowTest::Surface => (
-            false,
-            wgpu::CompareFunction::GreaterEqual,
-            face(
-                wgpu::CompareFunction::NotEqual,
-                wgpu::StencilOperation::Replace,
-            ),
-        ),
-    };
-    wgpu::DepthStencilState {
-        format: WINDOW_FORMAT,
-        depth_write_enabled: Some(write),
-        depth_compare: Some(compare),
-        stencil: wgpu::StencilState {
-            front: stencil,
-            back: stencil,
-            read_mask: 0xff,
-            write_mask: 0xff,
-        },
-        bias: Default::default(),
-    }
-}
 
 fn blend(order: SliceOrder) -> wgpu::BlendState {
     let c = match order {
@@ -242,7 +191,7 @@ impl Pass for EyeComposite {
         };
         let shader = Shader::new(ctx, &library(), name)?;
         let constants = &shading_constants(self.scattered.is_some(), self.soft.is_some());
-        // Mixed scenes draw with the surface window (depth and stencil, see `Window`).
+        // Mixed scenes draw with the surface window (depth and stencil, see WINDOW_FORMAT).
         let window = self.surfaces.then(|| {
             kit::depth_target(
                 ctx.device(),
@@ -268,7 +217,7 @@ impl Pass for EyeComposite {
                             wgpu::ColorWrites::ALL
                         },
                     })],
-                    depth: windowed.then(|| window_state(test)),
+                    depth: windowed.then(|| window_state(WINDOW_FORMAT, test)),
                     constants,
                 },
             )
@@ -284,7 +233,7 @@ impl Pass for EyeComposite {
         let (slab, surface) = if self.surfaces {
             (
                 ordered(("vs_eye_slab", "fs_medium"), WindowTest::Off)?,
-                Some(ordered(("vs_surface", "fs_surface"), WindowTest::Surface)?),
+                Some(ordered(("vs_window", "fs_surface"), WindowTest::Test)?),
             )
         } else {
             (ordered(("vs_eye_slab", "fs"), WindowTest::Off)?, None)
@@ -338,7 +287,7 @@ impl Pass for EyeComposite {
         let depth = gpu
             .window
             .as_ref()
-            .map(|(view, _)| kit::window_attachment(view, first, true));
+            .map(|(view, _)| kit::window_attachment(view, first));
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",
@@ -372,12 +321,7 @@ impl Pass for EyeComposite {
             pass.set_pipeline(surface);
             pass.draw(0..3, 0..1);
         }
-        if let Some((pipeline, ranges)) = polygons {
-            pass.set_pipeline(pipeline);
-            for &(first, count) in ranges {
-                pass.draw(first..first + count, 0..1);
-            }
-        }
+        draw_polygons(&mut pass, polygons);
         Ok(())
     }
 }

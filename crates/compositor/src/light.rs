@@ -5,8 +5,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, blendable, draw_slice,
-    fullscreen_pipeline, render_pipeline, texture_group, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, blendable, draw_polygons,
+    draw_slice, fullscreen_pipeline, render_pipeline, texture_group, texture_layout, window_state,
 };
 use serde::{Deserialize, Serialize};
 
@@ -148,7 +148,7 @@ pub struct LightAttenuate {
 /// first slice writes, per light texel, the smallest first-hit s.x of its 2x2 footprint into
 /// a depth buffer (`fs_occluder_window_depth`, mapped into (0, 1) over the loop's range, 1
 /// where nothing is hit); each slice then recomputes the channel (alpha only) in a draw at
-/// the depth of its `hi` with depth test `>=` (`vs_occluder_window`), which early depth tests
+/// the depth of its `hi` with depth test `>=` (`vs_window`), which early depth tests
 /// cull before the shader for texels whose footprint the slices have not reached. Elsewhere
 /// the copy carries the channel on unchanged, which is what `hard_open` gives there.
 struct OccluderWindow {
@@ -158,28 +158,6 @@ struct OccluderWindow {
 }
 
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum WindowTest {
-    Off,
-    Setup,
-    Test,
-}
-
-fn window_state(test: WindowTest) -> wgpu::DepthStencilState {
-    let (write, compare) = match test {
-        WindowTest::Off => (false, wgpu::CompareFunction::Always),
-        WindowTest::Setup => (true, wgpu::CompareFunction::Always),
-        WindowTest::Test => (false, wgpu::CompareFunction::GreaterEqual),
-    };
-    wgpu::DepthStencilState {
-        format: WINDOW_FORMAT,
-        depth_write_enabled: Some(write),
-        depth_compare: Some(compare),
-        stencil: Default::default(),
-        bias: Default::default(),
-    }
-}
 
 struct LightGpu {
     /// With occluders (hard): the occluder window.
@@ -252,11 +230,7 @@ impl Pass for LightAttenuate {
         layouts.push(Some(layout.get()));
         let format = ctx.format("light_out").unwrap_or(self.formats.light);
         let shader = Shader::new(ctx, &library(), "compositor/light_attenuate.wgsl")?;
-        let fs = match (self.occluders, self.soft) {
-            (_, true) => "fs_soft",
-            (true, false) => "fs_occluders",
-            (false, false) => "fs",
-        };
+
         // The hard pipelines with occluders draw with the occluder window (`OccluderWindow`).
         let windowed = self.occluders && !self.soft;
         let pipeline = |entries, test: WindowTest, write_mask| {
@@ -271,7 +245,7 @@ impl Pass for LightAttenuate {
                         blend: None,
                         write_mask,
                     })],
-                    depth: windowed.then(|| window_state(test)),
+                    depth: windowed.then(|| window_state(WINDOW_FORMAT, test)),
                     constants: &[],
                 },
             )
@@ -279,12 +253,19 @@ impl Pass for LightAttenuate {
         let all = wgpu::ColorWrites::ALL;
         // The hard pipelines copy the buffer and attenuate only the slice's polygon inside the
         // medium (vs_light_slab); the soft one filters the polygon channel everywhere.
+        // With occluders the slab writes rgb only: the copy carries the polygon channel on and
+        // the occluder window recomputes it where it can change.
         let (copy, slab) = if self.soft {
-            (None, pipeline(("vs", fs), WindowTest::Off, all)?)
+            (None, pipeline(("vs", "fs_soft"), WindowTest::Off, all)?)
         } else {
+            let slab_mask = if windowed {
+                wgpu::ColorWrites::COLOR
+            } else {
+                all
+            };
             (
                 Some(pipeline(("vs", "fs_copy"), WindowTest::Off, all)?),
-                pipeline(("vs_light_slab", fs), WindowTest::Off, all)?,
+                pipeline(("vs_light_slab", "fs"), WindowTest::Off, slab_mask)?,
             )
         };
         let window = if windowed {
@@ -301,7 +282,7 @@ impl Pass for LightAttenuate {
                     wgpu::ColorWrites::empty(),
                 )?,
                 open: pipeline(
-                    ("vs_occluder_window", "fs_occluder_window"),
+                    ("vs_window", "fs_occluder_window"),
                     WindowTest::Test,
                     wgpu::ColorWrites::ALPHA,
                 )?,
@@ -330,7 +311,7 @@ impl Pass for LightAttenuate {
                     entries: ("vs_polygon", "fs_polygon"),
                     layouts: &layouts,
                     targets: &target,
-                    depth: windowed.then(|| window_state(WindowTest::Off)),
+                    depth: windowed.then(|| window_state(WINDOW_FORMAT, WindowTest::Off)),
                     constants: &[],
                 },
             )?)
@@ -378,7 +359,7 @@ impl Pass for LightAttenuate {
         let depth = gpu
             .window
             .as_ref()
-            .map(|w| kit::window_attachment(&w.view, first, false));
+            .map(|w| kit::window_attachment(&w.view, first));
         let mut pass = begin_pass(
             ctx.encoder(),
             "light attenuate",
@@ -402,12 +383,7 @@ impl Pass for LightAttenuate {
                     pass.set_pipeline(&w.open);
                     pass.draw(0..3, 0..1);
                 }
-                if let Some((pipeline, ranges)) = polygons {
-                    pass.set_pipeline(pipeline);
-                    for &(first, count) in ranges {
-                        pass.draw(first..first + count, 0..1);
-                    }
-                }
+                draw_polygons(&mut pass, polygons);
             }
             None => draw_slice(&mut pass, &scene, &inputs, &gpu.slab, polygons),
         }

@@ -31,7 +31,7 @@ const PIPELINES: &[Pipelines] = &[
         shader: "compositor/eye_mixed.wgsl",
         entries: &[
             ("vs_eye_slab", "fs_medium"),
-            ("vs_surface", "fs_surface"),
+            ("vs_window", "fs_surface"),
             ("vs", "fs_window_depth"),
             ("vs_polygon", "fs_polygon"),
         ],
@@ -61,8 +61,8 @@ const PIPELINES: &[Pipelines] = &[
         entries: &[
             ("vs", "fs_copy"),
             ("vs", "fs_occluder_window_depth"),
-            ("vs_occluder_window", "fs_occluder_window"),
-            ("vs_light_slab", "fs_occluders"),
+            ("vs_window", "fs_occluder_window"),
+            ("vs_light_slab", "fs"),
             ("vs_polygon", "fs_polygon"),
         ],
         per_slice: true,

@@ -208,8 +208,8 @@ pub struct SliceUniforms {
     pub corners: u32,
     pub _pad: [f32; 2],
     /// The slice plane's polygon inside the medium's non-empty bounds (padded by 1%), corners
-    /// in order around it (xyz; w unused): where the light pass can meet medium. The light
-    /// pass draws it as a triangle fan and copies the rest of the buffer.
+    /// in order around it (xyz; w unused): where the eye and light passes can meet medium,
+    /// which they draw as a triangle fan (`slab_fan_corner` in shaders/slicing/fullscreen.wgsl).
     pub polygon: [[f32; 4]; 6],
 }
 
@@ -270,10 +270,8 @@ impl FrameUniforms {
         let (hx, hy) = cam.half_extent(aspect);
         let light = scene.key_light();
         let (pos, dir, color, falloff) = match light {
-            Light::Directional {
-                direction,
-                irradiance,
-            } => (Vec3::ZERO, direction.normalize(), *irradiance, 0.0),
+            // The plan's direction: the propagation the slicing was planned for.
+            Light::Directional { irradiance, .. } => (Vec3::ZERO, plan.light_dir, *irradiance, 0.0),
             Light::Point {
                 position,
                 intensity,
@@ -355,14 +353,7 @@ impl FrameUniforms {
             axis: v4(plan.axis, plan.spacing),
             slices: [plan.z0, plan.count as f32, order, lf.z_ref],
             light_pos: v4(pos, light_kind(light) as f32),
-            light_dir: v4(
-                if light_kind(light) == 0 {
-                    plan.light_dir
-                } else {
-                    dir
-                },
-                falloff,
-            ),
+            light_dir: v4(dir, falloff),
             light_color: v4(color, light.area()),
             spot,
             spot_right: v4(sr, 0.0),

@@ -458,11 +458,75 @@ pub fn draw_slice(
     groups.set(pass);
     pass.set_bind_group(2, inputs, &[]);
     pass.draw(0..3, 0..1);
+    draw_polygons(pass, polygons);
+}
+
+/// Draws a slice's semi-transparent triangles (vertex ranges of the `scene` group's buffer)
+/// with `pipeline`, when there are any.
+pub fn draw_polygons(
+    pass: &mut wgpu::RenderPass<'_>,
+    polygons: Option<(&wgpu::RenderPipeline, &[(u32, u32)])>,
+) {
     if let Some((pipeline, ranges)) = polygons {
         pass.set_pipeline(pipeline);
         for &(first, count) in ranges {
             pass.draw(first..first + count, 0..1);
         }
+    }
+}
+
+/// What a draw of a slice pass does with the pass's window ([`depth_target`]): the depth
+/// (and stencil) target that the frame's first slice writes so that early tests pick the
+/// fragments a later slice's draw shades (the eye pass's surfaces, the light pass's
+/// polygon channel).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WindowTest {
+    /// Neither tests nor writes.
+    Off,
+    /// Writes the window's depth (at the frame's first slice).
+    Setup,
+    /// Passes where the fragment's depth is `>=` the window's and, with a stencil aspect,
+    /// where the stencil is not the reference yet, setting it to the reference there.
+    Test,
+}
+
+/// The depth-stencil state of a draw into a window of `format` ([`WindowTest`]).
+pub fn window_state(format: wgpu::TextureFormat, test: WindowTest) -> wgpu::DepthStencilState {
+    let face = |compare, pass_op| wgpu::StencilFaceState {
+        compare,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op,
+    };
+    let keep = face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep);
+    let (write, compare, stencil) = match test {
+        WindowTest::Off => (false, wgpu::CompareFunction::Always, keep),
+        WindowTest::Setup => (true, wgpu::CompareFunction::Always, keep),
+        WindowTest::Test => (
+            false,
+            wgpu::CompareFunction::GreaterEqual,
+            face(
+                wgpu::CompareFunction::NotEqual,
+                wgpu::StencilOperation::Replace,
+            ),
+        ),
+    };
+    let stencil = if format.has_stencil_aspect() {
+        wgpu::StencilState {
+            front: stencil,
+            back: stencil,
+            read_mask: 0xff,
+            write_mask: 0xff,
+        }
+    } else {
+        Default::default()
+    };
+    wgpu::DepthStencilState {
+        format,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil,
+        bias: Default::default(),
     }
 }
 
@@ -529,12 +593,13 @@ fn own_view(
 }
 
 /// The attachment of a [`depth_target`] that persists over the frame's slices: cleared (depth
-/// 1, stencil 0 with `stencil`) at the `first` slice, loaded after, stored.
+/// 1, stencil 0 where the view has a stencil aspect) at the `first` slice, loaded after,
+/// stored.
 pub fn window_attachment(
     view: &wgpu::TextureView,
     first: bool,
-    stencil: bool,
 ) -> wgpu::RenderPassDepthStencilAttachment<'_> {
+    let stencil = view.texture().format().has_stencil_aspect();
     fn ops<V>(first: bool, clear: V) -> wgpu::Operations<V> {
         wgpu::Operations {
             load: if first {
