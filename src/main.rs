@@ -342,8 +342,17 @@ fn render(
         pipeline.spec.name, pipeline.source.file
     );
     println!("  adapter   {}", gpu.describe());
+    let eye = renderer.eye_size();
+    let supersampled = if eye == size {
+        String::new()
+    } else {
+        format!(
+            ", eye passes {}x{} (box-filtered to the image)",
+            eye.0, eye.1
+        )
+    };
     println!(
-        "  size      {}x{}, light buffer {}x{}",
+        "  size      {}x{}, light buffer {}x{}{supersampled}",
         size.0,
         size.1,
         renderer.light_size().0,

@@ -623,6 +623,13 @@ impl Renderer {
             .buffer_size(lightprop_slicing::LIGHT_BUFFER)
     }
 
+    /// The eye passes' size in texels: the image's, times the eye class's supersampling.
+    pub fn eye_size(&self) -> (u32, u32) {
+        self.graph
+            .graph()
+            .buffer_size(lightprop_slicing::EYE_BUFFER)
+    }
+
     /// The prepared graph (for its compiled form and timings).
     pub fn graph(&self) -> &PreparedGraph {
         &self.graph

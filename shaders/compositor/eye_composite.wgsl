@@ -35,10 +35,11 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let scattered = scattered_lookup(scatter_in, uv);
     let back = back_lookup(back_in, uv);
     let phased = light_phase_sum(transmittance, scattered, back, dot(light.dir, -ray.dir));
-    let colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
+    let lit = slab_lit(alpha, m.x, ds, abs(dot(light.dir, s)));
+    let colour = m.yzw * (lit * light.irradiance * phased + alpha * frame.ambient.rgb);
     if (!GRADIENT || medium.count.y == 0u) {
         return vec4f(colour, alpha);
     }
     let shade = gradient_term(x, m.x, -light.dir, -ray.dir);
-    return vec4f(colour + alpha * shade * light.irradiance * (transmittance + scattered), alpha);
+    return vec4f(colour + lit * shade * light.irradiance * (transmittance + scattered), alpha);
 }

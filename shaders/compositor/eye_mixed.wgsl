@@ -62,10 +62,11 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let direct = lb.rgb * lb.a;
     let back = back_lookup(back_in, uv);
     let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
-    var colour = m.yzw * alpha * (light.irradiance * phased + frame.ambient.rgb);
+    let lit = slab_lit(alpha, m.x, ds, abs(dot(light.dir, s)));
+    var colour = m.yzw * (lit * light.irradiance * phased + alpha * frame.ambient.rgb);
     if (GRADIENT && medium.count.y != 0u) {
         let reaching = light.irradiance * (direct + scattered);
-        colour += alpha * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
+        colour += lit * gradient_term(x, m.x, -light.dir, -ray.dir) * reaching;
     }
     return vec4f(colour, alpha);
 }

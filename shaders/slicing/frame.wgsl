@@ -269,6 +269,39 @@ fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
     return select(exp2(e * log2(max(t, vec3f(1e-38)))), vec3f(0.0), t <= vec3f(0.0));
 }
 
+// In-slab light attenuation (EyeComposite's `in_slab`; off: the paper's point sample). A slab
+// holds its sample's medium over its thickness D along the slice axis, from its plane (where
+// the light buffer's transmittance holds) away from the light. Lit in-scattering of the slab
+// per unit albedo and incident light is then the integral over its eye path of
+// sigma T_eye T_light, exactly: with a = sigma D / |d.s| (its optical depth along the eye ray)
+// and b = sigma D / |l.s| (along the light), a (1 - e^-(a+b)) / (a+b) where the eye enters at
+// the plane (front to back) and a (e^-b - e^-a) / (a-b) where it enters at the far side (back
+// to front). The point sample's 1 - e^-a lights the whole slab with the plane's light, which
+// is too bright by up to a half slab of light attenuation (about 25% at a = b = 0.5).
+override IN_SLAB: bool = false;
+
+// (1 - e^-x) / x, also near 0.
+fn one_minus_exp_over(x: f32) -> f32 {
+    if (abs(x) < 1e-3) {
+        return 1.0 - x * (0.5 - x / 6.0);
+    }
+    return (1.0 - exp(-x)) / x;
+}
+
+// The weight of the slab's lit in-scattering in place of its opacity 1 - e^-a (the comment on
+// IN_SLAB); `cos_l` is |l.s| at the sample.
+fn slab_lit(alpha: f32, sigma_t: f32, ds: f32, cos_l: f32) -> f32 {
+    if (!IN_SLAB) {
+        return alpha;
+    }
+    let a = sigma_t * frame.axis.w / max(abs(ds), 1e-6);
+    let b = sigma_t * frame.axis.w / max(cos_l, 1e-3);
+    if (frame.slices.z > 0.0) {
+        return a * one_minus_exp_over(a + b);
+    }
+    return a * exp(-b) * one_minus_exp_over(a - b);
+}
+
 // The phase-weighted fraction of the key light's irradiance that a medium sample scatters
 // toward the eye, per unit albedo: p(g) * T for single scattering. With octaves (Wrenninge et
 // al.), octave i scatters b^i of it with transmittance T^(a^i) and phase g c^i. `scattered`

@@ -4,6 +4,7 @@
 
 mod cli;
 mod convergence;
+mod eye;
 mod harness;
 mod images;
 mod mixed;

@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
     TextureHandle,
 };
 use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SOFT_BUFFER, SliceDraws};
-use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER};
+use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER, eye_texture};
 
 /// The light and eye buffer formats of a pipeline (`buffers: {"light": (format: ...)}`);
 /// without one in the file, Rgba16Float.
@@ -40,12 +40,9 @@ impl Formats {
         }
     }
 
-    /// A texture of the eye buffer's class (image sized).
+    /// A texture of the eye buffer's class (the image's size times the supersampling).
     pub fn eye(&self) -> ResourceDesc {
-        ResourceDesc::Texture2d {
-            format: self.eye,
-            size: SizeRule::Image { scale: 1.0 },
-        }
+        eye_texture(self.eye)
     }
 }
 
@@ -110,15 +107,7 @@ pub(crate) fn surface_slots(formats: &Formats) -> Vec<Slot> {
     let mut slots: Vec<Slot> = GBUFFER
         .iter()
         .zip(formats.gbuffer)
-        .map(|((name, _), format)| {
-            Slot::read(
-                name,
-                ResourceDesc::Texture2d {
-                    format,
-                    size: SizeRule::Image { scale: 1.0 },
-                },
-            )
-        })
+        .map(|((name, _), format)| Slot::read(name, eye_texture(format)))
         .collect();
     slots.push(depth_slot(formats));
     slots

@@ -15,7 +15,7 @@ use lightprop_slicing::{SliceOrder, SlicePlan};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `EyeComposite`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EyeCompositeParams {
     /// Mixed scenes: composite the polygon fragments of each slice's interval too (opaque ones
@@ -33,12 +33,34 @@ pub struct EyeCompositeParams {
     /// `soft_buffer`). Needs `surfaces`; volume samples read the per-slice blurred buffer as is.
     #[serde(default)]
     pub soft: bool,
+    /// Light each slab's in-scattering with the light's attenuation inside the slab (exact for
+    /// a medium constant over the slab: `slab_lit` in slicing/frame.wgsl). Off, the slab is lit
+    /// throughout by the light at its plane, the paper's point sample, which is too bright by
+    /// up to half a slab's light attenuation (about 25% where a slab's optical depth is 0.5).
+    #[serde(default = "in_slab_default")]
+    pub in_slab: bool,
+}
+
+fn in_slab_default() -> bool {
+    true
+}
+
+impl Default for EyeCompositeParams {
+    fn default() -> Self {
+        EyeCompositeParams {
+            surfaces: false,
+            scattering: false,
+            soft: false,
+            in_slab: in_slab_default(),
+        }
+    }
 }
 
 /// Composites one slab into the eye buffer, per slice.
 pub struct EyeComposite {
     formats: Formats,
     surfaces: bool,
+    in_slab: bool,
     /// The scattered and back channels' read slots, with `scattering`.
     scattered: Option<[Slot; 2]>,
     /// The blocker channel's read slot, with `soft`.
@@ -126,6 +148,7 @@ impl PassType for EyeComposite {
             soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_buffer")),
             formats: Formats::new(ctx),
             surfaces: params.surfaces,
+            in_slab: params.in_slab,
             scattered: params.scattering.then(|| {
                 [
                     scatter_slot(ctx, "scattered", "scatter_buffer"),
@@ -190,7 +213,11 @@ impl Pass for EyeComposite {
             "compositor/eye_composite.wgsl"
         };
         let shader = Shader::new(ctx, &library(), name)?;
-        let constants = &shading_constants(self.scattered.is_some(), self.soft.is_some());
+        let mut constants = shading_constants(self.scattered.is_some(), self.soft.is_some());
+        if self.in_slab {
+            constants.push(("IN_SLAB", 1.0));
+        }
+        let constants = &constants;
         // Mixed scenes draw with the surface window (depth and stencil, see WINDOW_FORMAT).
         let window = self.surfaces.then(|| {
             kit::depth_target(

@@ -6,7 +6,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_metrics::Tonemap;
 use lightprop_slicing::kit::{
-    self, SceneHandles, Shader, begin_pass, fullscreen_pipeline, texture_group, texture_layout,
+    self, SceneHandles, Shader, begin_pass, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -62,11 +62,14 @@ impl lightprop_frame_graph::Datum for DisplayTransform {
 struct ResolveUniform {
     exposure_scale: f32,
     tonemap: u32,
-    _pad: [u32; 2],
+    /// Eye-buffer texels per image pixel along x and y (the eye class's supersampling).
+    eye_per_pixel: [f32; 2],
 }
 
 /// Composites the eye buffer over the background and writes the display image (`output`,
-/// sRGB-encoded RGBA8) and linear radiance (`hdr`, in the eye buffer's format).
+/// sRGB-encoded RGBA8) and linear radiance (`hdr`, in the eye buffer's format), both the
+/// image's size. An eye buffer of another size (the eye class's `scale`: supersampling) is
+/// box-filtered to it, each eye texel weighted by the part of its area a pixel covers.
 pub struct Resolve {
     params: ResolveParams,
     formats: Formats,
@@ -111,7 +114,7 @@ impl Pass for Resolve {
             Slot::read("eye", self.formats.eye()).resource("eye_buffer"),
             Slot::write("output", image(wgpu::TextureFormat::Rgba8Unorm)).sink(),
             // Linear radiance at the eye buffer's precision.
-            Slot::write("hdr", self.formats.eye()).sink(),
+            Slot::write("hdr", image(self.formats.eye)).sink(),
             Slot::produce::<DisplayTransform>("display").sink(),
         ]);
         slots
@@ -123,14 +126,27 @@ impl Pass for Resolve {
         let layout = texture_layout(device, "resolve inputs", 1, true);
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
-        let pipeline = fullscreen_pipeline(
+        let extent = |slot| {
+            ctx.size(slot)
+                .map(|e| [e.width as f32, e.height as f32])
+                .ok_or_else(|| PassError::new(format!("slot `{slot}` has no texture size")))
+        };
+        let (eye, image) = (extent("eye")?, extent("output")?);
+        let eye_per_pixel = [eye[0] / image[0], eye[1] / image[1]];
+        let supersampled = eye != image;
+        let pipeline = kit::render_pipeline(
             ctx,
             &Shader::new(ctx, &library(), "compositor/resolve.wgsl")?,
-            &layouts,
-            &[
-                kit::target(wgpu::TextureFormat::Rgba8Unorm),
-                kit::target(ctx.format("hdr").unwrap_or(self.formats.eye)),
-            ],
+            &kit::PipelineDesc {
+                entries: ("vs", "fs"),
+                layouts: &layouts,
+                targets: &[
+                    kit::target(wgpu::TextureFormat::Rgba8Unorm),
+                    kit::target(ctx.format("hdr").unwrap_or(self.formats.eye)),
+                ],
+                depth: None,
+                constants: &[("SUPERSAMPLED", f64::from(u8::from(supersampled)))],
+            },
         )?;
         let tonemap = match self.params.tonemap {
             Tonemap::Linear => 0,
@@ -140,7 +156,7 @@ impl Pass for Resolve {
         let values = ResolveUniform {
             exposure_scale: self.params.exposure.exp2(),
             tonemap,
-            _pad: [0; 2],
+            eye_per_pixel,
         };
         let uniform = kit::params_buffer(ctx, "resolve params", bytemuck::bytes_of(&values));
         self.gpu = Some(ResolveGpu {
@@ -202,7 +218,7 @@ mod tests {
             &lightprop_gpu::repr_c_fields!(ResolveUniform {
                 exposure_scale,
                 tonemap,
-                _pad
+                eye_per_pixel
             }),
         )
         .unwrap_or_else(|e| panic!("{e}"));

@@ -211,10 +211,8 @@ fn eye_depth_range(camera: &Camera, bounds: &lightprop_scene::Aabb) -> (f32, f32
 
 impl Pass for PolygonPrepass {
     fn slots(&self) -> Vec<Slot> {
-        let image = |format| ResourceDesc::Texture2d {
-            format,
-            size: SizeRule::Image { scale: 1.0 },
-        };
+        // The G-buffer is eye-space: the eye class's size (supersampled where it is).
+        let image = lightprop_slicing::eye_texture;
         let mut slots = kit::scene_slots(false);
         slots.extend([
             Slot::input::<SceneInputs>("scene_inputs"),

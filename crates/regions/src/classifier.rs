@@ -111,7 +111,8 @@ impl Pass for RegionClassifier {
     }
 
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
-        let image = ctx.image_size();
+        // Eye rectangles are in the eye passes' pixels (supersampled where the eye class is).
+        let image = ctx.buffer_size(lightprop_slicing::EYE_BUFFER);
         let inputs = ctx.get::<SceneInputs>()?;
         let plan = ctx.get::<SlicePlan>()?;
         let uploaded = ctx.get::<SceneMeshes>()?;

@@ -12,7 +12,7 @@ mod planner;
 
 pub use planner::{
     EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs, SlicePlanner, SlicePlannerParams,
-    SlicedMeshes,
+    SlicedMeshes, eye_texture,
 };
 
 /// Adds this crate's passes to `registry`.

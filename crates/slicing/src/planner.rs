@@ -14,8 +14,22 @@ use crate::plan::{MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SliceSpacing, f
 
 /// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
 pub const LIGHT_BUFFER: &str = "light";
-/// The buffer class of the eye buffer.
+/// The buffer class of the eye buffer and every eye-space target (the prepass's G-buffer, the
+/// shaded surfaces). Its `scale` is the eye pass's supersampling: `"eye": (scale: 2.0)` renders
+/// the eye passes at twice the image's width and height, and `Resolve` box-filters them down
+/// to the image. Without the class, the image's size.
 pub const EYE_BUFFER: &str = "eye";
+
+/// A 2D texture of the eye buffer's class (`EYE_BUFFER`) in `format`.
+pub fn eye_texture(format: wgpu::TextureFormat) -> lightprop_frame_graph::ResourceDesc {
+    lightprop_frame_graph::ResourceDesc::Texture2d {
+        format,
+        size: lightprop_frame_graph::SizeRule::Buffer {
+            class: EYE_BUFFER,
+            scale: 1.0,
+        },
+    }
+}
 /// The buffer class of the scattered-light channel (crates/scatter's models), usually a
 /// fraction of the light buffer: `"scatter": (scale: 0.5, of: "light")`.
 pub const SCATTER_BUFFER: &str = "scatter";
@@ -176,7 +190,8 @@ impl Pass for SlicePlanner {
     }
 
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
-        let image = ctx.image_size();
+        // The eye passes' size, which the supersampling factor scales.
+        let image = ctx.buffer_size(EYE_BUFFER);
         let light_size = ctx.buffer_size(LIGHT_BUFFER);
         let inputs = ctx.get::<SceneInputs>()?;
         let extent = Self::extent(self.params.meshes, inputs);

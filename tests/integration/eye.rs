@@ -1,0 +1,217 @@
+//! The eye passes' sampling: supersampling (the eye buffer class's `scale`, box-filtered by
+//! `Resolve`) and in-slab light attenuation (`EyeComposite(in_slab)`).
+use crate::harness::{gpu, gpu_lock, render, root, scene};
+use lightprop::PipelineFile;
+use lightprop::metrics::{HdrImage, Tonemap, compare};
+use lightprop_reference::{Mode, ReferenceCache, RenderSettings};
+
+/// An embedded pipeline with its buffer classes replaced: the light buffer at a fixed size
+/// (so it does not follow the image) and the eye class at `eye_scale`.
+fn pipeline_with(file: &str, eye_scale: f32, spacing: &str) -> PipelineFile {
+    let text = std::fs::read_to_string(root().join("pipelines").join(file)).expect("pipeline");
+    let start = text.find("buffers: {").expect("a buffers map");
+    let end = start + text[start..].find("},").expect("its end") + 2;
+    let buffers = format!(
+        "buffers: {{\"light\": (size: (128, 128), format: Rgba32Float), \"eye\": (scale: {eye_scale}, format: Rgba32Float)}},"
+    );
+    let text = format!("{}{buffers}{}", &text[..start], &text[end..])
+        .replace("VoxelSpacing(1.0)", spacing);
+    PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `img` area-filtered to `w` x `h`: each output pixel the mean of the input over its footprint,
+/// each input texel weighted by the part of it the footprint covers (written independently of
+/// the resolve shader).
+fn area_filter(img: &HdrImage, w: u32, h: u32) -> HdrImage {
+    let kx = img.width as f64 / w as f64;
+    let ky = img.height as f64 / h as f64;
+    let mut out = HdrImage::new(w, h);
+    let overlap = |a: f64, b: f64, i: u32| (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
+    for y in 0..h {
+        let (ay, by) = (y as f64 * ky, (y + 1) as f64 * ky);
+        for x in 0..w {
+            let (ax, bx) = (x as f64 * kx, (x + 1) as f64 * kx);
+            let mut sum = [0.0f64; 3];
+            for iy in ay.floor() as u32..(by.ceil() as u32).min(img.height) {
+                let wy = overlap(ay, by, iy);
+                for ix in ax.floor() as u32..(bx.ceil() as u32).min(img.width) {
+                    let wgt = wy * overlap(ax, bx, ix);
+                    let p = img.data[(iy * img.width + ix) as usize];
+                    for c in 0..3 {
+                        sum[c] += wgt * f64::from(p[c]);
+                    }
+                }
+            }
+            out.data[(y * w + x) as usize] = sum.map(|s| (s / (kx * ky)) as f32);
+        }
+    }
+    out
+}
+
+fn max_abs_difference(a: &HdrImage, b: &HdrImage) -> (f32, f32) {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let mut worst = 0.0f32;
+    let mut peak = 0.0f32;
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            worst = worst.max((p[c] - q[c]).abs());
+            peak = peak.max(q[c].abs());
+        }
+    }
+    (worst, peak)
+}
+
+/// Fog, a floor and a torus: medium, opaque edges and shadows both ways.
+const MIXED: &str = "Scene(
+    camera: Perspective(eye: (0.3, 1.6, 3.2), target: (0.0, 0.3, 0.0), fov_y_deg: 40.0),
+    lights: [Directional(direction: (-0.4, -1.0, -0.3), irradiance: (4.0, 4.0, 4.0))],
+    volumes: [Volume(bounds: (min: (-1.0, 0.0, -1.0), max: (1.0, 0.5, 1.0)),
+        data: Procedural((kind: Clouds(seed: 2, ellipsoids: 5, octaves: 3, disturbance: 0.4), resolution: (32, 16, 32))),
+        transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 8.0))],
+    meshes: [
+        Mesh(source: Plane(size: (4.0, 4.0)), material: (albedo: (0.7, 0.7, 0.7))),
+        Mesh(source: Torus(major: 0.3, minor: 0.08), transform: (translate: (0.2, 0.75, 0.0), rotate_deg: (60.0, 0.0, 0.0)), material: (albedo: (0.8, 0.5, 0.3))),
+    ],
+    ambient: (0.03, 0.03, 0.03),
+    background: (0.1, 0.12, 0.15))";
+
+/// A supersampled eye renders what the same pipeline renders at the eye buffer's size, area
+/// filtered to the image: every eye pass works at the eye class's size, and `Resolve` filters
+/// by area, for a whole factor and a fractional one.
+#[test]
+fn a_supersampled_eye_is_the_larger_render_area_filtered() {
+    let Some(gpu) = gpu() else { return };
+    for (scale, large) in [(2.0f32, 96u32), (1.5, 72)] {
+        let _g = gpu_lock();
+        let small = 48;
+        let (_, ss) = render(
+            gpu,
+            scene(MIXED),
+            &pipeline_with("mixed_hard.ron", scale, "Count(40)"),
+            (small, small),
+        );
+        let (_, big) = render(
+            gpu,
+            scene(MIXED),
+            &pipeline_with("mixed_hard.ron", 1.0, "Count(40)"),
+            (large, large),
+        );
+        assert_eq!(ss.plan.count, big.plan.count);
+        let filtered = area_filter(&big.hdr, small, small);
+        let (worst, peak) = max_abs_difference(&ss.hdr, &filtered);
+        println!("eye x{scale}: largest difference {worst:.2e} (peak radiance {peak:.3})");
+        // Stated tolerance: the same texels summed in another order, in f32.
+        assert!(
+            worst <= 1e-4 * peak.max(1.0),
+            "eye x{scale}: supersampled render differs from the area-filtered {large}x{large} render by {worst} (peak {peak})"
+        );
+    }
+}
+
+/// Supersampling the eye lowers the error at opaque edges against the path tracer (the
+/// path tracer box-filters each pixel over its area).
+#[test]
+fn supersampling_lowers_the_edge_error_against_the_reference() {
+    let Some(gpu) = gpu() else { return };
+    let s = scene(MIXED);
+    let size = (64, 64);
+    let settings = RenderSettings {
+        width: size.0,
+        height: size.1,
+        mode: Mode::Single,
+        spp: 512,
+        seed: 3,
+        ..RenderSettings::default()
+    };
+    let truth = ReferenceCache::new(root().join("target/lightprop-cache/reference"))
+        .get_or_render(&s, &settings, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .image;
+    let mut flips = Vec::new();
+    for eye in [1.0f32, 3.0] {
+        let _g = gpu_lock();
+        let (_, out) = render(
+            gpu,
+            s.clone(),
+            &pipeline_with("mixed_hard.ron", eye, "VoxelSpacing(1.0)"),
+            size,
+        );
+        let f = compare(&out.hdr, &truth, Tonemap::Aces, 0.0)
+            .unwrap()
+            .flip_mean;
+        println!("eye x{eye}: FLIP {f:.4} against 512 spp");
+        flips.push(f);
+    }
+    // Stated tolerance: at 64x64 the torus and floor edges are a large part of the error; nine
+    // eye samples per pixel must remove at least a fifth of it.
+    assert!(
+        flips[1] < 0.8 * flips[0],
+        "supersampling x3 gives FLIP {:.4} against {:.4} without",
+        flips[1],
+        flips[0]
+    );
+}
+
+/// A homogeneous slab under a light from straight above, seen from straight above through an
+/// orthographic camera: single scattering leaves it with radiance
+/// albedo p E (1 - e^-(2 tau)) / 2 over the ambient's albedo (1 - e^-tau) A, at optical
+/// depth tau. With few slices the point sample lights each slab with the light at its plane
+/// and is too bright; with in-slab attenuation each slab is exact.
+#[test]
+fn in_slab_attenuation_is_exact_for_a_homogeneous_slab() {
+    let Some(gpu) = gpu() else { return };
+    let (sigma, depth, albedo, e, ambient) = (4.0f32, 0.5f32, 0.8f32, 3.0f32, 0.05f32);
+    // The slab is wider than the view, so every pixel sees its full depth.
+    let text = format!(
+        "Scene(
+        camera: Orthographic(eye: (0.0, 2.0, 0.0), target: (0.0, 0.0, 0.0), up: (0.0, 0.0, -1.0), height: 1.0),
+        lights: [Directional(direction: (0.0, -1.0, 0.0), irradiance: ({e}, {e}, {e}))],
+        volumes: [Volume(bounds: (min: (-2.0, -{depth}, -2.0), max: (2.0, 0.0, 2.0)),
+            data: Procedural((kind: Homogeneous, resolution: (4, 4, 4))),
+            transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, ({albedo}, {albedo}, {albedo}))], density_scale: {sigma}))],
+        ambient: ({ambient}, {ambient}, {ambient}),
+        background: (0.0, 0.0, 0.0))"
+    );
+    let tau = sigma * depth;
+    let phase = 1.0 / (4.0 * std::f32::consts::PI);
+    let expected = albedo * phase * e * (1.0 - (-2.0 * tau).exp()) / 2.0
+        + albedo * ambient * (1.0 - (-tau).exp());
+    let mut errors = Vec::new();
+    for in_slab in [false, true] {
+        let _g = gpu_lock();
+        let file = "volume_hard.ron";
+        let text_p = std::fs::read_to_string(root().join("pipelines").join(file))
+            .unwrap()
+            .replace("VoxelSpacing(1.0)", "Count(8)")
+            .replace(
+                "EyeComposite()",
+                &format!("EyeComposite(in_slab: {in_slab})"),
+            );
+        assert!(
+            text_p.contains("in_slab"),
+            "volume_hard.ron has no `EyeComposite()`"
+        );
+        let p = PipelineFile::parse(file, &text_p).unwrap_or_else(|e| panic!("{e}"));
+        let (_, out) = render(gpu, scene(&text), &p, (16, 16));
+        let centre = out.hdr.data[(8 * 16 + 8) as usize][0];
+        let rel = (centre - expected) / expected;
+        println!(
+            "in_slab {in_slab}: {} slices, radiance {centre:.5}, analytic {expected:.5}, relative error {rel:+.4}",
+            out.plan.count
+        );
+        errors.push(rel);
+    }
+    // Stated tolerances: 8 slabs of optical depth 0.25 each. The point sample is too bright by
+    // about tau_slab / 2 of the lit part (measured +9%); in-slab attenuation is exact for
+    // slabs that hold the medium throughout, so only the f32 sums remain.
+    assert!(
+        errors[0] > 0.05,
+        "the point sample should be measurably too bright here: {:+.4}",
+        errors[0]
+    );
+    assert!(
+        errors[1].abs() < 0.005,
+        "in-slab attenuation is off the analytic answer by {:+.4}",
+        errors[1]
+    );
+}
