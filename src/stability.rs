@@ -248,7 +248,7 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
         dir: opts.out.clone(),
     };
     type CaseFn = fn(&Ctx<'_>, &mut Case) -> Result<()>;
-    let cases: [(&str, &str, &str, CaseFn); 8] = [
+    let cases: [(&str, &str, &str, CaseFn); 9] = [
         (
             "flip",
             "Light across the axis flip (v.l = 0)",
@@ -297,6 +297,12 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
             "A scene of fog, a floor, a box, a directional and a point light, scaled by 1e-3 and 1e3 (lengths times k, extinction over k, point intensity times k^2): FLIP against the unscaled render, with single and multiple scattering.",
             case_scale,
         ),
+        (
+            "edges",
+            "Polygon edge aliasing",
+            "Opaque meshes (a torus over a floor, a thin post) in a cloud at 64x64, the eye passes supersampled 1x, 2x and 3x (the eye buffer class's `scale`; `Resolve` area-filters to the image): FLIP against the path tracer, which averages each pixel over its area, and the frame time against 1x.",
+            case_edges,
+        ),
     ];
     let mut done = Vec::new();
     for (id, title, what, f) in cases {
@@ -333,7 +339,7 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
         failed: done.len() - passed,
         cases: done,
         left_out: vec![
-            "Polygon edge aliasing (supersampling or MSAA of the eye pass as a pipeline parameter): not built yet; no case measures it.".into(),
+            "MSAA of the eye pass: supersampling (the eye class's scale) is built and measured instead; MSAA would shade each medium sample once per pixel but needs a multisampled eye buffer that every per-slice blend and the G-buffer share.".into(),
         ],
     };
     write_outputs(&report, &opts.out)?;
@@ -1569,6 +1575,106 @@ fn case_wide_fov(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
         "wide_fov.png",
         &images.iter().collect::<Vec<_>>(),
         "Slicer and path tracer, pairwise, for each field of view.".into(),
+    )?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// Edges
+
+/// The embedded `file` with its eye buffer class supersampled `scale` times.
+fn pipeline_with_eye_scale(file: &str, scale: f32) -> Result<PipelineFile> {
+    const EYE: &str = "\"eye\": (format: Rgba32Float)";
+    let text = EMBEDDED_PIPELINES
+        .iter()
+        .find(|(n, _)| *n == file)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| anyhow!("no embedded pipeline {file}"))?;
+    if !text.contains(EYE) {
+        bail!("{file}: no `{EYE}` buffer class to supersample");
+    }
+    let text = text.replace(
+        EYE,
+        &format!("\"eye\": (scale: {scale}, format: Rgba32Float)"),
+    );
+    PipelineFile::parse(file, &text).map_err(|e| anyhow!("{e}"))
+}
+
+fn case_edges(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
+    let scene = parse_scene(
+        &format!(
+            "Scene(camera: Perspective(eye: (0.3, 1.5, 3.0), target: (0, 0.3, 0), fov_y_deg: 40), lights: [Directional(direction: (-0.4, -1.0, -0.3), irradiance: (4, 4, 4))], volumes: [{}], meshes: [Mesh(source: Plane(size: (4.0, 4.0)), material: (albedo: (0.7, 0.7, 0.7))), Mesh(source: Torus(major: 0.3, minor: 0.08), transform: (translate: (0.25, 0.75, 0), rotate_deg: (60, 0, 0)), material: (albedo: (0.8, 0.5, 0.3))), Mesh(source: Box(size: (0.04, 1.2, 0.04)), transform: (translate: (-0.5, 0.6, 0.3)), material: (albedo: (0.9, 0.9, 0.9)))], ambient: (0.03, 0.03, 0.03), background: (0.1, 0.12, 0.15))",
+            cloud_volume(
+                (Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.6, 1.0)),
+                8.0,
+                0.9,
+                2
+            )
+        ),
+        "edges",
+    )?;
+    let truth = ctx.truth(&scene, Mode::Single, 1024)?;
+    let scales: &[f32] = if ctx.quick {
+        &[1.0, 2.0]
+    } else {
+        &[1.0, 2.0, 3.0]
+    };
+    case.table.header = ["eye samples per pixel", "FLIP vs truth", "frame ms / 1x"]
+        .map(String::from)
+        .to_vec();
+    let mut flips = Vec::new();
+    let mut times = Vec::new();
+    let mut images = Vec::new();
+    for &k in scales {
+        let p = pipeline_with_eye_scale("mixed_hard.ron", k)?;
+        let mut r = ctx.renderer(&scene, &p)?;
+        // The first frame pays the driver's shader compiles; time the second.
+        r.render(ctx.gpu)?;
+        let out = r.render(ctx.gpu)?;
+        let f = flip_between(&out.hdr, &truth)?;
+        case.value(format!("x{k}/flip"), f);
+        case.value(format!("x{k}/frame_ms"), out.report.frame_ms);
+        flips.push(f);
+        times.push(out.report.frame_ms);
+        images.push(out.hdr);
+    }
+    for ((k, f), t) in scales.iter().zip(&flips).zip(&times) {
+        case.table.rows.push(vec![
+            format!("{}", k * k),
+            fmt_num(*f),
+            fmt_num(t / times[0]),
+        ]);
+    }
+    case.check(
+        "FLIP vs truth, 2x2 eye samples / 1",
+        flips[1] / flips[0],
+        Op::AtMost,
+        0.8,
+        "edges are the largest part of this scene's error at one eye sample per pixel; four area-weighted samples must remove at least a fifth of it",
+    );
+    if let Some(f3) = flips.get(2) {
+        case.check(
+            "FLIP vs truth, 3x3 eye samples / 2x2",
+            f3 / flips[1],
+            Op::AtMost,
+            1.0,
+            "more samples per pixel must not raise the error (the resolve's area weights are exact for fractional and whole factors)",
+        );
+    }
+    let mut row: Vec<&HdrImage> = images.iter().collect();
+    row.push(&truth);
+    ctx.picture(
+        case,
+        "edges.png",
+        &row,
+        format!(
+            "Eye supersampling {}; the path tracer last.",
+            scales
+                .iter()
+                .map(|k| format!("{k}x"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     )?;
     Ok(())
 }

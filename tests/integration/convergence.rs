@@ -10,9 +10,9 @@ use lightprop_reference::{Mode, ReferenceCache, RenderSettings};
 const SIZE: (u32, u32) = (96, 96);
 /// Reference samples per pixel. Its own RMSE (from a second seed) is printed, must stay below
 /// half the coarsest setting's error, and is subtracted in quadrature from the measured RMSE.
-const REFERENCE_SPP: u32 = 256;
+const REFERENCE_SPP: u32 = 1024;
 /// (voxel-spacing multiple, light-buffer scale) from coarse to fine.
-const SETTINGS: [(f32, f32); 3] = [(4.0, 0.25), (2.0, 0.5), (0.5, 1.0)];
+const SETTINGS: [(f32, f32); 3] = [(8.0, 0.25), (2.0, 0.5), (0.5, 1.0)];
 
 fn pipeline(spacing: f32, light_scale: f32) -> PipelineFile {
     let text = std::fs::read_to_string(root().join("pipelines/volume_hard.ron")).unwrap();

@@ -68,7 +68,10 @@ fn scattering_models_are_a_pipeline_choice() {
 fn a_scattering_model_the_eye_does_not_read_is_pruned() {
     let text = std::fs::read_to_string(root().join("pipelines/volume_forward.ron"))
         .unwrap()
-        .replace("EyeComposite(scattering: true)", "EyeComposite()");
+        .replace(
+            "EyeComposite(scattering: true, in_slab: false)",
+            "EyeComposite()",
+        );
     let p = PipelineFile::parse("volume_forward.ron (edited)", &text).unwrap();
     let g = lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap();
     assert!(

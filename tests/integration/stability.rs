@@ -6,7 +6,7 @@ use lightprop::stability::{
 };
 use std::process::Command;
 
-const CASES: [&str; 8] = [
+const CASES: [&str; 9] = [
     "flip",
     "light",
     "optical_depth",
@@ -15,6 +15,7 @@ const CASES: [&str; 8] = [
     "polygons",
     "wide_fov",
     "scale",
+    "edges",
 ];
 
 fn value(r: &StabilityReport, case: &str, key: &str) -> f64 {
@@ -106,6 +107,11 @@ fn quick_suite_reports_every_case_and_its_mitigations_measure_better() {
     assert!(b1 < 0.7 * b0, "banding jittered {b1} vs {b0}");
     assert!(
         value(&read, "banding", "thin/banding_jitter") < value(&read, "banding", "thin/banding")
+    );
+    // Supersampling the eye lowers the error at polygon edges.
+    assert!(
+        value(&read, "edges", "x2/flip") < value(&read, "edges", "x1/flip"),
+        "supersampled edges are no closer to the path tracer"
     );
     // The same scene x1e-3 and x1e3 renders the same (FLIP 0.01).
     for k in ["x0.001", "x1000"] {
