@@ -278,6 +278,10 @@ fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
 // the plane (front to back) and a (e^-b - e^-a) / (a-b) where it enters at the far side (back
 // to front). The point sample's 1 - e^-a lights the whole slab with the plane's light, which
 // is too bright by up to a half slab of light attenuation (about 25% at a = b = 0.5).
+// Where the medium varies along the slice axis only (laterally constant over the slab), both
+// forms stay exact for any profile with a and b taken from the slab's whole optical depth:
+// eye and light then cross the same medium up to each depth. What is left is the sample's
+// estimate of that depth (sigma_t at the slab's centre times D).
 override IN_SLAB: bool = false;
 
 // (1 - e^-x) / x, also near 0.
