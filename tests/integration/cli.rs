@@ -104,6 +104,59 @@ fn render_frames_reports_the_first_frame_apart_from_the_warm_median() {
 }
 
 #[test]
+fn render_names_the_supersampled_eye_size_and_refuses_a_bad_scale() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-eye-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root().join("pipelines/mixed_hard.ron")).unwrap();
+    let eye = "\"eye\": (format: Rgba32Float)";
+    assert!(text.contains(eye));
+    let write = |name: &str, scale: &str| {
+        let path = dir.join(name);
+        let t = text.replace(
+            eye,
+            &format!("\"eye\": (scale: {scale}, format: Rgba32Float)"),
+        );
+        std::fs::write(&path, t).unwrap();
+        path
+    };
+    let good = write("ss.ron", "1.5");
+    let r = lightprop()
+        .args(["render", "--size", "32x24", "--force", "-o"])
+        .arg(dir.join("ss.png"))
+        .arg("--pipeline")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        stdout.contains("eye passes 48x36 (box-filtered to the image)"),
+        "{stdout}"
+    );
+    let png = image::open(dir.join("ss.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (32, 24));
+    let bad = write("bad.ron", "0.0");
+    let r = lightprop()
+        .args(["render", "--size", "32x32", "--force", "-o"])
+        .arg(dir.join("bad.png"))
+        .arg("--pipeline")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        stderr.contains("bad.ron") && stderr.contains("buffers.eye") && stderr.contains("positive"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn graph_prints_order_and_dot() {
     let p = root().join("pipelines/volume_hard.ron");
     let r = lightprop().arg("graph").arg(&p).output().unwrap();
