@@ -83,6 +83,23 @@ fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
     return 1.0;
 }
 
+// The light's attenuation between this slab's light-near face and a surface at x (s.x = zs)
+// inside it, through the slab's medium sampled halfway along that stretch of the light ray.
+fn surface_in_slab(x: vec3f, zs: f32) -> f32 {
+    if (!IN_SLAB) {
+        return 1.0;
+    }
+    let depth = zs - (slice.z - 0.5 * frame.axis.w);
+    if (depth <= 0.0) {
+        return 1.0;
+    }
+    let l = light_at(x).dir;
+    let cos_l = max(abs(dot(l, frame.axis.xyz)), 1e-3);
+    let path = depth / cos_l;
+    let m = sample_medium(x - l * (0.5 * path));
+    return exp(-m.x * path);
+}
+
 // Drawn with vs_window: the window's tests (this slice's hi >= the surface's s.x, stencil not
 // yet set) pass only pixels whose surface composites at this slice.
 @fragment
@@ -95,7 +112,7 @@ fn fs_surface(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let albedo = textureLoad(gbuffer_albedo, texel, 0).rgb;
     let uv = light_uv(g.xyz);
     let lb = soft_light_lookup(light_in, soft_in, uv, zs);
-    let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
+    let arriving = (lb.rgb + scattered_lookup(scatter_in, uv)) * surface_in_slab(g.xyz, zs);
     let tr = arriving * shadow_visibility(light_depth, light_exit, g.xyz, n);
     return vec4f(shade_surface(g.xyz, n, albedo, ray.dir, tr), 1.0);
 }
@@ -121,7 +138,7 @@ fn fs_polygon(in: PolygonOut) -> @location(0) vec4f {
     let m = mesh_materials[in.material];
     let uv = light_uv(in.world);
     let lb = soft_light_lookup(light_in, soft_in, uv, zs);
-    let arriving = lb.rgb + scattered_lookup(scatter_in, uv);
+    let arriving = (lb.rgb + scattered_lookup(scatter_in, uv)) * surface_in_slab(in.world, zs);
     let tr = arriving * shadow_visibility(light_depth, light_exit, in.world, in.normal);
     let c = shade_surface(in.world, in.normal, m.rgb, ray.dir, tr);
     return vec4f(c * m.a, m.a);

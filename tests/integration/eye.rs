@@ -215,3 +215,67 @@ fn in_slab_attenuation_is_exact_for_a_homogeneous_slab() {
         errors[1]
     );
 }
+
+/// A floor at the bottom of a homogeneous fog layer, light and orthographic camera straight
+/// down: the floor receives E e^-tau and is seen through e^-tau more, over the fog's own
+/// single scattering. With 4 slabs the floor lies in the last one: the point sample lights it
+/// with the light at that slab's near face, in-slab attenuation with the light at the floor.
+#[test]
+fn in_slab_attenuation_lights_a_surface_inside_a_slab() {
+    let Some(gpu) = gpu() else { return };
+    let (sigma, depth, albedo, rho, e) = (2.0f32, 0.5f32, 0.8f32, 0.6f32, 3.0f32);
+    let text = format!(
+        "Scene(
+        camera: Orthographic(eye: (0.0, 2.0, 0.0), target: (0.0, 0.0, 0.0), up: (0.0, 0.0, -1.0), height: 1.0),
+        lights: [Directional(direction: (0.0, -1.0, 0.0), irradiance: ({e}, {e}, {e}))],
+        volumes: [Volume(bounds: (min: (-2.0, 0.0, -2.0), max: (2.0, {depth}, 2.0)),
+            data: Procedural((kind: Homogeneous, resolution: (4, 4, 4))),
+            transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, ({albedo}, {albedo}, {albedo}))], density_scale: {sigma}))],
+        meshes: [Mesh(source: Plane(size: (4.0, 4.0)), transform: (translate: (0.0, 0.001, 0.0)), material: (albedo: ({rho}, {rho}, {rho})))],
+        ambient: (0.0, 0.0, 0.0),
+        background: (0.0, 0.0, 0.0))"
+    );
+    let tau = sigma * depth;
+    let phase = 1.0 / (4.0 * std::f32::consts::PI);
+    let fog = albedo * phase * e * (1.0 - (-2.0 * tau).exp()) / 2.0;
+    let floor = rho / std::f32::consts::PI * e * (-2.0 * tau).exp();
+    let expected = fog + floor;
+    let mut errors = Vec::new();
+    for in_slab in [false, true] {
+        let _g = gpu_lock();
+        let file = "mixed_hard.ron";
+        let text_p = std::fs::read_to_string(root().join("pipelines").join(file))
+            .unwrap()
+            .replace("VoxelSpacing(1.0)", "Count(4)")
+            .replace(
+                "EyeComposite(surfaces: true)",
+                &format!("EyeComposite(surfaces: true, in_slab: {in_slab})"),
+            );
+        assert!(
+            text_p.contains("in_slab"),
+            "mixed_hard.ron has no `EyeComposite(surfaces: true)`"
+        );
+        let p = PipelineFile::parse(file, &text_p).unwrap_or_else(|e| panic!("{e}"));
+        let (_, out) = render(gpu, scene(&text), &p, (16, 16));
+        let centre = out.hdr.data[(8 * 16 + 8) as usize][0];
+        let rel = (centre - expected) / expected;
+        println!(
+            "in_slab {in_slab}: {} slices, radiance {centre:.5}, analytic {expected:.5} (fog {fog:.5}, floor {floor:.5}), relative error {rel:+.4}",
+            out.plan.count
+        );
+        errors.push(rel);
+    }
+    // Stated tolerances: the point sample lights the floor e^(tau / 4) too brightly and the fog
+    // by about half a slab (measured +20% together); in-slab attenuation is exact for both up to
+    // the floor's 0.001 above the fog's bottom (0.2%) and f32 sums.
+    assert!(
+        errors[0] > 0.1,
+        "the point sample should light the floor measurably too brightly: {:+.4}",
+        errors[0]
+    );
+    assert!(
+        errors[1].abs() < 0.005,
+        "in-slab attenuation is off the analytic answer by {:+.4}",
+        errors[1]
+    );
+}

@@ -34,9 +34,11 @@ pub struct EyeCompositeParams {
     #[serde(default)]
     pub soft: bool,
     /// Light each slab's in-scattering with the light's attenuation inside the slab (exact for
-    /// a medium constant over the slab: `slab_lit` in slicing/frame.wgsl). Off, the slab is lit
-    /// throughout by the light at its plane, the paper's point sample, which is too bright by
-    /// up to half a slab's light attenuation (about 25% where a slab's optical depth is 0.5).
+    /// a medium constant over the slab: `slab_lit` in slicing/frame.wgsl), and the polygons a
+    /// slab holds with the light's attenuation from its light-near face to them
+    /// (`surface_in_slab` in compositor/eye_mixed.wgsl). Off, the slab is lit throughout by the
+    /// light at its face, the paper's point sample, which is too bright by up to half a slab's
+    /// light attenuation (about 25% where a slab's optical depth is 0.5).
     #[serde(default = "in_slab_default")]
     pub in_slab: bool,
 }
