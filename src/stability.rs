@@ -572,17 +572,26 @@ impl Ctx<'_> {
 
 /// An embedded pipeline with its `SlicePlanner(...)` parameters replaced by `planner`.
 pub fn pipeline_with_planner(file: &str, planner: &str) -> Result<PipelineFile> {
-    const PLAN: &str = "SlicePlanner(spacing: VoxelSpacing(1.0))";
+    embedded_edited(
+        file,
+        "SlicePlanner(spacing: VoxelSpacing(1.0))",
+        &format!("SlicePlanner({planner})"),
+        "node to set the planner of",
+    )
+}
+
+/// The embedded pipeline `file` with `from` replaced by `to`; an error naming `what` when the
+/// file does not hold `from`.
+fn embedded_edited(file: &str, from: &str, to: &str, what: &str) -> Result<PipelineFile> {
     let text = EMBEDDED_PIPELINES
         .iter()
         .find(|(n, _)| *n == file)
         .map(|(_, t)| *t)
         .ok_or_else(|| anyhow!("no embedded pipeline {file}"))?;
-    if !text.contains(PLAN) {
-        bail!("{file}: no `{PLAN}` node to set the planner of");
+    if !text.contains(from) {
+        bail!("{file}: no `{from}` {what}");
     }
-    let text = text.replace(PLAN, &format!("SlicePlanner({planner})"));
-    PipelineFile::parse(file, &text).map_err(|e| anyhow!("{e}"))
+    PipelineFile::parse(file, &text.replace(from, to)).map_err(|e| anyhow!("{e}"))
 }
 
 fn parse_scene(text: &str, name: &str) -> Result<Scene> {
@@ -1584,20 +1593,12 @@ fn case_wide_fov(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
 
 /// The embedded `file` with its eye buffer class supersampled `scale` times.
 fn pipeline_with_eye_scale(file: &str, scale: f32) -> Result<PipelineFile> {
-    const EYE: &str = "\"eye\": (format: Rgba32Float)";
-    let text = EMBEDDED_PIPELINES
-        .iter()
-        .find(|(n, _)| *n == file)
-        .map(|(_, t)| *t)
-        .ok_or_else(|| anyhow!("no embedded pipeline {file}"))?;
-    if !text.contains(EYE) {
-        bail!("{file}: no `{EYE}` buffer class to supersample");
-    }
-    let text = text.replace(
-        EYE,
+    embedded_edited(
+        file,
+        "\"eye\": (format: Rgba32Float)",
         &format!("\"eye\": (scale: {scale}, format: Rgba32Float)"),
-    );
-    PipelineFile::parse(file, &text).map_err(|e| anyhow!("{e}"))
+        "buffer class to supersample",
+    )
 }
 
 fn case_edges(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {

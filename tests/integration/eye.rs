@@ -152,6 +152,40 @@ fn supersampling_lowers_the_edge_error_against_the_reference() {
     );
 }
 
+/// The relative error of the centre pixel against `expected`, without and with in-slab
+/// attenuation: the scene seen straight down through `file` at 16x16 with `spacing`, its
+/// `eye_call` (the pipeline's `EyeComposite(...)` text) given `in_slab`.
+fn in_slab_errors(
+    scene_text: &str,
+    file: &str,
+    spacing: &str,
+    eye_call: &str,
+    expected: f32,
+) -> [f32; 2] {
+    let gpu = gpu().expect("a GPU");
+    [false, true].map(|in_slab| {
+        let _g = gpu_lock();
+        let text = std::fs::read_to_string(root().join("pipelines").join(file))
+            .unwrap()
+            .replace("VoxelSpacing(1.0)", spacing);
+        assert!(text.contains(eye_call), "{file} has no `{eye_call}`");
+        // `EyeComposite(...)` with `in_slab` added to its parameters.
+        let params = &eye_call["EyeComposite(".len()..eye_call.len() - 1];
+        let sep = if params.is_empty() { "" } else { ", " };
+        let with = format!("EyeComposite({params}{sep}in_slab: {in_slab})");
+        let text = text.replace(eye_call, &with);
+        let p = PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"));
+        let (_, out) = render(gpu, scene(scene_text), &p, (16, 16));
+        let centre = out.hdr.data[(8 * 16 + 8) as usize][0];
+        let rel = (centre - expected) / expected;
+        println!(
+            "in_slab {in_slab}: {} slices, radiance {centre:.5}, analytic {expected:.5}, relative error {rel:+.4}",
+            out.plan.count
+        );
+        rel
+    })
+}
+
 /// A homogeneous slab under a light from straight above, seen from straight above through an
 /// orthographic camera: single scattering leaves it with radiance
 /// albedo p E (1 - e^-(2 tau)) / 2 over the ambient's albedo (1 - e^-tau) A, at optical
@@ -159,7 +193,9 @@ fn supersampling_lowers_the_edge_error_against_the_reference() {
 /// and is too bright; with in-slab attenuation each slab is exact.
 #[test]
 fn in_slab_attenuation_is_exact_for_a_homogeneous_slab() {
-    let Some(gpu) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
     let (sigma, depth, albedo, e, ambient) = (4.0f32, 0.5f32, 0.8f32, 3.0f32, 0.05f32);
     // The slab is wider than the view, so every pixel sees its full depth.
     let text = format!(
@@ -176,31 +212,13 @@ fn in_slab_attenuation_is_exact_for_a_homogeneous_slab() {
     let phase = 1.0 / (4.0 * std::f32::consts::PI);
     let expected = albedo * phase * e * (1.0 - (-2.0 * tau).exp()) / 2.0
         + albedo * ambient * (1.0 - (-tau).exp());
-    let mut errors = Vec::new();
-    for in_slab in [false, true] {
-        let _g = gpu_lock();
-        let file = "volume_hard.ron";
-        let text_p = std::fs::read_to_string(root().join("pipelines").join(file))
-            .unwrap()
-            .replace("VoxelSpacing(1.0)", "Count(8)")
-            .replace(
-                "EyeComposite()",
-                &format!("EyeComposite(in_slab: {in_slab})"),
-            );
-        assert!(
-            text_p.contains("in_slab"),
-            "volume_hard.ron has no `EyeComposite()`"
-        );
-        let p = PipelineFile::parse(file, &text_p).unwrap_or_else(|e| panic!("{e}"));
-        let (_, out) = render(gpu, scene(&text), &p, (16, 16));
-        let centre = out.hdr.data[(8 * 16 + 8) as usize][0];
-        let rel = (centre - expected) / expected;
-        println!(
-            "in_slab {in_slab}: {} slices, radiance {centre:.5}, analytic {expected:.5}, relative error {rel:+.4}",
-            out.plan.count
-        );
-        errors.push(rel);
-    }
+    let errors = in_slab_errors(
+        &text,
+        "volume_hard.ron",
+        "Count(8)",
+        "EyeComposite()",
+        expected,
+    );
     // Stated tolerances: 8 slabs of optical depth 0.25 each. The point sample is too bright by
     // about tau_slab / 2 of the lit part (measured +9%); in-slab attenuation is exact for
     // slabs that hold the medium throughout, so only the f32 sums remain.
@@ -222,7 +240,9 @@ fn in_slab_attenuation_is_exact_for_a_homogeneous_slab() {
 /// with the light at that slab's near face, in-slab attenuation with the light at the floor.
 #[test]
 fn in_slab_attenuation_lights_a_surface_inside_a_slab() {
-    let Some(gpu) = gpu() else { return };
+    if gpu().is_none() {
+        return;
+    }
     let (sigma, depth, albedo, rho, e) = (2.0f32, 0.5f32, 0.8f32, 0.6f32, 3.0f32);
     let text = format!(
         "Scene(
@@ -240,31 +260,13 @@ fn in_slab_attenuation_lights_a_surface_inside_a_slab() {
     let fog = albedo * phase * e * (1.0 - (-2.0 * tau).exp()) / 2.0;
     let floor = rho / std::f32::consts::PI * e * (-2.0 * tau).exp();
     let expected = fog + floor;
-    let mut errors = Vec::new();
-    for in_slab in [false, true] {
-        let _g = gpu_lock();
-        let file = "mixed_hard.ron";
-        let text_p = std::fs::read_to_string(root().join("pipelines").join(file))
-            .unwrap()
-            .replace("VoxelSpacing(1.0)", "Count(4)")
-            .replace(
-                "EyeComposite(surfaces: true)",
-                &format!("EyeComposite(surfaces: true, in_slab: {in_slab})"),
-            );
-        assert!(
-            text_p.contains("in_slab"),
-            "mixed_hard.ron has no `EyeComposite(surfaces: true)`"
-        );
-        let p = PipelineFile::parse(file, &text_p).unwrap_or_else(|e| panic!("{e}"));
-        let (_, out) = render(gpu, scene(&text), &p, (16, 16));
-        let centre = out.hdr.data[(8 * 16 + 8) as usize][0];
-        let rel = (centre - expected) / expected;
-        println!(
-            "in_slab {in_slab}: {} slices, radiance {centre:.5}, analytic {expected:.5} (fog {fog:.5}, floor {floor:.5}), relative error {rel:+.4}",
-            out.plan.count
-        );
-        errors.push(rel);
-    }
+    let errors = in_slab_errors(
+        &text,
+        "mixed_hard.ron",
+        "Count(4)",
+        "EyeComposite(surfaces: true)",
+        expected,
+    );
     // Stated tolerances: the point sample lights the floor e^(tau / 4) too brightly and the fog
     // by about half a slab (measured +20% together); in-slab attenuation is exact for both up to
     // the floor's 0.001 above the fog's bottom (0.2%) and f32 sums.
