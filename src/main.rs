@@ -347,7 +347,7 @@ fn render(
         String::new()
     } else {
         format!(
-            ", eye passes {}x{} (box-filtered to the image)",
+            ", eye passes {}x{} (area-filtered to the image)",
             eye.0, eye.1
         )
     };

@@ -134,7 +134,7 @@ fn render_names_the_supersampled_eye_size_and_refuses_a_bad_scale() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert!(
-        stdout.contains("eye passes 48x36 (box-filtered to the image)"),
+        stdout.contains("eye passes 48x36 (area-filtered to the image)"),
         "{stdout}"
     );
     let png = image::open(dir.join("ss.png")).unwrap();

@@ -16,8 +16,9 @@ use crate::plan::{MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SliceSpacing, f
 pub const LIGHT_BUFFER: &str = "light";
 /// The buffer class of the eye buffer and every eye-space target (the prepass's G-buffer, the
 /// shaded surfaces). Its `scale` is the eye pass's supersampling: `"eye": (scale: 2.0)` renders
-/// the eye passes at twice the image's width and height, and `Resolve` box-filters them down
-/// to the image. Without the class, the image's size.
+/// the eye passes at twice the image's width and height, and `Resolve` area-filters them to
+/// the image (a scale below 1 renders them coarser, each pixel the area mean of the texels it
+/// overlaps). Without the class, the image's size.
 pub const EYE_BUFFER: &str = "eye";
 
 /// A 2D texture of the eye buffer's class (`EYE_BUFFER`) in `format`.
