@@ -6,6 +6,7 @@
 #[cfg(feature = "bench")]
 pub mod bench;
 mod passes;
+pub mod planner;
 mod renderer;
 pub mod stability;
 mod sweep;

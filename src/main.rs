@@ -47,7 +47,21 @@ enum Command {
         /// the driver's lazy shader compiles and is reported apart); the image is the last.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10000))]
         frames: u32,
+        /// Plan the pipeline and its parameters for the scene (`lightprop plan`), print the
+        /// plan and render with it.
+        #[arg(long, conflicts_with = "pipeline")]
+        auto: bool,
+        /// With --auto: the most mean FLIP against the path tracer (default 0.02).
+        #[arg(long, requires = "auto", value_name = "FLIP", allow_hyphen_values = true, value_parser = parse_error_budget)]
+        error_budget: Option<f64>,
+        /// With --auto: the most frame ms (on the adapter the planner's model was measured on).
+        #[arg(long, requires = "auto", value_name = "MS", allow_hyphen_values = true, value_parser = parse_time_budget)]
+        time_budget: Option<f64>,
     },
+    /// Choose a pipeline and its parameters for a scene from its features and the measured
+    /// sweep (docs/planner.md): prints each choice and why, writes the pipeline with -o. With
+    /// --fit, fit the planner's model from a sweep's results instead.
+    Plan(PlanArgs),
     /// Print a compiled pipeline: nodes, resources with sizes, order.
     Graph {
         pipeline: PathBuf,
@@ -136,6 +150,41 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+}
+
+#[derive(clap::Args)]
+struct PlanArgs {
+    /// Scene file (RON).
+    #[arg(required_unless_present = "fit", conflicts_with = "fit")]
+    scene: Option<PathBuf>,
+    /// Image size, WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// The most mean FLIP against the path tracer (default 0.02 when no budget is given).
+    #[arg(long, value_name = "FLIP", allow_hyphen_values = true, value_parser = parse_error_budget)]
+    error_budget: Option<f64>,
+    /// The most frame ms (on the adapter the planner's model was measured on).
+    #[arg(long, value_name = "MS", allow_hyphen_values = true, value_parser = parse_time_budget)]
+    time_budget: Option<f64>,
+    /// auto, single or multiple.
+    #[arg(long, value_enum, default_value = "auto")]
+    scattering: lightprop::planner::Scattering,
+    /// auto, hard or soft.
+    #[arg(long, value_enum, default_value = "auto")]
+    shadows: lightprop::planner::Shadows,
+    /// Write the planned pipeline (RON) here; with --fit, the model (JSON).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Overwrite the output if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print the plan as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Fit the model from this sweep results folder (or its results.json), reading the
+    /// sweep's scene files relative to the current folder; needs -o.
+    #[arg(long, value_name = "RESULTS")]
+    fit: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -248,6 +297,128 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+fn parse_budget(s: &str, what: &str, example: &str, max: f64) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number; give {what}, e.g. {example}"))?;
+    if !(v > 0.0 && v <= max) {
+        return Err(format!(
+            "{v} is not in (0, {max}]; give {what}, e.g. {example}"
+        ));
+    }
+    Ok(v)
+}
+
+fn parse_error_budget(s: &str) -> Result<f64, String> {
+    parse_budget(s, "a mean FLIP above 0 and at most 1", "0.03", 1.0)
+}
+
+fn parse_time_budget(s: &str) -> Result<f64, String> {
+    parse_budget(s, "a positive frame time in ms", "200", f64::MAX)
+}
+
+/// Plans `scene_path` and prints the plan (table or JSON).
+fn make_plan(
+    scene_path: &Path,
+    request: &lightprop::planner::Request,
+    json: bool,
+) -> Result<(Scene, lightprop::planner::Plan)> {
+    let scene = Scene::load(scene_path)?;
+    let medium = lightprop::scene::Medium::from_scene(&scene)?;
+    let features = lightprop::planner::Features::of(&scene, &medium, request.size);
+    let model = lightprop::planner::embedded_model();
+    let plan = lightprop::planner::plan(&scene, &features, &model, request)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&plan)?);
+    } else {
+        print!("{}", plan.table());
+    }
+    Ok((scene, plan))
+}
+
+fn plan_command(args: &PlanArgs) -> Result<()> {
+    if let Some(fit) = &args.fit {
+        let Some(output) = &args.output else {
+            bail!("--fit needs -o MODEL.json (the committed model is src/planner/model.json)");
+        };
+        refuse_overwrite(output, args.force)?;
+        let dir = if fit.is_dir() {
+            fit.clone()
+        } else {
+            fit.parent().map(Path::to_path_buf).unwrap_or_default()
+        };
+        let results = lightprop::ablation::Results::read(&dir)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: no {} there; run the sweep first (lightprop sweep sweeps/planner.ron -o docs/ablations/planner)",
+                dir.display(),
+                lightprop::ablation::RESULTS_JSON
+            )
+        })?;
+        let root = std::env::current_dir()?;
+        let features =
+            lightprop::planner::sweep_features(&results, &root).map_err(anyhow::Error::msg)?;
+        let source = dir.display().to_string();
+        let model = lightprop::planner::fit(&results, &features, &source, &[])
+            .map_err(anyhow::Error::msg)?;
+        std::fs::write(output, model.to_json())
+            .with_context(|| format!("writing {}", output.display()))?;
+        for t in &model.time {
+            println!(
+                "time  {:<12} {:.2} ms + {:.3} ms/slice + {:.3} ms/M(slice x covered eye px) + {:.3} ms/M(slice x light texel); {} rows, relative rms {:.3}",
+                t.family,
+                t.fixed_ms,
+                t.slice_ms,
+                t.eye_ms_per_mpx,
+                t.light_ms_per_mtx,
+                t.rows,
+                t.rel_rms
+            );
+        }
+        for e in &model.error {
+            println!(
+                "error {:<12} level ln FLIP {:.3} (FLIP {:.4}) over {}, {} configurations; rms {:.3} in ln FLIP",
+                if e.meshes { "meshes" } else { "volume only" },
+                e.level,
+                e.level.exp(),
+                e.scenes.join(", "),
+                e.effects.len(),
+                e.rms_ln
+            );
+        }
+        println!("wrote {}", output.display());
+        return Ok(());
+    }
+    let Some(scene) = &args.scene else {
+        bail!("give a scene file, or --fit RESULTS");
+    };
+    if let Some(out) = &args.output {
+        refuse_overwrite(out, args.force)?;
+    }
+    let request = lightprop::planner::Request {
+        size: args.size,
+        error_budget: args.error_budget,
+        time_budget: args.time_budget,
+        scattering: args.scattering,
+        shadows: args.shadows,
+    };
+    let (_, plan) = make_plan(scene, &request, args.json)?;
+    match &args.output {
+        Some(out) => {
+            std::fs::write(out, &plan.text)
+                .with_context(|| format!("writing {}", out.display()))?;
+            if !args.json {
+                println!("  wrote     {}", out.display());
+            }
+        }
+        None if !args.json => {
+            println!("  (pass -o FILE.ron to write the pipeline)");
+        }
+        None => {}
+    }
+    Ok(())
+}
+
 fn load_scene(path: Option<&Path>) -> Result<Scene> {
     Ok(match path {
         Some(p) => Scene::load(p)?,
@@ -269,11 +440,13 @@ fn refuse_overwrite(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
-/// How `render` runs: overwrite the output, treat warnings as errors, frames to render.
+/// How `render` runs: overwrite the output, treat warnings as errors, frames to render, and
+/// the planner's budgets with --auto.
 struct RenderRun {
     force: bool,
     strict: bool,
     frames: u32,
+    auto: Option<(Option<f64>, Option<f64>)>,
 }
 
 fn render(
@@ -288,6 +461,7 @@ fn render(
         force,
         strict,
         frames,
+        auto,
     } = run;
     let ext = output
         .extension()
@@ -297,8 +471,29 @@ fn render(
         bail!("{}: the output must end in .png or .exr", output.display());
     }
     refuse_overwrite(output, force)?;
-    let scene = load_scene(scene)?;
-    let pipeline = load_pipeline(pipeline, &scene)?;
+    let (scene, pipeline) = match auto {
+        Some((error_budget, time_budget)) => {
+            let Some(path) = scene else {
+                bail!("--auto plans for a scene file: give one (e.g. scenes/smoke.ron)");
+            };
+            let request = lightprop::planner::Request {
+                error_budget,
+                time_budget,
+                ..lightprop::planner::Request::new(size)
+            };
+            let (scene, plan) = make_plan(path, &request, false)?;
+            let pipeline = PipelineFile::parse(
+                &format!("<planned pipelines/{}>", plan.pipeline),
+                &plan.text,
+            )?;
+            (scene, pipeline)
+        }
+        None => {
+            let scene = load_scene(scene)?;
+            let pipeline = load_pipeline(pipeline, &scene)?;
+            (scene, pipeline)
+        }
+    };
     let gpu = GpuContext::new(adapter)?;
     explain_wayland_noise(&gpu);
     let scene_name = scene.source_name.clone();
@@ -828,6 +1023,9 @@ fn main() {
             force,
             strict,
             frames,
+            auto,
+            error_budget,
+            time_budget,
         } => render(
             scene.as_deref(),
             pipeline.as_deref(),
@@ -838,8 +1036,10 @@ fn main() {
                 force: *force,
                 strict: *strict,
                 frames: *frames,
+                auto: auto.then_some((*error_budget, *time_budget)),
             },
         ),
+        Command::Plan(args) => plan_command(args),
         Command::Graph {
             pipeline,
             dot,

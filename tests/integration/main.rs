@@ -10,6 +10,7 @@ mod images;
 mod mixed;
 mod multiple;
 mod pipelines;
+mod plan;
 mod scatter;
 mod shaders;
 mod soft;
