@@ -214,22 +214,12 @@ fn pareto_ratio(own: &[&Sample], chosen: &Sample) -> (f64, f64) {
     (chosen.frame_ms / pareto, pareto)
 }
 
-/// Choices of the leave-one-out test that miss the 10% bound, with the most they may miss it
-/// by. `mixed_default` gains more from eye supersampling (FLIP -29% at spacing 2, light 1)
-/// than the two other mesh scenes the model learns it from (-9% and -19%), so it takes
-/// spacing 1 without supersampling (403.9 ms, FLIP 0.0189) where spacing 2 supersampled is
-/// faster and better (334.0 ms, FLIP 0.0156): ratio 1.21 (docs/planner.md).
-const KNOWN_MISSES: &[(&str, &str, f64)] = &[
-    ("../scenes/mixed_default.ron", "FLIP <= 0.02", 1.25),
-    ("../scenes/mixed_default.ron", "ms <= 250", 1.25),
-];
-
 /// The acceptance test of the planner (issue 14): for each scene of the committed sweep, fit
 /// the model from the other scenes' rows only, plan the scene under several error and time
 /// budgets, and look up the chosen configuration's measured time and FLIP: its time must be
 /// within 10% of the least measured time of that scene's configurations with FLIP at most the
-/// chosen one's (the [`KNOWN_MISSES`] within their own bound). The check itself
-/// discriminates: in every scene some measured configurations fail it.
+/// chosen one's. The check itself discriminates: in every scene some measured configurations
+/// fail it.
 #[test]
 fn leave_one_out_choices_are_within_ten_percent_of_the_pareto_time() {
     let results = committed();
@@ -298,19 +288,15 @@ fn leave_one_out_choices_are_within_ten_percent_of_the_pareto_time() {
             );
             report.push_str(&line);
             report.push('\n');
-            let bound = KNOWN_MISSES
-                .iter()
-                .find(|(sc, b, _)| sc == scene_name && *b == budget)
-                .map_or(1.1, |k| k.2);
-            if ratio > bound {
-                failures.push(format!("{line} (bound {bound})"));
+            if ratio > 1.1 {
+                failures.push(line);
             }
         }
     }
     println!("{report}");
     assert!(
         failures.is_empty(),
-        "over the bound (1.1 x the Pareto time unless a known miss):\n{}",
+        "over 1.1 x the Pareto time:\n{}",
         failures.join("\n")
     );
 }
