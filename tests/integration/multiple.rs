@@ -20,6 +20,25 @@ fn pipeline(name: &str, spacing: &str) -> PipelineFile {
     PipelineFile::parse(&file, &text).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The single-scattering pipeline `name` with the eye composite the scattering pipelines use
+/// (`in_slab: false`, see their files), so that a comparison isolates the scattering model.
+fn single_like_scattering(name: &str, spacing: &str) -> PipelineFile {
+    let file = format!("{name}.ron");
+    let text = std::fs::read_to_string(root().join("pipelines").join(&file))
+        .expect("pipeline file")
+        .replace("VoxelSpacing(1.0)", spacing);
+    let eye = ["EyeComposite(surfaces: true)", "EyeComposite()"]
+        .into_iter()
+        .find(|e| text.contains(e))
+        .unwrap_or_else(|| panic!("{file} has no plain EyeComposite"));
+    let off = if eye == "EyeComposite()" {
+        "EyeComposite(in_slab: false)".to_owned()
+    } else {
+        eye.replace(')', ", in_slab: false)")
+    };
+    PipelineFile::parse(&file, &text.replace(eye, &off)).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Renders keeping the final light, scattered and back channels for readback.
 fn render(
     gpu: &GpuContext,
@@ -155,7 +174,7 @@ fn at_albedo_zero_every_model_equals_single_scattering() {
     let (_, single) = render(
         gpu,
         volume.clone(),
-        &pipeline("volume_hard", "Count(48)"),
+        &single_like_scattering("volume_hard", "Count(48)"),
         (48, 48),
     );
     for name in VOLUME_MODELS {
@@ -170,7 +189,7 @@ fn at_albedo_zero_every_model_equals_single_scattering() {
     let (_, single) = render(
         gpu,
         mixed.clone(),
-        &pipeline("mixed_hard", "Count(48)"),
+        &single_like_scattering("mixed_hard", "Count(48)"),
         (48, 48),
     );
     let (_, out) = render(
