@@ -80,8 +80,6 @@ fn fs_occluder_window(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 // whole buffer instead.
 @vertex
 fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    let tri = vi / 3u;
-    let corner = vi % 3u;
     // Jittered slab offsets (frame.cam_fwd.w = 1) move samples off the plane: all texels.
     var behind = frame.cam_fwd.w > 0.5;
     if (!is_directional()) {
@@ -90,14 +88,11 @@ fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
         }
     }
     if (behind) {
-        if (tri == 0u) {
-            return FullscreenOut(fullscreen_position(corner));
-        }
-        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+        return slab_whole_target(vi);
     }
     let k = slab_fan_corner(vi);
     if (k < 0) {
-        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+        return slab_degenerate();
     }
     let c = light_clip(slice.polygon[k].xyz, frame.light_rect, 0.0, 1.0);
     return FullscreenOut(vec4f(c.xy, 0.5 * c.w, c.w));

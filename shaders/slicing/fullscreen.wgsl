@@ -14,19 +14,28 @@ fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {
 // slab, so the first triangle covers the viewport instead (the scissor rectangle still holds).
 @vertex
 fn vs_eye_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
-    let tri = vi / 3u;
-    let corner = vi % 3u;
     if (frame.cam_fwd.w > 0.5) {
-        if (tri == 0u) {
-            return FullscreenOut(fullscreen_position(corner));
-        }
-        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+        return slab_whole_target(vi);
     }
     let k = slab_fan_corner(vi);
     if (k < 0) {
-        return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
+        return slab_degenerate();
     }
     return FullscreenOut(eye_slab_clip(slice.polygon[k].xyz));
+}
+
+// Vertex vi of a slab draw (12 vertices) that covers the whole target instead of the slice's
+// polygon: the first triangle covers the viewport, the other three degenerate.
+fn slab_whole_target(vi: u32) -> FullscreenOut {
+    if (vi / 3u == 0u) {
+        return FullscreenOut(fullscreen_position(vi % 3u));
+    }
+    return slab_degenerate();
+}
+
+// A vertex of a slab draw's triangle that draws nothing.
+fn slab_degenerate() -> FullscreenOut {
+    return FullscreenOut(vec4f(0.0, 0.0, 0.5, 1.0));
 }
 
 // The corner of slice.polygon that vertex vi of its fan of up to 4 triangles (12 vertices)

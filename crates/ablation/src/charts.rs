@@ -330,16 +330,7 @@ fn convergence<DB: DrawingBackend>(
                 .map(|(r, x)| (*x, get(r)))
                 .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                .map_err(err)?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                .map_err(err)?;
+            marked_line(&mut chart, name, &pts, color)?;
         }
         if metric.starts_with("RMSE")
             && let Some(n) = noise
@@ -366,6 +357,29 @@ fn convergence<DB: DrawingBackend>(
             .map_err(err)?;
     }
     area.present().map_err(err)
+}
+
+/// `pts` as a line with a dot at each point, in `color`, named `name` in the legend.
+fn marked_line<DB, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    name: &str,
+    pts: &[(f64, f64)],
+    color: RGBColor,
+) -> Result<(), SweepError>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    chart
+        .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+        .map_err(err)?
+        .label(name)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+    chart
+        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+        .map_err(err)?;
+    Ok(())
 }
 
 /// Draws one chart twice: `stem.svg` and `stem.png`.
@@ -446,16 +460,7 @@ fn line_chart<DB: DrawingBackend>(area: &Draw<DB>, c: &LineChart) -> Result<(), 
             for (k, (name, pts)) in c.lines.iter().enumerate() {
                 let color = COLORS[k % COLORS.len()];
                 let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| ok(p.1)).collect();
-                chart
-                    .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                    .map_err(err)?
-                    .label(name.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                    });
-                chart
-                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                    .map_err(err)?;
+                marked_line(&mut chart, name, &pts, color)?;
             }
             let grey = RGBColor(120, 120, 120);
             for (name, y) in &c.bounds {

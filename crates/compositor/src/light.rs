@@ -360,10 +360,13 @@ impl Pass for LightAttenuate {
             .window
             .as_ref()
             .map(|w| kit::window_attachment(&w.view, first));
+        // Every texel is written before anything blends into it (fs_copy, or fs_soft over the
+        // whole buffer), so the target is loaded, not cleared: a clear is a pass over the whole
+        // buffer at every slice.
         let mut pass = begin_pass(
             ctx.encoder(),
             "light attenuate",
-            &[(view, wgpu::LoadOp::Clear(wgpu::Color::WHITE))],
+            &[(view, wgpu::LoadOp::Load)],
             depth,
             timestamps,
         );
