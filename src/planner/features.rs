@@ -3,6 +3,7 @@
 //! half-angle slicing would have at voxel spacing.
 
 use glam::Vec3;
+use lightprop_regions::{ClusteredMeshes, RegionInputs, classify_frame, occupied_boxes};
 use lightprop_scene::{Aabb, Light, Medium, Scene};
 use lightprop_slicing::{PlanInputs, SlicePlan, SliceSpacing};
 use serde::Serialize;
@@ -54,7 +55,8 @@ pub struct Features {
     /// classifier skips the others).
     pub slices_at_voxel: u32,
     /// Mean over the running slices of the fraction of the image their screen rectangles
-    /// cover (`SlicePlan::eye_rects`): the part of the eye passes' pixels the scissors keep.
+    /// cover (`regions::classify_frame`'s eye rectangles): the part of the eye passes' pixels the
+    /// scissors keep.
     pub coverage: f64,
 }
 
@@ -210,8 +212,9 @@ fn chord(b: &Aabb, dir: Vec3) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
-/// The planned count, the running count (slabs that hold an occupied brick) and the running
-/// slices' mean screen coverage.
+/// The planned count, the running count (the slices the region classifier runs for the medium
+/// alone: slabs that hold an occupied brick) and the running slices' mean screen coverage
+/// (their eye rectangles), both from `lightprop_regions::classify_frame`.
 fn running(
     plan: &SlicePlan,
     scene: &Scene,
@@ -219,31 +222,22 @@ fn running(
     extent: &Aabb,
     size: (u32, u32),
 ) -> (u32, u32, f64) {
-    let n = plan.count as usize;
-    let mut runs = vec![false; n];
-    for brick in medium.volumes.iter().flat_map(|v| v.occupied_bricks()) {
-        let zs = brick.corners().map(|c| c.dot(plan.axis));
-        let lo = zs.iter().copied().fold(f32::INFINITY, f32::min);
-        let hi = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        // Slab k spans z(k) +- spacing / 2.
-        let first = ((lo - plan.z0) / plan.spacing + 0.5).floor().max(0.0) as usize;
-        let last = ((hi - plan.z0) / plan.spacing + 0.5).floor();
-        if last < 0.0 {
-            continue;
-        }
-        for r in runs.iter_mut().take((last as usize + 1).min(n)).skip(first) {
-            *r = true;
-        }
-    }
-    let rects = plan.eye_rects(&scene.camera, extent, size);
+    let regions = classify_frame(&RegionInputs {
+        plan,
+        camera: &scene.camera,
+        image: size,
+        occupied: &occupied_boxes(medium),
+        volume_extent: Some(*extent),
+        meshes: &ClusteredMeshes::default(),
+        skip_empty: true,
+    });
     let image = f64::from(size.0) * f64::from(size.1);
-    let (mut count, mut covered) = (0u32, 0.0f64);
-    for (k, r) in rects.iter().enumerate() {
-        if runs[k] {
-            count += 1;
-            covered += f64::from(r[2]) * f64::from(r[3]) / image;
-        }
-    }
+    let covered: f64 = regions
+        .slices
+        .iter()
+        .map(|s| f64::from(s.eye_rect[2]) * f64::from(s.eye_rect[3]) / image)
+        .sum();
+    let count = regions.slices.len() as u32;
     (plan.count, count, covered / f64::from(count.max(1)))
 }
 
