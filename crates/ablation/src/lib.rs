@@ -14,7 +14,6 @@ mod pareto;
 mod plan;
 mod report;
 mod results;
-mod ron_span;
 mod runner;
 mod spec;
 #[cfg(test)]

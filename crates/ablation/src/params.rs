@@ -10,7 +10,7 @@
 //! included, stays), or adds the field where the file leaves it at its default. Whether the
 //! new value is valid for the pass is the frame graph's to say when the pipeline compiles.
 
-use crate::ron_span::{self, Kind, Value};
+use lightprop_ron_span::{self as ron_span, Kind, Value};
 use std::fmt;
 
 /// The fields a buffer class has (`lightprop_frame_graph::BufferSpec`).

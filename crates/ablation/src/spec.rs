@@ -19,9 +19,9 @@
 
 use crate::error::SweepError;
 use crate::params::ParamPath;
-use crate::ron_span::{self, Kind, Value};
 use lightprop_metrics::Tonemap;
 use lightprop_reference::Mode;
+use lightprop_ron_span::{self as ron_span, Kind, Value};
 use ron::value::RawValue;
 use serde::Deserialize;
 use serde::de::{MapAccess, Visitor};

@@ -1,6 +1,7 @@
 //! RON pipeline files: the serde model (`Pipeline(...)`, `Node(...)`, `SliceLoop(...)`) and parsing
 //! with `file:line:col` positions, kept for errors found after parsing too.
 
+use lightprop_ron_span::Keyed;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -195,21 +196,26 @@ impl BufferSpec {
     }
 }
 
-/// A pipeline file's name and text, kept so that errors found after parsing can point into it.
+/// A pipeline file's name and text, kept so that errors found after parsing can point into it,
+/// and the fields of its text as the span-keeping reader ([`lightprop_ron_span`]) found them.
 #[derive(Clone, Debug)]
 pub struct Source {
     /// File name as shown in errors.
     pub file: String,
     /// The whole file.
     pub text: String,
+    /// Every `key: value` field of the text, in text order (as far as it reads).
+    keyed: Vec<Keyed>,
 }
 
 impl Source {
     /// A source from a file name (or any label such as `<inline>`) and its text.
     pub fn new(file: impl AsRef<Path>, text: impl Into<String>) -> Self {
+        let text = text.into();
         Source {
             file: file.as_ref().display().to_string(),
-            text: text.into(),
+            keyed: keyed_fields(&text),
+            text,
         }
     }
 
@@ -218,32 +224,47 @@ impl Source {
         Location::in_file(&self.file)
     }
 
-    /// The position of the `nth` (0-based) `name: "<node>"` in the text, or of the first one when
+    /// The position of the `nth` (0-based) `name: "<node>"` field, or of the first one when
     /// there are fewer; the file alone when there is none (a pipeline built in code).
     pub fn node_location(&self, node: &str, nth: usize) -> Location {
-        let found = name_positions(&self.text, node);
-        let position = found.get(nth).or(found.first()).copied();
+        let found: Vec<&Keyed> = self
+            .keyed
+            .iter()
+            .filter(|k| k.key == "name" && k.string.as_deref() == Some(node))
+            .collect();
+        let position = found
+            .get(nth)
+            .or(found.first())
+            .map(|k| line_col(&self.text, k.key_span.start));
         Location {
             position,
             ..Location::in_file(&self.file)
         }
     }
 
-    /// The position of the first `key:` in the text (e.g. `light_buffer`, `frame`).
+    /// The position of the first `key:` field in the text (e.g. `buffers`, `frame`).
     pub fn key_location(&self, key: &str) -> Location {
-        let position = self.text.match_indices(key).find_map(|(at, _)| {
-            let before_ok = !self.text[..at]
-                .chars()
-                .next_back()
-                .is_some_and(is_ident_char);
-            let after_ok = self.text[at + key.len()..].trim_start().starts_with(':');
-            (before_ok && after_ok).then(|| line_col(&self.text, at))
-        });
+        let position = self
+            .keyed
+            .iter()
+            .find(|k| k.key == key)
+            .map(|k| line_col(&self.text, k.key_span.start));
         Location {
             position,
             ..Location::in_file(&self.file)
         }
     }
+}
+
+/// The keyed fields of `text` in text order: all of them when it reads, else those read before
+/// its first syntax error.
+fn keyed_fields(text: &str) -> Vec<Keyed> {
+    let mut keyed = match lightprop_ron_span::parse(text) {
+        Ok(value) => value.keyed(),
+        Err(e) => e.keyed,
+    };
+    keyed.sort_by_key(|k| k.key_span.start);
+    keyed
 }
 
 fn is_ident_char(c: char) -> bool {
@@ -252,10 +273,7 @@ fn is_ident_char(c: char) -> bool {
 
 /// 1-based line and column (in characters) of byte offset `at`.
 fn line_col(text: &str, at: usize) -> (u32, u32) {
-    let before = &text[..at];
-    let line = 1 + before.matches('\n').count();
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let col = 1 + before[line_start..].chars().count();
+    let (line, col) = lightprop_ron_span::line_col(text, at);
     (saturate(line), saturate(col))
 }
 
@@ -263,24 +281,9 @@ fn saturate(value: usize) -> u32 {
     u32::try_from(value).unwrap_or(u32::MAX)
 }
 
-/// Positions of every `name: "<node>"` (whitespace allowed around the colon).
-fn name_positions(text: &str, node: &str) -> Vec<(u32, u32)> {
-    let quoted = format!("\"{}\"", node.escape_default());
-    text.match_indices(&quoted)
-        .filter_map(|(at, _)| {
-            let before = text[..at].trim_end().strip_suffix(':')?.trim_end();
-            let name_at = before.strip_suffix("name")?.len();
-            let clean = !text[..name_at]
-                .chars()
-                .next_back()
-                .is_some_and(is_ident_char);
-            clean.then(|| line_col(text, name_at))
-        })
-        .collect()
-}
-
-/// The node whose `name: "..."` is the last one before 1-based `line`:`col`, to say which node a
-/// parse error is in (a name written after the error is missed; good enough for messages).
+/// The node whose `name: "..."` field is the last one before 1-based `line`:`col`, to say which
+/// node a parse error is in (a name written after the error is not known to be the node's;
+/// good enough for messages).
 fn node_before(text: &str, line: usize, col: usize) -> Option<String> {
     let line_start: usize = text
         .split_inclusive('\n')
@@ -293,19 +296,11 @@ fn node_before(text: &str, line: usize, col: usize) -> Option<String> {
             .char_indices()
             .nth(col.saturating_sub(1))
             .map_or(rest.len(), |(i, _)| i);
-    let before = &text[..at];
-    before.rmatch_indices("name").find_map(|(i, _)| {
-        if before[..i].chars().next_back().is_some_and(is_ident_char) {
-            return None;
-        }
-        let value = before[i + 4..]
-            .trim_start()
-            .strip_prefix(':')?
-            .trim_start()
-            .strip_prefix('"')?;
-        let end = value.find('"')?;
-        Some(value[..end].to_owned())
-    })
+    keyed_fields(text)
+        .into_iter()
+        .filter(|k| k.key == "name" && k.key_span.start < at)
+        .filter_map(|k| k.string)
+        .next_back()
 }
 
 fn ron_options() -> ron::Options {

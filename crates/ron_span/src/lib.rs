@@ -1,6 +1,11 @@
-//! A reader of RON text that keeps the byte span of every value, so that a sweep can find a
-//! parameter in a pipeline file and replace just its text (comments and layout stay), and so
-//! that errors can name the line and column of what they are about.
+//! lightprop's one reader of RON text that keeps the byte span of every value: a sweep finds a
+//! parameter in a pipeline file and replaces just its text (comments and layout stay), and the
+//! frame graph and the sweeps name the line and column of what an error is about (the node a
+//! `name:` field names, the first `buffers:` key). serde's `ron` reads the values; this reads
+//! where they are.
+//!
+//! Written here rather than taken from a crate: `ron` 0.11 keeps spans only for its errors, and
+//! no maintained crate keeps the spans of every value of RON text.
 //!
 //! It reads the RON that lightprop's files use: named and unnamed tuples and structs
 //! (`Node(name: "a")`, `(1.0, 2.0)`), lists, maps, strings (also raw), chars, and atoms
@@ -87,6 +92,32 @@ impl Value {
         }
     }
 
+    /// Every keyed field in this value and below it, in the order of their keys in the text.
+    pub fn keyed(&self) -> Vec<Keyed> {
+        let mut out = Vec::new();
+        self.collect_keyed(&mut out);
+        out
+    }
+
+    fn collect_keyed(&self, out: &mut Vec<Keyed>) {
+        match &self.kind {
+            Kind::Atom | Kind::Str(_) => {}
+            Kind::List(items) => items.iter().for_each(|v| v.collect_keyed(out)),
+            Kind::Map(entries) => entries.iter().for_each(|(k, v)| {
+                k.collect_keyed(out);
+                v.collect_keyed(out);
+            }),
+            Kind::Tuple { fields, .. } => {
+                for f in fields {
+                    if let Some((key, span)) = &f.key {
+                        out.push(Keyed::of(key, span, &f.value));
+                    }
+                    f.value.collect_keyed(out);
+                }
+            }
+        }
+    }
+
     /// The entry of a map whose key is the string `key`.
     pub fn map_entry(&self, key: &str) -> Option<&(Value, Value)> {
         match &self.kind {
@@ -103,6 +134,33 @@ pub struct SyntaxError {
     pub at: usize,
     /// What was expected.
     pub message: String,
+    /// The keyed fields read before the error, in the order they finished: what the text said
+    /// so far (which node an error is in, say).
+    pub keyed: Vec<Keyed>,
+}
+
+/// A `key: value` field of a tuple, as [`Value::keyed`] and [`SyntaxError::keyed`] list them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Keyed {
+    /// The key.
+    pub key: String,
+    /// Byte range of the key.
+    pub key_span: Range<usize>,
+    /// Byte range of the value.
+    pub value_span: Range<usize>,
+    /// The value, decoded, when it is a string literal.
+    pub string: Option<String>,
+}
+
+impl Keyed {
+    fn of(key: &str, key_span: &Range<usize>, value: &Value) -> Keyed {
+        Keyed {
+            key: key.to_owned(),
+            key_span: key_span.clone(),
+            value_span: value.span.clone(),
+            string: value.as_str().map(str::to_owned),
+        }
+    }
 }
 
 /// 1-based line and column (in characters) of byte offset `at` of `text`.
@@ -116,7 +174,11 @@ pub fn line_col(text: &str, at: usize) -> (usize, usize) {
 
 /// Reads the one value that `text` holds (comments and whitespace around it allowed).
 pub fn parse(text: &str) -> Result<Value, SyntaxError> {
-    let mut r = Reader { text, at: 0 };
+    let mut r = Reader {
+        text,
+        at: 0,
+        keyed: Vec::new(),
+    };
     r.skip();
     // RON files may start with `#![enable(...)]` attributes.
     while r.text[r.at..].starts_with("#!") {
@@ -137,6 +199,8 @@ pub fn parse(text: &str) -> Result<Value, SyntaxError> {
 struct Reader<'t> {
     text: &'t str,
     at: usize,
+    /// Keyed fields read so far, for errors.
+    keyed: Vec<Keyed>,
 }
 
 fn is_ident(c: char) -> bool {
@@ -152,6 +216,7 @@ impl Reader<'_> {
                 Some(c) => format!("expected {expected}, found `{c}`"),
                 None => format!("expected {expected}, found the end of the text"),
             },
+            keyed: self.keyed.clone(),
         }
     }
 
@@ -307,8 +372,10 @@ impl Reader<'_> {
                     r.at += 1;
                     r.skip();
                     let value = r.value()?;
+                    let key_span = key_start..key_end;
+                    r.keyed.push(Keyed::of(&key, &key_span, &value));
                     return Ok(Field {
-                        key: Some((key, key_start..key_end)),
+                        key: Some((key, key_span)),
                         value,
                     });
                 }
@@ -417,6 +484,21 @@ mod tests {
         assert_eq!(line_col("Sweep(\n  a: [1, 2,\n)", e.at), (3, 1));
         assert!(parse("(a: \"open)").is_err());
         assert!(parse("(a: 1) x").is_err());
+    }
+
+    #[test]
+    fn lists_keyed_fields_in_text_order_also_before_an_error() {
+        let text = "P(frame: [N(name: \"a\"), N(name: \"b\", pass: X(k: 1))])";
+        let v = parse(text).unwrap();
+        let keys: Vec<_> = v.keyed().into_iter().map(|k| k.key).collect();
+        assert_eq!(keys, ["frame", "name", "name", "pass", "k"]);
+        let names: Vec<_> = v.keyed().into_iter().filter_map(|k| k.string).collect();
+        assert_eq!(names, ["a", "b"]);
+        let broken = "P(frame: [N(name: \"a\"), N(name: \"b\", pass: X(k: ))])";
+        let e = parse(broken).unwrap_err();
+        let seen: Vec<_> = e.keyed.iter().filter_map(|k| k.string.clone()).collect();
+        assert_eq!(seen, ["a", "b"]);
+        assert!(e.keyed.iter().all(|k| k.key_span.start < e.at));
     }
 
     #[test]
