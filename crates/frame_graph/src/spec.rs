@@ -500,6 +500,15 @@ mod tests {
     }
 
     #[test]
+    fn names_in_comments_and_strings_are_not_nodes() {
+        let text = "Pipeline(\n  // was Node(name: \"a\")\n  name: \"name: \\\"a\\\"\",\n  frame: [Node(name: \"a\")],\n)";
+        let source = Source::new("p.ron", text);
+        assert_eq!(source.node_location("a", 0).position, Some((4, 16)));
+        assert_eq!(source.key_location("frame").position, Some((4, 3)));
+        assert_eq!(node_before(text, 2, 20), None);
+    }
+
+    #[test]
     fn buffer_scale_xor_size() {
         let both = BufferSpec {
             scale: Some(1.0),
