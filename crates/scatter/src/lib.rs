@@ -26,7 +26,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::LIGHT_BUFFER;
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
 };
 use serde::Deserialize;
 
@@ -102,13 +102,11 @@ pub struct LightBlur {
 }
 
 struct BlurGpu {
-    horizontal: wgpu::RenderPipeline,
-    vertical: wgpu::RenderPipeline,
+    /// The horizontal and vertical passes; the scratch is the vertical pass's input.
+    blur: kit::SeparableBlur,
     /// Group 2 of each pass: source texture, uniform.
     first: kit::GroupLayout,
     uniform: wgpu::Buffer,
-    /// The horizontal pass's output, the vertical pass's input.
-    scratch: wgpu::TextureView,
     second: wgpu::BindGroup,
     input: TextureHandle,
     output: TextureHandle,
@@ -178,11 +176,17 @@ impl Pass for LightBlur {
                 },
             )
         };
-        let (horizontal, vertical) = (pass("fs_h")?, pass("fs_v")?);
         let size = ctx
             .size("light")
             .ok_or_else(|| PassError::new("slot `light` has no size"))?;
-        let scratch = kit::scratch_view(device, "light blur scratch", size, self.format);
+        let blur = kit::SeparableBlur::new(
+            device,
+            "light blur",
+            (pass("fs_h")?, pass("fs_v")?),
+            size,
+            &[("light blur scratch", self.format)],
+            wgpu::Color::WHITE,
+        );
         let values = BlurUniform {
             mask: self.params.channels.mask(),
             params: [self.params.radius, MAX_TAPS as f32, 0.0, 0.0],
@@ -194,7 +198,7 @@ impl Pass for LightBlur {
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&scratch),
+                    resource: wgpu::BindingResource::TextureView(&blur.scratch()[0]),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -203,11 +207,9 @@ impl Pass for LightBlur {
             ],
         });
         self.gpu = Some(BlurGpu {
-            horizontal,
-            vertical,
+            blur,
             first: layout,
             uniform,
-            scratch,
             second,
             input: ctx.input_texture("light")?,
             output: ctx.texture("light")?,
@@ -237,24 +239,8 @@ impl Pass for LightBlur {
         });
         let scene = gpu.scene.groups(ctx)?;
         let output = ctx.view(gpu.output)?;
-        let load = wgpu::LoadOp::Clear(wgpu::Color::WHITE);
-        for (pipeline, group, target) in [
-            (&gpu.horizontal, &first, &gpu.scratch),
-            (&gpu.vertical, &gpu.second, output),
-        ] {
-            let timestamps = ctx.timestamp_writes();
-            let mut pass = begin_pass(
-                ctx.encoder(),
-                "light blur",
-                &[(target, load)],
-                None,
-                timestamps,
-            );
-            pass.set_pipeline(pipeline);
-            scene.set(&mut pass);
-            pass.set_bind_group(2, group, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        gpu.blur
+            .record(ctx, &scene, [&first, &gpu.second], &[output]);
         Ok(())
     }
 }

@@ -7,7 +7,7 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::LIGHT_DEPTH;
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
+    self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
 };
 use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER};
 use serde::Deserialize;
@@ -46,12 +46,10 @@ pub struct ScatterPropagate {
 }
 
 struct PropagateGpu {
-    blur_x: wgpu::RenderPipeline,
-    update: wgpu::RenderPipeline,
+    /// The x blur and the update (which blurs in y); the scratch is the update's input.
+    blur: kit::SeparableBlur,
     layout: kit::GroupLayout,
     params: wgpu::Buffer,
-    /// The x blur's output, the update's input.
-    scratch: wgpu::TextureView,
     input: TextureHandle,
     back_input: TextureHandle,
     back_output: TextureHandle,
@@ -129,7 +127,14 @@ impl Pass for ScatterPropagate {
         let size = ctx
             .size("scattered_out")
             .ok_or_else(|| PassError::new("slot `scattered_out` has no size"))?;
-        let scratch = kit::scratch_view(device, "scatter propagate scratch", size, format);
+        let blur = kit::SeparableBlur::new(
+            device,
+            "scatter propagate",
+            (blur_x, update),
+            size,
+            &[("scatter propagate scratch", format)],
+            wgpu::Color::TRANSPARENT,
+        );
         let params = kit::params_buffer(
             ctx,
             "scatter propagate params",
@@ -140,11 +145,9 @@ impl Pass for ScatterPropagate {
             }),
         );
         self.gpu = Some(PropagateGpu {
-            blur_x,
-            update,
+            blur,
             layout,
             params,
-            scratch,
             input: ctx.texture("scattered_in")?,
             back_input: ctx.texture("back_in")?,
             back_output: ctx.texture("back_out")?,
@@ -224,32 +227,12 @@ impl Pass for ScatterPropagate {
             })
         };
         let first = group(ctx.view(gpu.input)?);
-        let second = group(&gpu.scratch);
+        let second = group(&gpu.blur.scratch()[0]);
         let scene = gpu.scene.groups(ctx)?;
         let output = ctx.view(gpu.output)?;
         let back_output = ctx.view(gpu.back_output)?;
-        let load = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
-        for (pipeline, group, targets) in [
-            (&gpu.blur_x, &first, &[(&gpu.scratch, load)][..]),
-            (
-                &gpu.update,
-                &second,
-                &[(output, load), (back_output, load)][..],
-            ),
-        ] {
-            let timestamps = ctx.timestamp_writes();
-            let mut pass = begin_pass(
-                ctx.encoder(),
-                "scatter propagate",
-                targets,
-                None,
-                timestamps,
-            );
-            pass.set_pipeline(pipeline);
-            scene.set(&mut pass);
-            pass.set_bind_group(2, group, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        gpu.blur
+            .record(ctx, &scene, [&first, &second], &[output, back_output]);
         Ok(())
     }
 }

@@ -627,3 +627,72 @@ pub fn params_buffer(ctx: &PrepareContext<'_>, label: &str, bytes: &[u8]) -> wgp
     ctx.queue().write_buffer(&buffer, 0, bytes);
     buffer
 }
+
+/// A separable blur's two full-screen passes over one set of scratch textures: the first
+/// pipeline (the x or horizontal blur) reads the pass's input and writes the scratch targets,
+/// the second (y, or the pass's update) reads the scratch and writes the pass's outputs. Each
+/// half is its own render pass with the executor's timestamps; both clear their targets to one
+/// colour, since every texel is written. LightBlur, ScatterPropagate and SoftShadow record
+/// through it.
+pub struct SeparableBlur {
+    label: &'static str,
+    first: wgpu::RenderPipeline,
+    second: wgpu::RenderPipeline,
+    scratch: Vec<wgpu::TextureView>,
+    clear: wgpu::Color,
+}
+
+impl SeparableBlur {
+    /// The blur `label` with its two pipelines and one scratch texture of `size` per entry of
+    /// `scratch` (label, format): the first half's targets, in attachment order.
+    pub fn new(
+        device: &wgpu::Device,
+        label: &'static str,
+        (first, second): (wgpu::RenderPipeline, wgpu::RenderPipeline),
+        size: wgpu::Extent3d,
+        scratch: &[(&str, wgpu::TextureFormat)],
+        clear: wgpu::Color,
+    ) -> Self {
+        let scratch = scratch
+            .iter()
+            .map(|&(label, format)| scratch_view(device, label, size, format))
+            .collect();
+        SeparableBlur {
+            label,
+            first,
+            second,
+            scratch,
+            clear,
+        }
+    }
+
+    /// The scratch views, in attachment order: what the second half's bind group reads.
+    pub fn scratch(&self) -> &[wgpu::TextureView] {
+        &self.scratch
+    }
+
+    /// Records both halves: `groups` are each half's group 2 (the first reading the pass's
+    /// input, the second the scratch), `outputs` the second half's targets.
+    pub fn record(
+        &self,
+        ctx: &mut RecordContext<'_>,
+        scene: &SceneGroups<'_>,
+        groups: [&wgpu::BindGroup; 2],
+        outputs: &[&wgpu::TextureView],
+    ) {
+        let load = wgpu::LoadOp::Clear(self.clear);
+        let scratch: Vec<_> = self.scratch.iter().map(|v| (v, load)).collect();
+        let outputs: Vec<_> = outputs.iter().map(|&v| (v, load)).collect();
+        for (pipeline, group, targets) in [
+            (&self.first, groups[0], scratch),
+            (&self.second, groups[1], outputs),
+        ] {
+            let timestamps = ctx.timestamp_writes();
+            let mut pass = begin_pass(ctx.encoder(), self.label, &targets, None, timestamps);
+            pass.set_pipeline(pipeline);
+            scene.set(&mut pass);
+            pass.set_bind_group(2, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+    }
+}

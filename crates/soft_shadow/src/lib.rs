@@ -261,11 +261,9 @@ pub struct SoftShadow {
 }
 
 struct BlurGpu {
-    blur_x: wgpu::RenderPipeline,
-    blur_y: wgpu::RenderPipeline,
+    /// The x and y blurs; the scratch (light, blocker channel) is the y blur's input.
+    blur: kit::SeparableBlur,
     layout: kit::GroupLayout,
-    /// The x blur's outputs (light, blocker channel), the y blur's inputs.
-    scratch: [wgpu::TextureView; 2],
     before: TextureHandle,
     after: TextureHandle,
     output: TextureHandle,
@@ -333,19 +331,23 @@ impl Pass for SoftShadow {
                 },
             )
         };
-        let (blur_x, blur_y) = (pipeline("fs_x")?, pipeline("fs_y")?);
         let size = ctx
             .size("soft_out")
             .ok_or_else(|| PassError::new("slot `soft_out` has no size"))?;
-        let scratch = |label, format| kit::scratch_view(device, label, size, format);
-        self.gpu = Some(BlurGpu {
-            blur_x,
-            blur_y,
-            layout,
-            scratch: [
-                scratch("soft shadow light scratch", light_format),
-                scratch("soft shadow blocker scratch", format),
+        let blur = kit::SeparableBlur::new(
+            device,
+            "soft shadow",
+            (pipeline("fs_x")?, pipeline("fs_y")?),
+            size,
+            &[
+                ("soft shadow light scratch", light_format),
+                ("soft shadow blocker scratch", format),
             ],
+            wgpu::Color::TRANSPARENT,
+        );
+        self.gpu = Some(BlurGpu {
+            blur,
+            layout,
             before: ctx.texture("before")?,
             after: ctx.input_texture("light")?,
             output: ctx.texture("light")?,
@@ -382,26 +384,13 @@ impl Pass for SoftShadow {
             })
         };
         let first = group(after, aux_start);
-        let second = group(&gpu.scratch[0], &gpu.scratch[1]);
+        let scratch = gpu.blur.scratch();
+        let second = group(&scratch[0], &scratch[1]);
         let scene = gpu.scene.groups(ctx)?;
         let output = ctx.view(gpu.output)?;
         let aux_out = ctx.view(gpu.aux_out)?;
-        let load = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
-        for (pipeline, group, targets) in [
-            (
-                &gpu.blur_x,
-                &first,
-                [(&gpu.scratch[0], load), (&gpu.scratch[1], load)],
-            ),
-            (&gpu.blur_y, &second, [(output, load), (aux_out, load)]),
-        ] {
-            let timestamps = ctx.timestamp_writes();
-            let mut pass = begin_pass(ctx.encoder(), "soft shadow", &targets, None, timestamps);
-            pass.set_pipeline(pipeline);
-            scene.set(&mut pass);
-            pass.set_bind_group(2, group, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        gpu.blur
+            .record(ctx, &scene, [&first, &second], &[output, aux_out]);
         Ok(())
     }
 }
