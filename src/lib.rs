@@ -1,30 +1,23 @@
 //! lightprop: renders scenes that mix volumes and polygon meshes with light transport between
-//! them, by half-angle slicing with a light buffer. Every render goes through a frame graph read
-//! from a RON pipeline file; this crate lists the pass crates ([`registry`]), loads scenes and
-//! runs frames ([`Renderer`]).
+//! them, by half-angle slicing with a light buffer. The root crate is the `lightprop` CLI
+//! (`src/main.rs`); this library only gathers the workspace's crates under one name for the
+//! CLI, the integration tests and scripts: the renderer ([`Renderer`], from
+//! `lightprop-renderer`), the planner, the stability suite and the pass crates.
 
-#[cfg(feature = "bench")]
-pub mod bench;
-mod passes;
-pub mod planner;
-mod renderer;
-pub mod stability;
-mod sweep;
-
-pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};
-pub use renderer::{
-    RenderOptions, RenderOutput, Renderer, RendererError, check_supported, compile_pipeline,
-    unrenderable_formats,
+pub use lightprop_renderer::{
+    EMBEDDED_PIPELINES, GpuBackend, PipelineFile, RenderOptions, RenderOutput, Renderer,
+    RendererError, check_supported, compile_pipeline, registry, unrenderable_formats,
 };
-pub use sweep::GpuBackend;
 
 pub use lightprop_ablation as ablation;
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;
 pub use lightprop_metrics as metrics;
+pub use lightprop_planner as planner;
 pub use lightprop_prepass as prepass;
 pub use lightprop_regions as regions;
 pub use lightprop_scatter as scatter;
 pub use lightprop_scene as scene;
 pub use lightprop_slicing as slicing;
 pub use lightprop_soft_shadow as soft_shadow;
+pub use lightprop_stability as stability;

@@ -340,7 +340,9 @@ fn make_plan(
 fn plan_command(args: &PlanArgs) -> Result<()> {
     if let Some(fit) = &args.fit {
         let Some(output) = &args.output else {
-            bail!("--fit needs -o MODEL.json (the committed model is src/planner/model.json)");
+            bail!(
+                "--fit needs -o MODEL.json (the committed model is crates/planner/src/model.json)"
+            );
         };
         refuse_overwrite(output, args.force)?;
         let dir = if fit.is_dir() {

@@ -3,8 +3,8 @@
 //! mixed_hard.ron (group `eye_composite_mixed`), at 128² and 256² with 64 and 128 slices.
 //! Run: `cargo bench -p lightprop-compositor --bench eye_composite`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node, load_scene};
-use lightprop::scene::Scene;
+use lightprop_bench::scene::Scene;
+use lightprop_bench::{Case, bench_node, load_scene};
 use std::path::Path;
 
 fn clouds() -> Scene {

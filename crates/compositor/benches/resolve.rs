@@ -2,8 +2,8 @@
 //! mixed_hard.ron, at 128² and 256² with 64 and 128 slices.
 //! Run: `cargo bench -p lightprop-compositor --bench resolve`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node};
-use lightprop::scene::Scene;
+use lightprop_bench::scene::Scene;
+use lightprop_bench::{Case, bench_node};
 
 fn resolve(c: &mut Criterion) {
     bench_node(

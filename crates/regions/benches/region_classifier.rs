@@ -3,8 +3,8 @@
 //! 128² and 256² with 64 and 128 slices.
 //! Run: `cargo bench -p lightprop-regions --bench region_classifier`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node};
-use lightprop::scene::Scene;
+use lightprop_bench::scene::Scene;
+use lightprop_bench::{Case, bench_node};
 
 fn region_classifier(c: &mut Criterion) {
     bench_node(

@@ -3,8 +3,8 @@
 //! attenuation, at 128² and 256² with 64 and 128 slices.
 //! Run: `cargo bench -p lightprop-scatter --bench light_blur`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node, load_scene};
-use lightprop::scene::Scene;
+use lightprop_bench::scene::Scene;
+use lightprop_bench::{Case, bench_node, load_scene};
 use std::path::Path;
 
 fn clouds() -> Scene {

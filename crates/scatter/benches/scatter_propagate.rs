@@ -3,8 +3,8 @@
 //! scattered channel at half the light buffer's size), at 128² and 256² with 64 and 128
 //! slices. Run: `cargo bench -p lightprop-scatter --bench scatter_propagate`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node, load_scene};
-use lightprop::scene::Scene;
+use lightprop_bench::scene::Scene;
+use lightprop_bench::{Case, bench_node, load_scene};
 use std::path::Path;
 
 fn clouds() -> Scene {

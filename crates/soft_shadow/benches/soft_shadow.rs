@@ -2,8 +2,8 @@
 //! scene lit by a 1 x 1 rect light with volume_soft.ron, at 128² and 256² with 64 and 128
 //! slices. Run: `cargo bench -p lightprop-soft-shadow --bench soft_shadow`.
 use criterion::{Criterion, criterion_group, criterion_main};
-use lightprop::bench::{Case, bench_node, load_scene};
-use lightprop::scene::{Light, Scene};
+use lightprop_bench::scene::{Light, Scene};
+use lightprop_bench::{Case, bench_node, load_scene};
 use std::path::Path;
 
 /// clouds_backlit with its light replaced by a rect light of the same direction.

@@ -19,47 +19,47 @@ pub fn registry() -> PassRegistry {
 pub const EMBEDDED_PIPELINES: &[(&str, &str)] = &[
     (
         "volume_hard.ron",
-        include_str!("../pipelines/volume_hard.ron"),
+        include_str!("../../../pipelines/volume_hard.ron"),
     ),
     (
         "volume_unshadowed.ron",
-        include_str!("../pipelines/volume_unshadowed.ron"),
+        include_str!("../../../pipelines/volume_unshadowed.ron"),
     ),
     (
         "mixed_hard.ron",
-        include_str!("../pipelines/mixed_hard.ron"),
+        include_str!("../../../pipelines/mixed_hard.ron"),
     ),
     (
         "mixed_unshadowed.ron",
-        include_str!("../pipelines/mixed_unshadowed.ron"),
+        include_str!("../../../pipelines/mixed_unshadowed.ron"),
     ),
     (
         "volume_forward.ron",
-        include_str!("../pipelines/volume_forward.ron"),
+        include_str!("../../../pipelines/volume_forward.ron"),
     ),
     (
         "volume_multiple.ron",
-        include_str!("../pipelines/volume_multiple.ron"),
+        include_str!("../../../pipelines/volume_multiple.ron"),
     ),
     (
         "volume_octaves.ron",
-        include_str!("../pipelines/volume_octaves.ron"),
+        include_str!("../../../pipelines/volume_octaves.ron"),
     ),
     (
         "mixed_multiple.ron",
-        include_str!("../pipelines/mixed_multiple.ron"),
+        include_str!("../../../pipelines/mixed_multiple.ron"),
     ),
     (
         "volume_soft.ron",
-        include_str!("../pipelines/volume_soft.ron"),
+        include_str!("../../../pipelines/volume_soft.ron"),
     ),
     (
         "mixed_soft.ron",
-        include_str!("../pipelines/mixed_soft.ron"),
+        include_str!("../../../pipelines/mixed_soft.ron"),
     ),
     (
         "mixed_soft_multiple.ron",
-        include_str!("../pipelines/mixed_soft_multiple.ron"),
+        include_str!("../../../pipelines/mixed_soft_multiple.ron"),
     ),
 ];
 

@@ -1,5 +1,5 @@
-//! The shared harness of the pass crates' criterion benches (cargo feature `bench`): each pass
-//! crate has one bench per pass under `benches/`, run with `cargo bench -p <crate>`.
+//! The shared harness of the pass crates' criterion benches: each pass crate has one bench per
+//! pass under `benches/`, run with `cargo bench -p <crate>`.
 //!
 //! A bench renders whole frames with [`Renderer`] and reports one node's own time from the
 //! frame report, not the frame's: its GPU time ([`Measure::Gpu`], timestamp queries summed
@@ -10,11 +10,14 @@
 //! point takes a dozen frames (seconds on lavapipe). The device is created once per bench
 //! binary ([`gpu`]).
 
-use crate::gpu::{AdapterChoice, GpuContext};
-use crate::scene::Scene;
-use crate::{EMBEDDED_PIPELINES, PipelineFile, RenderOptions, Renderer};
+use lightprop_gpu::{AdapterChoice, GpuContext};
+use lightprop_renderer::{EMBEDDED_PIPELINES, PipelineFile, RenderOptions, Renderer};
+use lightprop_scene::Scene;
+
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
 use lightprop_frame_graph::{FrameReport, TimingSource};
+/// The scene crate, for the benches' scene constructors.
+pub use lightprop_scene as scene;
 use std::path::Path;
 use std::sync::OnceLock;
 use std::time::Duration;

@@ -12,8 +12,8 @@ pub mod model;
 pub use features::{Features, LightFeature, MediumFeatures};
 pub use model::{Config, ErrorFit, MODEL_FORMAT, Model, Sample, TimeFit};
 
-use crate::passes::{EMBEDDED_PIPELINES, PipelineFile};
 use lightprop_ablation::{ParamPath, Results};
+use lightprop_renderer::{EMBEDDED_PIPELINES, PipelineFile};
 use lightprop_scene::{Medium, Scene};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// The model compiled into the binary: fitted from `docs/ablations/planner/` by
-/// `lightprop plan --fit docs/ablations/planner -o src/planner/model.json --force`.
+/// `lightprop plan --fit docs/ablations/planner -o crates/planner/src/model.json --force`.
 pub const EMBEDDED_MODEL: &str = include_str!("model.json");
 
 /// Scattering optical depth (albedo x extinction x depth along the light) below which the
@@ -44,7 +44,7 @@ pub const DEFAULT_ERROR_BUDGET: f64 = 0.02;
 
 /// The embedded model.
 pub fn embedded_model() -> Model {
-    Model::parse(EMBEDDED_MODEL, "<embedded src/planner/model.json>")
+    Model::parse(EMBEDDED_MODEL, "<embedded crates/planner/src/model.json>")
         .unwrap_or_else(|e| unreachable!("the embedded model is tested to parse: {e}"))
 }
 

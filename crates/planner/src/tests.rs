@@ -3,7 +3,7 @@ use lightprop_ablation::Results;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn committed() -> Results {
@@ -53,7 +53,7 @@ fn the_embedded_model_is_the_fit_of_the_committed_sweep() {
     assert_eq!(
         fitted,
         embedded_model(),
-        "src/planner/model.json is stale: regenerate it with `lightprop plan --fit docs/ablations/planner -o src/planner/model.json --force`"
+        "crates/planner/src/model.json is stale: regenerate it with `lightprop plan --fit docs/ablations/planner -o crates/planner/src/model.json --force`"
     );
 }
 

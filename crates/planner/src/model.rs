@@ -159,7 +159,7 @@ pub struct ErrorFit {
     pub rms_ln: f64,
 }
 
-/// A fitted model: what `src/planner/model.json` holds.
+/// A fitted model: what `crates/planner/src/model.json` holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Model {
     /// [`MODEL_FORMAT`].

@@ -3,14 +3,14 @@
 //! would rather look. Writes `report.md`, `results.json`, charts (SVG and PNG) and pictures
 //! into one folder; docs/stability.md describes every case.
 
-use crate::passes::{EMBEDDED_PIPELINES, PipelineFile};
-use crate::renderer::{RenderOptions, RenderOutput, Renderer};
 use anyhow::{Context, Result, anyhow, bail};
 use glam::{Quat, Vec3};
 use lightprop_ablation::{LineChart, write_atomic, write_line_chart};
 use lightprop_gpu::GpuContext;
 use lightprop_metrics::{HdrImage, Tonemap, to_srgb8};
 use lightprop_reference::{Mode, RenderSettings};
+use lightprop_renderer::{EMBEDDED_PIPELINES, PipelineFile};
+use lightprop_renderer::{RenderOptions, RenderOutput, Renderer};
 use lightprop_scene::{Light, Medium, Scene};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -1816,7 +1816,7 @@ mod tests {
     fn planner_rejects_bad_flip_blend_and_jitter() {
         let compile = |planner: &str| {
             let p = pipeline_with_planner("volume_hard.ron", planner).map_err(|e| e.to_string())?;
-            crate::compile_pipeline(&p, (64, 64), &[])
+            lightprop_renderer::compile_pipeline(&p, (64, 64), &[])
                 .map(|_| ())
                 .map_err(|e| e.to_string())
         };
