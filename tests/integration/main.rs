@@ -4,6 +4,7 @@
 
 mod cli;
 mod convergence;
+mod docs;
 mod eye;
 mod harness;
 mod images;
