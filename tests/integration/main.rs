@@ -17,5 +17,6 @@ mod shaders;
 mod soft;
 mod stability;
 mod sweep;
+mod targets;
 mod volume;
 mod volume_files;

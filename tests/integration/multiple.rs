@@ -2,6 +2,7 @@
 //! albedo-0 limit, slice-count convergence, finite values at the extremes, and each model
 //! against the path tracer's full transport (`reference --mode multiple`).
 use crate::harness::{gpu, gpu_lock, root, scene};
+use crate::targets;
 use lightprop::gpu::GpuContext;
 use lightprop::metrics::{HdrImage, Tonemap, compare};
 use lightprop::scene::Scene;
@@ -436,6 +437,7 @@ fn models_against_the_multiple_scattering_reference() {
             models.join(", ")
         );
     }
+    let mut held = std::collections::BTreeSet::new();
     for (name, _, noise, base, rows) in &table {
         assert!(
             *noise < 0.5 * base,
@@ -463,5 +465,11 @@ fn models_against_the_multiple_scattering_reference() {
             multiple <= bound * base,
             "{name}: forward + back scattering FLIP {multiple:.4} is above {bound} x single's {base:.4}"
         );
+        // What users need: half of single scattering's error gone, on every scene.
+        let id = format!("multiple.halves_single_error.{name}");
+        let ratio = multiple / base;
+        targets::hold(&id, ratio <= 0.5, ratio, "at most 0.5 x single's FLIP");
+        held.insert(id);
     }
+    targets::all_held("multiple.halves_single_error.", &held);
 }

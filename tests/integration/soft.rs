@@ -3,6 +3,7 @@
 //! limit, a medium's soft shadow, solid closed meshes, several lights, and the desk in smoke
 //! under an area light.
 use crate::harness::{gpu, gpu_lock, root, scene};
+use crate::targets;
 use lightprop::gpu::GpuContext;
 use lightprop::metrics::{HdrImage, Tonemap, compare};
 use lightprop::scene::Scene;
@@ -427,6 +428,14 @@ fn a_point_light_and_an_area_light_match_the_reference() {
     );
     eprintln!("point + rect light: the rect light alone {one:.4}");
     assert!(soft <= hard + 0.002, "soft {soft}, hard {hard}");
+    // What users need: soft shadows no worse than hard ones against area-light truth.
+    let ratio = f64::from(soft / hard);
+    targets::hold(
+        "soft.no_worse_than_hard.point + rect light",
+        ratio <= 1.0,
+        ratio,
+        "soft's FLIP at most hard's",
+    );
     assert!(soft <= 0.06, "soft {soft}");
     assert!(
         one > soft + 0.01,

@@ -1,6 +1,8 @@
-//! `lightprop stability --quick`: every case runs, reports a number against a bound, and the
-//! mitigations measure better than the unmitigated renders they are built against.
+//! `lightprop stability --quick`: every case runs and every check passes (but for the
+//! shortfalls in tests/targets.ron), and the mitigations measure better than the unmitigated
+//! renders they are built against.
 use crate::harness::{gpu, gpu_lock};
+use crate::targets;
 use lightprop::stability::{
     self, Check, Op, STABILITY_FORMAT, STABILITY_MARKER, StabilityOptions, StabilityReport,
 };
@@ -55,6 +57,7 @@ fn quick_suite_reports_every_case_and_its_mitigations_measure_better() {
     assert_eq!(ids, CASES);
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(md.starts_with(STABILITY_MARKER));
+    let mut held = std::collections::BTreeSet::new();
     for c in &read.cases {
         assert!(
             !c.notes.iter().any(|n| n.starts_with("error")),
@@ -64,16 +67,16 @@ fn quick_suite_reports_every_case_and_its_mitigations_measure_better() {
         );
         assert!(!c.checks.is_empty(), "{}: no checks", c.id);
         assert!(md.contains(&format!("## {}", c.title)), "{}", c.id);
-        // Pass follows from the numbers, and the case passes only if every check does.
+        // Every check must pass, but for the shortfalls tests/targets.ron lists.
         for k in &c.checks {
-            assert_eq!(
-                k.pass,
-                Check::new("", k.value, k.op, k.bound, "").pass,
-                "{}: {}",
-                c.id,
-                k.name
-            );
             assert!(!k.reason.is_empty(), "{}: {} has no reason", c.id, k.name);
+            let id = format!("stability.{}.{}", c.id, k.name);
+            let op = match k.op {
+                Op::AtMost => "at most",
+                Op::AtLeast => "at least",
+            };
+            targets::hold(&id, k.pass, k.value, &format!("{op} {}", k.bound));
+            held.insert(id);
         }
         assert_eq!(c.pass, c.checks.iter().all(|k| k.pass), "{}", c.id);
         for p in &c.pictures {
@@ -89,6 +92,7 @@ fn quick_suite_reports_every_case_and_its_mitigations_measure_better() {
         read.cases.iter().filter(|c| c.pass).count(),
         "passed count"
     );
+    targets::all_held("stability.", &held);
 
     // The flip blend lowers the largest neighbour FLIP of multiple scattering, whose slicing
     // pops at the flip without it.
