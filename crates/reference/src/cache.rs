@@ -12,6 +12,12 @@ use std::path::{Path, PathBuf};
 /// file layout), so stale images are not reused.
 pub const CACHE_FORMAT_VERSION: u32 = 1;
 
+/// A hash of the sources that make the reference's images (this crate's and the scene
+/// crate's, by `build.rs`): part of every cache key, so a changed path tracer or optical
+/// model never reuses an older build's truths, whether or not anyone bumped
+/// [`CACHE_FORMAT_VERSION`].
+pub const SOURCE_HASH: &str = env!("LIGHTPROP_REFERENCE_SOURCE_HASH");
+
 /// 64-bit FNV-1a: stable across Rust versions and platforms, unlike std's DefaultHasher.
 #[derive(Clone, Copy, Debug)]
 pub struct Fnv1a(u64);
@@ -101,12 +107,13 @@ impl ReferenceCache {
 
     /// The content hash of a scene and the settings that determine the image: the scene
     /// as RON, the bytes of every OBJ, volume file and spot texture it uses, mode, size, spp,
-    /// seed, max depth, error target and [`CACHE_FORMAT_VERSION`]. The time budget is not part of it: renders that
+    /// seed, max depth, error target, [`CACHE_FORMAT_VERSION`] and [`SOURCE_HASH`]. The time budget is not part of it: renders that
     /// stop on time are not cached.
     pub fn key(scene: &Scene, settings: &RenderSettings) -> Result<String, ReferenceError> {
         let mut h = Fnv1a::default();
         h.field(b"lightprop-reference");
         h.field(&CACHE_FORMAT_VERSION.to_le_bytes());
+        h.field(SOURCE_HASH.as_bytes());
         let ron = ron::to_string(scene).map_err(|e| ReferenceError::InvalidSettings {
             field: "scene",
             message: format!("cannot serialize the scene for hashing: {e}"),
@@ -243,6 +250,20 @@ impl ReferenceCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_source_hash_covers_the_current_sources() {
+        let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        assert_eq!(
+            SOURCE_HASH,
+            crate::source_hash::source_hash(here),
+            "the build's hash of the reference and scene sources is not the tree's"
+        );
+        assert_ne!(
+            crate::source_hash::source_hash(&here.join("no-such-dir")),
+            SOURCE_HASH
+        );
+    }
 
     #[test]
     fn fnv1a_matches_the_published_test_vectors() {

@@ -12,7 +12,8 @@
 //!   [`Mode::Multiple`]: full transport, ambient is occluded environment light.
 //! - [`render`] is progressive (spp, time or error budget) and deterministic: each path's
 //!   random numbers depend only on (seed, pixel, sample index), not on threads.
-//! - [`ReferenceCache`] stores images by a content hash of scene and settings.
+//! - [`ReferenceCache`] stores images by a content hash of scene and settings and of the
+//!   sources that render them ([`SOURCE_HASH`]).
 
 mod bvh;
 mod cache;
@@ -22,10 +23,14 @@ mod integrator;
 mod lights;
 mod render;
 mod sampler;
+#[cfg(test)]
+mod source_hash;
 mod tracking;
 
 pub use bvh::{Bvh, SurfaceHit};
-pub use cache::{CACHE_FORMAT_VERSION, CacheEntry, CachedReference, Fnv1a, ReferenceCache};
+pub use cache::{
+    CACHE_FORMAT_VERSION, CacheEntry, CachedReference, Fnv1a, ReferenceCache, SOURCE_HASH,
+};
 pub use cli::{RenderCommand, RenderSummary, progress_bar, render_command};
 pub use error::ReferenceError;
 pub use integrator::{Mode, TraceScene, spot_textures};
