@@ -21,10 +21,10 @@ fn forty_frames_do_not_grow_resident_memory() {
     if std::env::var("LIGHTPROP_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
         return;
     }
-    let Some(_) = resident_bytes() else {
-        eprintln!("no /proc/self/status: cannot measure resident memory here");
-        return;
-    };
+    assert!(
+        resident_bytes().is_some(),
+        "cannot measure resident memory here (no VmRSS in /proc/self/status)"
+    );
     let gpu = GpuContext::new(&AdapterChoice::Auto)
         .unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));
     // The default scene: a cloud, a fog slab and meshes, 89 slices a frame.
@@ -46,10 +46,10 @@ fn forty_frames_do_not_grow_resident_memory() {
         let out = renderer.render(&gpu).unwrap_or_else(|e| panic!("{e}"));
         slices = out.regions.slices.len();
         if frame == 5 {
-            after_five = resident_bytes().unwrap_or(0);
+            after_five = resident_bytes().expect("VmRSS reads");
         }
     }
-    let end = resident_bytes().unwrap_or(0);
+    let end = resident_bytes().expect("VmRSS reads");
     let growth = end.saturating_sub(after_five) as f64 / (1024.0 * 1024.0);
     assert!(
         slices > 32,
