@@ -17,5 +17,5 @@ pub use flip::{DEFAULT_PIXELS_PER_DEGREE, FlipResult, flip, flip_with_ppd};
 pub use hdr::HdrImage;
 pub use linear::{REL_MSE_EPSILON, rel_mse, rmse};
 pub use report::{MetricReport, compare};
-pub use ssim::ssim;
+pub use ssim::{ssim, ssim_map};
 pub use tonemap::{Tonemap, srgb_oetf, to_srgb8, tonemap_pixel};

@@ -51,10 +51,24 @@ fn blur(src: &[f64], w: usize, h: usize) -> Vec<f64> {
 /// 11x11 Gaussian window with sigma 1.5 (renormalized at the borders), C1 = (0.01)^2,
 /// C2 = (0.03)^2 for a dynamic range of 1. 1 means identical.
 pub fn ssim(test: &image::RgbImage, reference: &image::RgbImage) -> Result<f64, MetricsError> {
+    let map = ssim_map(test, reference)?;
+    if map.is_empty() {
+        return Ok(1.0);
+    }
+    Ok(map.iter().sum::<f64>() / map.len() as f64)
+}
+
+/// The per-pixel SSIM that [`ssim`] averages, row by row. Pixels at least 5 from every
+/// border see a whole window: their values are scikit-image's `structural_similarity` map
+/// (Gaussian weights, sigma 1.5, population covariance, data range 1).
+pub fn ssim_map(
+    test: &image::RgbImage,
+    reference: &image::RgbImage,
+) -> Result<Vec<f64>, MetricsError> {
     check_sizes(test.dimensions(), reference.dimensions())?;
     let (w, h) = (test.width() as usize, test.height() as usize);
     if w == 0 || h == 0 {
-        return Ok(1.0);
+        return Ok(Vec::new());
     }
     let x = luma(test);
     let y = luma(reference);
@@ -64,7 +78,7 @@ pub fn ssim(test: &image::RgbImage, reference: &image::RgbImage) -> Result<f64, 
     let mxx = blur(&prod(&x, &x), w, h);
     let myy = blur(&prod(&y, &y), w, h);
     let mxy = blur(&prod(&x, &y), w, h);
-    let total: f64 = (0..w * h)
+    Ok((0..w * h)
         .map(|i| {
             let (ux, uy) = (mx[i], my[i]);
             let vx = (mxx[i] - ux * ux).max(0.0);
@@ -72,6 +86,5 @@ pub fn ssim(test: &image::RgbImage, reference: &image::RgbImage) -> Result<f64, 
             let cov = mxy[i] - ux * uy;
             ((2.0 * ux * uy + C1) * (2.0 * cov + C2)) / ((ux * ux + uy * uy + C1) * (vx + vy + C2))
         })
-        .sum();
-    Ok(total / (w * h) as f64)
+        .collect())
 }

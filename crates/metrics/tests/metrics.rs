@@ -1,8 +1,8 @@
 //! Metric sanity checks on images whose errors are known by construction.
 
 use lightprop_metrics::{
-    HdrImage, MetricsError, Tonemap, compare, flip, rel_mse, rmse, srgb_oetf, ssim, to_srgb8,
-    tonemap_pixel,
+    HdrImage, MetricsError, Tonemap, compare, flip, rel_mse, rmse, srgb_oetf, ssim, ssim_map,
+    to_srgb8, tonemap_pixel,
 };
 
 /// SplitMix64 plus Box-Muller: deterministic Gaussian noise for the tests.
@@ -211,4 +211,70 @@ fn tonemaps_match_their_formulas() {
     );
     assert_eq!(img.get_pixel(0, 0).0, [188, 0, 255]);
     assert_eq!(Tonemap::default(), Tonemap::Aces);
+}
+
+/// The pattern pair of the pinned values: integer formulas a script can reproduce exactly.
+fn pattern(w: u32, h: u32, noisy: bool) -> image::RgbImage {
+    image::RgbImage::from_fn(w, h, |x, y| {
+        let (x, y) = (x as i64, y as i64);
+        let mut c = [(x * 4 + y) % 256, (x * y) % 256, (255 - 3 * x).max(0)];
+        if noisy {
+            let d = (x * 7 + y * 13) % 9 - 4;
+            c = c.map(|v| (v + d).clamp(0, 255));
+        }
+        image::Rgb(c.map(|v| v as u8))
+    })
+}
+
+/// FLIP and SSIM pinned to the published implementations on fixed pairs: FLIP to NVIDIA's
+/// `flip-evaluator` 1.7 (PyPI; `evaluate(reference, test, "LDR")` on the 8-bit values / 255,
+/// 67 pixels per degree), SSIM to scikit-image 0.26's `structural_similarity` (Gaussian
+/// weights, sigma 1.5, population covariance, data range 1, on the same Rec.709 luma). Every
+/// FLIP bound of the suite rests on the first. scikit-image averages SSIM over the interior
+/// only (it drops the 5-pixel border), where lightprop renormalizes the window at the border
+/// and averages every pixel: over the interior the two agree to rounding; over the whole
+/// image lightprop's mean differs by 0.0204 (edge) and 0.0013 (pattern) on these pairs.
+
+#[test]
+fn flip_and_ssim_match_the_published_implementations() {
+    // (test, reference, FLIP of flip-evaluator, SSIM of scikit-image)
+    let pairs = [
+        (
+            "edge shifted by one column",
+            edge(64, 64, 33),
+            edge(64, 64, 32),
+            0.051731642335653305,
+            0.8693113825718883,
+        ),
+        (
+            "pattern with +-4 noise",
+            pattern(64, 48, true),
+            pattern(64, 48, false),
+            0.01642073132097721,
+            0.997782704901636,
+        ),
+    ];
+    for (what, test, reference, published_flip, skimage_ssim) in pairs {
+        let f = flip(&test, &reference).unwrap().mean;
+        let (w, h) = (test.width() as usize, test.height() as usize);
+        let map = ssim_map(&test, &reference).unwrap();
+        let interior: Vec<f64> = (5..h - 5)
+            .flat_map(|y| (5..w - 5).map(move |x| (x, y)))
+            .map(|(x, y)| map[y * w + x])
+            .collect();
+        let s = interior.iter().sum::<f64>() / interior.len() as f64;
+        let whole = ssim(&test, &reference).unwrap();
+        println!(
+            "{what}: FLIP {f} (published {published_flip}), SSIM over the interior {s} \
+             (scikit-image {skimage_ssim}), over the whole image {whole}"
+        );
+        assert!(
+            (f - published_flip).abs() <= 1e-5,
+            "{what}: FLIP {f}, the published implementation gives {published_flip}"
+        );
+        assert!(
+            (s - skimage_ssim).abs() <= 1e-9,
+            "{what}: SSIM {s}, scikit-image gives {skimage_ssim}"
+        );
+    }
 }
