@@ -1,7 +1,8 @@
 //! Developer tasks for lightprop, run as `cargo xtask <task>`:
 //! - `check`: cargo fmt --check, clippy with warnings denied, and the README's test command;
-//! - `bless`: re-render the committed golden images (tests/data/golden) on this machine's
-//!   adapter; look at the diff before committing;
+//! - `bless "REASON"`: re-render the committed golden images (tests/data/golden) on this
+//!   machine's adapter and record each in manifest.ron (adapter, commit, reason, FLIP against
+//!   the old image and the reference); look at the diff before committing;
 //! - `benchmarks`: run every pass's criterion bench (each pass crate's `benches/`) and write
 //!   the medians, with the adapter and machine, to docs/benchmarks.md;
 //! - `stability [-o DIR] [--force] [--quick] [--adapter A]`: the stability suite
@@ -253,10 +254,21 @@ fn main() -> Result<()> {
             )?;
             cargo(&["test", "--release", "--workspace"], &[])
         }
-        "bless" => cargo(
-            &["test", "--release", "--test", "integration", "images::"],
-            &[("LIGHTPROP_BLESS", "1")],
-        ),
+        "bless" => {
+            let reason = std::env::args().skip(2).collect::<Vec<_>>().join(" ");
+            if reason.trim().is_empty() {
+                bail!(
+                    "`cargo xtask bless \"REASON\"`: say what changed and why; it goes into tests/data/golden/manifest.ron"
+                );
+            }
+            cargo(
+                &["test", "--release", "--test", "integration", "images::"],
+                &[
+                    ("LIGHTPROP_BLESS", "1"),
+                    ("LIGHTPROP_BLESS_REASON", &reason),
+                ],
+            )
+        }
         "benchmarks" => benchmarks(),
         "stability" => {
             let args: Vec<String> = std::env::args().skip(2).collect();
