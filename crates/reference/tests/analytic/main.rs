@@ -9,4 +9,5 @@ mod integrating_sphere;
 mod penumbra;
 mod plane_lights;
 mod robustness;
+mod semi_infinite;
 mod slab_single_scattering;
