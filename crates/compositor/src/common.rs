@@ -145,8 +145,3 @@ pub(crate) fn slice_polygons<'a>(
         .map(Vec::as_slice)
         .filter(|r| !r.is_empty())
 }
-
-/// "`pass` was recorded before prepare": a bug in the executor, reported, not panicked.
-pub(crate) fn unprepared(kind: &str) -> PassError {
-    PassError::new(format!("{kind} was recorded before it was prepared"))
-}

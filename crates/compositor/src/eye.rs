@@ -1,10 +1,10 @@
 use crate::common::{
     Formats, exit_slot, library, scatter_slot, shading_constants, slice_polygons, soft_slot,
-    surface_handles, surface_slots, unprepared,
+    surface_handles, surface_slots,
 };
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    Slot, TextureHandle,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
+    RecordContext, Slot, TextureHandle,
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
@@ -67,7 +67,6 @@ pub struct EyeComposite {
     scattered: Option<[Slot; 2]>,
     /// The blocker channel's read slot, with `soft`.
     soft: Option<Slot>,
-    gpu: Option<EyeGpu>,
 }
 
 /// A pipeline per slice order.
@@ -157,7 +156,6 @@ impl PassType for EyeComposite {
                     scatter_slot(ctx, "back", "back_buffer"),
                 ]
             }),
-            gpu: None,
         })
     }
 }
@@ -183,7 +181,7 @@ impl Pass for EyeComposite {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let mut inputs = vec![ctx.texture("light")?];
         if self.surfaces {
             inputs.extend(surface_handles(ctx)?);
@@ -283,7 +281,7 @@ impl Pass for EyeComposite {
             )),
             None => None,
         };
-        self.gpu = Some(EyeGpu {
+        Ok(Box::new(EyeGpu {
             slab,
             surface,
             window,
@@ -292,12 +290,13 @@ impl Pass for EyeComposite {
             inputs,
             eye: ctx.texture("eye")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for EyeGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let order = ctx.get::<SlicePlan>()?.order;
         let draws = ctx.get::<SliceDraws>()?;
         let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;

@@ -1,7 +1,7 @@
-use crate::common::{Formats, depth_slot, exit_slot, library, slice_polygons, unprepared};
+use crate::common::{Formats, depth_slot, exit_slot, library, slice_polygons};
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    Slot, TextureHandle, UpdateContext,
+    BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
+    PreparedPass, RecordContext, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
@@ -25,7 +25,6 @@ pub struct LightSeedParams {
 pub struct LightSeed {
     formats: Formats,
     occluders: bool,
-    gpu: Option<SeedGpu>,
 }
 
 struct SeedGpu {
@@ -50,7 +49,6 @@ impl PassType for LightSeed {
         Ok(LightSeed {
             formats: Formats::new(ctx),
             occluders: params.occluders,
-            gpu: None,
         })
     }
 }
@@ -65,7 +63,7 @@ impl Pass for LightSeed {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let light = ctx.texture("light")?;
         let occluders = if self.occluders {
             let scene = SceneHandles::new(ctx, false)?;
@@ -83,12 +81,13 @@ impl Pass for LightSeed {
         } else {
             None
         };
-        self.gpu = Some(SeedGpu { light, occluders });
-        Ok(())
+        Ok(Box::new(SeedGpu { light, occluders }))
     }
+}
 
+impl PreparedPass for SeedGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let occluders = match &gpu.occluders {
             Some((pipeline, layout, depth, scene)) => Some((
                 pipeline,
@@ -138,7 +137,6 @@ pub struct LightAttenuate {
     formats: Formats,
     occluders: bool,
     soft: bool,
-    gpu: Option<LightGpu>,
 }
 
 /// The occluder window of the hard pipelines with occluders. lavapipe shades every fragment of
@@ -160,6 +158,7 @@ struct OccluderWindow {
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 struct LightGpu {
+    occluders: bool,
     /// With occluders (hard): the occluder window.
     window: Option<OccluderWindow>,
     /// The hard pipelines' pass-through of the whole buffer, drawn before `slab`, which then
@@ -194,7 +193,6 @@ impl PassType for LightAttenuate {
             formats: Formats::new(ctx),
             occluders: params.occluders,
             soft: params.soft,
-            gpu: None,
         })
     }
 }
@@ -216,7 +214,7 @@ impl Pass for LightAttenuate {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let mut inputs = vec![ctx.texture("light_in")?];
         if self.occluders {
             inputs.push(ctx.texture(LIGHT_DEPTH.0)?);
@@ -318,7 +316,8 @@ impl Pass for LightAttenuate {
         } else {
             None
         };
-        self.gpu = Some(LightGpu {
+        Ok(Box::new(LightGpu {
+            occluders: self.occluders,
             window,
             copy,
             slab,
@@ -328,27 +327,31 @@ impl Pass for LightAttenuate {
             output: ctx.texture("light_out")?,
             scene,
             format,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for LightGpu {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = &*self;
         let draws = ctx.get::<SliceDraws>()?;
         let transparent = draws.transparent.iter().any(|r| !r.is_empty());
         if self.occluders && transparent && gpu.polygons.is_none() {
-            return Err(PassError::new(format!(
-                "the scene has semi-transparent meshes, which this pass blends into a {:?} light \
+            return Err(PassError::of(
+                PassErrorKind::Input,
+                format!(
+                    "the scene has semi-transparent meshes, which this pass blends into a {:?} light \
                  buffer, and this adapter cannot blend that format: set `buffers: {{\"light\": \
                  (format: Rgba16Float)}}`",
-                gpu.format
-            )));
+                    gpu.format
+                ),
+            ));
         }
         Ok(())
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let draws = ctx.get::<SliceDraws>()?;
         let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
         let polygons = gpu.polygons.as_ref().zip(slice_polygons(ctx, draws));

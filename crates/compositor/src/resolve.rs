@@ -1,8 +1,8 @@
-use crate::common::{Formats, library, unprepared};
+use crate::common::{Formats, library};
 use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
+    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_metrics::Tonemap;
 use lightprop_slicing::kit::{
@@ -73,10 +73,10 @@ struct ResolveUniform {
 pub struct Resolve {
     params: ResolveParams,
     formats: Formats,
-    gpu: Option<ResolveGpu>,
 }
 
 struct ResolveGpu {
+    params: ResolveParams,
     pipeline: wgpu::RenderPipeline,
     layout: kit::GroupLayout,
     uniform: wgpu::Buffer,
@@ -98,7 +98,6 @@ impl PassType for Resolve {
         Ok(Resolve {
             params,
             formats: Formats::new(ctx),
-            gpu: None,
         })
     }
 }
@@ -120,7 +119,7 @@ impl Pass for Resolve {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, false)?;
         let layout = texture_layout(device, "resolve inputs", 1, true);
@@ -159,7 +158,8 @@ impl Pass for Resolve {
             eye_per_pixel,
         };
         let uniform = kit::params_buffer(ctx, "resolve params", bytemuck::bytes_of(&values));
-        self.gpu = Some(ResolveGpu {
+        Ok(Box::new(ResolveGpu {
+            params: self.params.clone(),
             pipeline,
             layout,
             uniform,
@@ -167,10 +167,11 @@ impl Pass for Resolve {
             output: ctx.texture("output")?,
             hdr: ctx.texture("hdr")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for ResolveGpu {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         ctx.put(DisplayTransform {
             tonemap: self.params.tonemap,
@@ -179,7 +180,7 @@ impl Pass for Resolve {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let inputs = texture_group(ctx, &gpu.layout, &[gpu.eye], Some(&gpu.uniform))?;
         let scene = gpu.scene.groups(ctx)?;
         let (output, hdr) = (ctx.view(gpu.output)?, ctx.view(gpu.hdr)?);

@@ -1,10 +1,10 @@
 use crate::common::{
     Formats, exit_slot, library, scatter_slot, shading_constants, soft_slot, surface_handles,
-    surface_slots, unprepared,
+    surface_slots,
 };
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    Slot, TextureHandle,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
+    RecordContext, Slot, TextureHandle,
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT};
 use lightprop_slicing::kit::{
@@ -35,7 +35,6 @@ pub struct SurfaceShade {
     scattered: Option<Slot>,
     /// The final blocker channel's read slot, with `soft`.
     soft: Option<Slot>,
-    gpu: Option<SurfaceGpu>,
 }
 
 struct SurfaceGpu {
@@ -62,7 +61,6 @@ impl PassType for SurfaceShade {
                 .scattering
                 .then(|| scatter_slot(ctx, "scattered", "scatter_next")),
             soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_next")),
-            gpu: None,
         })
     }
 }
@@ -85,7 +83,7 @@ impl Pass for SurfaceShade {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let mut inputs = vec![ctx.texture("light")?];
         inputs.extend(surface_handles(ctx)?);
         inputs.push(ctx.texture("eye")?);
@@ -116,18 +114,19 @@ impl Pass for SurfaceShade {
                 constants: &shading_constants(self.scattered.is_some(), self.soft.is_some()),
             },
         )?;
-        self.gpu = Some(SurfaceGpu {
+        Ok(Box::new(SurfaceGpu {
             pipeline,
             layout,
             inputs,
             output: ctx.texture("eye_out")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for SurfaceGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
         let scene = gpu.scene.groups(ctx)?;
         let view = ctx.view(gpu.output)?;

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use crate::compiled::{CompiledGraph, Phase};
 use crate::data::FrameData;
+use crate::pass::PassErrorKind;
 use crate::pass::{Datum, PassError};
 use crate::prepare::GpuResource;
 use crate::resource::{PhysicalDesc, ResourceDesc, short_type_name};
@@ -194,11 +195,14 @@ impl<'a> PrepareContext<'a> {
     }
 
     fn undeclared(&self, slot: &str, what: &str) -> PassError {
-        PassError::new(format!(
-            "node `{}` asks for {what} slot `{slot}`, which its pass does not declare as one \
+        PassError::of(
+            PassErrorKind::Binding,
+            format!(
+                "node `{}` asks for {what} slot `{slot}`, which its pass does not declare as one \
              (a bug in the pass: declare it in slots())",
-            self.node
-        ))
+                self.node
+            ),
+        )
     }
 
     fn texture_half(&self, slot: &str, half: Half) -> Result<TextureHandle, PassError> {
@@ -263,11 +267,14 @@ impl<'a> PrepareContext<'a> {
             .slot(slot)
             .ok_or_else(|| self.undeclared(slot, "external"))?;
         self.layouts.get(&info.resource).ok_or_else(|| {
-            PassError::new(format!(
-                "the caller supplied no bind group layout for external `{}` (slot `{slot}` of \
+            PassError::of(
+                PassErrorKind::Binding,
+                format!(
+                    "the caller supplied no bind group layout for external `{}` (slot `{slot}` of \
                  node `{}`)",
-                info.resource, self.node
-            ))
+                    info.resource, self.node
+                ),
+            )
         })
     }
 
@@ -292,7 +299,7 @@ fn declared<T: Datum>(graph: &CompiledGraph, node: usize, write: bool) -> Result
         })
         .map(|b| b.resource)
         .ok_or_else(|| {
-            PassError::new(format!(
+            PassError::of(PassErrorKind::Binding, format!(
                 "node `{}` {} {} without declaring it (a bug in the pass: add Slot::{}::<{}>(...) \
                  to its slots())",
                 n.name,
@@ -317,13 +324,16 @@ fn read_datum<'d, T: Datum>(
             Some(w) => format!("node `{}`", graph.nodes[w].name),
             None => T::PRODUCER.to_owned(),
         };
-        PassError::new(format!(
-            "node `{}` reads `{}` ({}), which is not on the frame data: {by} should have \
+        PassError::of(
+            PassErrorKind::MissingDatum,
+            format!(
+                "node `{}` reads `{}` ({}), which is not on the frame data: {by} should have \
              produced it",
-            graph.nodes[node].name,
-            res.name,
-            short_type_name(std::any::type_name::<T>()),
-        ))
+                graph.nodes[node].name,
+                res.name,
+                short_type_name(std::any::type_name::<T>()),
+            ),
+        )
     })
 }
 
@@ -449,10 +459,13 @@ impl<'a> RecordContext<'a> {
         let binding = self.binding(handle.binding)?;
         let resource = &graph.resources[binding];
         self.externals.get(&resource.name).ok_or_else(|| {
-            PassError::new(format!(
-                "the caller supplied no external `{}` in the externals given to execute",
-                resource.name
-            ))
+            PassError::of(
+                PassErrorKind::Binding,
+                format!(
+                    "the caller supplied no external `{}` in the externals given to execute",
+                    resource.name
+                ),
+            )
         })
     }
 
@@ -460,10 +473,13 @@ impl<'a> RecordContext<'a> {
     pub fn external_group(&self, handle: ExternalHandle) -> Result<&'a wgpu::BindGroup, PassError> {
         let external = self.external(handle)?;
         external.bind_group.as_ref().ok_or_else(|| {
-            PassError::new(format!(
-                "external slot of node `{}` has no bind group (the caller supplied a buffer)",
-                self.node()
-            ))
+            PassError::of(
+                PassErrorKind::Binding,
+                format!(
+                    "external slot of node `{}` has no bind group (the caller supplied a buffer)",
+                    self.node()
+                ),
+            )
         })
     }
 
@@ -506,10 +522,13 @@ impl<'a> RecordContext<'a> {
             .get(binding)
             .map(|b| b.resource)
             .ok_or_else(|| {
-                PassError::new(format!(
-                    "node `{}` used a handle of another node (binding {binding})",
-                    node.name
-                ))
+                PassError::of(
+                    PassErrorKind::Binding,
+                    format!(
+                        "node `{}` used a handle of another node (binding {binding})",
+                        node.name
+                    ),
+                )
             })
     }
 
@@ -526,9 +545,12 @@ impl<'a> RecordContext<'a> {
     fn wrong_kind(&self, binding: usize) -> PassError {
         let node = &self.graph.nodes[self.node];
         let slot = node.bindings.get(binding).map_or("?", |b| b.slot);
-        PassError::new(format!(
-            "slot `{slot}` of node `{}` has no texture or buffer of the kind asked for",
-            node.name
-        ))
+        PassError::of(
+            PassErrorKind::Binding,
+            format!(
+                "slot `{slot}` of node `{}` has no texture or buffer of the kind asked for",
+                node.name
+            ),
+        )
     }
 }

@@ -1,6 +1,7 @@
 //! The one error type of the frame graph; every message names the file and position, the node and
 //! the resource involved, and says what would fix it.
 
+use crate::pass::PassErrorKind;
 use std::fmt;
 use std::sync::Arc;
 
@@ -275,6 +276,8 @@ pub enum GraphError {
         node: Box<str>,
         /// The pass kind.
         kind: Box<str>,
+        /// What kind of failure.
+        failure: PassErrorKind,
         /// The pass's message.
         message: Box<str>,
     },
@@ -332,6 +335,8 @@ pub enum GraphError {
         kind: Box<str>,
         /// `update` or `record`.
         stage: &'static str,
+        /// What kind of failure.
+        failure: PassErrorKind,
         /// The pass's message.
         message: Box<str>,
     },

@@ -8,7 +8,7 @@ use crate::context::{Externals, RecordContext, SliceIndex, UpdateContext};
 use crate::data::{FrameData, SliceCount};
 use crate::draft::NodeLevel;
 use crate::error::{GraphError, Location};
-use crate::pass::{Datum, Pass, PassError};
+use crate::pass::{Datum, PassError, PreparedPass};
 use crate::prepare::{ErrorScopes, GpuResource};
 use crate::resource::{Access, ResourceDesc};
 use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, TimingSource};
@@ -18,13 +18,25 @@ const SLICES_PER_SUBMIT: u32 = 64;
 const FRAME_LABEL: &str = "lightprop-frame-graph frame";
 
 /// A compiled graph with its GPU resources and prepared passes; executes frames.
-#[derive(Debug)]
 pub struct PreparedGraph {
     pub(crate) graph: CompiledGraph,
+    /// Each node's prepared pass, by node index.
+    pub(crate) passes: Vec<Box<dyn PreparedPass>>,
     pub(crate) gpu: Vec<GpuResource>,
     pub(crate) timer: GpuTimer,
     /// Slices of the last execute: which ping-pong texture holds a carried resource's final value.
     pub(crate) last_slice_count: u32,
+}
+
+impl std::fmt::Debug for PreparedGraph {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PreparedGraph")
+            .field("graph", &self.graph)
+            .field("passes", &self.passes.len())
+            .field("gpu", &self.gpu)
+            .field("last_slice_count", &self.last_slice_count)
+            .finish_non_exhaustive()
+    }
 }
 
 impl PreparedGraph {
@@ -60,6 +72,7 @@ impl PreparedGraph {
                         node: lp.name.as_str().into(),
                         kind: crate::spec::SLICE_LOOP.into(),
                         stage: "update",
+                        failure: crate::pass::PassErrorKind::MissingDatum,
                         message: format!(
                             "no SliceCount on the frame data: {} must produce it",
                             SliceCount::PRODUCER
@@ -81,6 +94,7 @@ impl PreparedGraph {
             device,
             queue,
             graph: &self.graph,
+            passes: &self.passes,
             gpu: &self.gpu,
             data,
             externals,
@@ -148,8 +162,7 @@ impl PreparedGraph {
         }
     }
 
-    /// Calls every node's `update` in step order; a pass is taken out of the graph while it
-    /// runs so that the context can borrow the graph. Returns each node's milliseconds.
+    /// Calls every node's `update` in step order. Returns each node's milliseconds.
     fn update(
         &mut self,
         device: &wgpu::Device,
@@ -159,8 +172,6 @@ impl PreparedGraph {
         let mut ms = Vec::with_capacity(self.graph.nodes.len());
         for i in 0..self.graph.nodes.len() {
             let started = Instant::now();
-            let mut pass: Box<dyn Pass> =
-                std::mem::replace(&mut self.graph.nodes[i].pass, Box::new(Placeholder));
             let mut ctx = UpdateContext {
                 device,
                 queue,
@@ -168,8 +179,7 @@ impl PreparedGraph {
                 node: i,
                 data,
             };
-            let updated = pass.update(&mut ctx);
-            self.graph.nodes[i].pass = pass;
+            let updated = self.passes[i].update(&mut ctx);
             updated.map_err(|e| pass_error(&self.graph.nodes[i], "update", e))?;
             ms.push(started.elapsed().as_secs_f64() * 1e3);
         }
@@ -251,6 +261,7 @@ struct Run<'a> {
     device: &'a wgpu::Device,
     queue: &'a wgpu::Queue,
     graph: &'a CompiledGraph,
+    passes: &'a [Box<dyn PreparedPass>],
     gpu: &'a [GpuResource],
     data: &'a FrameData,
     externals: &'a Externals,
@@ -338,7 +349,7 @@ impl Run<'_> {
             queries,
         };
         let recording = Instant::now();
-        let recorded = node.pass.record(&mut ctx);
+        let recorded = self.passes[i].record(&mut ctx);
         self.record += recording.elapsed();
         recorded.map_err(|e| pass_error(node, "record", e))?;
         self.invocations[i] += 1;
@@ -428,29 +439,13 @@ impl Run<'_> {
     }
 }
 
-/// Stands in for a pass while its `update` runs.
-struct Placeholder;
-
-impl Pass for Placeholder {
-    fn slots(&self) -> Vec<crate::resource::Slot> {
-        Vec::new()
-    }
-
-    fn prepare(&mut self, _: &crate::context::PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
-    }
-
-    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
-        Ok(())
-    }
-}
-
 fn pass_error(node: &CompiledNode, stage: &'static str, error: PassError) -> GraphError {
     GraphError::Pass {
         location: node.location.clone(),
         node: node.name.as_str().into(),
         kind: node.kind.clone(),
         stage,
+        failure: error.kind,
         message: error.message.into(),
     }
 }

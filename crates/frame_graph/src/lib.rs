@@ -48,7 +48,8 @@ pub use draft::NodeLevel;
 pub use error::{GraphError, Location};
 pub use execute::PreparedGraph;
 pub use pass::{
-    BuildContext, Datum, ParamError, Pass, PassError, PassRegistry, PassScope, PassType,
+    BuildContext, Datum, Idle, ParamError, Pass, PassError, PassErrorKind, PassRegistry, PassScope,
+    PassType, PreparedPass,
 };
 pub use prune::PruneReason;
 pub use resource::{

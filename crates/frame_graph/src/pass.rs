@@ -48,26 +48,58 @@ impl ParamError {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{message}")]
 pub struct PassError {
+    /// What kind of failure it is.
+    pub kind: PassErrorKind,
     /// What failed and, where possible, the fix.
     pub message: String,
 }
 
+/// What kind of failure a [`PassError`] is, for callers that react to some kinds (a tool
+/// that retries with another pipeline on `Input`, say) and for tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PassErrorKind {
+    /// A frame datum the pass reads is not on the frame data (nothing produced it).
+    MissingDatum,
+    /// A slot, handle or external that the pass asks for is not declared, not supplied or not
+    /// of the kind asked for: a bug in the pass or in the caller.
+    Binding,
+    /// A shader does not fit its layouts, or a pipeline cannot be built.
+    Shader,
+    /// The scene or the pipeline asks for something this pass cannot render (invalid slicing
+    /// under `--strict`, a model another node does not provide, a missing size).
+    Input,
+    /// Anything else.
+    Other,
+}
+
 impl PassError {
-    /// An error with `message`.
+    /// An error of kind [`PassErrorKind::Other`] with `message`.
     pub fn new(message: impl Into<String>) -> Self {
+        PassError::of(PassErrorKind::Other, message)
+    }
+
+    /// An error of `kind` with `message`.
+    pub fn of(kind: PassErrorKind, message: impl Into<String>) -> Self {
         PassError {
+            kind,
             message: message.into(),
         }
     }
 }
 
-/// One concrete pass: declares its slots, builds its GPU objects once, updates frame data and
-/// uniforms once per frame, records GPU work per invocation.
+/// One concrete pass as a pipeline file builds it: declares its slots, and once the graph is
+/// compiled turns itself into its [`PreparedPass`] (pipelines, layouts, own textures, resolved
+/// slot handles). Only a prepared pass updates or records, so "recorded before prepared"
+/// cannot be written.
 pub trait Pass: Send + Sync {
     /// The resources and frame data the pass reads and writes; called once at compile time.
     fn slots(&self) -> Vec<Slot>;
-    /// Build pipelines, layouts, samplers and resolve slot handles, once per prepared graph.
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError>;
+    /// Builds the GPU objects and resolves slot handles, once per prepared graph.
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError>;
+}
+
+/// A pass with its GPU objects: what a frame runs.
+pub trait PreparedPass: Send + Sync {
     /// Once per frame before anything is recorded, in graph order: read and produce frame
     /// data, write the uniforms the pass owns. The default does nothing.
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
@@ -76,6 +108,17 @@ pub trait Pass: Send + Sync {
     }
     /// Record GPU work for one invocation (once per frame, or once per slice).
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError>;
+}
+
+/// The prepared form of a pass that records nothing and updates nothing (a pass that only
+/// declares slots, say).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Idle;
+
+impl PreparedPass for Idle {
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
 }
 
 /// A value kept on the frame's blackboard (`FrameData`): produced by one node, read by others.

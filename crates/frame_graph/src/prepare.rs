@@ -54,10 +54,11 @@ impl ErrorScopes {
 }
 
 impl CompiledGraph {
-    /// Creates the physical textures and buffers and calls `Pass::prepare` once per node.
+    /// Creates the physical textures and buffers and calls `Pass::prepare` once per node,
+    /// keeping the prepared passes.
     /// `externals` holds the bind group layouts of External resources, by resource name.
     pub fn prepare(
-        mut self,
+        self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         externals: &ExternalLayouts,
@@ -68,6 +69,7 @@ impl CompiledGraph {
             .map(|p| create_physical(device, &self, p))
             .collect::<Result<Vec<GpuResource>, GraphError>>()?;
         self.check_accumulators(&gpu)?;
+        let mut passes = Vec::with_capacity(self.nodes.len());
         for i in 0..self.nodes.len() {
             let slots: Vec<SlotInfo> = self.nodes[i]
                 .bindings
@@ -86,7 +88,7 @@ impl CompiledGraph {
                 location,
                 pass,
                 ..
-            } = &mut self.nodes[i];
+            } = &self.nodes[i];
             let ctx = PrepareContext {
                 device,
                 queue,
@@ -97,16 +99,18 @@ impl CompiledGraph {
             let scopes = ErrorScopes::push(device);
             let prepared = pass.prepare(&ctx);
             let captured = scopes.pop(location, &format!("preparing node `{name}` ({kind})"));
-            prepared.map_err(|error| GraphError::Prepare {
+            passes.push(prepared.map_err(|error| GraphError::Prepare {
                 location: location.clone(),
                 node: name.as_str().into(),
                 kind: kind.clone(),
+                failure: error.kind,
                 message: error.message.into(),
-            })?;
+            })?);
             captured?;
         }
         Ok(PreparedGraph {
             graph: self,
+            passes,
             gpu,
             timer: GpuTimer::default(),
             last_slice_count: 0,
@@ -136,6 +140,7 @@ impl CompiledGraph {
                         location: node.location.clone(),
                         node: node.name.as_str().into(),
                         kind: node.kind.clone(),
+                        failure: crate::pass::PassErrorKind::Input,
                         message: format!(
                             "slot `{}` accumulates into `{}` of format {:?}, which cannot be a \
                              colour render attachment on this device; the executor clears \

@@ -10,8 +10,8 @@
 //! the eye and from the light, clipped to each slice's interval.
 
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
+    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_scene::Camera;
 use lightprop_slicing::gpu::{
@@ -126,10 +126,10 @@ pub struct PolygonPrepass {
     /// or 16-bit fallbacks where the adapter cannot render 32-bit float.
     gbuffer: [wgpu::TextureFormat; 3],
     depth_format: wgpu::TextureFormat,
-    gpu: Option<PrepassGpu>,
 }
 
 struct PrepassGpu {
+    params: PolygonPrepassParams,
     gbuffer: wgpu::RenderPipeline,
     light: wgpu::RenderPipeline,
     eye_depth: wgpu::TextureView,
@@ -154,7 +154,6 @@ impl PassType for PolygonPrepass {
             params,
             gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
             depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
-            gpu: None,
         })
     }
 }
@@ -240,7 +239,7 @@ impl Pass for PolygonPrepass {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let scene = SceneHandles::new(ctx, false)?;
         let layout = SceneHandles::scene_layout(ctx)?;
         let formats: Vec<_> = GBUFFER
@@ -283,7 +282,8 @@ impl Pass for PolygonPrepass {
         } else {
             None
         };
-        self.gpu = Some(PrepassGpu {
+        Ok(Box::new(PrepassGpu {
+            params: self.params.clone(),
             gbuffer,
             light,
             eye_depth,
@@ -292,10 +292,11 @@ impl Pass for PolygonPrepass {
             light_target: ctx.texture(LIGHT_DEPTH.0)?,
             exit,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for PrepassGpu {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         let inputs = ctx.get::<SceneInputs>()?;
         let plan = ctx.get::<SlicePlan>()?;
@@ -333,10 +334,7 @@ impl Pass for PolygonPrepass {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self
-            .gpu
-            .as_ref()
-            .ok_or_else(|| PassError::new("PolygonPrepass was recorded before it was prepared"))?;
+        let gpu = self;
         let vertices = ctx.get::<SliceDraws>()?.opaque_vertices;
         let scene = gpu.scene.groups(ctx)?;
         let views = gpu

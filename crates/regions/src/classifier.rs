@@ -4,7 +4,7 @@
 
 use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
-    RecordContext, SliceCount, Slot, UpdateContext,
+    PreparedPass, RecordContext, SliceCount, Slot, UpdateContext,
 };
 use lightprop_scene::Aabb;
 use lightprop_slicing::gpu::{GpuFrame, SliceDraws, SliceUniforms};
@@ -106,10 +106,15 @@ impl Pass for RegionClassifier {
         ]
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(RegionClassifier {
+            params: self.params.clone(),
+            built: None,
+        }))
     }
+}
 
+impl PreparedPass for RegionClassifier {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         // Eye rectangles are in the eye passes' pixels (supersampled where the eye class is).
         let image = ctx.buffer_size(lightprop_slicing::EYE_BUFFER);

@@ -22,7 +22,7 @@ pub use propagate::{MAX_SPREAD_TAPS, ScatterPropagate, ScatterPropagateParams};
 
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext,
-    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
+    PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
 };
 use lightprop_slicing::LIGHT_BUFFER;
 use lightprop_slicing::kit::{
@@ -98,7 +98,6 @@ struct BlurUniform {
 pub struct LightBlur {
     params: LightBlurParams,
     format: wgpu::TextureFormat,
-    gpu: Option<BlurGpu>,
 }
 
 struct BlurGpu {
@@ -133,7 +132,6 @@ impl PassType for LightBlur {
         Ok(LightBlur {
             params,
             format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
-            gpu: None,
         })
     }
 }
@@ -152,7 +150,7 @@ impl Pass for LightBlur {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "light blur inputs", 1, true);
@@ -206,7 +204,7 @@ impl Pass for LightBlur {
                 },
             ],
         });
-        self.gpu = Some(BlurGpu {
+        Ok(Box::new(BlurGpu {
             blur,
             first: layout,
             uniform,
@@ -214,15 +212,13 @@ impl Pass for LightBlur {
             input: ctx.input_texture("light")?,
             output: ctx.texture("light")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for BlurGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self
-            .gpu
-            .as_ref()
-            .ok_or_else(|| PassError::new("LightBlur was recorded before it was prepared"))?;
+        let gpu = self;
         let first = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("light blur horizontal"),
             layout: &gpu.first,

@@ -3,8 +3,9 @@
 //! uniforms, seeds the scattered-light channel and publishes a [`ScatterModel`].
 
 use lightprop_frame_graph::{
-    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
-    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    BuildContext, Datum, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType,
+    PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
+    UpdateContext,
 };
 use lightprop_slicing::SCATTER_BUFFER;
 use lightprop_slicing::gpu::{GpuFrame, SCATTER_UNIFORMS_OFFSET, ScatterUniforms};
@@ -340,8 +341,12 @@ impl OctaveParams {
 pub struct Scattering {
     model: Model,
     format: wgpu::TextureFormat,
-    /// The scattered and back channels.
-    outputs: Option<[TextureHandle; 2]>,
+}
+
+/// A prepared [`Scattering`] node: the model and the scattered and back channels.
+struct ScatteringPrepared {
+    model: Model,
+    outputs: [TextureHandle; 2],
 }
 
 impl PassType for Scattering {
@@ -358,7 +363,6 @@ impl PassType for Scattering {
         Ok(Scattering {
             model: params.model,
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
-            outputs: None,
         })
     }
 }
@@ -396,11 +400,15 @@ impl Pass for Scattering {
         ]
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        self.outputs = Some([ctx.texture("scattered")?, ctx.texture("back")?]);
-        Ok(())
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(ScatteringPrepared {
+            model: self.model.clone(),
+            outputs: [ctx.texture("scattered")?, ctx.texture("back")?],
+        }))
     }
+}
 
+impl PreparedPass for ScatteringPrepared {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         let inputs = ctx.get::<SceneInputs>()?;
         let g = inputs.scene.phase_g;
@@ -416,7 +424,7 @@ impl Pass for Scattering {
             Model::Cone(params) => {
                 let c = params
                     .resolve(g, diagonal, max_sigma_t)
-                    .map_err(|e| PassError::new(e.to_string()))?;
+                    .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
                 let mut description = format!(
                     "cone, forward {:.1} deg ({:.3} of scattered light)",
                     c.cone.to_degrees(),
@@ -476,9 +484,7 @@ impl Pass for Scattering {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let outputs = self
-            .outputs
-            .ok_or_else(|| PassError::new("Scattering was recorded before it was prepared"))?;
+        let outputs = self.outputs;
         let clear = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
         let views = [ctx.view(outputs[0])?, ctx.view(outputs[1])?];
         let timestamps = ctx.timestamp_writes();

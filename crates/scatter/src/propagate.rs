@@ -2,8 +2,8 @@
 
 use crate::model::{Kernel, SCATTER_FORMAT, ScatterModel, scatter_desc};
 use lightprop_frame_graph::{
-    BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, RecordContext,
-    ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
+    PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_slicing::gpu::LIGHT_DEPTH;
 use lightprop_slicing::kit::{
@@ -42,10 +42,10 @@ pub struct ScatterPropagate {
     light_format: wgpu::TextureFormat,
     format: wgpu::TextureFormat,
     depth_format: wgpu::TextureFormat,
-    gpu: Option<PropagateGpu>,
 }
 
 struct PropagateGpu {
+    occluders: bool,
     /// The x blur and the update (which blurs in y); the scratch is the update's input.
     blur: kit::SeparableBlur,
     layout: kit::GroupLayout,
@@ -71,7 +71,6 @@ impl PassType for ScatterPropagate {
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
             depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
-            gpu: None,
         })
     }
 }
@@ -97,7 +96,7 @@ impl Pass for ScatterPropagate {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "scatter propagate inputs", 4, true);
@@ -124,9 +123,9 @@ impl Pass for ScatterPropagate {
         };
         let blur_x = pipeline("fs_blur_x", &[kit::target(format)])?;
         let update = pipeline("fs_update", &[kit::target(format), kit::target(format)])?;
-        let size = ctx
-            .size("scattered_out")
-            .ok_or_else(|| PassError::new("slot `scattered_out` has no size"))?;
+        let size = ctx.size("scattered_out").ok_or_else(|| {
+            PassError::of(PassErrorKind::Binding, "slot `scattered_out` has no size")
+        })?;
         let blur = kit::SeparableBlur::new(
             device,
             "scatter propagate",
@@ -144,7 +143,8 @@ impl Pass for ScatterPropagate {
                 back: [0.0; 4],
             }),
         );
-        self.gpu = Some(PropagateGpu {
+        Ok(Box::new(PropagateGpu {
+            occluders: self.occluders,
             blur,
             layout,
             params,
@@ -159,23 +159,24 @@ impl Pass for ScatterPropagate {
             },
             output: ctx.texture("scattered_out")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for PropagateGpu {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
-        let gpu = self
-            .gpu
-            .as_ref()
-            .ok_or_else(|| PassError::new("ScatterPropagate was updated before it was prepared"))?;
+        let gpu = &*self;
         let model = ctx.get::<ScatterModel>()?;
         let Some(c) = model.cone else {
-            return Err(PassError::new(format!(
-                "ScatterPropagate needs the Cone model, but the Scattering node runs {}: remove \
+            return Err(PassError::of(
+                PassErrorKind::Input,
+                format!(
+                    "ScatterPropagate needs the Cone model, but the Scattering node runs {}: remove \
                  the ScatterPropagate node (octaves need no per-slice work) or choose \
                  `model: Cone(...)`",
-                model.description
-            )));
+                    model.description
+                ),
+            ));
         };
         let tan = c.cone.tan();
         let values = PropagateUniform {
@@ -197,9 +198,7 @@ impl Pass for ScatterPropagate {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| {
-            PassError::new("ScatterPropagate was recorded before it was prepared")
-        })?;
+        let gpu = self;
         let light = ctx.view(gpu.light)?;
         let depth = match gpu.depth {
             Some(d) => ctx.view(d)?,

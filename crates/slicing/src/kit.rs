@@ -10,7 +10,7 @@
 //! disagree fail `prepare` with the shader's file and line, never a wgpu validation panic.
 
 use lightprop_frame_graph::{
-    ExternalHandle, PassError, PrepareContext, RecordContext, Slot, TextureHandle,
+    ExternalHandle, PassError, PassErrorKind, PrepareContext, RecordContext, Slot, TextureHandle,
 };
 use lightprop_gpu::ShaderLibrary;
 use std::sync::LazyLock;
@@ -255,7 +255,7 @@ pub fn check_bindings(
 ) -> Result<(), PassError> {
     let validated = library
         .validated(shader)
-        .map_err(|e| PassError::new(format!("shader {shader}: {e}")))?;
+        .map_err(|e| PassError::of(PassErrorKind::Shader, format!("shader {shader}: {e}")))?;
     check_validated(&validated, entries, layouts)
 }
 
@@ -268,10 +268,13 @@ fn check_validated(
         .reflect()
         .check_bindings(&[entries.0, entries.1], layouts)
         .map_err(|e| {
-            PassError::new(format!(
-                "shader {} ({} / {}) does not fit its pipeline layout:\n{e}",
-                validated.name, entries.0, entries.1
-            ))
+            PassError::of(
+                PassErrorKind::Shader,
+                format!(
+                    "shader {} ({} / {}) does not fit its pipeline layout:\n{e}",
+                    validated.name, entries.0, entries.1
+                ),
+            )
         })
 }
 
@@ -292,7 +295,7 @@ impl Shader {
     ) -> Result<Self, PassError> {
         let validated = library
             .validated(name)
-            .map_err(|e| PassError::new(format!("shader {name}: {e}")))?;
+            .map_err(|e| PassError::of(PassErrorKind::Shader, format!("shader {name}: {e}")))?;
         let module = validated.create_module(ctx.device());
         Ok(Shader { validated, module })
     }

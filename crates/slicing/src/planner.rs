@@ -3,8 +3,8 @@
 
 use glam::Vec3;
 use lightprop_frame_graph::{
-    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
-    RecordContext, Slot, UpdateContext,
+    BuildContext, Datum, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType,
+    PrepareContext, PreparedPass, RecordContext, Slot, UpdateContext,
 };
 use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
@@ -186,10 +186,14 @@ impl Pass for SlicePlanner {
         ]
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(SlicePlanner {
+            params: self.params.clone(),
+        }))
     }
+}
 
+impl PreparedPass for SlicePlanner {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         // The eye passes' size, which the supersampling factor scales.
         let image = ctx.buffer_size(EYE_BUFFER);
@@ -213,7 +217,7 @@ impl Pass for SlicePlanner {
             },
             inputs.order,
         )
-        .map_err(|e| PassError::new(e.to_string()))?;
+        .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
         plan.all_meshes = self.params.meshes == SlicedMeshes::All;
         if self.params.flip_blend > 0.0 {
             let w = flip_blend_weight(plan.view, plan.light_dir, self.params.flip_blend);
@@ -224,7 +228,8 @@ impl Pass for SlicePlanner {
             });
         }
         if inputs.strict {
-            plan.strict().map_err(|e| PassError::new(e.to_string()))?;
+            plan.strict()
+                .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
         }
         let mut frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
         frame.cam_fwd[3] = if self.params.jitter { 1.0 } else { 0.0 };

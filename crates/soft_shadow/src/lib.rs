@@ -21,7 +21,7 @@ pub use light::{Shape, VirtualLight};
 
 use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
-    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_slicing::gpu::{GpuFrame, SOFT_BUFFER, SOFT_UNIFORMS_OFFSET, SoftUniforms};
 use lightprop_slicing::kit::{
@@ -114,15 +114,16 @@ fn soft_desc(format: wgpu::TextureFormat) -> ResourceDesc {
     }
 }
 
-fn unprepared(kind: &str) -> PassError {
-    PassError::new(format!("{kind} was recorded before it was prepared"))
-}
-
 /// Frame node: the virtual light, its uniforms, and the blocker channel's first state.
 pub struct SoftShadows {
     params: SoftShadowsParams,
     format: wgpu::TextureFormat,
-    output: Option<TextureHandle>,
+}
+
+/// A prepared [`SoftShadows`] node: its parameters and the blocker channel it clears.
+struct SoftShadowsPrepared {
+    params: SoftShadowsParams,
+    output: TextureHandle,
 }
 
 impl PassType for SoftShadows {
@@ -148,7 +149,6 @@ impl PassType for SoftShadows {
         Ok(SoftShadows {
             params,
             format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
-            output: None,
         })
     }
 }
@@ -164,11 +164,15 @@ impl Pass for SoftShadows {
         ]
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        self.output = Some(ctx.texture("soft")?);
-        Ok(())
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(SoftShadowsPrepared {
+            params: self.params.clone(),
+            output: ctx.texture("soft")?,
+        }))
     }
+}
 
+impl PreparedPass for SoftShadowsPrepared {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         let inputs = ctx.get::<SceneInputs>()?;
         let plan = ctx.get::<SlicePlan>()?;
@@ -209,7 +213,7 @@ impl Pass for SoftShadows {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let output = self.output.ok_or_else(|| unprepared(Self::NAME))?;
+        let output = self.output;
         let view = ctx.view(output)?;
         let timestamps = ctx.timestamp_writes();
         // Nothing lost yet; w (how far the channel has been spread) is 0.
@@ -257,7 +261,6 @@ pub struct SoftShadowParams {}
 pub struct SoftShadow {
     light_format: wgpu::TextureFormat,
     format: wgpu::TextureFormat,
-    gpu: Option<BlurGpu>,
 }
 
 struct BlurGpu {
@@ -283,7 +286,6 @@ impl PassType for SoftShadow {
         Ok(SoftShadow {
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
-            gpu: None,
         })
     }
 }
@@ -308,7 +310,7 @@ impl Pass for SoftShadow {
         slots
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "soft shadow inputs", 5, false);
@@ -345,7 +347,7 @@ impl Pass for SoftShadow {
             ],
             wgpu::Color::TRANSPARENT,
         );
-        self.gpu = Some(BlurGpu {
+        Ok(Box::new(BlurGpu {
             blur,
             layout,
             before: ctx.texture("before")?,
@@ -354,17 +356,18 @@ impl Pass for SoftShadow {
             aux_in: ctx.texture("soft_in")?,
             aux_out: ctx.texture("soft_out")?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for BlurGpu {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         ctx.get::<SoftShadowModel>()?;
         Ok(())
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let gpu = self.gpu.as_ref().ok_or_else(|| unprepared(Self::NAME))?;
+        let gpu = self;
         let before = ctx.view(gpu.before)?;
         let after = ctx.view(gpu.after)?;
         let aux_start = ctx.view(gpu.aux_in)?;

@@ -3,8 +3,8 @@
 //! (Rgba16Float rather than R32Float: GL adapters cannot render to R32Float.)
 
 use lightprop_frame_graph::{
-    External, ExternalLayouts, Externals, FrameData, GraphError, PreparedGraph, SliceCount,
-    TimingSource,
+    External, ExternalLayouts, Externals, FrameData, GraphError, PassErrorKind, PreparedGraph,
+    SliceCount, TimingSource,
 };
 
 use crate::mock::{Budget, Plan, compile_text, compile_text_keeping};
@@ -182,9 +182,12 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
         };
         let graph = compile_text(PIPELINE, &[]).expect("compiles");
         match graph.prepare(&device, &queue, &ExternalLayouts::new()) {
-            Err(e @ GraphError::Prepare { .. }) => {
-                assert_mentions(&e, &["test.ron:6:", "`resolve`", "`scene`"])
-            }
+            Err(
+                e @ GraphError::Prepare {
+                    failure: PassErrorKind::Binding,
+                    ..
+                },
+            ) => assert_mentions(&e, &["test.ron:6:", "`resolve`", "`scene`"]),
             other => panic!(
                 "expected a Prepare error without the scene layout, got {:?}",
                 other.err()
@@ -218,9 +221,12 @@ fn slices_add_up_through_ping_pong_and_every_node_is_timed() {
             other => panic!("expected MissingExternal, got {other:?}"),
         }
         match prepared.execute(&device, &queue, &mut FrameData::new(), &externals) {
-            Err(e @ GraphError::Pass { .. }) => {
-                assert_mentions(&e, &["test.ron:7:", "`slices`", "no SliceCount"]);
-            }
+            Err(
+                e @ GraphError::Pass {
+                    failure: PassErrorKind::MissingDatum,
+                    ..
+                },
+            ) => assert_mentions(&e, &["test.ron:7:", "`slices`", "no SliceCount"]),
             other => panic!("expected a missing SliceCount error, got {other:?}"),
         }
 

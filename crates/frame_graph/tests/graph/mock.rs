@@ -3,10 +3,10 @@
 //! execute tests, and frame-data passes (planner, count) that use `update`.
 
 use lightprop_frame_graph::{
-    BuildContext, CompiledGraph, Datum, ExternalHandle, GraphConfig, GraphError, ParamError, Pass,
-    PassError, PassRegistry, PassScope, PassType, PrepareContext, RecordContext, ResourceDesc,
-    SizeRule, SliceCount, Slot, Source, TextureFormatSpec, TextureHandle, UpdateContext,
-    compile_keeping, parse_pipeline,
+    BuildContext, CompiledGraph, Datum, ExternalHandle, GraphConfig, GraphError, Idle, ParamError,
+    Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext, PreparedPass,
+    RecordContext, ResourceDesc, SizeRule, SliceCount, Slot, Source, TextureFormatSpec,
+    TextureHandle, UpdateContext, compile_keeping, parse_pipeline,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -202,12 +202,8 @@ impl<const PER_SLICE: bool> Pass for GenericPass<PER_SLICE> {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
-    }
-
-    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
-        Ok(())
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(Idle))
     }
 }
 
@@ -228,10 +224,6 @@ fn eye_desc(ctx: &BuildContext<'_>) -> ResourceDesc {
         format: ctx.format("eye", wgpu::TextureFormat::Rgba16Float),
         size: SizeRule::Image { scale: 1.0 },
     }
-}
-
-fn unprepared() -> PassError {
-    PassError::new("record before prepare")
 }
 
 /// The caller-side config of every test compile: a 64x64 image, every format renderable.
@@ -354,8 +346,10 @@ fn attachment(
 /// GPU: clears `light_buffer` to 0, the carried state's initial value.
 pub struct Seed {
     slots: Vec<Slot>,
-    target: Option<TextureHandle>,
 }
+
+/// A prepared `Seed`: the texture it clears.
+struct SeedTarget(TextureHandle);
 
 impl PassType for Seed {
     const NAME: &'static str = "Seed";
@@ -366,7 +360,6 @@ impl PassType for Seed {
     fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(Seed {
             slots: vec![Slot::write("light_buffer", light_desc(ctx))],
-            target: None,
         })
     }
 }
@@ -376,13 +369,14 @@ impl Pass for Seed {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
-        self.target = Some(ctx.texture("light_buffer")?);
-        Ok(())
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(SeedTarget(ctx.texture("light_buffer")?)))
     }
+}
 
+impl PreparedPass for SeedTarget {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let view = ctx.view(self.target.ok_or_else(unprepared)?)?;
+        let view = ctx.view(self.0)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         ctx.encoder()
             .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -411,7 +405,6 @@ struct Prepared {
 /// triangle. `K` picks the kind: `AddOne`, `Resolve` or `Bump`.
 pub struct Offset<const K: u8> {
     slots: Vec<Slot>,
-    prepared: Option<Prepared>,
 }
 
 const ADD_ONE: u8 = 0;
@@ -439,7 +432,6 @@ impl PassType for AddOne {
                 Slot::read("light_buffer", light),
                 Slot::write("light_out", light).resource("light_next"),
             ],
-            prepared: None,
         })
     }
 }
@@ -459,7 +451,6 @@ impl PassType for Resolve {
                 Slot::external("scene"),
                 Slot::write("output", light).sink(),
             ],
-            prepared: None,
         })
     }
 }
@@ -473,7 +464,6 @@ impl PassType for Bump {
     fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(Offset {
             slots: vec![Slot::modify("output", light_desc(ctx)).sink()],
-            prepared: None,
         })
     }
 }
@@ -483,7 +473,7 @@ impl<const K: u8> Pass for Offset<K> {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let layout = ctx
             .device()
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -523,18 +513,19 @@ impl<const K: u8> Pass for Offset<K> {
                 None,
             )
         };
-        self.prepared = Some(Prepared {
+        Ok(Box::new(Prepared {
             pipeline,
             layout,
             input,
             output: ctx.texture(output)?,
             scene,
-        });
-        Ok(())
+        }))
     }
+}
 
+impl PreparedPass for Prepared {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let prepared = self.prepared.as_ref().ok_or_else(unprepared)?;
+        let prepared = self;
         let input = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mock input"),
             layout: &prepared.layout,
@@ -574,7 +565,6 @@ impl<const K: u8> Pass for Offset<K> {
 /// 0.5 first).
 pub struct Accum {
     slots: Vec<Slot>,
-    prepared: Option<(wgpu::RenderPipeline, TextureHandle)>,
 }
 
 impl PassType for Accum {
@@ -595,7 +585,6 @@ impl PassType for Accum {
                     a: 0.5,
                 },
             )],
-            prepared: None,
         })
     }
 }
@@ -605,7 +594,7 @@ impl Pass for Accum {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let format = ctx
             .format("eye_buffer")
             .ok_or_else(|| PassError::new("no eye_buffer"))?;
@@ -619,12 +608,19 @@ impl Pass for Accum {
             alpha: add,
         };
         let pipeline = pipeline(ctx, &[], "one", format, Some(blend));
-        self.prepared = Some((pipeline, ctx.texture("eye_buffer")?));
-        Ok(())
+        Ok(Box::new(AccumPrepared(
+            pipeline,
+            ctx.texture("eye_buffer")?,
+        )))
     }
+}
 
+/// A prepared `Accum`: its pipeline and target.
+struct AccumPrepared(wgpu::RenderPipeline, TextureHandle);
+
+impl PreparedPass for AccumPrepared {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
-        let (pipeline, target) = self.prepared.as_ref().ok_or_else(unprepared)?;
+        let AccumPrepared(pipeline, target) = self;
         let view = ctx.view(*target)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         let mut pass = ctx
@@ -669,18 +665,14 @@ impl Pass for BadShader {
         self.slots.clone()
     }
 
-    fn prepare(&mut self, ctx: &PrepareContext<'_>) -> Result<(), PassError> {
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let _broken = ctx
             .device()
             .create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("broken"),
                 source: wgpu::ShaderSource::Wgsl("fn broken( {".into()),
             });
-        Ok(())
-    }
-
-    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
-        Ok(())
+        Ok(Box::new(Idle))
     }
 }
 
@@ -706,10 +698,12 @@ impl Pass for Planner {
         ]
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(Planner))
     }
+}
 
+impl PreparedPass for Planner {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         let budget = ctx.get::<Budget>()?.0;
         ctx.put(Plan(budget))
@@ -743,10 +737,12 @@ impl Pass for Count {
         ]
     }
 
-    fn prepare(&mut self, _: &PrepareContext<'_>) -> Result<(), PassError> {
-        Ok(())
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(Count))
     }
+}
 
+impl PreparedPass for Count {
     fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
         let plan = ctx.get::<Plan>()?.0;
         ctx.put(SliceCount(plan))
