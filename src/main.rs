@@ -16,6 +16,11 @@ use std::path::{Path, PathBuf};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The most memory a declared size (a volume file's voxels, a procedural grid's
+    /// resolution) may need, e.g. 4G or 512M; default: LIGHTPROP_MEMORY_BUDGET, else half the
+    /// machine's memory. Sizes over it are refused before anything is allocated.
+    #[arg(long, global = true, value_name = "SIZE", value_parser = lightprop_io::parse_bytes)]
+    memory_budget: Option<u64>,
 }
 
 #[derive(Subcommand)]
@@ -89,8 +94,8 @@ enum Command {
         /// Samples per pixel (at most).
         #[arg(long, default_value_t = 256)]
         spp: u32,
-        /// Stop after this many seconds.
-        #[arg(long)]
+        /// Stop after this many seconds (positive, at most a year).
+        #[arg(long, allow_hyphen_values = true, value_parser = parse_seconds)]
         time: Option<f64>,
         /// Stop once the mean relative standard error is below this fraction (e.g. 0.01).
         #[arg(long)]
@@ -304,10 +309,20 @@ fn parse_budget(s: &str, what: &str, example: &str, max: f64) -> Result<f64, Str
         .map_err(|_| format!("`{s}` is not a number; give {what}, e.g. {example}"))?;
     if !(v > 0.0 && v <= max) {
         return Err(format!(
-            "{v} is not in (0, {max}]; give {what}, e.g. {example}"
+            "{} is not in (0, {max}]; give {what}, e.g. {example}",
+            s.trim()
         ));
     }
     Ok(v)
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    parse_budget(
+        s,
+        "a positive number of seconds (at most a year)",
+        "60",
+        365.0 * 86400.0,
+    )
 }
 
 fn parse_error_budget(s: &str) -> Result<f64, String> {
@@ -342,7 +357,7 @@ fn plan_command(args: &PlanArgs) -> Result<()> {
         let Some(output) = &args.output else {
             bail!("--fit needs -o MODEL.json (the committed model is src/planner/model.json)");
         };
-        refuse_overwrite(output, args.force)?;
+        lightprop_io::check_output(output, args.force)?;
         let dir = if fit.is_dir() {
             fit.clone()
         } else {
@@ -361,8 +376,7 @@ fn plan_command(args: &PlanArgs) -> Result<()> {
         let source = dir.display().to_string();
         let model = lightprop::planner::fit(&results, &features, &source, &[])
             .map_err(anyhow::Error::msg)?;
-        std::fs::write(output, model.to_json())
-            .with_context(|| format!("writing {}", output.display()))?;
+        lightprop_io::write_file(output, model.to_json().as_bytes(), args.force)?;
         for t in &model.time {
             println!(
                 "time  {:<12} {:.2} ms + {:.3} ms/slice + {:.3} ms/M(slice x covered eye px) + {:.3} ms/M(slice x light texel); {} rows, relative rms {:.3}",
@@ -393,7 +407,7 @@ fn plan_command(args: &PlanArgs) -> Result<()> {
         bail!("give a scene file, or --fit RESULTS");
     };
     if let Some(out) = &args.output {
-        refuse_overwrite(out, args.force)?;
+        lightprop_io::check_output(out, args.force)?;
     }
     let request = lightprop::planner::Request {
         size: args.size,
@@ -405,8 +419,7 @@ fn plan_command(args: &PlanArgs) -> Result<()> {
     let (_, plan) = make_plan(scene, &request, args.json)?;
     match &args.output {
         Some(out) => {
-            std::fs::write(out, &plan.text)
-                .with_context(|| format!("writing {}", out.display()))?;
+            lightprop_io::write_file(out, plan.text.as_bytes(), args.force)?;
             if !args.json {
                 println!("  wrote     {}", out.display());
             }
@@ -431,13 +444,6 @@ fn load_pipeline(path: Option<&Path>, scene: &Scene) -> Result<PipelineFile> {
         Some(p) => PipelineFile::load(p)?,
         None => PipelineFile::default_for(scene),
     })
-}
-
-fn refuse_overwrite(path: &Path, force: bool) -> Result<()> {
-    if path.exists() && !force {
-        bail!("{} exists; pass --force to overwrite it", path.display());
-    }
-    Ok(())
 }
 
 /// How `render` runs: overwrite the output, treat warnings as errors, frames to render, and
@@ -470,7 +476,8 @@ fn render(
     if !matches!(ext.as_deref(), Some("png") | Some("exr")) {
         bail!("{}: the output must end in .png or .exr", output.display());
     }
-    refuse_overwrite(output, force)?;
+    // Overwrite refusal, a missing or read-only folder: found before the render, not after.
+    lightprop_io::check_output(output, force)?;
     let (scene, pipeline) = match auto {
         Some((error_budget, time_budget)) => {
             let Some(path) = scene else {
@@ -520,15 +527,10 @@ fn render(
         warm.sort_by(|a, b| a.frame_ms.total_cmp(&b.frame_ms));
         warm[warm.len() / 2].clone()
     });
+    // Atomic: a failed write leaves no partial file and an existing one as it was.
     match ext.as_deref() {
-        Some("exr") => out
-            .hdr
-            .write_exr(output)
-            .with_context(|| format!("writing {}", output.display()))?,
-        _ => out
-            .display
-            .save(output)
-            .with_context(|| format!("writing {}", output.display()))?,
+        Some("exr") => out.hdr.write_exr_to(output, force)?,
+        _ => lightprop::metrics::save_png(&out.display, output, force)?,
     }
     println!("lightprop render");
     println!("  scene     {scene_name}");
@@ -677,9 +679,19 @@ fn graph(pipeline: &Path, dot: bool, size: (u32, u32)) -> Result<()> {
 fn validate(pipeline: &Path, scene: Option<&Path>) -> Result<()> {
     let p = PipelineFile::load(pipeline)?;
     let compiled = lightprop::compile_pipeline(&p, (512, 512), &[])?;
+    // Scene errors come before the adapter is opened.
+    let scene = scene.map(|s| Scene::load(s).map(|l| (s, l))).transpose()?;
+    // The limits render checks. What fits wgpu's default limits fits every adapter, and no
+    // device is opened; past them, the adapter's own limits decide (the defaults where none
+    // opens).
+    if lightprop::check_graph(&compiled, &wgpu::Limits::default()).is_err() {
+        let limits = GpuContext::new(&AdapterChoice::Auto)
+            .map(|gpu| gpu.device.limits())
+            .unwrap_or_default();
+        lightprop::check_graph(&compiled, &limits)?;
+    }
     println!("{}: ok ({})", p.source.file, p.spec.name);
-    if let Some(s) = scene {
-        let scene = Scene::load(s)?;
+    if let Some((s, scene)) = scene {
         lightprop::check_supported(&scene, &p.spec.name, &compiled)?;
         println!("{}: ok", s.display());
     }
@@ -737,7 +749,7 @@ fn compare(
         other => bail!("--tonemap {other}: use linear, reinhard or aces"),
     };
     if let Some(m) = map {
-        refuse_overwrite(m, force)?;
+        lightprop_io::check_output(m, force)?;
     }
     let a = HdrImage::read_exr(test)?;
     let b = HdrImage::read_exr(reference)?;
@@ -753,10 +765,8 @@ fn compare(
     if let Some(m) = map {
         let t8 = lightprop::metrics::to_srgb8(&a, tonemap, exposure);
         let r8 = lightprop::metrics::to_srgb8(&b, tonemap, exposure);
-        lightprop::metrics::flip(&t8, &r8)?
-            .error_map
-            .save(m)
-            .with_context(|| format!("writing {}", m.display()))?;
+        let map = lightprop::metrics::flip(&t8, &r8)?.error_map;
+        lightprop::metrics::save_png(&map, m, force)?;
         println!("FLIP error map: {}", m.display());
     }
     Ok(())
@@ -862,6 +872,17 @@ fn sweep(args: &SweepArgs) -> Result<()> {
             force,
         }) => {
             let dirs = ablation::result_dirs(dirs)?;
+            let missing = ablation::missing_shards(&dirs);
+            if !missing.is_empty() && !force {
+                bail!(
+                    "{} missing: the merge would hold only part of the sweep; merge every \
+                     shard, or pass --force to merge these alone",
+                    missing.join(", ")
+                );
+            }
+            for m in &missing {
+                eprintln!("warning: {m} is missing; the merge holds part of the sweep");
+            }
             let mut parts = Vec::new();
             for d in &dirs {
                 let r = Results::read(d)?
@@ -1013,6 +1034,9 @@ fn explain_wayland_noise(gpu: &GpuContext) {
 fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
+    if let Some(b) = cli.memory_budget {
+        lightprop_io::set_memory_budget(b);
+    }
     let result = match &cli.command {
         Command::Render {
             scene,
@@ -1091,7 +1115,21 @@ fn main() {
         } => stability(output, *force, *quick, adapter),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_text(&e));
         std::process::exit(1);
     }
+}
+
+/// The error and its causes, each cause once: a cause whose text the message already holds
+/// (an OS or image error quoted by the error that wraps it) is not repeated.
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
 }

@@ -82,9 +82,13 @@ impl PipelineFile {
     /// Read and parse a pipeline file. A bare name of an embedded pipeline (for example
     /// `volume_hard.ron`) that does not exist on disk resolves to the embedded copy.
     pub fn load(path: &Path) -> Result<PipelineFile, GraphError> {
-        match std::fs::read_to_string(path) {
+        match lightprop_io::read_text(path, "a pipeline file") {
             Ok(text) => Self::parse(&path.display().to_string(), &text),
-            Err(e) => {
+            Err(e @ lightprop_io::TextError::NotUtf8 { .. }) => Err(GraphError::Io {
+                file: path.display().to_string().into(),
+                message: e.to_string().into(),
+            }),
+            Err(lightprop_io::TextError::Io(e)) => {
                 let name = path
                     .file_name()
                     .and_then(|n| n.to_str())

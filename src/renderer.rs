@@ -65,6 +65,12 @@ pub enum RendererError {
          and these lights are {now}: build a new Renderer for them"
     )]
     LightsChanged { was: String, now: String },
+    #[error("pipeline `{pipeline}` ({file}): {message}")]
+    Limits {
+        pipeline: String,
+        file: String,
+        message: String,
+    },
     #[error("pipeline `{pipeline}` produced no {what}: it needs a {node} node")]
     MissingOutput {
         pipeline: String,
@@ -296,6 +302,58 @@ fn compile_for(
     )
 }
 
+/// Checks a compiled graph as a render needs it, before anything is created on a device: a
+/// node writes the image (`hdr`, a Resolve node), and every texture and buffer fits `limits`
+/// (the adapter's). `validate` and `Renderer::new` both call it.
+pub fn check_graph(graph: &CompiledGraph, limits: &wgpu::Limits) -> Result<(), RendererError> {
+    let fail = |message: String| RendererError::Limits {
+        pipeline: graph.name().to_owned(),
+        file: graph.file().to_owned(),
+        message,
+    };
+    if graph.resource("hdr").is_none_or(|r| r.writer.is_none()) {
+        return Err(fail(
+            "no node writes the image (`hdr`): add a Resolve node at the end of the frame, e.g. \
+             `Node(name: \"resolve\", pass: Resolve(tonemap: Aces, exposure: 0.0))`"
+                .into(),
+        ));
+    }
+    for r in graph.resources() {
+        match r.resolved {
+            Some(lightprop_frame_graph::PhysicalDesc::Texture {
+                dimension, size, ..
+            }) => {
+                let (limit, what) = match dimension {
+                    wgpu::TextureDimension::D3 => (limits.max_texture_dimension_3d, "3D"),
+                    _ => (limits.max_texture_dimension_2d, "2D"),
+                };
+                let biggest = size.width.max(size.height).max(match dimension {
+                    wgpu::TextureDimension::D3 => size.depth_or_array_layers,
+                    _ => 1,
+                });
+                if biggest > limit {
+                    return Err(fail(format!(
+                        "resource `{}` is {}x{}, over the adapter's {what} texture limit of \
+                         {limit} texels per side: lower its buffer class's `size` or `scale`, \
+                         or the image size",
+                        r.name, size.width, size.height
+                    )));
+                }
+            }
+            Some(lightprop_frame_graph::PhysicalDesc::Buffer { size, .. })
+                if size > limits.max_buffer_size =>
+            {
+                return Err(fail(format!(
+                    "buffer `{}` takes {size} bytes, over the adapter's limit of {}",
+                    r.name, limits.max_buffer_size
+                )));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// The 32-bit float colour formats `gpu` cannot render to (GL llvmpipe, say): the graph gives
 /// their render targets the 16-bit fallback and the summary says so.
 pub fn unrenderable_formats(gpu: &GpuContext) -> Vec<wgpu::TextureFormat> {
@@ -325,6 +383,7 @@ impl Renderer {
             cannot_render: unrenderable_formats(gpu),
         };
         let compiled = compile_for(pipeline, &config, &keep)?;
+        check_graph(&compiled, &gpu.device.limits())?;
         check_supported(&scene, &pipeline.spec.name, &compiled)?;
         let started = Instant::now();
         let medium = Arc::new(Medium::from_scene(&scene)?);

@@ -553,9 +553,7 @@ impl Ctx<'_> {
             }
         }
         let path = self.dir.join(file);
-        strip
-            .save(&path)
-            .with_context(|| format!("writing {}", path.display()))?;
+        lightprop_metrics::save_png(&strip, &path, true)?;
         case.pictures.push(Picture {
             file: file.into(),
             caption,

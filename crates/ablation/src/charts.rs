@@ -390,10 +390,24 @@ fn both(
     draw: &dyn Fn(&Draw<SVGBackend<'_>>) -> Result<(), SweepError>,
     draw_png: &dyn Fn(&Draw<BitMapBackend<'_>>) -> Result<(), SweepError>,
 ) -> Result<(), SweepError> {
+    // Drawn in memory, then written atomically (no partial chart is ever left).
+    let io = |e: lightprop_io::WriteError| SweepError::new(e.to_string());
     let svg = dir.join(format!("{stem}.svg"));
-    draw(&SVGBackend::new(&svg, size).into_drawing_area())?;
+    let mut text = String::new();
+    {
+        let area = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        draw(&area)?;
+    }
+    lightprop_io::write_file(&svg, text.as_bytes(), true).map_err(io)?;
     let png = dir.join(format!("{stem}.png"));
-    draw_png(&BitMapBackend::new(&png, size).into_drawing_area())?;
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let area = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw_png(&area)?;
+    }
+    let img = image::RgbImage::from_raw(size.0, size.1, rgb)
+        .ok_or_else(|| SweepError::new(format!("{}: chart buffer size", png.display())))?;
+    lightprop_metrics::save_png(&img, &png, true).map_err(|e| SweepError::new(e.to_string()))?;
     Ok(())
 }
 

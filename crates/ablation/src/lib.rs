@@ -30,7 +30,7 @@ pub use plan::{
 pub use report::{REPORT_MARKER, write_report};
 pub use results::{
     RESULTS_CSV, RESULTS_FORMAT, RESULTS_JSON, Results, Row, Settings, TruthInfo, diff, merge,
-    result_dirs, write_atomic,
+    missing_shards, result_dirs, write_atomic,
 };
 pub use runner::{
     Backend, Frame, Prepared, RunOptions, RunSummary, Shuffle, median, noisy_truths, run,

@@ -350,11 +350,11 @@ fn csv_line(cells: &[String]) -> String {
     quoted.join(",") + "\n"
 }
 
-/// Writes `text` to `path` through a temporary file in the same folder.
+/// Writes `text` to `path` atomically (`lightprop_io::write_file`: a temporary file in the
+/// same folder, fsynced, renamed into place; nothing partial is left on failure).
 pub fn write_atomic(path: &Path, text: &str) -> Result<(), SweepError> {
-    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text).map_err(|e| SweepError::io(&tmp, "writing", e))?;
-    std::fs::rename(&tmp, path).map_err(|e| SweepError::io(path, "renaming into place", e))
+    lightprop_io::write_file(path, text.as_bytes(), true)
+        .map_err(|e| SweepError::new(e.to_string()))
 }
 
 /// The results folders under `inputs`: each input that holds `results.json`, else its
@@ -386,6 +386,33 @@ pub fn result_dirs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, SweepError> {
         dirs.extend(shards);
     }
     Ok(dirs)
+}
+
+/// The shards missing from `dirs` where they are named `shard-<i>-of-<N>` (as `lightprop
+/// sweep --shard` writes them): for each N seen, every `shard-<i>-of-<N>` absent, by name.
+pub fn missing_shards(dirs: &[PathBuf]) -> Vec<String> {
+    let mut seen: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for d in dirs {
+        let Some(name) = d.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
+        let parsed = name
+            .strip_prefix("shard-")
+            .and_then(|r| r.split_once("-of-"))
+            .and_then(|(i, n)| Some((i.parse::<usize>().ok()?, n.parse::<usize>().ok()?)));
+        if let Some((i, n)) = parsed {
+            seen.entry(n).or_default().push(i);
+        }
+    }
+    let mut missing = Vec::new();
+    for (n, have) in seen {
+        for i in 0..n.min(100_000) {
+            if !have.contains(&i) {
+                missing.push(format!("shard-{i}-of-{n}"));
+            }
+        }
+    }
+    missing
 }
 
 /// Joins results (shards of one sweep): the same settings, rows joined by key, duplicates
@@ -490,6 +517,16 @@ pub fn diff(a: &Results, b: &Results) -> Vec<String> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn missing_shards_are_named() {
+        let dirs: Vec<PathBuf> = ["out/shard-0-of-3", "out/shard-2-of-3", "other"]
+            .iter()
+            .map(PathBuf::from)
+            .collect();
+        assert_eq!(missing_shards(&dirs), vec!["shard-1-of-3".to_string()]);
+        assert!(missing_shards(&dirs[..0]).is_empty());
+    }
 
     pub(crate) fn row(index: usize, scene: &str, value: &str, flip: f64) -> Row {
         Row {

@@ -233,7 +233,7 @@ pub fn compact(text: &str) -> String {
 impl Sweep {
     /// Reads and checks a sweep file.
     pub fn load(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = lightprop_io::read_text(path, "a sweep file").map_err(|e| {
             SweepError::new(format!(
                 "{}: cannot read the sweep file: {e}",
                 path.display()
@@ -247,7 +247,7 @@ impl Sweep {
         let file = path.display().to_string();
         let raw: RawSweep = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-            .from_str(text)
+            .from_str(text.strip_prefix('\u{feff}').unwrap_or(text))
             .map_err(|e| {
                 SweepError::new(format!(
                     "{file}:{}:{}: {}{}",
@@ -331,7 +331,7 @@ impl Sweep {
                 ));
             }
             let file = entry("pipelines", i, p)?;
-            let text = std::fs::read_to_string(&file.path)
+            let text = lightprop_io::read_text(&file.path, "a pipeline file")
                 .map_err(|e| fail(item("pipelines", i), format!("reading {p}: {e}")))?;
             pipelines.push(PipelineEntry { file, text });
         }

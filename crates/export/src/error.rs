@@ -16,6 +16,9 @@ pub enum ExportError {
     /// The output path exists and is not a folder.
     #[error("{}: exists and is not a folder", path.display())]
     NotAFolder { path: PathBuf },
+    /// An output file could not be written (atomically: nothing partial is left).
+    #[error(transparent)]
+    Output(#[from] lightprop_io::WriteError),
     /// A file could not be written or read.
     #[error("{}: {source}", path.display())]
     Io {

@@ -411,7 +411,7 @@ pub fn write_obj(tri: &TriMesh, path: &Path) -> Result<bool, ExportError> {
             let _ = writeln!(s, "f {a} {b} {c}");
         }
     }
-    std::fs::write(path, s).map_err(ExportError::io(path))?;
+    lightprop_io::write_file(path, s.as_bytes(), true)?;
     Ok(normals)
 }
 
@@ -775,16 +775,19 @@ pub fn export_mitsuba(
                         .flat_map(|p| [p[0], p[1], p[2]])
                         .collect();
                     let path = dir.join(&file);
-                    image::RgbImage::from_raw(t.width, t.height, rgb)
-                        .ok_or_else(|| ExportError::Invalid {
-                            field: format!("{section}.texture"),
-                            message: "the decoded image has the wrong size".into(),
-                        })?
-                        .save(&path)
-                        .map_err(|e| ExportError::Invalid {
+                    let img =
+                        image::RgbImage::from_raw(t.width, t.height, rgb).ok_or_else(|| {
+                            ExportError::Invalid {
+                                field: format!("{section}.texture"),
+                                message: "the decoded image has the wrong size".into(),
+                            }
+                        })?;
+                    lightprop_metrics::save_png(&img, &path, true).map_err(|e| {
+                        ExportError::Invalid {
                             field: path.display().to_string(),
                             message: format!("cannot write the spot texture: {e}"),
-                        })?;
+                        }
+                    })?;
                     r.files.push(file.clone().into());
                     x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
                     x.prop("string", "filename", &file);
@@ -979,21 +982,22 @@ pub fn export_mitsuba(
         ));
     }
 
-    std::fs::write(
-        dir.join(BACKGROUND_TXT),
+    lightprop_io::write_file(
+        &dir.join(BACKGROUND_TXT),
         format!(
             "{} {} {}\n",
             scene.background.x, scene.background.y, scene.background.z
-        ),
-    )
-    .map_err(ExportError::io(dir.join(BACKGROUND_TXT)))?;
+        )
+        .as_bytes(),
+        true,
+    )?;
     let xml_path = dir.join(SCENE_XML);
-    std::fs::write(&xml_path, x.finish()).map_err(ExportError::io(&xml_path))?;
+    lightprop_io::write_file(&xml_path, x.finish().as_bytes(), true)?;
     r.files.insert(0, SCENE_XML.into());
     r.files.insert(1, BACKGROUND_TXT.into());
     r.files.insert(2, README_TXT.into());
     let readme = dir.join(README_TXT);
-    std::fs::write(&readme, r.to_string()).map_err(ExportError::io(&readme))?;
+    lightprop_io::write_file(&readme, r.to_string().as_bytes(), true)?;
     Ok(r)
 }
 

@@ -69,7 +69,7 @@ impl VolGrid {
 
     /// Write the grid to `path`.
     pub fn write(&self, path: &Path) -> Result<(), ExportError> {
-        std::fs::write(path, self.to_bytes()).map_err(ExportError::io(path))
+        Ok(lightprop_io::write_file(path, &self.to_bytes(), true)?)
     }
 
     /// Parse a `.vol` file's bytes; `path` names it in messages.

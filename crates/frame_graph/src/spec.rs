@@ -464,6 +464,7 @@ impl<'a> Parser<'a> {
 /// kind through the registry, which then reports their errors at their own positions.
 pub fn parse_pipeline(file: impl AsRef<Path>, text: &str) -> Result<PipelineSpec, GraphError> {
     let file = file.as_ref().display().to_string();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let raw: RawPipeline<'_> = ron_options()
         .from_str(text)
         .map_err(|e| parse_error(&file, text, (1, 1), &e))?;
@@ -478,10 +479,11 @@ pub fn parse_pipeline(file: impl AsRef<Path>, text: &str) -> Result<PipelineSpec
 /// Reads and parses a pipeline file; returns the source too, for `compile`'s error positions.
 pub fn load_pipeline(path: impl AsRef<Path>) -> Result<(PipelineSpec, Source), GraphError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| GraphError::Io {
-        file: path.display().to_string().into(),
-        message: error.to_string().into(),
-    })?;
+    let text =
+        lightprop_io::read_text(path, "a pipeline file").map_err(|error| GraphError::Io {
+            file: path.display().to_string().into(),
+            message: error.to_string().into(),
+        })?;
     let spec = parse_pipeline(path, &text)?;
     Ok((spec, Source::new(path, text)))
 }

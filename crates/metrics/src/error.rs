@@ -28,10 +28,13 @@ pub enum MetricsError {
         #[source]
         source: image::ImageError,
     },
-    /// An image file could not be encoded or written.
-    #[error("cannot write image {path}: {source}")]
-    Write {
-        path: PathBuf,
+    /// An output could not be written atomically (the message names the file and the cause).
+    #[error(transparent)]
+    Output(#[from] lightprop_io::WriteError),
+    /// An image could not be encoded.
+    #[error("cannot encode the image as {format}: {source}")]
+    Encode {
+        format: &'static str,
         #[source]
         source: image::ImageError,
     },

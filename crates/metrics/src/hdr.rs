@@ -93,8 +93,8 @@ impl HdrImage {
         })
     }
 
-    /// Write as a 32-bit float RGB OpenEXR file.
-    pub fn write_exr(&self, path: &Path) -> Result<(), MetricsError> {
+    /// Encode as a 32-bit float RGB OpenEXR file.
+    pub fn encode_exr(&self) -> Result<Vec<u8>, MetricsError> {
         let flat: Vec<f32> = self.data.iter().flatten().copied().collect();
         let img = Rgb32FImage::from_raw(self.width, self.height, flat).ok_or_else(|| {
             MetricsError::BufferLength {
@@ -104,10 +104,58 @@ impl HdrImage {
                 actual: self.data.len() * 3,
             }
         })?;
-        img.save_with_format(path, ImageFormat::OpenExr)
-            .map_err(|source| MetricsError::Write {
-                path: path.to_path_buf(),
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut bytes, ImageFormat::OpenExr)
+            .map_err(|source| MetricsError::Encode {
+                format: "OpenEXR",
                 source,
-            })
+            })?;
+        Ok(bytes.into_inner())
     }
+
+    /// Write as a 32-bit float RGB OpenEXR file, atomically (`lightprop_io::write_file`):
+    /// replaces `path` only once the whole file is on disk.
+    pub fn write_exr(&self, path: &Path) -> Result<(), MetricsError> {
+        self.write_exr_to(path, true)
+    }
+
+    /// As [`HdrImage::write_exr`]; without `overwrite` an existing `path` is an error.
+    pub fn write_exr_to(&self, path: &Path, overwrite: bool) -> Result<(), MetricsError> {
+        Ok(lightprop_io::write_file(
+            path,
+            &self.encode_exr()?,
+            overwrite,
+        )?)
+    }
+}
+
+/// Encodes an 8-bit image as PNG.
+pub fn encode_png<P>(img: &image::ImageBuffer<P, Vec<u8>>) -> Result<Vec<u8>, MetricsError>
+where
+    P: image::Pixel<Subpixel = u8> + image::PixelWithColorType,
+{
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, ImageFormat::Png)
+        .map_err(|source| MetricsError::Encode {
+            format: "PNG",
+            source,
+        })?;
+    Ok(bytes.into_inner())
+}
+
+/// Writes an 8-bit image as PNG atomically (`lightprop_io::write_file`): every encode and
+/// write error is returned, and no partial file is left.
+pub fn save_png<P>(
+    img: &image::ImageBuffer<P, Vec<u8>>,
+    path: &Path,
+    overwrite: bool,
+) -> Result<(), MetricsError>
+where
+    P: image::Pixel<Subpixel = u8> + image::PixelWithColorType,
+{
+    Ok(lightprop_io::write_file(
+        path,
+        &encode_png(img)?,
+        overwrite,
+    )?)
 }

@@ -14,7 +14,7 @@ mod tonemap;
 
 pub use error::MetricsError;
 pub use flip::{DEFAULT_PIXELS_PER_DEGREE, FlipResult, flip, flip_with_ppd};
-pub use hdr::HdrImage;
+pub use hdr::{HdrImage, encode_png, save_png};
 pub use linear::{REL_MSE_EPSILON, rel_mse, rmse};
 pub use report::{MetricReport, compare};
 pub use ssim::ssim;

@@ -217,13 +217,9 @@ impl ReferenceCache {
     fn store(&self, key: &str, image: &HdrImage, entry: &CacheEntry) -> Result<(), ReferenceError> {
         std::fs::create_dir_all(&self.dir).map_err(|e| ReferenceError::io(&self.dir, e))?;
         let (exr, meta) = self.paths(key);
-        // Write to temporary names, then rename: a crash never leaves a half-written entry
-        // under the real name.
-        let tmp_exr = self
-            .dir
-            .join(format!("{key}.{}.tmp.exr", std::process::id()));
-        image.write_exr(&tmp_exr)?;
-        std::fs::rename(&tmp_exr, &exr).map_err(|e| ReferenceError::io(&exr, e))?;
+        // Written atomically (temporary file, fsync, rename): a crash never leaves a
+        // half-written entry under the real name.
+        image.write_exr(&exr)?;
         let text =
             ron::ser::to_string_pretty(entry, ron::ser::PrettyConfig::default()).map_err(|e| {
                 ReferenceError::CacheEntry {
@@ -231,11 +227,8 @@ impl ReferenceCache {
                     message: e.to_string(),
                 }
             })?;
-        let tmp_meta = self
-            .dir
-            .join(format!("{key}.{}.tmp.ron", std::process::id()));
-        std::fs::write(&tmp_meta, text).map_err(|e| ReferenceError::io(&tmp_meta, e))?;
-        std::fs::rename(&tmp_meta, &meta).map_err(|e| ReferenceError::io(&meta, e))?;
+        lightprop_io::write_file(&meta, text.as_bytes(), true)
+            .map_err(lightprop_metrics::MetricsError::from)?;
         Ok(())
     }
 }

@@ -120,6 +120,12 @@ pub fn render_command(cmd: &RenderCommand) -> Result<RenderSummary, ReferenceErr
             path: cmd.output.clone(),
         });
     }
+    // The output's folder (created if missing) must take a new file before the render.
+    if let Some(dir) = cmd.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| ReferenceError::io(dir, e))?;
+    }
+    lightprop_io::check_output(&cmd.output, cmd.force)
+        .map_err(lightprop_metrics::MetricsError::from)?;
     let scene = Scene::load(&cmd.scene)?;
     let settings = RenderSettings {
         width: cmd.width,
@@ -164,21 +170,24 @@ pub fn render_command(cmd: &RenderCommand) -> Result<RenderSummary, ReferenceErr
         }
     };
     pb.finish_and_clear();
-    write_image(&image, &cmd.output, format)?;
+    write_image(&image, &cmd.output, format, cmd.force)?;
     Ok(summary)
 }
 
-fn write_image(image: &HdrImage, path: &Path, format: OutputFormat) -> Result<(), ReferenceError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| ReferenceError::io(dir, e))?;
-    }
+/// Writes the image atomically: a failure leaves no partial file and an existing file as
+/// it was.
+fn write_image(
+    image: &HdrImage,
+    path: &Path,
+    format: OutputFormat,
+    overwrite: bool,
+) -> Result<(), ReferenceError> {
     match format {
-        OutputFormat::Exr => Ok(image.write_exr(path)?),
-        OutputFormat::Png => to_srgb8(image, Tonemap::Aces, 0.0)
-            .save_with_format(path, image::ImageFormat::Png)
-            .map_err(|source| ReferenceError::Png {
-                path: path.to_path_buf(),
-                source,
-            }),
+        OutputFormat::Exr => Ok(image.write_exr_to(path, overwrite)?),
+        OutputFormat::Png => Ok(lightprop_metrics::save_png(
+            &to_srgb8(image, Tonemap::Aces, 0.0),
+            path,
+            overwrite,
+        )?),
     }
 }

@@ -29,13 +29,6 @@ pub enum ReferenceError {
     /// An image could not be read or written.
     #[error(transparent)]
     Image(#[from] lightprop_metrics::MetricsError),
-    /// A PNG could not be encoded or written.
-    #[error("cannot write {path}: {source}")]
-    Png {
-        path: PathBuf,
-        #[source]
-        source: image::ImageError,
-    },
     /// A cache metadata file exists but does not parse.
     #[error("{path}: corrupt cache entry: {message}")]
     CacheEntry { path: PathBuf, message: String },

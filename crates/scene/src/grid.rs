@@ -60,9 +60,11 @@ impl DensityGrid {
     pub fn from_fn(dims: UVec3, f: impl Fn(Vec3) -> f32 + Sync) -> Self {
         let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
         let mut data = vec![0.0f32; nx * ny * nz];
+        let progress = Progress::new(nz);
         data.par_chunks_mut(nx * ny)
             .enumerate()
             .for_each(|(z, plane)| {
+                progress.plane_done();
                 for y in 0..ny {
                     for x in 0..nx {
                         let p = Vec3::new(
@@ -203,6 +205,58 @@ impl BrickGrid {
             .as_vec3()
             / d;
         (lo, hi)
+    }
+}
+
+/// Generation progress on stderr, shown once a grid has taken two seconds: a line updated in
+/// place on a terminal, else a line per quarter.
+struct Progress {
+    planes: usize,
+    done: std::sync::atomic::AtomicUsize,
+    start: std::time::Instant,
+    shown: std::sync::atomic::AtomicUsize,
+    terminal: bool,
+}
+
+impl Progress {
+    fn new(planes: usize) -> Progress {
+        use std::io::IsTerminal;
+        Progress {
+            planes: planes.max(1),
+            done: Default::default(),
+            start: std::time::Instant::now(),
+            shown: Default::default(),
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    fn plane_done(&self) {
+        use std::sync::atomic::Ordering;
+        let done = self.done.fetch_add(1, Ordering::Relaxed);
+        if self.start.elapsed().as_secs_f32() < 2.0 {
+            return;
+        }
+        let percent = done * 100 / self.planes;
+        let step = if self.terminal { 1 } else { 25 };
+        let mark = percent / step + 1;
+        if self.shown.fetch_max(mark, Ordering::Relaxed) < mark {
+            if self.terminal {
+                eprint!("\rgenerating volume: {percent}% of {} planes", self.planes);
+            } else {
+                eprintln!("generating volume: {percent}% of {} planes", self.planes);
+            }
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if self.terminal && self.shown.load(std::sync::atomic::Ordering::Relaxed) > 0 {
+            eprintln!(
+                "\rgenerating volume: done in {:.1} s",
+                self.start.elapsed().as_secs_f32()
+            );
+        }
     }
 }
 

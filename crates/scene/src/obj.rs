@@ -15,13 +15,15 @@ pub(crate) fn load_obj(path: &Path) -> Result<TriMesh, SceneError> {
         line,
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        error(
+    let text = lightprop_io::read_text_capped(path, lightprop_io::OBJ_CAP, "an OBJ file").map_err(|e| match e {
+        lightprop_io::TextError::Io(e) if e.kind() == std::io::ErrorKind::NotFound => error(
             None,
             format!(
                 "cannot read the OBJ file: {e}; OBJ paths are relative to the scene file's folder"
             ),
-        )
+        ),
+        lightprop_io::TextError::Io(e) => error(None, format!("cannot read the OBJ file: {e}")),
+        lightprop_io::TextError::NotUtf8 { line, .. } => error(Some(line), e.to_string()),
     })?;
     check(&text).map_err(|(line, message)| error(Some(line), message))?;
     let options = tobj::LoadOptions {

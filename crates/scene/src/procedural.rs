@@ -76,6 +76,10 @@ pub enum ProceduralKind {
     },
 }
 
+/// The most ellipsoids a cloud takes: generation visits every ellipsoid per voxel, so this
+/// bounds the time (voxels x ellipsoids distance tests).
+pub const MAX_ELLIPSOIDS: u32 = 256;
+
 fn default_ellipsoids() -> u32 {
     10
 }
@@ -148,7 +152,19 @@ impl ProceduralSpec {
                 format!("({x}, {y}, {z}) must lie in 1..=1024 per axis"),
             ));
         }
+        // The f32 grid and its copy for the GPU upload are alive together.
+        let need = x as u64 * y as u64 * z as u64 * 8;
+        lightprop_io::check_budget(need, &format!("resolution ({x}, {y}, {z}), which"))
+            .map_err(|m| (format!("{field}.resolution"), m))?;
         match &self.kind {
+            ProceduralKind::Clouds { ellipsoids, .. } if *ellipsoids > MAX_ELLIPSOIDS => Err((
+                format!("{field}.kind.ellipsoids"),
+                format!(
+                    "{ellipsoids} ellipsoids: at most {MAX_ELLIPSOIDS} (each voxel visits every \
+                     ellipsoid; the default is {})",
+                    default_ellipsoids()
+                ),
+            )),
             ProceduralKind::Clouds {
                 ellipsoids,
                 octaves,
@@ -166,13 +182,65 @@ impl ProceduralSpec {
                 format!("{field}.kind"),
                 "a tree takes at most 16 branches and 12 octaves".into(),
             )),
-            ProceduralKind::Sphere { radius, .. } if *radius <= 0.0 => {
-                Err((format!("{field}.kind.radius"), "must be positive".into()))
+            ProceduralKind::Clouds { disturbance, .. }
+                if !(disturbance.is_finite() && (0.0..=10.0).contains(disturbance)) =>
+            {
+                Err((
+                    format!("{field}.kind.disturbance"),
+                    format!("{disturbance} must lie in [0, 10]"),
+                ))
             }
-            ProceduralKind::Torus { major, minor, .. } if *major <= 0.0 || *minor <= 0.0 => Err((
-                format!("{field}.kind"),
-                "major and minor radii must be positive".into(),
+            ProceduralKind::Sphere { center, .. } | ProceduralKind::Torus { center, .. }
+                if !(center.is_finite() && center.abs().max_element() <= 1e3) =>
+            {
+                Err((
+                    format!("{field}.kind.center"),
+                    format!("{center}: must be finite (unit-cube coordinates, within ±1000)"),
+                ))
+            }
+            ProceduralKind::Sphere { radius, .. } if !(*radius > 0.0 && *radius <= 1e3) => Err((
+                format!("{field}.kind.radius"),
+                format!("{radius} must be positive and finite (unit-cube units, at most 1000)"),
             )),
+            ProceduralKind::Torus { major, minor, .. }
+                if !(*major > 0.0 && *minor > 0.0 && *major <= 1e3 && *minor <= 1e3) =>
+            {
+                Err((
+                    format!("{field}.kind"),
+                    format!(
+                        "major {major} and minor {minor}: radii must be positive and finite \
+                         (unit-cube units, at most 1000)"
+                    ),
+                ))
+            }
+            ProceduralKind::Box { min, max }
+                if !(min.is_finite()
+                    && max.is_finite()
+                    && min.abs().max_element() <= 1e3
+                    && max.abs().max_element() <= 1e3) =>
+            {
+                Err((
+                    format!("{field}.kind"),
+                    format!(
+                        "min {min} and max {max} must be finite (unit-cube coordinates, within \
+                         ±1000)"
+                    ),
+                ))
+            }
+            ProceduralKind::Slab { from, to, .. }
+                if !(from.is_finite()
+                    && to.is_finite()
+                    && from.abs() <= 1e3
+                    && to.abs() <= 1e3) =>
+            {
+                Err((
+                    format!("{field}.kind"),
+                    format!(
+                        "from {from} and to {to} must be finite (unit-cube coordinates, within \
+                         ±1000)"
+                    ),
+                ))
+            }
             _ => Ok(()),
         }
     }

@@ -29,13 +29,13 @@ fn scalar_type(name: &str) -> Result<ScalarType, String> {
 }
 
 /// Parse a MetaImage header (and find local data) from a file's bytes.
-pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
+pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
     let err = |line: Option<usize>, field: &str, message: String| {
         SceneError::volume_file(path, line, field, message)
     };
     let mut fields: HashMap<String, (usize, String)> = HashMap::new();
     let mut data_start = None;
-    for (line_no, raw, next) in header_lines(&bytes) {
+    for (line_no, raw, next) in header_lines(bytes) {
         // Anything but `Key = Value` before `ElementDataFile` means the header lacks it.
         let not_a_field = || {
             err(
@@ -159,6 +159,10 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
         }
         None => DVec3::ONE,
     };
+    let origin_f =
+        any_of(&["Offset", "Position", "Origin"]).map_or(Field::new("Offset", None), |(f, _)| f);
+    let spacing_f = any_of(&["ElementSpacing", "ElementSize"])
+        .map_or(Field::new("ElementSpacing", None), |(f, _)| f);
     let origin = match any_of(&["Offset", "Position", "Origin"]) {
         Some((f, v)) => {
             let o: Vec<f64> = parse_numbers(path, &f, v, 3, "coordinates")?;
@@ -218,7 +222,6 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
     let piece = match data {
         "LOCAL" => Piece {
             path: path.to_path_buf(),
-            bytes: None,
             start: data_start.unwrap_or(0),
             line_skip: 0,
             byte_skip,
@@ -245,21 +248,12 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
             }
             Piece {
                 path: path.parent().unwrap_or(Path::new("")).join(other),
-                bytes: None,
                 start: 0,
                 line_skip: 0,
                 byte_skip,
                 compressed_size,
             }
         }
-    };
-    let piece = if data == "LOCAL" {
-        Piece {
-            bytes: Some(bytes),
-            ..piece
-        }
-    } else {
-        piece
     };
     Ok(Header {
         path: path.to_path_buf(),
@@ -280,5 +274,7 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
         type_field: type_f,
         encoding_field: field("CompressedData"),
         skip_field: skip_f,
+        origin_field: origin_f,
+        spacing_field: spacing_f,
     })
 }

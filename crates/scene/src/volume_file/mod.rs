@@ -218,15 +218,27 @@ pub fn volume_file_parts(path: &Path, referrer: &str) -> Result<Vec<PathBuf>, Sc
     Ok(read_header(path, referrer)?.files())
 }
 
+/// The most bytes of a volume file read as its header: a header ends within them, and
+/// attached data is read from the file again, capped by what the header declares.
+pub(crate) const HEADER_CAP: u64 = 1 << 20;
+
+/// Bytes a data file may hold beyond what its header declares (line skips, a byte skip of -1,
+/// trailing bytes that are then reported exactly as too long).
+const DATA_SLACK: u64 = 64 << 20;
+
 fn read_header(path: &Path, referrer: &str) -> Result<Header, SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+    let io = |source| SceneError::Io {
         file: referrer.to_string(),
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(HEADER_CAP).read_to_end(&mut bytes))
+        .map_err(io)?;
     match VolumeFormat::of(path) {
-        Some(VolumeFormat::Nrrd) => nrrd::parse(path, bytes),
-        Some(VolumeFormat::MetaImage) => metaimage::parse(path, bytes),
+        Some(VolumeFormat::Nrrd) => nrrd::parse(path, &bytes),
+        Some(VolumeFormat::MetaImage) => metaimage::parse(path, &bytes),
         None => Err(SceneError::volume_file(
             path,
             None,
@@ -305,9 +317,7 @@ impl ByteSkip {
 #[derive(Clone, Debug)]
 pub(crate) struct Piece {
     pub path: PathBuf,
-    /// The file's bytes when the header reader already has them (attached data).
-    pub bytes: Option<Vec<u8>>,
-    /// Offset of the data in `bytes` (after an attached header).
+    /// Offset of the data in the file (after an attached header).
     pub start: usize,
     pub line_skip: usize,
     pub byte_skip: ByteSkip,
@@ -338,6 +348,9 @@ pub(crate) struct Header {
     pub type_field: Field,
     pub encoding_field: Field,
     pub skip_field: Field,
+    /// The fields that give the origin and the spacing, for messages.
+    pub origin_field: Field,
+    pub spacing_field: Field,
 }
 
 impl Header {
@@ -349,6 +362,90 @@ impl Header {
             }
         }
         files
+    }
+
+    /// "128 x 128 x 16".
+    fn dims_text(&self) -> String {
+        format!("{} x {} x {}", self.dims.x, self.dims.y, self.dims.z)
+    }
+
+    /// The most bytes read from a piece's file: its offset, skips and declared data (with
+    /// room for deflate's worst-case growth, or for ascii text), plus [`DATA_SLACK`].
+    fn data_cap(&self, piece: &Piece, per_piece: usize) -> u64 {
+        let per_piece = per_piece as u64;
+        let data = match self.encoding {
+            Encoding::Raw => per_piece,
+            Encoding::Gzip | Encoding::Zlib => per_piece.saturating_add(per_piece / 64),
+            // A value and its separator: at most 40 characters for any type's full precision.
+            Encoding::Ascii => (per_piece / self.scalar.size() as u64).saturating_mul(40),
+        };
+        let skip = match piece.byte_skip {
+            ByteSkip::Bytes(n) => n as u64,
+            ByteSkip::FromEnd => 0,
+        };
+        (piece.start as u64)
+            .saturating_add(skip)
+            .saturating_add(piece.compressed_size.unwrap_or(0) as u64)
+            .saturating_add(data)
+            .saturating_add((piece.line_skip as u64).saturating_mul(1 << 16))
+            .saturating_add(DATA_SLACK)
+    }
+
+    /// Checks what the header declares before anything is read or allocated: the voxels
+    /// against the memory budget, and the origin and spacing finite with a box that single
+    /// precision holds.
+    fn check_declared(&self) -> Result<(), SceneError> {
+        // The file's bytes, the decoded values and the stored grid are alive together.
+        let need = (self.voxels() as u64).saturating_mul(2 * self.scalar.size() as u64 + 4);
+        let what = format!(
+            "{} gives {} voxels of {} {}, which",
+            self.cite(&self.sizes_field),
+            self.dims_text(),
+            self.cite(&self.type_field),
+            self.scalar.name()
+        );
+        lightprop_io::check_budget(need, &what).map_err(|m| {
+            SceneError::volume_file(
+                &self.path,
+                self.sizes_field.line,
+                self.sizes_field.name.clone(),
+                m,
+            )
+        })?;
+        // Coordinates the renderer works with in f32; past 1e15 file units the box's size and
+        // its voxel spacing no longer resolve.
+        const MAX: f64 = 1e15;
+        let o = self.origin;
+        if !o.is_finite() || o.abs().max_element() > MAX {
+            return Err(SceneError::volume_file(
+                &self.path,
+                self.origin_field.line,
+                self.origin_field.name.clone(),
+                format!(
+                    "({}, {}, {}): the origin must be finite and within ±{MAX:e} file units; \
+                     fix the header's origin",
+                    o.x, o.y, o.z
+                ),
+            ));
+        }
+        let s = self.spacing.abs();
+        let extent = s * self.dims.as_dvec3();
+        if !s.is_finite() || extent.max_element() > MAX || s.min_element() < 1e-12 {
+            return Err(SceneError::volume_file(
+                &self.path,
+                self.spacing_field.line,
+                self.spacing_field.name.clone(),
+                format!(
+                    "spacing ({}, {}, {}) over {} voxels: each spacing must be at least 1e-12 \
+                     and the grid at most {MAX:e} file units across; fix the header's spacing",
+                    s.x,
+                    s.y,
+                    s.z,
+                    self.dims_text()
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn voxels(&self) -> usize {
@@ -397,18 +494,23 @@ impl Header {
         let per_piece = want / self.pieces.len().max(1);
         let mut out = Vec::new();
         for piece in &self.pieces {
-            let owned;
-            let bytes: &[u8] = match &piece.bytes {
-                Some(b) => b,
-                None => {
-                    owned = std::fs::read(&piece.path).map_err(|source| SceneError::Io {
-                        file: self.referrer.clone(),
-                        path: piece.path.clone(),
-                        source,
-                    })?;
-                    &owned
+            let cap = self.data_cap(piece, per_piece);
+            let what = format!(
+                "the data of {} {} voxels",
+                self.dims_text(),
+                self.scalar.name()
+            );
+            let owned = lightprop_io::read_capped(&piece.path, cap, &what).map_err(|source| {
+                SceneError::Io {
+                    file: self.referrer.clone(),
+                    path: piece.path.clone(),
+                    source,
                 }
-            };
+            })?;
+            let bytes: &[u8] = &owned;
+            if piece.start > bytes.len() {
+                return Err(self.size_error(0, per_piece, "bytes"));
+            }
             let mut start = piece.start;
             for i in 0..piece.line_skip {
                 match bytes[start..].iter().position(|&b| b == b'\n') {
@@ -464,7 +566,12 @@ impl Header {
                         }
                         None => bytes.len(),
                     };
-                    let decoded = self.inflate(&piece.path, &bytes[start..end])?;
+                    let limit = per_piece
+                        + match (self.skip_decoded, piece.byte_skip) {
+                            (true, ByteSkip::Bytes(n)) => n,
+                            _ => 0,
+                        };
+                    let decoded = self.inflate(&piece.path, &bytes[start..end], limit)?;
                     let from = if self.skip_decoded {
                         skip(0, decoded.len(), &self.skip_field)?
                     } else {
@@ -494,17 +601,21 @@ impl Header {
         Ok(Data::Bytes(out))
     }
 
-    fn inflate(&self, path: &Path, compressed: &[u8]) -> Result<Vec<u8>, SceneError> {
-        let mut out = Vec::with_capacity(self.voxels() * self.scalar.size());
+    /// Decompresses at most `limit` bytes (what the header declares, with a decoded byte
+    /// skip): a stream that holds more stops at `limit + 1` bytes and is reported as too
+    /// long, so a small file that inflates to gigabytes costs no more than its declared size.
+    fn inflate(&self, path: &Path, compressed: &[u8], limit: usize) -> Result<Vec<u8>, SceneError> {
+        let mut out = Vec::with_capacity(limit.min(compressed.len().saturating_mul(4) + 4096));
+        let take = limit as u64 + 1;
         let (kind, result, used) = match self.encoding {
             Encoding::Gzip => {
-                let mut d = flate2::bufread::MultiGzDecoder::new(compressed);
-                let r = d.read_to_end(&mut out);
+                let d = flate2::bufread::MultiGzDecoder::new(compressed);
+                let r = d.take(take).read_to_end(&mut out);
                 ("gzip", r, compressed.len())
             }
             _ => {
                 let mut d = flate2::bufread::ZlibDecoder::new(compressed);
-                let r = d.read_to_end(&mut out);
+                let r = (&mut d).take(take).read_to_end(&mut out);
                 ("zlib", r, d.total_in() as usize)
             }
         };
@@ -517,6 +628,27 @@ impl Header {
                 self.cite(&self.encoding_field)
             ))
         })?;
+        if out.len() > limit {
+            return Err(SceneError::volume_file(
+                self.data_file(),
+                None,
+                self.sizes_field.name.clone(),
+                format!(
+                    "the {kind} data decompresses to more than the {limit} bytes {} and {} \
+                     declare ({} voxels of {}{}): the data is too long (lightprop stops \
+                     decompressing there)",
+                    self.cite(&self.sizes_field),
+                    self.cite(&self.type_field),
+                    self.dims_text(),
+                    self.scalar.name(),
+                    if limit > self.voxels() * self.scalar.size() / self.pieces.len().max(1) {
+                        ", after the byte skip"
+                    } else {
+                        ""
+                    },
+                ),
+            ));
+        }
         if used < compressed.len() {
             return Err(fail(format!(
                 "{} bytes follow the end of the {kind} stream: the data file is too long",
@@ -593,6 +725,7 @@ scalar!(f32, rescale);
 scalar!(f64, rescale);
 
 fn decode(header: &Header, normalize: Option<Normalize>) -> Result<LoadedVolume, SceneError> {
+    header.check_declared()?;
     let data = header.read_data()?;
     match header.scalar {
         ScalarType::U8 => finish::<u8>(header, data, normalize),
@@ -608,7 +741,9 @@ fn decode(header: &Header, normalize: Option<Normalize>) -> Result<LoadedVolume,
 
 fn parse_text<T: Scalar>(h: &Header, text: &str) -> Result<Vec<T>, SceneError> {
     let want = h.voxels();
-    let mut values = Vec::with_capacity(want);
+    // Each value takes at least two bytes of text (a digit and a separator): never reserve
+    // more than the text can hold, whatever the header declares.
+    let mut values = Vec::with_capacity(want.min(text.len() / 2 + 1));
     for (i, token) in text.split_ascii_whitespace().enumerate() {
         if i >= want {
             let got = text.split_ascii_whitespace().count();
@@ -843,6 +978,21 @@ pub(crate) fn axis_aligned_diagonal(
     field: &Field,
     m: [[f64; 3]; 3],
 ) -> Result<DVec3, SceneError> {
+    if let Some(v) = m
+        .iter()
+        .flatten()
+        .find(|v| !(v.is_finite() && v.abs() <= 1e15))
+    {
+        return Err(SceneError::volume_file(
+            path,
+            field.line,
+            field.name.clone(),
+            format!(
+                "{m:?} holds {v}: every entry must be finite and at most 1e15 in magnitude (file \
+                 units per voxel); fix the header"
+            ),
+        ));
+    }
     let largest = m.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
     for (i, row) in m.iter().enumerate() {
         for (j, &v) in row.iter().enumerate() {

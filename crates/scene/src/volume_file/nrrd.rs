@@ -125,14 +125,14 @@ fn vector3(value: &str) -> Option<DVec3> {
 }
 
 /// Parse a NRRD header (and find attached data) from a file's bytes.
-pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
+pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
     let err = |line: Option<usize>, field: &str, message: String| {
         SceneError::volume_file(path, line, field, message)
     };
     let mut fields: HashMap<String, (usize, String)> = HashMap::new();
     let mut list: Option<Vec<String>> = None;
     let mut data_start = None;
-    for (line_no, raw, next) in header_lines(&bytes) {
+    for (line_no, raw, next) in header_lines(bytes) {
         let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
         if raw.is_empty() {
             data_start = Some(next);
@@ -410,7 +410,6 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
     let dir = path.parent().unwrap_or(Path::new(""));
     let piece = |p: &str| Piece {
         path: dir.join(p),
-        bytes: None,
         start: 0,
         line_skip,
         byte_skip,
@@ -456,9 +455,19 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
             Some(start) => vec![Piece {
                 path: path.to_path_buf(),
                 start,
-                bytes: Some(bytes),
                 ..piece("")
             }],
+            None if bytes.len() as u64 >= super::HEADER_CAP => {
+                return Err(err(
+                    None,
+                    "header",
+                    format!(
+                        "no blank line ends the header in its first {}: a NRRD header ends \
+                         with an empty line before attached data",
+                        lightprop_io::human_bytes(super::HEADER_CAP)
+                    ),
+                ));
+            }
             None => {
                 return Err(err(
                     None,
@@ -486,5 +495,11 @@ pub(crate) fn parse(path: &Path, bytes: Vec<u8>) -> Result<Header, SceneError> {
         type_field: type_f,
         encoding_field: enc_f,
         skip_field: field("byte skip"),
+        origin_field: field("space origin"),
+        spacing_field: if fields.contains_key("space directions") {
+            field("space directions")
+        } else {
+            field("spacings")
+        },
     })
 }

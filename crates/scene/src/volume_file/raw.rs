@@ -49,7 +49,6 @@ impl RawLayout {
             skip_decoded: false,
             pieces: vec![Piece {
                 path: path.to_path_buf(),
-                bytes: None,
                 start: 0,
                 line_skip: 0,
                 byte_skip: ByteSkip::Bytes(self.header_bytes as usize),
@@ -59,6 +58,8 @@ impl RawLayout {
             type_field: Field::new("type", None),
             encoding_field: Field::new("path", None),
             skip_field: Field::new("header_bytes", None),
+            origin_field: Field::new("origin", None),
+            spacing_field: Field::new("spacing", None),
         })
     }
 }
