@@ -147,6 +147,25 @@ impl Draft {
                 .into(),
             });
         }
+        // The eye and light buffers hold colour and transmittance (RGBA): a format with fewer
+        // channels would drop transmittance and render garbage, so it is refused here.
+        for (class, b) in &spec.buffers {
+            let Some(format) = b.format else { continue };
+            let channels = wgpu::TextureFormat::from(format).components();
+            if matches!(class.as_str(), "eye" | "light") && channels < 4 {
+                return Err(GraphError::InvalidParam {
+                    location: source.key_location("buffers"),
+                    node: "pipeline".into(),
+                    field: format!("buffers.{class}.format").into(),
+                    message: format!(
+                        "{format:?} has {channels} channel(s); the `{class}` buffer holds RGB \
+                         and transmittance, so it needs an RGBA format: Rgba32Float, \
+                         Rgba16Float, Rgba16Unorm or Rgba8Unorm"
+                    )
+                    .into(),
+                });
+            }
+        }
         draft.chain_modifies()?;
         draft.substituted = substituted.into_inner();
         Ok(draft)

@@ -66,13 +66,6 @@ pub(crate) fn check_carries(
             n.reads().any(|b| &b.resource == state)
                 || n.bindings.iter().any(|b| &b.resource == next)
         });
-        if !used {
-            log::debug!(
-                "slice loop `{}`: carry `{state}` -> `{next}` is unused",
-                lp.name
-            );
-            continue;
-        }
         let error = |location: &Location, message: String| GraphError::Carry {
             location: location.clone(),
             node: lp.name.as_str().into(),
@@ -80,6 +73,40 @@ pub(crate) fn check_carries(
             next: next.as_str().into(),
             message: message.into(),
         };
+        if !used {
+            // A carry whose resources no node knows is a typo, not an unused option.
+            // Pruned nodes count: their carries are unused, not unknown.
+            let known = |r: &str| {
+                draft
+                    .nodes
+                    .iter()
+                    .any(|n| n.bindings.iter().any(|b| b.resource == r))
+            };
+            if let Some(unknown) = [state, next].into_iter().find(|r| !known(r)) {
+                let mut names: Vec<&str> = draft
+                    .nodes
+                    .iter()
+                    .flat_map(|n| n.bindings.iter())
+                    .map(|b| b.resource.as_str())
+                    .filter(|r| !r.contains('~'))
+                    .collect();
+                names.sort();
+                names.dedup();
+                return Err(error(
+                    &lp.location,
+                    format!(
+                        "no node reads or writes `{unknown}`; carry a resource of the graph \
+                         (they are: {})",
+                        names.join(", ")
+                    ),
+                ));
+            }
+            log::debug!(
+                "slice loop `{}`: carry `{state}` -> `{next}` is unused",
+                lp.name
+            );
+            continue;
+        }
         if state == next {
             return Err(error(
                 &lp.location,

@@ -225,6 +225,16 @@ impl ConeParams {
     fn check(&self) -> Result<(), ParamError> {
         angle("cone_deg", self.cone_deg, 0.0)?;
         angle("back_cone_deg", self.back_cone_deg, 0.0)?;
+        if let ScatteredPhase::G(g) = self.scattered_phase
+            && !(g > -1.0 && g < 1.0)
+        {
+            return Err(ParamError::new(
+                "scattered_phase",
+                format!(
+                    "G({g}): a Henyey-Greenstein g must lie strictly between -1 and 1 (|g| < 1)"
+                ),
+            ));
+        }
         if self.back_window > 16 {
             return Err(ParamError::new(
                 "back_window",

@@ -134,6 +134,12 @@ impl Camera {
         if !(eye.is_finite() && target.is_finite() && up.is_finite()) {
             return Err(("camera".into(), "eye, target and up must be finite".into()));
         }
+        for (name, p) in [("eye", eye), ("target", target)] {
+            crate::spec::check_point(&p).map_err(|m| (format!("camera.{name}"), m))?;
+        }
+        if up.length() < 1e-6 {
+            return Err(("camera.up".into(), "up must be a non-zero vector".into()));
+        }
         if (target - eye).length() < 1e-6 {
             return Err(("camera.target".into(), "target must differ from eye".into()));
         }

@@ -234,6 +234,10 @@ impl Light {
 
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
         let bad_dir = |d: &Vec3| !d.is_finite() || d.length() < 1e-6;
+        let far = |f: &str, p: &Vec3| -> Result<(), (String, String)> {
+            crate::spec::check_point(p).map_err(|m| (format!("{field}.{f}"), m))
+        };
+        let max = crate::spec::MAX_WORLD_SIZE;
         let bad_col = |c: &Vec3| !c.is_finite() || c.min_element() < 0.0;
         let err = |f: &str, m: &str| Err((format!("{field}.{f}"), m.to_string()));
         match self {
@@ -253,9 +257,7 @@ impl Light {
                 intensity,
                 ..
             } => {
-                if !position.is_finite() {
-                    return err("position", "must be finite");
-                }
+                far("position", position)?;
                 if bad_col(intensity) {
                     return err("intensity", "must be finite and non-negative");
                 }
@@ -268,9 +270,7 @@ impl Light {
                 inner_deg,
                 ..
             } => {
-                if !position.is_finite() {
-                    return err("position", "must be finite");
-                }
+                far("position", position)?;
                 if bad_dir(direction) {
                     return err("direction", "must be a finite, non-zero vector");
                 }
@@ -287,18 +287,32 @@ impl Light {
             Light::RectArea {
                 center,
                 direction,
+                up,
                 size,
                 radiance,
-                ..
             } => {
-                if !center.is_finite() {
-                    return err("center", "must be finite");
-                }
+                far("center", center)?;
                 if bad_dir(direction) {
                     return err("direction", "must be a finite, non-zero vector");
                 }
-                if !(size.0 > 0.0 && size.1 > 0.0 && size.0.is_finite() && size.1.is_finite()) {
-                    return err("size", "width and height must be positive");
+                if !(size.0 > 0.0 && size.1 > 0.0 && size.0 <= max && size.1 <= max) {
+                    return Err((
+                        format!("{field}.size"),
+                        format!(
+                            "({}, {}): width and height must be positive, at most {max:e}",
+                            size.0, size.1
+                        ),
+                    ));
+                }
+                if bad_dir(up) || direction.normalize().cross(up.normalize()).length() < 1e-3 {
+                    return Err((
+                        format!("{field}.up"),
+                        format!(
+                            "{up} must be a finite vector not parallel to direction {direction} \
+                             (it orients the rectangle's height); e.g. (0, 0, 1) for a light \
+                             facing down"
+                        ),
+                    ));
                 }
                 if bad_col(radiance) {
                     return err("radiance", "must be finite and non-negative");
@@ -310,14 +324,15 @@ impl Light {
                 radius,
                 radiance,
             } => {
-                if !center.is_finite() {
-                    return err("center", "must be finite");
-                }
+                far("center", center)?;
                 if bad_dir(direction) {
                     return err("direction", "must be a finite, non-zero vector");
                 }
-                if !(*radius > 0.0 && radius.is_finite()) {
-                    return err("radius", "must be positive");
+                if !(*radius > 0.0 && *radius <= max) {
+                    return Err((
+                        format!("{field}.radius"),
+                        format!("{radius} must be positive, at most {max:e} world units"),
+                    ));
                 }
                 if bad_col(radiance) {
                     return err("radiance", "must be finite and non-negative");

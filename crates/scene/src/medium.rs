@@ -163,6 +163,26 @@ impl Medium {
             .enumerate()
             .map(|(i, v)| {
                 if let Some(loaded) = v.data.read(&scene.base_dir, &scene.source_name)? {
+                    // The file's box times `scale` must stay where single precision works.
+                    let b = v.bounds.unwrap_or_else(|| loaded.bounds(v.data.scale()));
+                    if crate::spec::check_point(&b.min).is_err()
+                        || crate::spec::check_point(&b.max).is_err()
+                        || b.size().min_element() <= 0.0
+                    {
+                        return Err(SceneError::invalid(
+                            &scene.source_name,
+                            format!("volumes[{i}].data.scale"),
+                            format!(
+                                "the box the file gives, times scale {}, runs from {} to {}: \
+                                 coordinates must be finite and within ±{:e} world units with \
+                                 a positive size; lower scale or give bounds",
+                                v.data.scale(),
+                                b.min,
+                                b.max,
+                                crate::spec::MAX_WORLD_COORD
+                            ),
+                        ));
+                    }
                     return Ok(VolumeInstance::from_loaded(v, loaded));
                 }
                 let VolumeData::Procedural(p) = &v.data else {

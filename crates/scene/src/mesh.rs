@@ -246,12 +246,15 @@ impl MeshSource {
     /// Check the shape's parameters; `field` names the source in messages.
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
         let positive = |name: &str, v: f32| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v > 0.0 && v <= crate::spec::MAX_WORLD_SIZE {
                 Ok(())
             } else {
                 Err((
                     format!("{field}.{name}"),
-                    format!("{v} must be a positive finite size"),
+                    format!(
+                        "{v} must be a positive finite size, at most {:e}",
+                        crate::spec::MAX_WORLD_SIZE
+                    ),
                 ))
             }
         };
@@ -453,10 +456,11 @@ impl MeshSpec {
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
         self.source.validate(&format!("{field}.source"))?;
         let m = &self.material;
-        if !(m.albedo.min_element() >= 0.0 && m.albedo.max_element() <= 1.0) {
+        if !(m.albedo.is_finite() && m.albedo.min_element() >= 0.0 && m.albedo.max_element() <= 1.0)
+        {
             return Err((
                 format!("{field}.material.albedo"),
-                "must lie in [0, 1]".into(),
+                format!("{}: every channel must lie in [0, 1]", m.albedo),
             ));
         }
         if !(m.opacity > 0.0 && m.opacity <= 1.0) {
@@ -465,10 +469,29 @@ impl MeshSpec {
                 "must lie in (0, 1]".into(),
             ));
         }
-        if !self.transform.scale.is_finite() || self.transform.scale.abs().min_element() < 1e-9 {
+        let t = &self.transform;
+        if !t.scale.is_finite()
+            || t.scale.abs().min_element() < 1e-9
+            || t.scale.abs().max_element() > crate::spec::MAX_WORLD_SIZE
+        {
             return Err((
                 format!("{field}.transform.scale"),
-                "must be finite and non-zero".into(),
+                format!(
+                    "{}: must be finite and non-zero, at most {:e} in magnitude",
+                    t.scale,
+                    crate::spec::MAX_WORLD_SIZE
+                ),
+            ));
+        }
+        crate::spec::check_point(&t.translate)
+            .map_err(|m| (format!("{field}.transform.translate"), m))?;
+        if !(t.rotate_deg.is_finite() && t.rotate_deg.abs().max_element() <= 1e6) {
+            return Err((
+                format!("{field}.transform.rotate_deg"),
+                format!(
+                    "{}: angles must be finite (degrees, at most 1e6)",
+                    t.rotate_deg
+                ),
             ));
         }
         Ok(())

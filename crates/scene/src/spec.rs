@@ -20,6 +20,25 @@ pub const DEFAULT_SCENE_RON: &str = include_str!("../../../scenes/mixed_default.
 /// Name used for the embedded scene in messages.
 pub const DEFAULT_SCENE_NAME: &str = "<embedded scenes/mixed_default.ron>";
 
+/// The largest size (a radius, an extent, a scale) a scene may give, in world units: past it
+/// areas and squared distances leave single precision.
+pub const MAX_WORLD_SIZE: f32 = 1e6;
+
+/// The farthest a point (an eye, a light, a translation, a box corner) may lie from the
+/// origin on any axis, in world units.
+pub const MAX_WORLD_COORD: f32 = 1e15;
+
+/// Checks a point: finite and within [`MAX_WORLD_COORD`] on every axis; the message says so.
+pub(crate) fn check_point(p: &Vec3) -> Result<(), String> {
+    if p.is_finite() && p.abs().max_element() <= MAX_WORLD_COORD {
+        Ok(())
+    } else {
+        Err(format!(
+            "{p}: coordinates must be finite and within ±{MAX_WORLD_COORD:e} world units"
+        ))
+    }
+}
+
 /// An axis-aligned box in world units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -278,10 +297,24 @@ impl Scene {
     /// Read and validate a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            file: name.clone(),
-            path: path.to_path_buf(),
-            source,
+        let text = lightprop_io::read_text(path, "a scene file").map_err(|e| match e {
+            lightprop_io::TextError::Io(source) => SceneError::Io {
+                file: name.clone(),
+                path: path.to_path_buf(),
+                source,
+            },
+            lightprop_io::TextError::NotUtf8 { line, col, .. } => SceneError::Parse {
+                file: name.clone(),
+                line,
+                col,
+                message: e
+                    .to_string()
+                    .splitn(3, ':')
+                    .nth(2)
+                    .unwrap_or("")
+                    .trim()
+                    .to_string(),
+            },
         })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Scene::parse(&text, &name, &base)
@@ -296,6 +329,7 @@ impl Scene {
     /// Parse and validate scene text; `name` appears in messages, `base_dir` resolves
     /// relative paths.
     pub fn parse(text: &str, name: &str, base_dir: &Path) -> Result<Scene, SceneError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut scene: Scene = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
             .from_str(text)
@@ -340,10 +374,18 @@ impl Scene {
         for (i, v) in self.volumes.iter().enumerate() {
             let f = format!("volumes[{i}]");
             match v.bounds {
-                Some(b)
-                    if !(b.min.is_finite() && b.max.is_finite())
-                        || b.size().min_element() <= 0.0 =>
-                {
+                Some(b) if check_point(&b.min).is_err() || check_point(&b.max).is_err() => {
+                    return Err(SceneError::invalid(
+                        file,
+                        format!("{f}.bounds"),
+                        format!(
+                            "min {} and max {}: coordinates must be finite and within \
+                             ±{MAX_WORLD_COORD:e} world units",
+                            b.min, b.max
+                        ),
+                    ));
+                }
+                Some(b) if b.size().min_element() <= 0.0 => {
                     return Err(SceneError::invalid(
                         file,
                         format!("{f}.bounds"),

@@ -187,11 +187,13 @@ impl TransferFunction {
         if self
             .albedo
             .iter()
-            .any(|p| !(p.1.min_element() >= 0.0 && p.1.max_element() <= 1.0))
+            .any(|p| !(p.1.is_finite() && p.1.min_element() >= 0.0 && p.1.max_element() <= 1.0))
         {
             return Err((
                 format!("{field}.albedo"),
-                "albedo values must lie in [0, 1]".into(),
+                "albedo values must lie in [0, 1] in every channel (NaN and Inf are not \
+                 albedos)"
+                    .into(),
             ));
         }
         if !(self.density_scale >= 0.0 && self.density_scale.is_finite()) {
