@@ -4,6 +4,7 @@
 
 mod cli;
 mod convergence;
+mod corpus;
 mod eye;
 mod harness;
 mod images;
