@@ -4,6 +4,9 @@
 //!   adapter; look at the diff before committing;
 //! - `benchmarks`: run every pass's criterion bench (each pass crate's `benches/`) and write
 //!   the medians, with the adapter and machine, to docs/benchmarks.md;
+//! - `fuzz TARGET MINUTES`: run one cargo-fuzz target of `fuzz/` (scene_ron, pipeline_ron,
+//!   nrrd, metaimage, raw, obj) for that long on the nightly toolchain (needs
+//!   `cargo install cargo-fuzz`); crashes land in fuzz/artifacts/TARGET;
 //! - `stability [-o DIR] [--force] [--quick] [--adapter A]`: the stability suite
 //!   (`lightprop stability`, docs/stability.md), built in release; DIR defaults to
 //!   target/stability.
@@ -235,6 +238,55 @@ fn stability(args: &[String]) -> Result<()> {
     cargo(&cargo_args, &[])
 }
 
+/// The cargo-fuzz targets of `fuzz/Cargo.toml`.
+const FUZZ_TARGETS: &[&str] = &[
+    "scene_ron",
+    "pipeline_ron",
+    "nrrd",
+    "metaimage",
+    "raw",
+    "obj",
+];
+
+/// `cargo xtask fuzz TARGET MINUTES`: `cargo +nightly fuzz run TARGET` in `fuzz/` for that
+/// many minutes, with libFuzzer's RSS limit at 2 GiB and a 20 s limit per input (a hang).
+fn fuzz(args: &[String]) -> Result<()> {
+    let usage = || {
+        format!(
+            "usage: cargo xtask fuzz TARGET MINUTES (targets: {})",
+            FUZZ_TARGETS.join(", ")
+        )
+    };
+    let [target, minutes] = args else {
+        bail!("{}", usage());
+    };
+    if !FUZZ_TARGETS.contains(&target.as_str()) {
+        bail!("unknown fuzz target `{target}`; {}", usage());
+    }
+    let minutes: f64 = minutes
+        .parse()
+        .ok()
+        .filter(|m: &f64| m.is_finite() && *m > 0.0)
+        .with_context(|| format!("`{minutes}` minutes: give a positive number; {}", usage()))?;
+    let seconds = ((minutes * 60.0).round() as u64).max(1);
+    let dir = root()?.join("fuzz");
+    // `cargo` from PATH (the rustup proxy) so that `+nightly` picks the toolchain.
+    let status = Command::new("cargo")
+        .args(["+nightly", "fuzz", "run", target, "--"])
+        .arg(format!("-max_total_time={seconds}"))
+        .args(["-rss_limit_mb=2048", "-timeout=20", "-print_final_stats=1"])
+        .current_dir(&dir)
+        .status()
+        .context("running cargo +nightly fuzz (install it with `cargo install cargo-fuzz`)")?;
+    if !status.success() {
+        bail!(
+            "fuzz target {target} stopped with {status}; the input is in {}",
+            dir.join("artifacts").join(target).display()
+        );
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
     match task.as_str() {
@@ -262,7 +314,13 @@ fn main() -> Result<()> {
             let args: Vec<String> = std::env::args().skip(2).collect();
             stability(&args)
         }
-        other => bail!("unknown task `{other}`; tasks: check, bless, benchmarks, stability"),
+        "fuzz" => {
+            let args: Vec<String> = std::env::args().skip(2).collect();
+            fuzz(&args)
+        }
+        other => {
+            bail!("unknown task `{other}`; tasks: check, bless, benchmarks, stability, fuzz")
+        }
     }
 }
 

@@ -28,6 +28,7 @@ pub use grid::{BRICK_SIZE, BrickGrid, DensityGrid, GridData};
 pub use light::{Light, LightSample, SpotTexture, spot_frame};
 pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};
 pub use mesh::{Material, MeshSource, MeshSpec, Transform, TriMesh};
+pub use obj::parse_obj;
 pub use phase::henyey_greenstein;
 pub use procedural::{ProceduralKind, ProceduralSpec, SlabAxis};
 pub use shading::Shading;

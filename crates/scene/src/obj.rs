@@ -25,7 +25,18 @@ pub(crate) fn load_obj(path: &Path) -> Result<TriMesh, SceneError> {
         lightprop_io::TextError::Io(e) => error(None, format!("cannot read the OBJ file: {e}")),
         lightprop_io::TextError::NotUtf8 { line, .. } => error(Some(line), e.to_string()),
     })?;
-    check(&text).map_err(|(line, message)| error(Some(line), message))?;
+    parse_obj(path, &text)
+}
+
+/// Parse OBJ text as [`load_obj`] does after reading it; `path` names it in errors (the
+/// fuzz targets call this without a file).
+pub fn parse_obj(path: &Path, text: &str) -> Result<TriMesh, SceneError> {
+    let error = |line: Option<usize>, message: String| SceneError::ObjFile {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    check(text).map_err(|(line, message)| error(Some(line), message))?;
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
