@@ -271,8 +271,10 @@ fn fuzz(args: &[String]) -> Result<()> {
     let seconds = ((minutes * 60.0).round() as u64).max(1);
     let dir = root()?.join("fuzz");
     // `cargo` from PATH (the rustup proxy) so that `+nightly` picks the toolchain.
+    // Sanitizer builds stay in fuzz/target, whatever CARGO_TARGET_DIR the main build uses.
     let status = Command::new("cargo")
-        .args(["+nightly", "fuzz", "run", target, "--"])
+        .env_remove("CARGO_TARGET_DIR")
+        .args(["+nightly", "fuzz", "run", "-O", target, "--"])
         .arg(format!("-max_total_time={seconds}"))
         .args(["-rss_limit_mb=2048", "-timeout=20", "-print_final_stats=1"])
         .current_dir(&dir)
