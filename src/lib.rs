@@ -6,7 +6,7 @@
 
 pub use lightprop_renderer::{
     EMBEDDED_PIPELINES, GpuBackend, PipelineFile, RenderOptions, RenderOutput, Renderer,
-    RendererError, check_supported, compile_pipeline, registry, unrenderable_formats,
+    RendererError, check_graph, check_supported, compile_pipeline, registry, unrenderable_formats,
 };
 
 pub use lightprop_ablation as ablation;

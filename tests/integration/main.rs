@@ -5,6 +5,7 @@
 mod cli;
 mod convergence;
 mod docs;
+mod corpus;
 mod eye;
 mod harness;
 mod images;
