@@ -4,8 +4,8 @@
 
 mod cli;
 mod convergence;
-mod docs;
 mod corpus;
+mod docs;
 mod eye;
 mod harness;
 mod images;

@@ -9,7 +9,6 @@ mod sweep;
 pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};
 pub use renderer::{
     RenderOptions, RenderOutput, Renderer, RendererError, check_graph, check_supported,
-    compile_pipeline,
-    unrenderable_formats,
+    compile_pipeline, unrenderable_formats,
 };
 pub use sweep::GpuBackend;
