@@ -495,7 +495,6 @@ fn render(
         }
     };
     let gpu = GpuContext::new(adapter)?;
-    explain_wayland_noise(&gpu);
     let scene_name = scene.source_name.clone();
     let mut renderer = Renderer::new(
         &gpu,
@@ -796,7 +795,6 @@ fn stability(output: &Path, force: bool, quick: bool, adapter: &AdapterChoice) -
     // A bad folder fails before the device opens.
     stability::prepare_output(output, force)?;
     let gpu = GpuContext::new(adapter)?;
-    explain_wayland_noise(&gpu);
     let command: Vec<String> = std::iter::once("lightprop".to_owned())
         .chain(std::env::args().skip(1))
         .collect();
@@ -940,7 +938,6 @@ fn sweep(args: &SweepArgs) -> Result<()> {
                 Path::new("target/sweeps").join(stem)
             });
             let gpu = GpuContext::new(&args.adapter)?;
-            explain_wayland_noise(&gpu);
             let backend = lightprop::GpuBackend::new(&gpu);
             let opts = RunOptions {
                 out,
@@ -995,18 +992,24 @@ fn sweep(args: &SweepArgs) -> Result<()> {
 }
 
 /// Mesa's Vulkan device-select layer looks for a Wayland display while wgpu lists adapters,
-/// and libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`
-/// when there is no session. It changes nothing for an offscreen renderer: say so once,
-/// in plain words, where a user would otherwise read it as lightprop's failure.
-fn explain_wayland_noise(gpu: &GpuContext) {
+/// and without a session libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in
+/// the environment.` twice. lightprop opens no window, so where there is no session (no
+/// absolute XDG_RUNTIME_DIR) and nobody asked the layer to pick a device
+/// (MESA_VK_DEVICE_SELECT), the layer is switched off with NODEVICE_SELECT=1: wgpu lists and
+/// picks adapters itself, so nothing else changes.
+fn quiet_device_select() {
     let no_session =
         std::env::var_os("XDG_RUNTIME_DIR").is_none_or(|d| !std::path::Path::new(&d).is_absolute());
-    if no_session && gpu.info.backend == wgpu::Backend::Vulkan {
-        eprintln!(
-            "note: any `XDG_RUNTIME_DIR is invalid` lines above come from Mesa's Vulkan \
-             device-select layer looking for a Wayland display; lightprop opens no window, so \
-             they are harmless (set XDG_RUNTIME_DIR, or NODEVICE_SELECT=1, to silence them)"
-        );
+    let untouched = std::env::var_os("NODEVICE_SELECT").is_none()
+        && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none();
+    if no_session && untouched {
+        // SAFETY: `set_var` is unsound only while another thread may read or write the
+        // environment. This runs first in `main`, before the logger, clap, wgpu, rayon or
+        // anything else has started a thread, so the process has exactly one thread here.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
     }
 }
 
@@ -1069,6 +1072,7 @@ fn main() {
             *target_error,
             *seed,
             *size,
+    quiet_device_select();
             output,
             *cache,
             *force,
