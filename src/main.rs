@@ -28,11 +28,13 @@ enum Command {
         /// meshes, pipelines/volume_hard.ron for volumes alone.
         #[arg(long)]
         pipeline: Option<PathBuf>,
-        /// Output image: .png (tonemapped sRGB) or .exr (linear HDR).
-        #[arg(short, long, default_value = "lightprop.png")]
-        output: PathBuf,
-        /// Image size, WxH.
-        #[arg(long, default_value = "512x512", value_parser = parse_size)]
+        /// Output image: .png (tonemapped sRGB) or .exr (linear HDR). Without -o the image goes
+        /// to lightprop.png, replaced on every run; a file named with -o that exists is only
+        /// replaced with --force.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Image size, WxH (the same default as `reference`, so their outputs compare).
+        #[arg(long, default_value = DEFAULT_SIZE, value_parser = parse_size)]
         size: (u32, u32),
         /// auto, gpu, cpu, or part of an adapter's name.
         #[arg(long, default_value = "auto")]
@@ -97,11 +99,14 @@ enum Command {
         target_error: Option<f32>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        #[arg(long, default_value = "256x256", value_parser = parse_size)]
+        /// Image size, WxH (the same default as `render`).
+        #[arg(long, default_value = DEFAULT_SIZE, value_parser = parse_size)]
         size: (u32, u32),
-        /// Output: .exr (linear HDR) or .png.
-        #[arg(short, long, default_value = "reference.exr")]
-        output: PathBuf,
+        /// Output: .exr (linear HDR) or .png. Without -o the image goes to reference.exr,
+        /// replaced on every run; a file named with -o that exists is only replaced with
+        /// --force.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
         /// Reuse and fill the reference cache ($LIGHTPROP_CACHE or target/lightprop-cache/reference).
         #[arg(long)]
         cache: bool,
@@ -134,7 +139,10 @@ enum Command {
         #[arg(long, default_value = "auto")]
         adapter: AdapterChoice,
     },
-    /// Compare two linear HDR images (test first, reference second): RMSE, relMSE, SSIM, FLIP.
+    /// Compare two images (test first, reference second): RMSE, relMSE, SSIM, FLIP. Linear
+    /// HDR (.exr) images are tonemapped for SSIM and FLIP; two 8-bit sRGB images (.png) are
+    /// compared as shown, with a warning that they are not radiance; a .png against an .exr
+    /// is refused.
     Compare {
         test: PathBuf,
         reference: PathBuf,
@@ -277,6 +285,19 @@ enum SweepAction {
         #[arg(long)]
         force: bool,
     },
+}
+
+/// The image size `render` and `reference` default to, so their default outputs compare.
+const DEFAULT_SIZE: &str = "512x512";
+
+/// Where `render` and `reference` write without -o, and whether that may replace an existing
+/// file: the default output is replaced on every run (a repeated command just works), a path
+/// given with -o only with --force.
+fn output_or_default(output: &Option<PathBuf>, default: &str, force: bool) -> (PathBuf, bool) {
+    match output {
+        Some(p) => (p.clone(), force),
+        None => (PathBuf::from(default), true),
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -728,7 +749,7 @@ fn compare(
     exposure: f32,
     force: bool,
 ) -> Result<()> {
-    use lightprop::metrics::{HdrImage, Tonemap};
+    use lightprop::metrics::Tonemap;
     let tonemap = match tonemap.to_ascii_lowercase().as_str() {
         "linear" => Tonemap::Linear,
         "reinhard" => Tonemap::Reinhard,
@@ -738,21 +759,58 @@ fn compare(
     if let Some(m) = map {
         refuse_overwrite(m, force)?;
     }
-    let a = HdrImage::read_exr(test)?;
-    let b = HdrImage::read_exr(reference)?;
-    let report = lightprop::metrics::compare(&a, &b, tonemap, exposure)?;
-    println!(
-        "{} vs {} ({}x{}):",
-        test.display(),
-        reference.display(),
-        a.width,
-        a.height
-    );
+    use lightprop::metrics::ImageFile;
+    let (a, b) = (ImageFile::read(test)?, ImageFile::read(reference)?);
+    let (w, h) = a.size();
+    let (report, maps) = match (&a, &b) {
+        (ImageFile::Linear(a), ImageFile::Linear(b)) => (
+            lightprop::metrics::compare(a, b, tonemap, exposure)?,
+            (
+                lightprop::metrics::to_srgb8(a, tonemap, exposure),
+                lightprop::metrics::to_srgb8(b, tonemap, exposure),
+            ),
+        ),
+        (
+            ImageFile::Display {
+                srgb8: a8,
+                decoded: al,
+            },
+            ImageFile::Display {
+                srgb8: b8,
+                decoded: bl,
+            },
+        ) => {
+            eprintln!(
+                "warning: {} and {} are 8-bit sRGB images: tonemapped display values, not \
+                 radiance. SSIM and FLIP compare them as shown (--tonemap and --exposure do not \
+                 apply); RMSE and relMSE are of the sRGB-decoded display values. For radiance \
+                 metrics render both as .exr (-o out.exr).",
+                test.display(),
+                reference.display()
+            );
+            (
+                lightprop::metrics::compare_display((a8, al), (b8, bl))?,
+                (a8.clone(), b8.clone()),
+            )
+        }
+        _ => {
+            let (display, linear) = match &a {
+                ImageFile::Display { .. } => (test, reference),
+                ImageFile::Linear(_) => (reference, test),
+            };
+            bail!(
+                "{} is an 8-bit sRGB image (tonemapped display values) and {} holds linear \
+                 radiance: they do not compare. Render both as .exr (`lightprop render -o \
+                 test.exr`, `lightprop reference` writes .exr), or both as .png",
+                display.display(),
+                linear.display()
+            );
+        }
+    };
+    println!("{} vs {} ({w}x{h}):", test.display(), reference.display(),);
     println!("{report}");
     if let Some(m) = map {
-        let t8 = lightprop::metrics::to_srgb8(&a, tonemap, exposure);
-        let r8 = lightprop::metrics::to_srgb8(&b, tonemap, exposure);
-        lightprop::metrics::flip(&t8, &r8)?
+        lightprop::metrics::flip(&maps.0, &maps.1)?
             .error_map
             .save(m)
             .with_context(|| format!("writing {}", m.display()))?;
@@ -1014,6 +1072,7 @@ fn quiet_device_select() {
 }
 
 fn main() {
+    quiet_device_select();
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -1029,19 +1088,22 @@ fn main() {
             auto,
             error_budget,
             time_budget,
-        } => render(
-            scene.as_deref(),
-            pipeline.as_deref(),
-            output,
-            *size,
-            adapter,
-            RenderRun {
-                force: *force,
-                strict: *strict,
-                frames: *frames,
-                auto: auto.then_some((*error_budget, *time_budget)),
-            },
-        ),
+        } => {
+            let (output, force) = output_or_default(output, "lightprop.png", *force);
+            render(
+                scene.as_deref(),
+                pipeline.as_deref(),
+                &output,
+                *size,
+                adapter,
+                RenderRun {
+                    force,
+                    strict: *strict,
+                    frames: *frames,
+                    auto: auto.then_some((*error_budget, *time_budget)),
+                },
+            )
+        }
         Command::Plan(args) => plan_command(args),
         Command::Graph {
             pipeline,
@@ -1064,19 +1126,21 @@ fn main() {
             output,
             cache,
             force,
-        } => reference(
-            scene,
-            *mode,
-            *spp,
-            *time,
-            *target_error,
-            *seed,
-            *size,
-    quiet_device_select();
-            output,
-            *cache,
-            *force,
-        ),
+        } => {
+            let (output, force) = output_or_default(output, "reference.exr", *force);
+            reference(
+                scene,
+                *mode,
+                *spp,
+                *time,
+                *target_error,
+                *seed,
+                *size,
+                &output,
+                *cache,
+                force,
+            )
+        }
         Command::Compare {
             test,
             reference,

@@ -356,3 +356,109 @@ fn export_mitsuba_writes_a_scene_folder_and_refuses_to_overwrite() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("does_not_exist.ron"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Without -o, `render` writes lightprop.png and a second run replaces it (no --force
+/// needed); the summary and stderr carry no `error:` line even without a desktop session
+/// (no XDG_RUNTIME_DIR), where Mesa's device-select layer used to print two.
+#[test]
+fn repeated_default_render_replaces_lightprop_png_without_error_lines() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-default-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("lightprop.png");
+    std::fs::write(&out, b"an earlier default render").unwrap();
+    for size in ["24x16", "16x24"] {
+        let r = lightprop()
+            .current_dir(&dir)
+            .env_remove("XDG_RUNTIME_DIR")
+            .env_remove("NODEVICE_SELECT")
+            .env_remove("MESA_VK_DEVICE_SELECT")
+            .args(["render", "--size", size])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{stderr}");
+        assert!(
+            !stderr.lines().any(|l| l.contains("error")),
+            "stderr of a clean run:\n{stderr}"
+        );
+        let stdout = String::from_utf8_lossy(&r.stdout);
+        assert!(stdout.contains("wrote     lightprop.png"), "{stdout}");
+        let img = image::open(&out).unwrap();
+        let (w, h) = size.split_once('x').unwrap();
+        assert_eq!(
+            (img.width(), img.height()),
+            (w.parse().unwrap(), h.parse().unwrap())
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `compare` scores two PNGs (display values) as shown, with a warning that they are not
+/// radiance, and refuses a PNG against an EXR.
+#[test]
+fn compare_scores_pngs_as_displayed_and_refuses_png_against_exr() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-compare-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["a.png", "b.png", "a.exr"] {
+        let r = lightprop()
+            .args(["render", "--size", "32x32", "--force", "-o"])
+            .arg(dir.join(file))
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let r = lightprop()
+        .arg("compare")
+        .arg(dir.join("a.png"))
+        .arg(dir.join("b.png"))
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
+    );
+    assert!(r.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning:") && stderr.contains("not radiance"),
+        "{stderr}"
+    );
+    // The same render twice: identical pixels.
+    assert!(stdout.contains("RMSE:   0.000000"), "{stdout}");
+    assert!(stdout.contains("FLIP:   0.000000"), "{stdout}");
+    let r = lightprop()
+        .arg("compare")
+        .arg(dir.join("a.png"))
+        .arg(dir.join("a.exr"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success());
+    assert!(
+        stderr.contains("a.png") && stderr.contains("radiance") && stderr.contains(".exr"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `render` and `reference` share one default size, so their default outputs compare.
+#[test]
+fn render_and_reference_default_to_the_same_size() {
+    let size = |cmd: &str| -> String {
+        let r = lightprop().args([cmd, "--help"]).output().unwrap();
+        let help = String::from_utf8_lossy(&r.stdout).into_owned();
+        let at = help.find("--size").unwrap_or_else(|| panic!("{help}"));
+        let rest = &help[at..];
+        let d = rest.find("[default: ").unwrap_or_else(|| panic!("{rest}"));
+        rest[d + 10..].split(']').next().unwrap().to_owned()
+    };
+    assert_eq!(size("render"), size("reference"));
+    assert_eq!(size("render"), "512x512");
+}

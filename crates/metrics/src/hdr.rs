@@ -1,6 +1,71 @@
 use crate::error::MetricsError;
-use image::{ImageFormat, ImageReader, Rgb32FImage};
+use image::{DynamicImage, ImageFormat, ImageReader, Rgb32FImage, RgbImage};
 use std::path::Path;
+
+/// An image file as read for comparison: linear radiance, or display-referred sRGB.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ImageFile {
+    /// Float pixels (OpenEXR, Radiance HDR): linear radiance.
+    Linear(HdrImage),
+    /// Integer pixels (PNG, JPEG, ...): display-referred sRGB, i.e. exposed, tonemapped and
+    /// sRGB-encoded; not radiance. `srgb8` holds the encoded values as they would be shown
+    /// (16-bit files rounded to 8 bits), `decoded` the sRGB transfer undone (display-linear
+    /// values in [0, 1]).
+    Display { srgb8: RgbImage, decoded: HdrImage },
+}
+
+impl ImageFile {
+    /// Read `path`, telling linear float images from display-referred integer ones by the
+    /// decoded pixel type.
+    pub fn read(path: &Path) -> Result<Self, MetricsError> {
+        let img = decode(path)?;
+        Ok(match img {
+            DynamicImage::ImageRgb32F(_) | DynamicImage::ImageRgba32F(_) => {
+                ImageFile::Linear(HdrImage::from_rgb32f(&img.into_rgb32f()))
+            }
+            _ => {
+                let decoded = img.to_rgb32f();
+                let mut lin = HdrImage::from_rgb32f(&decoded);
+                for p in &mut lin.data {
+                    *p = p.map(srgb_eotf);
+                }
+                ImageFile::Display {
+                    srgb8: img.into_rgb8(),
+                    decoded: lin,
+                }
+            }
+        })
+    }
+
+    /// Width and height.
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            ImageFile::Linear(i) | ImageFile::Display { decoded: i, .. } => (i.width, i.height),
+        }
+    }
+}
+
+/// The exact sRGB electro-optical transfer function (encoded value in [0, 1] to linear).
+pub fn srgb_eotf(v: f32) -> f32 {
+    if v <= 0.040_45 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn decode(path: &Path) -> Result<DynamicImage, MetricsError> {
+    let read = |source| MetricsError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    ImageReader::open(path)
+        .map_err(|e| read(image::ImageError::IoError(e)))?
+        .with_guessed_format()
+        .map_err(|e| read(image::ImageError::IoError(e)))?
+        .decode()
+        .map_err(read)
+}
 
 /// A linear RGB image in f32, row-major from the top-left pixel.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,26 +136,20 @@ impl HdrImage {
         s.map(|v| v / n)
     }
 
-    /// Read an OpenEXR (or any format `image` decodes) as linear f32 RGB.
+    /// Read an OpenEXR (or any format `image` decodes) as f32 RGB, the values as stored: an
+    /// 8-bit PNG gives its sRGB-encoded values over 255, not radiance (see [`ImageFile`]).
     pub fn read_exr(path: &Path) -> Result<Self, MetricsError> {
-        let read = |source| MetricsError::Read {
-            path: path.to_path_buf(),
-            source,
-        };
-        let img = ImageReader::open(path)
-            .map_err(|e| read(image::ImageError::IoError(e)))?
-            .with_guessed_format()
-            .map_err(|e| read(image::ImageError::IoError(e)))?
-            .decode()
-            .map_err(read)?
-            .into_rgb32f();
+        Ok(HdrImage::from_rgb32f(&decode(path)?.into_rgb32f()))
+    }
+
+    fn from_rgb32f(img: &Rgb32FImage) -> Self {
         let (width, height) = img.dimensions();
         let data = img.pixels().map(|p| p.0).collect();
-        Ok(HdrImage {
+        HdrImage {
             width,
             height,
             data,
-        })
+        }
     }
 
     /// Write as a 32-bit float RGB OpenEXR file.

@@ -2,7 +2,8 @@
 //!
 //! Linear HDR images ([`HdrImage`]) are compared with [`rmse`] and [`rel_mse`]; images
 //! tonemapped to 8-bit sRGB ([`to_srgb8`]) with [`ssim`] and [`flip`]. [`compare`] runs all
-//! four. Every comparison takes the test image first and the reference second.
+//! four; [`compare_display`] scores two display-referred images ([`ImageFile::Display`], e.g.
+//! PNGs) as they are shown. Every comparison takes the test image first and the reference second.
 
 mod error;
 mod flip;
@@ -14,8 +15,8 @@ mod tonemap;
 
 pub use error::MetricsError;
 pub use flip::{DEFAULT_PIXELS_PER_DEGREE, FlipResult, flip, flip_with_ppd};
-pub use hdr::HdrImage;
+pub use hdr::{HdrImage, ImageFile, srgb_eotf};
 pub use linear::{REL_MSE_EPSILON, rel_mse, rmse};
-pub use report::{MetricReport, compare};
+pub use report::{MetricReport, compare, compare_display};
 pub use ssim::ssim;
 pub use tonemap::{Tonemap, srgb_oetf, to_srgb8, tonemap_pixel};

@@ -46,3 +46,18 @@ pub fn compare(
         flip_mean,
     })
 }
+
+/// Compare two display-referred images (8-bit sRGB, as `lightprop render` writes PNGs): SSIM
+/// and FLIP on the images as they are shown (no second tonemap), RMSE and relMSE on the
+/// sRGB-decoded display values, which are not radiance.
+pub fn compare_display(
+    test: (&image::RgbImage, &HdrImage),
+    reference: (&image::RgbImage, &HdrImage),
+) -> Result<MetricReport, MetricsError> {
+    Ok(MetricReport {
+        rmse: crate::linear::rmse(test.1, reference.1)?,
+        rel_mse: crate::linear::rel_mse(test.1, reference.1)?,
+        ssim: crate::ssim::ssim(test.0, reference.0)?,
+        flip_mean: crate::flip::flip(test.0, reference.0)?.mean,
+    })
+}

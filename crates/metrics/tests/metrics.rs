@@ -212,3 +212,35 @@ fn tonemaps_match_their_formulas() {
     assert_eq!(img.get_pixel(0, 0).0, [188, 0, 255]);
     assert_eq!(Tonemap::default(), Tonemap::Aces);
 }
+
+#[test]
+fn png_reads_as_display_srgb_and_exr_as_linear() {
+    use lightprop_metrics::{ImageFile, srgb_eotf, srgb_oetf};
+    let dir = std::env::temp_dir().join(format!("lightprop-metrics-png-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("display.png");
+    image::RgbImage::from_pixel(2, 2, image::Rgb([188, 0, 255]))
+        .save(&png)
+        .unwrap();
+    match ImageFile::read(&png).unwrap() {
+        ImageFile::Display { srgb8, decoded } => {
+            assert_eq!(srgb8.get_pixel(1, 1).0, [188, 0, 255]);
+            let p = decoded.get(0, 0);
+            // 188/255 sRGB-encoded is 0.5029 linear, not 0.737.
+            assert!((p[0] - 0.502_886).abs() < 1e-4, "{p:?}");
+            assert_eq!(p[1], 0.0);
+            assert!((p[2] - 1.0).abs() < 1e-6);
+        }
+        other => panic!("a PNG is display-referred: {other:?}"),
+    }
+    for v in [0.0, 0.002, 0.2, 0.5, 1.0] {
+        assert!((srgb_eotf(srgb_oetf(v)) - v).abs() < 1e-5, "{v}");
+    }
+    let exr = dir.join("linear.exr");
+    gradient(3, 2).write_exr(&exr).unwrap();
+    assert_eq!(
+        ImageFile::read(&exr).unwrap(),
+        ImageFile::Linear(gradient(3, 2))
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
