@@ -2,15 +2,16 @@
 //! Pareto front marked and labelled and the path tracer's spp ladder on the same axes; and per
 //! scene and numeric grid path, FLIP and RMSE against the parameter.
 //!
-//! Labels need a TrueType font: `$LIGHTPROP_FONT`, else a common system font (DejaVu Sans,
-//! Liberation Sans, ...). Without one the charts are not written and the error says how to
-//! get one.
+//! Labels use DejaVu Sans, embedded in the binary (`fonts/`, with its licence), so charts need
+//! no system font; `$LIGHTPROP_FONT=/path/to/font.ttf` picks another. PNGs are drawn into a
+//! buffer and encoded with the workspace's `image`.
 
 use crate::error::SweepError;
 use crate::pareto::pareto_front;
 use crate::results::{Results, Row};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -21,39 +22,33 @@ pub struct ChartFiles {
     pub charts: Vec<(String, String, String)>,
 }
 
-const FONT_CANDIDATES: &[&str] = &[
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation2/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/usr/share/fonts/liberation-sans/LiberationSans-Regular.ttf",
-    "/System/Library/Fonts/Supplemental/Arial.ttf",
-    "C:\\Windows\\Fonts\\arial.ttf",
-];
+/// DejaVu Sans 2.37 (licence: `fonts/LICENSE-DejaVu.txt`).
+static EMBEDDED_FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-/// Registers a font as plotters' `sans-serif`, once.
+/// Registers a font as plotters' `sans-serif`, once: `$LIGHTPROP_FONT` when set, else the
+/// embedded DejaVu Sans.
 fn register_font() -> Result<(), SweepError> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
-        let mut tried: Vec<PathBuf> = Vec::new();
-        if let Some(p) = std::env::var_os("LIGHTPROP_FONT") {
-            tried.push(PathBuf::from(p));
-        }
-        tried.extend(FONT_CANDIDATES.iter().map(PathBuf::from));
-        for p in &tried {
-            let Ok(bytes) = std::fs::read(p) else {
-                continue;
-            };
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                return Ok(());
+        let (bytes, what): (&'static [u8], String) = match std::env::var_os("LIGHTPROP_FONT") {
+            Some(p) => {
+                let path = PathBuf::from(p);
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    format!(
+                        "LIGHTPROP_FONT={}: cannot read it: {e}; point it at a TrueType font or unset it to use the embedded DejaVu Sans",
+                        path.display()
+                    )
+                })?;
+                (
+                    Box::leak(bytes.into_boxed_slice()),
+                    format!("LIGHTPROP_FONT={}", path.display()),
+                )
             }
-        }
-        Err(format!(
-            "no TrueType font for chart labels (tried $LIGHTPROP_FONT and {}); install one (`apt-get install fonts-dejavu-core`) or set LIGHTPROP_FONT=/path/to/font.ttf",
-            FONT_CANDIDATES[0]
-        ))
+            None => (EMBEDDED_FONT, "the embedded DejaVu Sans".into()),
+        };
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| {
+            format!("{what} is not a TrueType font plotters can read; point LIGHTPROP_FONT at a .ttf or unset it")
+        })
     })
     .clone()
     .map_err(SweepError::new)
@@ -137,6 +132,82 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo / 1.4, hi * 1.4)
 }
 
+/// Tick values for a log axis over `[lo, hi]`: decades when at least three fall inside, else
+/// 1-2-5 steps, else every 1..9 step, else (a range narrower than one step) four linear steps,
+/// so every axis gets labels however narrow its range.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
+        return Vec::new();
+    }
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let inside = |mantissas: &[f64]| -> Vec<f64> {
+        (k0..=k1)
+            .flat_map(|k| mantissas.iter().map(move |m| m * 10f64.powi(k)))
+            .filter(|v| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9))
+            .collect()
+    };
+    let decades = inside(&[1.0]);
+    if decades.len() >= 3 {
+        // At most about eight labels: every n-th decade.
+        let step = decades.len().div_ceil(8);
+        return decades.into_iter().step_by(step).collect();
+    }
+    for mantissas in [
+        &[1.0, 2.0, 5.0][..],
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ] {
+        let v = inside(mantissas);
+        if v.len() >= 3 {
+            return v;
+        }
+    }
+    // Narrower than one 1..9 step: linear ticks at a round step.
+    let raw = (hi - lo) / 4.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(raw);
+    let first = (lo / step).ceil() * step;
+    (0..)
+        .map(|i| first + step * f64::from(i))
+        .take_while(|v| *v <= hi * (1.0 + 1e-9))
+        .collect()
+}
+
+/// A tick label: plain decimals without trailing zeros (`0.005`, `20`, `1.5`), powers of ten
+/// outside [1e-4, 1e5).
+fn tick_label(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !(1e-4..1e5).contains(&v.abs()) {
+        let s = format!("{v:.1e}");
+        return s.replace(".0e", "e");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        s
+    }
+}
+
+/// Where a point's label goes, beside its marker: the pixel offset from the point and the
+/// anchor. Labels go to the right of the marker, or to its left (right-aligned) when the point
+/// sits in the right quarter of the log x range `x`, so they are not cut at the chart's edge.
+fn label_place(point: (f64, f64), x: (f64, f64)) -> ((i32, i32), Pos) {
+    let frac = ((point.0.ln() - x.0.ln()) / (x.1.ln() - x.0.ln())).clamp(0.0, 1.0);
+    if frac > 0.75 {
+        ((-12, 0), Pos::new(HPos::Right, VPos::Center))
+    } else {
+        ((12, 0), Pos::new(HPos::Left, VPos::Center))
+    }
+}
+
 fn pareto<DB: DrawingBackend>(
     area: &Draw<DB>,
     scene: &str,
@@ -154,12 +225,17 @@ fn pareto<DB: DrawingBackend>(
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d((x.0..x.1).log_scale(), (y.0..y.1).log_scale())
+        .build_cartesian_2d(
+            (x.0..x.1).log_scale().with_key_points(log_ticks(x.0, x.1)),
+            (y.0..y.1).log_scale().with_key_points(log_ticks(y.0, y.1)),
+        )
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("frame time, ms (median; reference: render wall time)")
         .y_desc("FLIP mean against the truth")
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&tick_label)
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(err)?;
@@ -203,11 +279,13 @@ fn pareto<DB: DrawingBackend>(
             .legend(move |(x, y)| TriangleMarker::new((x + 8, y), 5, grey.filled()));
         chart
             .draw_series(ladder.iter().map(|r| {
-                EmptyElement::at((r.frame_ms, r.flip))
+                let p = (r.frame_ms, r.flip);
+                let (offset, pos) = label_place(p, x);
+                EmptyElement::at(p)
                     + Text::new(
                         short_label(r),
-                        (-10, 10),
-                        ("sans-serif", 12).into_font().color(&grey),
+                        offset,
+                        ("sans-serif", 12).into_font().color(&grey).pos(pos),
                     )
             }))
             .map_err(err)?;
@@ -235,11 +313,13 @@ fn pareto<DB: DrawingBackend>(
                 .iter()
                 .filter(|&&i| !rows[i].is_reference())
                 .map(|&i| {
-                    Text::new(
-                        format!(" {}", short_label(rows[i])),
-                        points[i],
-                        ("sans-serif", 12).into_font(),
-                    )
+                    let (offset, pos) = label_place(points[i], x);
+                    EmptyElement::at(points[i])
+                        + Text::new(
+                            short_label(rows[i]),
+                            offset,
+                            TextStyle::from(("sans-serif", 12).into_font()).pos(pos),
+                        )
                 }),
         )
         .map_err(err)?;
@@ -312,12 +392,19 @@ fn convergence<DB: DrawingBackend>(
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d((xs.0..xs.1).log_scale(), (y.0..y.1).log_scale())
+            .build_cartesian_2d(
+                (xs.0..xs.1)
+                    .log_scale()
+                    .with_key_points(log_ticks(xs.0, xs.1)),
+                (y.0..y.1).log_scale().with_key_points(log_ticks(y.0, y.1)),
+            )
             .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc(c.path)
             .y_desc(metric)
+            .x_label_formatter(&tick_label)
+            .y_label_formatter(&tick_label)
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(err)?;
@@ -330,7 +417,7 @@ fn convergence<DB: DrawingBackend>(
                 .map(|(r, x)| (*x, get(r)))
                 .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            marked_line(&mut chart, name, &pts, color)?;
+            marked_line(&mut chart, name, &pts, color, (k, names.len()))?;
         }
         if metric.starts_with("RMSE")
             && let Some(n) = noise
@@ -359,27 +446,78 @@ fn convergence<DB: DrawingBackend>(
     area.present().map_err(err)
 }
 
-/// `pts` as a line with a dot at each point, in `color`, named `name` in the legend.
-fn marked_line<DB, X, Y>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+/// `pts` as a line with a marker at each point, in `color`, named `name` in the legend;
+/// `(k, n)` is the line's place among the chart's `n` lines. Lines that coincide stay
+/// visible: earlier lines are drawn wider (a thin line runs inside a wide one), each line has
+/// its own hollow marker shape, and earlier markers are larger, so identical series show as
+/// nested markers. The legend shows the same line and marker.
+fn marked_line<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     name: &str,
     pts: &[(f64, f64)],
     color: RGBColor,
+    (k, n): (usize, usize),
 ) -> Result<(), SweepError>
 where
-    DB: DrawingBackend,
+    DB: DrawingBackend + 'a,
     X: Ranged<ValueType = f64>,
     Y: Ranged<ValueType = f64>,
 {
+    // 0 for the last line, 1 for the first: the first is drawn widest, underneath.
+    let rank = if n > 1 {
+        n.saturating_sub(k + 1) as f64 / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let width = 1 + (4.0 * rank).round() as u32;
+    let size = 3 + (4.0 * rank).round() as i32;
+    let shape = k % 4;
     chart
-        .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+        .draw_series(LineSeries::new(
+            pts.iter().copied(),
+            color.stroke_width(width),
+        ))
         .map_err(err)?
         .label(name)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+        .legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (18, 0)], color.stroke_width(width))
+                + PathElement::new(marker(shape, (9, 0), size), color.stroke_width(2))
+        });
     chart
-        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+        .draw_series(pts.iter().map(|&p| {
+            EmptyElement::at(p)
+                + PathElement::new(marker(shape, (0, 0), size), color.stroke_width(2))
+        }))
         .map_err(err)?;
     Ok(())
+}
+
+/// The outline of marker `shape` (0 circle, 1 square, 2 triangle, 3 diamond) of radius
+/// `size` around pixel offset `at`, closed.
+fn marker(shape: usize, at: (i32, i32), size: i32) -> Vec<(i32, i32)> {
+    let (x, y) = at;
+    let s = size;
+    match shape {
+        0 => (0..=16)
+            .map(|i| {
+                let a = f64::from(i) * std::f64::consts::TAU / 16.0;
+                (
+                    x + (f64::from(s) * a.cos()).round() as i32,
+                    y + (f64::from(s) * a.sin()).round() as i32,
+                )
+            })
+            .collect(),
+        1 => vec![
+            (x - s, y - s),
+            (x + s, y - s),
+            (x + s, y + s),
+            (x - s, y + s),
+            (x - s, y - s),
+        ],
+        2 => vec![(x, y - s), (x + s, y + s), (x - s, y + s), (x, y - s)],
+        _ => vec![(x, y - s), (x + s, y), (x, y + s), (x - s, y), (x, y - s)],
+    }
 }
 
 /// Draws one chart twice: `stem.svg` and `stem.png`.
@@ -393,8 +531,13 @@ fn both(
     let svg = dir.join(format!("{stem}.svg"));
     draw(&SVGBackend::new(&svg, size).into_drawing_area())?;
     let png = dir.join(format!("{stem}.png"));
-    draw_png(&BitMapBackend::new(&png, size).into_drawing_area())?;
-    Ok(())
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    draw_png(&BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
+    let img = image::RgbImage::from_raw(size.0, size.1, rgb).ok_or_else(|| {
+        SweepError::new(format!("{}: chart buffer of the wrong size", png.display()))
+    })?;
+    img.save_with_format(&png, image::ImageFormat::Png)
+        .map_err(|e| SweepError::new(format!("writing {}: {e}", png.display())))
 }
 
 /// A chart of named lines (x, y) with optional horizontal bound lines, for reports other than a
@@ -454,13 +597,14 @@ fn line_chart<DB: DrawingBackend>(area: &Draw<DB>, c: &LineChart) -> Result<(), 
                 .configure_mesh()
                 .x_desc(c.x_label.as_str())
                 .y_desc(c.y_label.as_str())
+                .y_label_formatter(&tick_label)
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(err)?;
             for (k, (name, pts)) in c.lines.iter().enumerate() {
                 let color = COLORS[k % COLORS.len()];
                 let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| ok(p.1)).collect();
-                marked_line(&mut chart, name, &pts, color)?;
+                marked_line(&mut chart, name, &pts, color, (k, c.lines.len()))?;
             }
             let grey = RGBColor(120, 120, 120);
             for (name, y) in &c.bounds {
@@ -492,7 +636,10 @@ fn line_chart<DB: DrawingBackend>(area: &Draw<DB>, c: &LineChart) -> Result<(), 
         let y = log_range(ys.iter().copied());
         draw_lines!(
             chart
-                .build_cartesian_2d(x0..x1, (y.0..y.1).log_scale())
+                .build_cartesian_2d(
+                    x0..x1,
+                    (y.0..y.1).log_scale().with_key_points(log_ticks(y.0, y.1))
+                )
                 .map_err(err)?,
             (x0, x1)
         );
@@ -611,6 +758,100 @@ mod tests {
         assert_eq!(first_number("0.25"), Some(0.25));
         assert_eq!(first_number("Rgba16Float"), Some(16.0));
         assert_eq!(first_number("Aces"), None);
+    }
+
+    #[test]
+    fn every_log_range_gets_labelled_ticks() {
+        // Narrower than a decade (the planner's 20..90 ms and FLIP 0.011..0.019), several
+        // decades, and narrower than a 1..9 step.
+        for (lo, hi, want) in [
+            (
+                20.0,
+                90.0,
+                vec![20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0],
+            ),
+            (0.011, 0.019, vec![0.011, 0.013, 0.015, 0.017, 0.019]),
+            (30.0, 600.0, vec![50.0, 100.0, 200.0, 500.0]),
+            (0.001, 10.0, vec![0.001, 0.01, 0.1, 1.0, 10.0]),
+        ] {
+            let got = log_ticks(lo, hi);
+            assert!(got.len() >= 3, "{lo}..{hi}: {got:?}");
+            assert!(
+                got.iter().all(|t| *t >= lo * 0.999 && *t <= hi * 1.001),
+                "{got:?}"
+            );
+            if lo == 0.011 {
+                // A linear step of 0.002 inside the range.
+                assert!((got[1] - got[0] - 0.002).abs() < 1e-9, "{got:?}");
+            } else {
+                assert_eq!(got.len(), want.len(), "{lo}..{hi}: {got:?}");
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g / w - 1.0).abs() < 1e-9, "{lo}..{hi}: {got:?}");
+                }
+            }
+        }
+        assert!(log_ticks(0.0, 1.0).is_empty());
+        assert_eq!(tick_label(&20.0), "20");
+        assert_eq!(tick_label(&0.005), "0.005");
+        assert_eq!(tick_label(&1.5), "1.5");
+        assert_eq!(tick_label(&0.0123), "0.0123");
+        assert_eq!(tick_label(&1e6), "1e6");
+        assert_eq!(tick_label(&2e-5), "2e-5");
+    }
+
+    #[test]
+    fn point_labels_sit_beside_their_markers_and_turn_left_at_the_right_edge() {
+        let x = (10.0, 1000.0);
+        let ((dx, dy), _) = label_place((20.0, 1.0), x);
+        assert!(dx > 7 && dy == 0, "right of a 7 px front marker");
+        let ((dx, _), pos) = label_place((900.0, 1.0), x);
+        assert!(dx < -7, "left of the marker near the right edge");
+        assert!(matches!(pos.h_pos, HPos::Right), "right-aligned");
+    }
+
+    #[test]
+    fn narrow_ranges_get_tick_labels_in_the_charts() {
+        // Every point between 20 and 90 ms and FLIP 0.011..0.019: no decade on either axis,
+        // which used to leave both without labels.
+        let d = crate::testing::TempDir::new("charts-narrow");
+        let rows = vec![
+            row(1, "scenes/a.ron", "VoxelSpacing(1.0)", 0.011),
+            row(2, "scenes/a.ron", "VoxelSpacing(2.0)", 0.015),
+            row(3, "scenes/a.ron", "VoxelSpacing(4.0)", 0.019),
+        ];
+        let mut rows = rows;
+        for (r, ms) in rows.iter_mut().zip([85.0, 40.0, 22.0]) {
+            r.frame_ms = ms;
+        }
+        write_charts(&results(rows), d.path()).unwrap();
+        let svg = std::fs::read_to_string(d.path().join("pareto-a.svg")).unwrap();
+        // The axes (with their margins) run about 16..119 ms and 0.008..0.027: 1-2-5 and
+        // 1..9 steps label them, where the decades alone gave one label each (100, 0.01).
+        let texts: Vec<&str> = svg
+            .split("</text>")
+            .filter_map(|t| Some(t.rsplit_once('>')?.1.trim()))
+            .collect();
+        for label in ["20", "50", "100", "0.009", "0.01", "0.02"] {
+            assert!(texts.contains(&label), "no tick label {label} in {texts:?}");
+        }
+    }
+
+    #[test]
+    fn coinciding_lines_stay_apart_in_width_and_marker() {
+        // Two identical series: the first drawn wider with a larger marker of another shape,
+        // and the legend names both.
+        let d = crate::testing::TempDir::new("charts-coincide");
+        let pts = vec![(1.0, 0.02), (2.0, 0.03), (3.0, 0.04)];
+        let chart = LineChart {
+            title: "same".into(),
+            lines: vec![("first".into(), pts.clone()), ("second".into(), pts)],
+            ..LineChart::default()
+        };
+        write_line_chart(d.path(), "same", &chart).unwrap();
+        let svg = std::fs::read_to_string(d.path().join("same.svg")).unwrap();
+        assert!(svg.contains("first") && svg.contains("second"));
+        assert!(svg.contains("stroke-width=\"5\"") && svg.contains("stroke-width=\"1\""));
+        assert_ne!(marker(0, (0, 0), 7), marker(1, (0, 0), 3));
     }
 
     #[test]
