@@ -7,6 +7,7 @@ mod convergence;
 mod eye;
 mod harness;
 mod images;
+mod mesh_files;
 mod mixed;
 mod multiple;
 mod pipelines;

@@ -4,7 +4,7 @@ use crate::integrator::Mode;
 use crate::render::{RenderSettings, StopReason, render};
 use indicatif::ProgressBar;
 use lightprop_metrics::HdrImage;
-use lightprop_scene::{Light, Medium, MeshSource, Scene};
+use lightprop_scene::{Light, Medium, Scene};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -113,8 +113,7 @@ impl ReferenceCache {
         })?;
         h.field(ron.as_bytes());
         for m in &scene.meshes {
-            if let MeshSource::Obj(rel) = &m.source {
-                let path = scene.base_dir.join(rel);
+            for path in m.source.files(&scene.base_dir) {
                 let bytes = std::fs::read(&path).map_err(|e| ReferenceError::io(path, e))?;
                 h.field(&bytes);
             }

@@ -38,6 +38,15 @@ pub enum SceneError {
         line: Option<usize>,
         message: String,
     },
+    /// A PLY or glTF file is missing or malformed: names the file, the line when there is
+    /// one (ASCII PLY), and in the message the element, accessor or field and what was
+    /// expected.
+    #[error("{}: {message}", location(path, *line))]
+    MeshFile {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
     /// A mesh of the scene could not be built: names the scene file and the mesh's field,
     /// then says what is wrong (`error` is part of the message, not a separate cause).
     #[error("{file}: field `{field}`: {error}")]

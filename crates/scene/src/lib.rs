@@ -8,6 +8,7 @@
 mod camera;
 mod composite_meshes;
 mod error;
+mod gltf_mesh;
 mod grid;
 mod light;
 mod medium;
@@ -15,6 +16,7 @@ mod mesh;
 mod noise;
 mod obj;
 mod phase;
+mod ply;
 mod procedural;
 mod shading;
 mod shapes;

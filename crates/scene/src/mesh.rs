@@ -2,7 +2,7 @@
 //! material, and the world-space triangles the renderers consume.
 use crate::error::SceneError;
 use crate::spec::Scene;
-use crate::{composite_meshes, obj, shapes};
+use crate::{composite_meshes, gltf_mesh, obj, ply, shapes};
 use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -153,6 +153,12 @@ pub enum MeshSource {
     },
     /// A Wavefront OBJ file, relative to the scene file.
     Obj(String),
+    /// A Stanford PLY file (ASCII or binary), relative to the scene file.
+    Ply(String),
+    /// A glTF 2.0 file (`.gltf` with external or embedded buffers, or `.glb`), relative to
+    /// the scene file: every mesh of its default scene placed by its node transforms, each
+    /// primitive with its material's base colour and alpha (times the scene's `material`).
+    Gltf(String),
 }
 
 fn segments() -> u32 {
@@ -240,7 +246,31 @@ impl MeshSource {
             } => composite_meshes::airplane(*span, *length, *segments),
             MeshSource::Desk { size, drawer } => composite_meshes::desk(*size, *drawer),
             MeshSource::Obj(path) => obj::load_obj(&base_dir.join(path))?,
+            MeshSource::Ply(path) => ply::load_ply(&base_dir.join(path))?,
+            MeshSource::Gltf(path) => {
+                let mut all = TriMesh::default();
+                for part in gltf_mesh::load_gltf(&base_dir.join(path))? {
+                    all.append(part.mesh);
+                }
+                all
+            }
         })
+    }
+
+    /// The files this source reads, for content hashes (the reference cache): the OBJ or
+    /// PLY file; a glTF file and the external buffer files it names (as far as its JSON
+    /// parses; a file that does not parse fails to load anyway). Procedural shapes read none.
+    pub fn files(&self, base_dir: &Path) -> Vec<std::path::PathBuf> {
+        match self {
+            MeshSource::Obj(p) | MeshSource::Ply(p) => vec![base_dir.join(p)],
+            MeshSource::Gltf(p) => {
+                let path = base_dir.join(p);
+                let mut files = gltf_mesh::buffer_files(&path);
+                files.insert(0, path);
+                files
+            }
+            _ => Vec::new(),
+        }
     }
 
     /// Check the shape's parameters; `field` names the source in messages.
@@ -353,11 +383,15 @@ impl MeshSource {
                 positive("size.1", size.1)?;
                 positive("size.2", size.2)
             }
-            MeshSource::Obj(path) if path.trim().is_empty() => Err((
-                field.to_string(),
-                "the OBJ path is empty; give a file relative to the scene file".into(),
-            )),
-            MeshSource::Obj(_) => Ok(()),
+            MeshSource::Obj(path) | MeshSource::Ply(path) | MeshSource::Gltf(path)
+                if path.trim().is_empty() =>
+            {
+                Err((
+                    field.to_string(),
+                    "the mesh file's path is empty; give a file relative to the scene file".into(),
+                ))
+            }
+            MeshSource::Obj(_) | MeshSource::Ply(_) | MeshSource::Gltf(_) => Ok(()),
         }
     }
 }
@@ -430,6 +464,41 @@ impl TriMesh {
         self
     }
 
+    /// Set every vertex normal to the area-weighted sum of its triangles' normals; a vertex
+    /// touched only by zero-area triangles gets +y.
+    pub(crate) fn area_weighted_normals(&mut self) {
+        self.normals = vec![Vec3::ZERO; self.positions.len()];
+        for tri in &self.indices {
+            let [a, b, c] = tri.map(|i| self.positions[i as usize]);
+            let n = (b - a).cross(c - a);
+            for &i in tri {
+                self.normals[i as usize] += n;
+            }
+        }
+        for n in &mut self.normals {
+            *n = n.try_normalize().unwrap_or(Vec3::Y);
+        }
+    }
+
+    /// An error message when every triangle has zero area (the mesh would be invisible).
+    pub(crate) fn reject_all_degenerate(&self) -> Result<(), String> {
+        let degenerate = self
+            .indices
+            .iter()
+            .filter(|t| {
+                let [a, b, c] = t.map(|i| self.positions[i as usize]);
+                (b - a).cross(c - a) == Vec3::ZERO
+            })
+            .count();
+        if degenerate == self.indices.len() {
+            return Err(format!(
+                "all {degenerate} triangles have zero area (their corners are collinear or \
+                 coincide); the mesh would be invisible"
+            ));
+        }
+        Ok(())
+    }
+
     /// The smallest box around the vertices.
     pub fn bounds(&self) -> Option<crate::Aabb> {
         let first = *self.positions.first()?;
@@ -448,6 +517,25 @@ impl MeshSpec {
             .source
             .local_mesh(base_dir)?
             .transformed(self.transform.matrix()))
+    }
+
+    /// The world-space parts with their materials: one for most sources; for a glTF file one
+    /// per primitive, its material the file's base colour and alpha times this one's.
+    pub fn parts(&self, base_dir: &Path) -> Result<Vec<(TriMesh, Material)>, SceneError> {
+        let MeshSource::Gltf(path) = &self.source else {
+            return Ok(vec![(self.triangulate(base_dir)?, self.material.clone())]);
+        };
+        let m = self.transform.matrix();
+        Ok(gltf_mesh::load_gltf(&base_dir.join(path))?
+            .into_iter()
+            .map(|part| {
+                let material = Material {
+                    albedo: self.material.albedo * part.base_color,
+                    opacity: self.material.opacity * part.alpha,
+                };
+                (part.mesh.transformed(m), material)
+            })
+            .collect())
     }
 
     pub(crate) fn validate(&self, field: &str) -> Result<(), (String, String)> {
@@ -476,24 +564,21 @@ impl MeshSpec {
 }
 
 impl Scene {
-    /// Every mesh in world space with its material, in `meshes` order. A mesh that cannot
-    /// be built (a missing or malformed OBJ) is reported as [`SceneError::Mesh`], naming the
-    /// scene file and the field (`meshes[2].source`) around the OBJ's own file:line error.
+    /// Every mesh in world space with its material, in `meshes` order (a glTF source gives
+    /// one entry per primitive, in the file's order). A mesh that cannot be built (a missing
+    /// or malformed file) is reported as [`SceneError::Mesh`], naming the scene file and the
+    /// field (`meshes[2].source`) around the mesh file's own located error.
     pub fn meshes_world(&self) -> Result<Vec<(TriMesh, Material)>, SceneError> {
-        self.meshes
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let tri = m
-                    .triangulate(&self.base_dir)
-                    .map_err(|error| SceneError::Mesh {
-                        file: self.source_name.clone(),
-                        field: format!("meshes[{i}].source"),
-                        error: Box::new(error),
-                    })?;
-                Ok((tri, m.material.clone()))
-            })
-            .collect()
+        let mut out = Vec::new();
+        for (i, m) in self.meshes.iter().enumerate() {
+            let parts = m.parts(&self.base_dir).map_err(|error| SceneError::Mesh {
+                file: self.source_name.clone(),
+                field: format!("meshes[{i}].source"),
+                error: Box::new(error),
+            })?;
+            out.extend(parts);
+        }
+        Ok(out)
     }
 }
 

@@ -281,6 +281,67 @@ fn obj_bytes_are_part_of_the_cache_key() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// PLY bytes, and a glTF file's own and its external buffer's bytes, key the cache as OBJ
+/// bytes do.
+#[test]
+fn ply_and_gltf_buffer_bytes_are_part_of_the_cache_key() {
+    let dir = temp_dir("ply-gltf");
+    let ply = dir.join("tri.ply");
+    let tri_ply = |x: f32| {
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+             property float z\nelement face 1\nproperty list uchar int vertex_indices\n\
+             end_header\n0 0 0\n{x} 0 0\n0 0 1\n3 0 1 2\n"
+        )
+    };
+    std::fs::write(&ply, tri_ply(1.0)).unwrap();
+    let bin = dir.join("tri.bin");
+    let tri_bin = |x: f32| -> Vec<u8> {
+        [0.0f32, 0.0, 0.0, x, 0.0, 0.0, 0.0, 0.0, 1.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect()
+    };
+    std::fs::write(&bin, tri_bin(1.0)).unwrap();
+    std::fs::write(
+        dir.join("tri.gltf"),
+        r#"{"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "buffers": [{"uri": "tri.bin", "byteLength": 36}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                           "min": [0, 0, 0], "max": [2, 0, 1]}]}"#,
+    )
+    .unwrap();
+    let settings = RenderSettings {
+        width: 8,
+        height: 8,
+        spp: 1,
+        ..RenderSettings::default()
+    };
+    for (source, file) in [
+        ("Ply(\"tri.ply\")", "tri.ply"),
+        ("Gltf(\"tri.gltf\")", "tri.bin"),
+    ] {
+        let text = format!(
+            "Scene(camera: Perspective(eye: (0, 2, 3), target: (0, 0, 0), fov_y_deg: 40),
+                lights: [Point(position: (0, 2, 0), intensity: (1, 1, 1))],
+                meshes: [Mesh(source: {source}, material: (albedo: (0.5, 0.5, 0.5)))])"
+        );
+        let s = Scene::parse(&text, "mesh.ron", &dir).unwrap();
+        assert_eq!(s.meshes_world().unwrap()[0].0.indices.len(), 1, "{source}");
+        let k1 = ReferenceCache::key(&s, &settings).unwrap();
+        if file == "tri.ply" {
+            std::fs::write(&ply, tri_ply(2.0)).unwrap();
+        } else {
+            std::fs::write(&bin, tri_bin(2.0)).unwrap();
+        }
+        let k2 = ReferenceCache::key(&s, &settings).unwrap();
+        assert_ne!(k1, k2, "{source}: changing {file} changes the key");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn render_command_writes_exr_and_png_and_refuses_to_overwrite() {
     let dir = temp_dir("cli");
