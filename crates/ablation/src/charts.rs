@@ -528,16 +528,27 @@ fn both(
     draw: &dyn Fn(&Draw<SVGBackend<'_>>) -> Result<(), SweepError>,
     draw_png: &dyn Fn(&Draw<BitMapBackend<'_>>) -> Result<(), SweepError>,
 ) -> Result<(), SweepError> {
+    // Both are drawn into memory and renamed into place, so a failure leaves no partial file.
     let svg = dir.join(format!("{stem}.svg"));
-    draw(&SVGBackend::new(&svg, size).into_drawing_area())?;
+    let mut text = String::new();
+    draw(&SVGBackend::with_string(&mut text, size).into_drawing_area())?;
+    write_bytes_atomic(&svg, text.as_bytes())?;
     let png = dir.join(format!("{stem}.png"));
     let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
     draw_png(&BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
     let img = image::RgbImage::from_raw(size.0, size.1, rgb).ok_or_else(|| {
         SweepError::new(format!("{}: chart buffer of the wrong size", png.display()))
     })?;
-    img.save_with_format(&png, image::ImageFormat::Png)
-        .map_err(|e| SweepError::new(format!("writing {}: {e}", png.display())))
+    let mut encoded = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut encoded, image::ImageFormat::Png)
+        .map_err(|e| SweepError::new(format!("encoding {}: {e}", png.display())))?;
+    write_bytes_atomic(&png, encoded.get_ref())
+}
+
+fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
+    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(|e| SweepError::io(&tmp, "writing", e))?;
+    std::fs::rename(&tmp, path).map_err(|e| SweepError::io(path, "renaming into place", e))
 }
 
 /// A chart of named lines (x, y) with optional horizontal bound lines, for reports other than a
