@@ -1,5 +1,5 @@
 //! Stanford PLY meshes, ASCII and binary (either endian), as pbrt-v4 and 3D scanners write
-//! them, read with `ply-rs-bw` (a maintained fork of ply-rs that reports header lines).
+//! them, read with `ply-rs-bw` (the maintained fork of ply-rs; it reports header lines).
 //!
 //! What is used: the `vertex` element's `x`, `y`, `z` (any numeric type) and, when all three
 //! are there, `nx`, `ny`, `nz`; the `face` element's `vertex_indices` (or `vertex_index`) lists
