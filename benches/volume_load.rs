@@ -37,6 +37,8 @@ fn nrrd(encoding: &str, data: &[u8]) -> PathBuf {
 }
 
 fn volume_load(c: &mut Criterion) {
+    // criterion's HTML report plots need a font plotters knows (the charts' embedded one).
+    lightprop::ablation::register_chart_font().expect("bench plots: font");
     let data = voxels();
     let mut gz = GzEncoder::new(Vec::new(), Compression::default());
     gz.write_all(&data).expect("gzip");

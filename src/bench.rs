@@ -129,8 +129,15 @@ fn node_time(report: &FrameReport, node: &str, measure: Measure) -> (Duration, u
     (Duration::from_secs_f64(ms.max(0.0) / 1e3), t.invocations)
 }
 
+/// Gives criterion's plots (HTML reports) the charts' font: plotters, built with `ab_glyph`,
+/// has no other, and criterion panics drawing a plot without one.
+pub fn chart_font() {
+    crate::ablation::register_chart_font().unwrap_or_else(|e| panic!("bench plots: {e}"));
+}
+
 /// Bench group `group`: `case`'s node at every size and slice count.
 pub fn bench_node(c: &mut Criterion, group: &str, case: &Case<'_>) {
+    chart_font();
     let gpu = gpu();
     let mut g = c.benchmark_group(group);
     // Criterion sizes iteration counts from wall time, which here is a whole frame: a 1 ms

@@ -25,9 +25,11 @@ pub struct ChartFiles {
 /// DejaVu Sans 2.37 (licence: `fonts/LICENSE-DejaVu.txt`).
 static EMBEDDED_FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-/// Registers a font as plotters' `sans-serif`, once: `$LIGHTPROP_FONT` when set, else the
-/// embedded DejaVu Sans.
-fn register_font() -> Result<(), SweepError> {
+/// Registers a font as plotters' `sans-serif`, once per process: `$LIGHTPROP_FONT` when set,
+/// else the embedded DejaVu Sans. Every chart writer calls it; so does anything else that draws
+/// text with plotters in this process (criterion's HTML report plots, through the bench
+/// harness), because plotters built with `ab_glyph` knows no font it was not given.
+pub fn register_chart_font() -> Result<(), SweepError> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         let (bytes, what): (&'static [u8], String) = match std::env::var_os("LIGHTPROP_FONT") {
@@ -666,7 +668,7 @@ fn line_chart<DB: DrawingBackend>(area: &Draw<DB>, c: &LineChart) -> Result<(), 
 
 /// Writes `stem.svg` and `stem.png` of a [`LineChart`] into `dir`.
 pub fn write_line_chart(dir: &Path, stem: &str, chart: &LineChart) -> Result<(), SweepError> {
-    register_font()?;
+    register_chart_font()?;
     std::fs::create_dir_all(dir).map_err(|e| SweepError::io(dir, "creating", e))?;
     both(dir, stem, (960, 540), &|a| line_chart(a, chart), &|a| {
         line_chart(a, chart)
@@ -675,7 +677,7 @@ pub fn write_line_chart(dir: &Path, stem: &str, chart: &LineChart) -> Result<(),
 
 /// Writes every chart of `results` into `dir`.
 pub fn write_charts(results: &Results, dir: &Path) -> Result<ChartFiles, SweepError> {
-    register_font()?;
+    register_chart_font()?;
     std::fs::create_dir_all(dir).map_err(|e| SweepError::io(dir, "creating", e))?;
     let mut scenes: Vec<&str> = Vec::new();
     for r in &results.rows {

@@ -20,7 +20,7 @@ mod spec;
 #[cfg(test)]
 mod testing;
 
-pub use charts::{ChartFiles, LineChart, write_charts, write_line_chart};
+pub use charts::{ChartFiles, LineChart, register_chart_font, write_charts, write_line_chart};
 pub use error::SweepError;
 pub use params::{BUFFER_FIELDS, ParamPath};
 pub use pareto::pareto_front;
