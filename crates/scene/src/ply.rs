@@ -9,8 +9,10 @@
 use crate::error::SceneError;
 use crate::mesh::TriMesh;
 use glam::Vec3;
-use ply_rs_bw::parser::Parser;
-use ply_rs_bw::ply::{DefaultElement, Encoding, Property};
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{
+    DefaultElement, Encoding, Header, Property, PropertyAccess, PropertyAccessResult,
+};
 use std::path::Path;
 
 /// Load a PLY file as one triangle mesh. Normals come from `nx ny nz` when every vertex has a
@@ -35,8 +37,7 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
             "not a PLY file: it must start with the line `ply`".into(),
         ));
     }
-    let parser = Parser::<DefaultElement>::new();
-    let ply = parser.read_ply(&mut bytes.as_slice()).map_err(|e| {
+    let located = |e: ply_rs_bw::parser::ParseError| {
         let text = e.to_string();
         let message = match e.line() {
             Some(l) => text
@@ -45,8 +46,8 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
                 .to_owned(),
             None => text,
         };
-        // The reader's messages span lines (`String: '...'\n\tError: ...`): one line here.
-        // Nested readers repeat the line; keep the outermost statement and the innermost cause.
+        // The reader's messages span lines (`String: '...'\n\tError: ...`), and nested readers
+        // repeat the line: one line here, the outermost statement and the innermost cause.
         let message = message.split_whitespace().collect::<Vec<_>>().join(" ");
         let parts: Vec<&str> = message.split(" Error: ").collect();
         let message = match parts.as_slice() {
@@ -54,7 +55,42 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
             _ => message.clone(),
         };
         error(e.line(), format!("not a valid PLY file: {message}"))
-    })?;
+    };
+    // Elements are read in the header's order into compact types (a vertex is six numbers, a
+    // face its index list), not into a map per element: a scan's millions of vertices cost
+    // what their numbers do.
+    let mut reader = Reader::new(std::io::BufReader::new(bytes.as_slice()));
+    let header: Header = Parser::<DefaultElement>::new()
+        .read_header(&mut reader)
+        .map_err(located)?;
+    let mut vertices: Vec<Vertex> = Vec::new();
+    let mut faces_in: Vec<Corners> = Vec::new();
+    let mut strips_in: Vec<Corners> = Vec::new();
+    for (name, def) in &header.elements {
+        match name.as_str() {
+            "vertex" => {
+                vertices = Parser::<Vertex>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(located)?;
+            }
+            "face" | "tristrips" => {
+                let list = Parser::<Corners>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(located)?;
+                if name == "face" {
+                    faces_in = list;
+                } else {
+                    strips_in = list;
+                }
+            }
+            _ => {
+                Parser::<Skip>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(located)?;
+            }
+        }
+    }
+    let ply = Parsed { header };
     let ascii = ply.header.encoding == Encoding::Ascii;
     // In an ASCII file, instance i of an element is on the line after the header and after
     // every instance of the elements before it.
@@ -104,18 +140,10 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
     let has_normals = ["nx", "ny", "nz"]
         .iter()
         .all(|n| vertex_def.properties.contains_key(*n));
-    let empty = Vec::new();
-    let vertices = ply.payload.get("vertex").unwrap_or(&empty);
     let mut mesh = TriMesh::default();
     let mut normals = Vec::new();
     for (i, v) in vertices.iter().enumerate() {
-        let get = |key: &str| v.get(key).and_then(scalar);
-        let (Some(x), Some(y), Some(z)) = (get("x"), get("y"), get("z")) else {
-            return Err(error(
-                line_of("vertex", i),
-                format!("{}: x, y and z must be numbers", at("vertex", i)),
-            ));
-        };
+        let [x, y, z] = v.p;
         let p = Vec3::new(x as f32, y as f32, z as f32);
         if !p.is_finite() {
             return Err(error(
@@ -128,11 +156,7 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
         }
         mesh.positions.push(p);
         if has_normals {
-            let n = Vec3::new(
-                get("nx").unwrap_or(0.0) as f32,
-                get("ny").unwrap_or(0.0) as f32,
-                get("nz").unwrap_or(0.0) as f32,
-            );
+            let n = Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32);
             normals.push(if n.is_finite() {
                 n.normalize_or_zero()
             } else {
@@ -155,22 +179,16 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
         }
         Ok(index as u32)
     };
-    let list_key = |element: &str| -> Option<String> {
-        let def = ply.header.elements.get(element)?;
-        ["vertex_indices", "vertex_index"]
-            .iter()
-            .find(|k| def.properties.contains_key(**k))
-            .map(|k| (*k).to_owned())
+    let has_list = |element: &str| -> bool {
+        ply.header
+            .elements
+            .get(element)
+            .is_some_and(|def| LIST_NAMES.iter().any(|k| def.properties.contains_key(*k)))
     };
     let mut faces = 0usize;
-    if let Some(key) = list_key("face") {
-        for (i, f) in ply.payload.get("face").unwrap_or(&empty).iter().enumerate() {
-            let Some(list) = f.get(&key).and_then(list) else {
-                return Err(error(
-                    line_of("face", i),
-                    format!("{}: `{key}` must be a list of integers", at("face", i)),
-                ));
-            };
+    if has_list("face") {
+        for (i, f) in faces_in.iter().enumerate() {
+            let list = &f.0;
             if list.len() < 3 {
                 return Err(error(
                     line_of("face", i),
@@ -198,21 +216,9 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
                 .into(),
         ));
     }
-    if let Some(key) = list_key("tristrips") {
-        for (i, s) in ply
-            .payload
-            .get("tristrips")
-            .unwrap_or(&empty)
-            .iter()
-            .enumerate()
-        {
-            let Some(list) = s.get(&key).and_then(list) else {
-                return Err(error(
-                    line_of("tristrips", i),
-                    format!("{}: `{key}` must be a list of integers", at("tristrips", i)),
-                ));
-            };
-            for strip in list.split(|k| *k == -1) {
+    if has_list("tristrips") {
+        for (i, s) in strips_in.iter().enumerate() {
+            for strip in s.0.split(|k| *k == -1) {
                 let idx = strip
                     .iter()
                     .map(|&k| corner("tristrips", i, k))
@@ -247,6 +253,79 @@ pub(crate) fn load_ply(path: &Path) -> Result<TriMesh, SceneError> {
     mesh.reject_all_degenerate()
         .map_err(|message| error(None, message))?;
     Ok(mesh)
+}
+
+/// The list properties that hold a face's or strip's corners.
+const LIST_NAMES: [&str; 2] = ["vertex_indices", "vertex_index"];
+
+/// What the reader parsed that the checks need after the payload: the header.
+struct Parsed {
+    header: Header,
+}
+
+/// A vertex: position and normal (zero where the file has none).
+struct Vertex {
+    p: [f64; 3],
+    n: [f64; 3],
+}
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Vertex {
+            p: [0.0; 3],
+            n: [0.0; 3],
+        }
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        let slot = match name {
+            "x" => &mut self.p[0],
+            "y" => &mut self.p[1],
+            "z" => &mut self.p[2],
+            "nx" => &mut self.n[0],
+            "ny" => &mut self.n[1],
+            "nz" => &mut self.n[2],
+            _ => return PropertyAccessResult::Ignored,
+        };
+        match scalar(&property) {
+            Some(v) => {
+                *slot = v;
+                PropertyAccessResult::Set
+            }
+            None => PropertyAccessResult::UnsupportedType,
+        }
+    }
+}
+
+/// A face's or a strip's corner indices.
+struct Corners(Vec<i64>);
+
+impl PropertyAccess for Corners {
+    fn new() -> Self {
+        Corners(Vec::new())
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        if !LIST_NAMES.contains(&name) {
+            return PropertyAccessResult::Ignored;
+        }
+        match list(&property) {
+            Some(v) => {
+                self.0 = v;
+                PropertyAccessResult::Set
+            }
+            None => PropertyAccessResult::UnsupportedType,
+        }
+    }
+}
+
+/// An element lightprop does not use: read past, nothing kept.
+struct Skip;
+
+impl PropertyAccess for Skip {
+    fn new() -> Self {
+        Skip
+    }
 }
 
 fn scalar(p: &Property) -> Option<f64> {
