@@ -140,9 +140,9 @@ enum Command {
         adapter: AdapterChoice,
     },
     /// Compare two images (test first, reference second): RMSE, relMSE, SSIM, FLIP. Linear
-    /// HDR (.exr) images are tonemapped for SSIM and FLIP; two 8-bit sRGB images (.png) are
-    /// compared as shown, with a warning that they are not radiance; a .png against an .exr
-    /// is refused.
+    /// HDR (.exr) images are tonemapped for SSIM and FLIP; when either is an 8-bit sRGB image
+    /// (.png, as render writes by default), both are compared as shown (an .exr through
+    /// --tonemap and --exposure), with a warning that display values are not radiance.
     Compare {
         test: PathBuf,
         reference: PathBuf,
@@ -770,44 +770,45 @@ fn compare(
                 lightprop::metrics::to_srgb8(b, tonemap, exposure),
             ),
         ),
-        (
-            ImageFile::Display {
-                srgb8: a8,
-                decoded: al,
-            },
-            ImageFile::Display {
-                srgb8: b8,
-                decoded: bl,
-            },
-        ) => {
+        _ => {
+            // At least one image holds display values: compare both as they are shown.
+            let display = |f: &ImageFile| matches!(f, ImageFile::Display { .. });
+            let how = if display(&a) && display(&b) {
+                format!(
+                    "{} and {} are 8-bit sRGB images: tonemapped display values, not radiance. \
+                     SSIM and FLIP compare them as shown (--tonemap and --exposure do not apply)",
+                    test.display(),
+                    reference.display()
+                )
+            } else {
+                let (png, exr) = if display(&a) {
+                    (test, reference)
+                } else {
+                    (reference, test)
+                };
+                format!(
+                    "{} is an 8-bit sRGB image: tonemapped display values, not radiance. {} is \
+                     shown with --tonemap {} --exposure {exposure} (the default pipelines' \
+                     Resolve; give the pipeline's own if it differs) and both are compared as \
+                     shown",
+                    png.display(),
+                    exr.display(),
+                    format!("{tonemap:?}").to_ascii_lowercase()
+                )
+            };
             eprintln!(
-                "warning: {} and {} are 8-bit sRGB images: tonemapped display values, not \
-                 radiance. SSIM and FLIP compare them as shown (--tonemap and --exposure do not \
-                 apply); RMSE and relMSE are of the sRGB-decoded display values. For radiance \
-                 metrics render both as .exr (-o out.exr).",
-                test.display(),
-                reference.display()
+                "warning: {how}; RMSE and relMSE are of the sRGB-decoded display values. For \
+                 radiance metrics render both as .exr (-o out.exr)."
             );
+            let (a8, al) = a.displayed(tonemap, exposure);
+            let (b8, bl) = b.displayed(tonemap, exposure);
             (
-                lightprop::metrics::compare_display((a8, al), (b8, bl))?,
-                (a8.clone(), b8.clone()),
+                lightprop::metrics::compare_display((&a8, &al), (&b8, &bl))?,
+                (a8, b8),
             )
         }
-        _ => {
-            let (display, linear) = match &a {
-                ImageFile::Display { .. } => (test, reference),
-                ImageFile::Linear(_) => (reference, test),
-            };
-            bail!(
-                "{} is an 8-bit sRGB image (tonemapped display values) and {} holds linear \
-                 radiance: they do not compare. Render both as .exr (`lightprop render -o \
-                 test.exr`, `lightprop reference` writes .exr), or both as .png",
-                display.display(),
-                linear.display()
-            );
-        }
     };
-    println!("{} vs {} ({w}x{h}):", test.display(), reference.display(),);
+    println!("{} vs {} ({w}x{h}):", test.display(), reference.display());
     println!("{report}");
     if let Some(m) = map {
         lightprop::metrics::flip(&maps.0, &maps.1)?

@@ -398,9 +398,10 @@ fn repeated_default_render_replaces_lightprop_png_without_error_lines() {
 }
 
 /// `compare` scores two PNGs (display values) as shown, with a warning that they are not
-/// radiance, and refuses a PNG against an EXR.
+/// radiance, and a PNG against an EXR by tonemapping the EXR as the default pipelines' Resolve
+/// does (ACES, exposure 0): the same render as .png and .exr then agree to 8-bit rounding.
 #[test]
-fn compare_scores_pngs_as_displayed_and_refuses_png_against_exr() {
+fn compare_scores_pngs_as_displayed_also_against_an_exr() {
     if gpu().is_none() {
         return;
     }
@@ -415,35 +416,45 @@ fn compare_scores_pngs_as_displayed_and_refuses_png_against_exr() {
             .unwrap();
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     }
-    let r = lightprop()
-        .arg("compare")
-        .arg(dir.join("a.png"))
-        .arg(dir.join("b.png"))
-        .output()
-        .unwrap();
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&r.stdout),
-        String::from_utf8_lossy(&r.stderr),
-    );
-    assert!(r.status.success(), "{stderr}");
+    let compare = |a: &str, b: &str, extra: &[&str]| {
+        let r = lightprop()
+            .arg("compare")
+            .arg(dir.join(a))
+            .arg(dir.join(b))
+            .args(extra)
+            .output()
+            .unwrap();
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&r.stdout).into_owned(),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        );
+        assert!(r.status.success(), "{stderr}");
+        let flip: f64 = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("FLIP:"))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{stdout}"));
+        (stdout, stderr, flip)
+    };
+    let (stdout, stderr, flip) = compare("a.png", "b.png", &[]);
     assert!(
         stderr.contains("warning:") && stderr.contains("not radiance"),
         "{stderr}"
     );
     // The same render twice: identical pixels.
     assert!(stdout.contains("RMSE:   0.000000"), "{stdout}");
-    assert!(stdout.contains("FLIP:   0.000000"), "{stdout}");
-    let r = lightprop()
-        .arg("compare")
-        .arg(dir.join("a.png"))
-        .arg(dir.join("a.exr"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success());
+    assert_eq!(flip, 0.0);
+    let (_, stderr, flip) = compare("a.png", "a.exr", &[]);
     assert!(
-        stderr.contains("a.png") && stderr.contains("radiance") && stderr.contains(".exr"),
+        stderr.contains("not radiance") && stderr.contains("--tonemap aces --exposure 0"),
         "{stderr}"
+    );
+    assert!(flip < 0.01, "PNG against its own EXR: FLIP {flip}");
+    // A display transform other than the render's shows the EXR differently.
+    let (_, _, other) = compare("a.png", "a.exr", &["--exposure", "2"]);
+    assert!(
+        other > flip + 0.01,
+        "exposure +2: FLIP {other} against {flip}"
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -37,6 +37,22 @@ impl ImageFile {
         })
     }
 
+    /// The image as it is shown, 8-bit sRGB, with those values' sRGB transfer undone: a
+    /// display image as it is, a linear one tonemapped with `tonemap` at `exposure_ev`.
+    pub fn displayed(&self, tonemap: crate::Tonemap, exposure_ev: f32) -> (RgbImage, HdrImage) {
+        match self {
+            ImageFile::Display { srgb8, decoded } => (srgb8.clone(), decoded.clone()),
+            ImageFile::Linear(img) => {
+                let srgb8 = crate::to_srgb8(img, tonemap, exposure_ev);
+                let mut decoded = HdrImage::new(img.width, img.height);
+                for (d, p) in decoded.data.iter_mut().zip(srgb8.pixels()) {
+                    *d = p.0.map(|v| srgb_eotf(f32::from(v) / 255.0));
+                }
+                (srgb8, decoded)
+            }
+        }
+    }
+
     /// Width and height.
     pub fn size(&self) -> (u32, u32) {
         match self {
