@@ -33,11 +33,13 @@ enum Command {
         /// meshes, pipelines/volume_hard.ron for volumes alone.
         #[arg(long)]
         pipeline: Option<PathBuf>,
-        /// Output image: .png (tonemapped sRGB) or .exr (linear HDR).
-        #[arg(short, long, default_value = "lightprop.png")]
-        output: PathBuf,
-        /// Image size, WxH.
-        #[arg(long, default_value = "512x512", value_parser = parse_size)]
+        /// Output image: .png (tonemapped sRGB) or .exr (linear HDR). Without -o the image goes
+        /// to lightprop.png, replaced on every run; a file named with -o that exists is only
+        /// replaced with --force.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Image size, WxH (the same default as `reference`, so their outputs compare).
+        #[arg(long, default_value = DEFAULT_SIZE, value_parser = parse_size)]
         size: (u32, u32),
         /// auto, gpu, cpu, or part of an adapter's name.
         #[arg(long, default_value = "auto")]
@@ -102,11 +104,14 @@ enum Command {
         target_error: Option<f32>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        #[arg(long, default_value = "256x256", value_parser = parse_size)]
+        /// Image size, WxH (the same default as `render`).
+        #[arg(long, default_value = DEFAULT_SIZE, value_parser = parse_size)]
         size: (u32, u32),
-        /// Output: .exr (linear HDR) or .png.
-        #[arg(short, long, default_value = "reference.exr")]
-        output: PathBuf,
+        /// Output: .exr (linear HDR) or .png. Without -o the image goes to reference.exr,
+        /// replaced on every run; a file named with -o that exists is only replaced with
+        /// --force.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
         /// Reuse and fill the reference cache ($LIGHTPROP_CACHE or target/lightprop-cache/reference).
         #[arg(long)]
         cache: bool,
@@ -139,7 +144,10 @@ enum Command {
         #[arg(long, default_value = "auto")]
         adapter: AdapterChoice,
     },
-    /// Compare two linear HDR images (test first, reference second): RMSE, relMSE, SSIM, FLIP.
+    /// Compare two images (test first, reference second): RMSE, relMSE, SSIM, FLIP. Linear
+    /// HDR (.exr) images are tonemapped for SSIM and FLIP; when either is an 8-bit sRGB image
+    /// (.png, as render writes by default), both are compared as shown (an .exr through
+    /// --tonemap and --exposure), with a warning that display values are not radiance.
     Compare {
         test: PathBuf,
         reference: PathBuf,
@@ -282,6 +290,19 @@ enum SweepAction {
         #[arg(long)]
         force: bool,
     },
+}
+
+/// The image size `render` and `reference` default to, so their default outputs compare.
+const DEFAULT_SIZE: &str = "512x512";
+
+/// Where `render` and `reference` write without -o, and whether that may replace an existing
+/// file: the default output is replaced on every run (a repeated command just works), a path
+/// given with -o only with --force.
+fn output_or_default(output: &Option<PathBuf>, default: &str, force: bool) -> (PathBuf, bool) {
+    match output {
+        Some(p) => (p.clone(), force),
+        None => (PathBuf::from(default), true),
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -504,7 +525,6 @@ fn render(
         }
     };
     let gpu = GpuContext::new(adapter)?;
-    explain_wayland_noise(&gpu);
     let scene_name = scene.source_name.clone();
     let mut renderer = Renderer::new(
         &gpu,
@@ -743,7 +763,7 @@ fn compare(
     exposure: f32,
     force: bool,
 ) -> Result<()> {
-    use lightprop::metrics::{HdrImage, Tonemap};
+    use lightprop::metrics::Tonemap;
     let tonemap = match tonemap.to_ascii_lowercase().as_str() {
         "linear" => Tonemap::Linear,
         "reinhard" => Tonemap::Reinhard,
@@ -753,21 +773,59 @@ fn compare(
     if let Some(m) = map {
         lightprop_io::check_output(m, force)?;
     }
-    let a = HdrImage::read_exr(test)?;
-    let b = HdrImage::read_exr(reference)?;
-    let report = lightprop::metrics::compare(&a, &b, tonemap, exposure)?;
-    println!(
-        "{} vs {} ({}x{}):",
-        test.display(),
-        reference.display(),
-        a.width,
-        a.height
-    );
+    use lightprop::metrics::ImageFile;
+    let (a, b) = (ImageFile::read(test)?, ImageFile::read(reference)?);
+    let (w, h) = a.size();
+    let (report, maps) = match (&a, &b) {
+        (ImageFile::Linear(a), ImageFile::Linear(b)) => (
+            lightprop::metrics::compare(a, b, tonemap, exposure)?,
+            (
+                lightprop::metrics::to_srgb8(a, tonemap, exposure),
+                lightprop::metrics::to_srgb8(b, tonemap, exposure),
+            ),
+        ),
+        _ => {
+            // At least one image holds display values: compare both as they are shown.
+            let display = |f: &ImageFile| matches!(f, ImageFile::Display { .. });
+            let how = if display(&a) && display(&b) {
+                format!(
+                    "{} and {} are 8-bit sRGB images: tonemapped display values, not radiance. \
+                     SSIM and FLIP compare them as shown (--tonemap and --exposure do not apply)",
+                    test.display(),
+                    reference.display()
+                )
+            } else {
+                let (png, exr) = if display(&a) {
+                    (test, reference)
+                } else {
+                    (reference, test)
+                };
+                format!(
+                    "{} is an 8-bit sRGB image: tonemapped display values, not radiance. {} is \
+                     shown with --tonemap {} --exposure {exposure} (the default pipelines' \
+                     Resolve; give the pipeline's own if it differs) and both are compared as \
+                     shown",
+                    png.display(),
+                    exr.display(),
+                    format!("{tonemap:?}").to_ascii_lowercase()
+                )
+            };
+            eprintln!(
+                "warning: {how}; RMSE and relMSE are of the sRGB-decoded display values. For \
+                 radiance metrics render both as .exr (-o out.exr)."
+            );
+            let (a8, al) = a.displayed(tonemap, exposure);
+            let (b8, bl) = b.displayed(tonemap, exposure);
+            (
+                lightprop::metrics::compare_display((&a8, &al), (&b8, &bl))?,
+                (a8, b8),
+            )
+        }
+    };
+    println!("{} vs {} ({w}x{h}):", test.display(), reference.display());
     println!("{report}");
     if let Some(m) = map {
-        let t8 = lightprop::metrics::to_srgb8(&a, tonemap, exposure);
-        let r8 = lightprop::metrics::to_srgb8(&b, tonemap, exposure);
-        let map = lightprop::metrics::flip(&t8, &r8)?.error_map;
+        let map = lightprop::metrics::flip(&maps.0, &maps.1)?.error_map;
         lightprop::metrics::save_png(&map, m, force)?;
         println!("FLIP error map: {}", m.display());
     }
@@ -808,7 +866,6 @@ fn stability(output: &Path, force: bool, quick: bool, adapter: &AdapterChoice) -
     // A bad folder fails before the device opens.
     stability::prepare_output(output, force)?;
     let gpu = GpuContext::new(adapter)?;
-    explain_wayland_noise(&gpu);
     let command: Vec<String> = std::iter::once("lightprop".to_owned())
         .chain(std::env::args().skip(1))
         .collect();
@@ -963,7 +1020,6 @@ fn sweep(args: &SweepArgs) -> Result<()> {
                 Path::new("target/sweeps").join(stem)
             });
             let gpu = GpuContext::new(&args.adapter)?;
-            explain_wayland_noise(&gpu);
             let backend = lightprop::GpuBackend::new(&gpu);
             let opts = RunOptions {
                 out,
@@ -1018,22 +1074,29 @@ fn sweep(args: &SweepArgs) -> Result<()> {
 }
 
 /// Mesa's Vulkan device-select layer looks for a Wayland display while wgpu lists adapters,
-/// and libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`
-/// when there is no session. It changes nothing for an offscreen renderer: say so once,
-/// in plain words, where a user would otherwise read it as lightprop's failure.
-fn explain_wayland_noise(gpu: &GpuContext) {
+/// and without a session libwayland prints `error: XDG_RUNTIME_DIR is invalid or not set in
+/// the environment.` twice. lightprop opens no window, so where there is no session (no
+/// absolute XDG_RUNTIME_DIR) and nobody asked the layer to pick a device
+/// (MESA_VK_DEVICE_SELECT), the layer is switched off with NODEVICE_SELECT=1: wgpu lists and
+/// picks adapters itself, so nothing else changes.
+fn quiet_device_select() {
     let no_session =
         std::env::var_os("XDG_RUNTIME_DIR").is_none_or(|d| !std::path::Path::new(&d).is_absolute());
-    if no_session && gpu.info.backend == wgpu::Backend::Vulkan {
-        eprintln!(
-            "note: any `XDG_RUNTIME_DIR is invalid` lines above come from Mesa's Vulkan \
-             device-select layer looking for a Wayland display; lightprop opens no window, so \
-             they are harmless (set XDG_RUNTIME_DIR, or NODEVICE_SELECT=1, to silence them)"
-        );
+    let untouched = std::env::var_os("NODEVICE_SELECT").is_none()
+        && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none();
+    if no_session && untouched {
+        // SAFETY: `set_var` is unsound only while another thread may read or write the
+        // environment. This runs first in `main`, before the logger, clap, wgpu, rayon or
+        // anything else has started a thread, so the process has exactly one thread here.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
     }
 }
 
 fn main() {
+    quiet_device_select();
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     if let Some(b) = cli.memory_budget {
@@ -1052,19 +1115,22 @@ fn main() {
             auto,
             error_budget,
             time_budget,
-        } => render(
-            scene.as_deref(),
-            pipeline.as_deref(),
-            output,
-            *size,
-            adapter,
-            RenderRun {
-                force: *force,
-                strict: *strict,
-                frames: *frames,
-                auto: auto.then_some((*error_budget, *time_budget)),
-            },
-        ),
+        } => {
+            let (output, force) = output_or_default(output, "lightprop.png", *force);
+            render(
+                scene.as_deref(),
+                pipeline.as_deref(),
+                &output,
+                *size,
+                adapter,
+                RenderRun {
+                    force,
+                    strict: *strict,
+                    frames: *frames,
+                    auto: auto.then_some((*error_budget, *time_budget)),
+                },
+            )
+        }
         Command::Plan(args) => plan_command(args),
         Command::Graph {
             pipeline,
@@ -1087,18 +1153,21 @@ fn main() {
             output,
             cache,
             force,
-        } => reference(
-            scene,
-            *mode,
-            *spp,
-            *time,
-            *target_error,
-            *seed,
-            *size,
-            output,
-            *cache,
-            *force,
-        ),
+        } => {
+            let (output, force) = output_or_default(output, "reference.exr", *force);
+            reference(
+                scene,
+                *mode,
+                *spp,
+                *time,
+                *target_error,
+                *seed,
+                *size,
+                &output,
+                *cache,
+                force,
+            )
+        }
         Command::Compare {
             test,
             reference,

@@ -356,3 +356,120 @@ fn export_mitsuba_writes_a_scene_folder_and_refuses_to_overwrite() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("does_not_exist.ron"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Without -o, `render` writes lightprop.png and a second run replaces it (no --force
+/// needed); the summary and stderr carry no `error:` line even without a desktop session
+/// (no XDG_RUNTIME_DIR), where Mesa's device-select layer used to print two.
+#[test]
+fn repeated_default_render_replaces_lightprop_png_without_error_lines() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-default-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("lightprop.png");
+    std::fs::write(&out, b"an earlier default render").unwrap();
+    for size in ["24x16", "16x24"] {
+        let r = lightprop()
+            .current_dir(&dir)
+            .env_remove("XDG_RUNTIME_DIR")
+            .env_remove("NODEVICE_SELECT")
+            .env_remove("MESA_VK_DEVICE_SELECT")
+            .args(["render", "--size", size])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{stderr}");
+        assert!(
+            !stderr.lines().any(|l| l.contains("error")),
+            "stderr of a clean run:\n{stderr}"
+        );
+        let stdout = String::from_utf8_lossy(&r.stdout);
+        assert!(stdout.contains("wrote     lightprop.png"), "{stdout}");
+        let img = image::open(&out).unwrap();
+        let (w, h) = size.split_once('x').unwrap();
+        assert_eq!(
+            (img.width(), img.height()),
+            (w.parse().unwrap(), h.parse().unwrap())
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `compare` scores two PNGs (display values) as shown, with a warning that they are not
+/// radiance, and a PNG against an EXR by tonemapping the EXR as the default pipelines' Resolve
+/// does (ACES, exposure 0): the same render as .png and .exr then agree to 8-bit rounding.
+#[test]
+fn compare_scores_pngs_as_displayed_also_against_an_exr() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let dir = std::env::temp_dir().join(format!("lightprop-cli-compare-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in ["a.png", "b.png", "a.exr"] {
+        let r = lightprop()
+            .args(["render", "--size", "32x32", "--force", "-o"])
+            .arg(dir.join(file))
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let compare = |a: &str, b: &str, extra: &[&str]| {
+        let r = lightprop()
+            .arg("compare")
+            .arg(dir.join(a))
+            .arg(dir.join(b))
+            .args(extra)
+            .output()
+            .unwrap();
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&r.stdout).into_owned(),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        );
+        assert!(r.status.success(), "{stderr}");
+        let flip: f64 = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("FLIP:"))
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or_else(|| panic!("{stdout}"));
+        (stdout, stderr, flip)
+    };
+    let (stdout, stderr, flip) = compare("a.png", "b.png", &[]);
+    assert!(
+        stderr.contains("warning:") && stderr.contains("not radiance"),
+        "{stderr}"
+    );
+    // The same render twice: identical pixels.
+    assert!(stdout.contains("RMSE:   0.000000"), "{stdout}");
+    assert_eq!(flip, 0.0);
+    let (_, stderr, flip) = compare("a.png", "a.exr", &[]);
+    assert!(
+        stderr.contains("not radiance") && stderr.contains("--tonemap aces --exposure 0"),
+        "{stderr}"
+    );
+    assert!(flip < 0.01, "PNG against its own EXR: FLIP {flip}");
+    // A display transform other than the render's shows the EXR differently.
+    let (_, _, other) = compare("a.png", "a.exr", &["--exposure", "2"]);
+    assert!(
+        other > flip + 0.01,
+        "exposure +2: FLIP {other} against {flip}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `render` and `reference` share one default size, so their default outputs compare.
+#[test]
+fn render_and_reference_default_to_the_same_size() {
+    let size = |cmd: &str| -> String {
+        let r = lightprop().args([cmd, "--help"]).output().unwrap();
+        let help = String::from_utf8_lossy(&r.stdout).into_owned();
+        let at = help.find("--size").unwrap_or_else(|| panic!("{help}"));
+        let rest = &help[at..];
+        let d = rest.find("[default: ").unwrap_or_else(|| panic!("{rest}"));
+        rest[d + 10..].split(']').next().unwrap().to_owned()
+    };
+    assert_eq!(size("render"), size("reference"));
+    assert_eq!(size("render"), "512x512");
+}

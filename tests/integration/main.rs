@@ -9,6 +9,7 @@ mod docs;
 mod eye;
 mod harness;
 mod images;
+mod mesh_files;
 mod mixed;
 mod multiple;
 mod pipelines;
