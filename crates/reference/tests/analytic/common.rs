@@ -74,6 +74,21 @@ pub fn run(scene: &Scene, settings: &RenderSettings) -> RenderOutput {
     out
 }
 
+/// The green channel's image mean and its standard error, sqrt(sum se_i^2) / N from the
+/// per-pixel standard errors: for images whose every pixel sees the same answer.
+pub fn image_mean(out: &RenderOutput) -> (f64, f64) {
+    let n = out.image.data.len() as f64;
+    let se = out
+        .std_error
+        .data
+        .iter()
+        .map(|v| (v[1] as f64).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        / n;
+    (out.image.mean()[1], se)
+}
+
 /// Where the ray through image position (px, py) meets the plane y = 0.
 pub fn ground_point(camera: &Camera, px: f32, py: f32, w: u32, h: u32) -> Vec3 {
     let ray = camera.ray_pixel(px, py, w, h);

@@ -16,7 +16,7 @@
 //! "Semi-infinite" is a slab 30 mean free paths deep and 80 wide: at albedo 0.9 light
 //! diffuses about 1.8 free paths before it is absorbed, so what the finite size removes is
 //! far below the test's resolution.
-use crate::common::{homogeneous, run, scene};
+use crate::common::{homogeneous, image_mean, run, scene};
 use glam::Vec3;
 use lightprop_reference::{Mode, RenderSettings};
 use lightprop_scene::{Aabb, Camera, Light};
@@ -137,17 +137,7 @@ fn a_semi_infinite_medium_reflects_as_chandrasekhar_says() {
         spp: 256,
         ..RenderSettings::default()
     };
-    let out = run(&s, &settings);
-    let n = out.image.data.len() as f64;
-    let mean = out.image.mean()[1];
-    let se = out
-        .std_error
-        .data
-        .iter()
-        .map(|v| (v[1] as f64).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / n;
+    let (mean, se) = image_mean(&run(&s, &settings));
     println!("reference {mean:.5} (se {se:.2e}) against {expected:.5}");
     assert!(se < 0.005 * expected, "the test must resolve 0.5%: se {se}");
     // 4 standard errors plus the H-function's error (below 1e-6, by its moment).

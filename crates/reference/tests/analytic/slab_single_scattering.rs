@@ -11,7 +11,7 @@
 //!
 //! In single mode the vertex also adds a * ambient, and unscattered rays see the
 //! background: + a A (1 - e^{-sigma D}) + B e^{-sigma D}.
-use crate::common::{homogeneous, run, scene};
+use crate::common::{homogeneous, image_mean, run, scene};
 use glam::Vec3;
 use lightprop_reference::{Mode, RenderSettings};
 use lightprop_scene::{Aabb, Camera, Light, henyey_greenstein};
@@ -88,17 +88,7 @@ fn thin_slab_matches_the_closed_form() {
 /// All pixels see the same slab: compare the image mean, whose standard error is
 /// sqrt(sum se_i^2) / N from the per-pixel standard errors. Tolerance 4 se.
 fn check(s: &lightprop_scene::Scene, settings: &RenderSettings, expected: f64, what: &str) {
-    let out = run(s, settings);
-    let n = out.image.data.len() as f64;
-    let mean = out.image.mean()[1];
-    let se = out
-        .std_error
-        .data
-        .iter()
-        .map(|v| (v[1] as f64).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / n;
+    let (mean, se) = image_mean(&run(s, settings));
     println!("{what}: {mean:.5} vs {expected:.5} (se {se:.2e})");
     assert!(se < 0.01 * expected, "the test must resolve 1%: se {se}");
     assert!(
