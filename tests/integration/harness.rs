@@ -5,20 +5,39 @@ use lightprop::{PipelineFile, RenderOptions, RenderOutput, Renderer};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
-/// The shared device, or `None` when the run asked to skip GPU tests.
+/// The shared device, or `None` when the run asked to skip GPU tests. A skipped test says so:
+/// it prints `SKIPPED <test>` and leaves its name in `target/skipped-gpu-tests/`, which
+/// `.ci/run` refuses (libtest itself can only report it as passed).
 pub fn gpu() -> Option<&'static GpuContext> {
     static GPU: OnceLock<Option<GpuContext>> = OnceLock::new();
-    GPU.get_or_init(|| {
-        if std::env::var("LIGHTPROP_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
-            eprintln!("LIGHTPROP_SKIP_GPU_TESTS=1: skipping GPU tests");
-            return None;
+    let gpu = GPU
+        .get_or_init(|| {
+            if std::env::var("LIGHTPROP_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+                return None;
+            }
+            match GpuContext::new(&AdapterChoice::Auto) {
+                Ok(g) => Some(g),
+                Err(e) => panic!("GPU tests need an adapter: {e}"),
+            }
+        })
+        .as_ref();
+    if gpu.is_none() {
+        // libtest names each test's thread after the test.
+        let test = std::thread::current()
+            .name()
+            .unwrap_or("unnamed test")
+            .to_owned();
+        eprintln!("SKIPPED {test}: LIGHTPROP_SKIP_GPU_TESTS=1 skips the GPU tests");
+        let dir = root().join("target/skipped-gpu-tests");
+        if std::fs::create_dir_all(&dir).is_ok() {
+            let file: String = test
+                .chars()
+                .map(|c| if c.is_alphanumeric() { c } else { '_' })
+                .collect();
+            let _ = std::fs::write(dir.join(file), format!("{test}\n"));
         }
-        match GpuContext::new(&AdapterChoice::Auto) {
-            Ok(g) => Some(g),
-            Err(e) => panic!("GPU tests need an adapter: {e}"),
-        }
-    })
-    .as_ref()
+    }
+    gpu
 }
 
 /// Serializes GPU work between tests: lavapipe already uses every core.
