@@ -309,11 +309,12 @@ impl Reader<'_> {
                 }
             }
             c if c.is_ascii_digit() || matches!(c, '-' | '+' | '.') => {
-                while self
+                // Characters, not bytes: an identifier character may be wider than one.
+                while let Some(c) = self
                     .peek()
-                    .is_some_and(|c| is_ident(c) || matches!(c, '.' | '-' | '+'))
+                    .filter(|&c| is_ident(c) || matches!(c, '.' | '-' | '+'))
                 {
-                    self.at += 1;
+                    self.at += c.len_utf8();
                 }
                 Kind::Atom
             }
@@ -499,6 +500,17 @@ mod tests {
         let seen: Vec<_> = e.keyed.iter().filter_map(|k| k.string.clone()).collect();
         assert_eq!(seen, ["a", "b"]);
         assert!(e.keyed.iter().all(|k| k.key_span.start < e.at));
+    }
+
+    #[test]
+    fn a_number_followed_by_a_wide_character_is_read_by_characters() {
+        // Found by the pipeline_ron fuzz target: `1ݽ` once split the two-byte character.
+        for text in ["(a: 1\u{77d})", "(a: 2.5\u{e9}x, b: 1)"] {
+            let v = parse(text).expect("reads");
+            assert_eq!(v.span, 0..text.len(), "{text}");
+        }
+        assert!(parse("(a: 1\u{77d} 2)").is_err());
+        assert!(parse("[1\u{1f600}]").is_err());
     }
 
     #[test]
