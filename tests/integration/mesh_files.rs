@@ -3,24 +3,9 @@
 use crate::harness::{gpu, gpu_lock, pipeline, render};
 use lightprop::scene::Scene;
 
-const CORNERS: [[f32; 3]; 8] = [
-    [-0.5, -0.5, -0.5],
-    [0.5, -0.5, -0.5],
-    [0.5, 0.5, -0.5],
-    [-0.5, 0.5, -0.5],
-    [-0.5, -0.5, 0.5],
-    [0.5, -0.5, 0.5],
-    [0.5, 0.5, 0.5],
-    [-0.5, 0.5, 0.5],
-];
-const QUADS: [[u32; 4]; 6] = [
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-    [0, 1, 5, 4],
-    [3, 7, 6, 2],
-    [0, 4, 7, 3],
-    [1, 2, 6, 5],
-];
+#[path = "../../crates/scene/tests/support/cube.rs"]
+mod cube;
+use cube::{CORNERS, QUADS};
 
 fn write_cubes(dir: &std::path::Path) {
     let mut obj = String::new();

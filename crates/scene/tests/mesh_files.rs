@@ -47,25 +47,9 @@ fn assert_message(err: &str, parts: &[&str]) {
     }
 }
 
-/// The unit cube's corners and its six faces as quads, counter-clockwise from outside.
-const CORNERS: [[f32; 3]; 8] = [
-    [-0.5, -0.5, -0.5],
-    [0.5, -0.5, -0.5],
-    [0.5, 0.5, -0.5],
-    [-0.5, 0.5, -0.5],
-    [-0.5, -0.5, 0.5],
-    [0.5, -0.5, 0.5],
-    [0.5, 0.5, 0.5],
-    [-0.5, 0.5, 0.5],
-];
-const QUADS: [[u32; 4]; 6] = [
-    [0, 3, 2, 1],
-    [4, 5, 6, 7],
-    [0, 1, 5, 4],
-    [3, 7, 6, 2],
-    [0, 4, 7, 3],
-    [1, 2, 6, 5],
-];
+#[path = "support/cube.rs"]
+mod cube;
+use cube::{CORNERS, QUADS};
 
 fn cube_obj() -> String {
     let mut s = String::new();
