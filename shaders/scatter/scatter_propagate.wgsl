@@ -26,7 +26,7 @@
 struct Propagate {
     fractions: vec4f, // x = forward-cone share f_A, y = back-cone share f_B, z = tan^2(cone), w = longest free path
     params: vec4f,    // x = back window W (steps, 1: none), y = kernel (0 Gaussian, 1 box), z = most taps per side, w = 1 with occluders
-    back: vec4f,      // x = window depth along the light (world units)
+    back: vec4f,      // x = window depth along the light (world units), y = 1 for the two energy-keeping streams
 }
 
 @group(2) @binding(0) var scatter_src: texture_2d<f32>;
@@ -91,12 +91,63 @@ struct Slab {
     tau: f32,
     scattered: vec3f,
     sigma: f32,
+    albedo: vec3f,
 }
 
 fn slab_at(uv: vec2f, z: f32, thickness: f32) -> Slab {
     let m = sample_medium(light_ray_at(uv, z));
     let tau = exp(-m.x * thickness);
-    return Slab(tau, m.yzw * (1.0 - tau), m.x);
+    return Slab(tau, m.yzw * (1.0 - tau), m.x, m.yzw);
+}
+
+// (1 - e^(-k L)) / k: the integral of e^(-k s) over a step of length L (L where k is 0).
+fn over_step(k: vec3f, l: f32) -> vec3f {
+    let kl = k * l;
+    return select((1.0 - exp(-kl)) / max(k, vec3f(1e-12)), vec3f(l) * (1.0 - 0.5 * kl), kl < vec3f(1e-4));
+}
+
+// The two energy-keeping streams' back channel B' arriving at the next slab from the window
+// beyond it: two-stream (Kubelka-Munk) transport along the light, one homogeneous step at a
+// time, integrated in closed form. f_F and f_B are the HG masses of the forward and backward
+// hemispheres, mu_F and mu_B their light's mean cosines to the light, sigma_s = a sigma_t,
+// and z runs along the light:
+//   - the direct light T decays at sigma_t and scatters f_F of what it loses into S, f_B back;
+//   - the forward stream S (fluence S / mu_F) loses a_S = sigma_t (1 - a f_F) / mu_F and sends
+//     b_S = sigma_s f_B / mu_F of itself back; the returning stream B loses
+//     a_B = sigma_t (1 - a f_F) / mu_B (its forward share keeps it going) and turns
+//     b_B = sigma_s f_B / mu_B of itself forward. With B = r S in the medium's depth, S decays
+//     at the positive root k of k^2 + (a_B - a_S) k - (a_S a_B - b_S b_B) = 0 (for mu_F = mu_B:
+//     sqrt(sigma_a (sigma_a + 2 sigma_s f_B)), Kubelka-Munk's rate);
+//   - what each step sends back returns through the steps before it, decaying at a_B.
+// `t` and `s` are the direct light and S reaching the next slab.
+fn streams_returned(uv: vec2f, t: vec3f, s: vec3f, step: f32, cos_l: f32, window: u32) -> vec3f {
+    let f_f = model.fractions.x;
+    let f_b = model.fractions.y;
+    let mu_f = model.back.z;
+    let mu_b = model.back.w;
+    var tj = t;
+    var sj = s;
+    var up = vec3f(1.0);
+    var returned = vec3f(0.0);
+    for (var j = 1u; j < window; j++) {
+        let z = slice.z + frame.axis.w * 0.5 + (f32(j) - 0.5) * step * cos_l;
+        let m = sample_medium(light_ray_at(uv, z));
+        let sigma_t = m.x;
+        let sigma_s = sigma_t * m.yzw;
+        let kept = sigma_t - sigma_s * f_f;
+        let a_s = kept / mu_f;
+        let a_b = kept / mu_b;
+        let b_s = sigma_s * f_b / mu_f;
+        let b_b = sigma_s * f_b / mu_b;
+        let d = a_b - a_s;
+        let k = 0.5 * (sqrt(max(d * d + 4.0 * (a_s * a_b - b_s * b_b), vec3f(0.0))) - d);
+        returned += up * (sigma_s * f_b * tj * over_step(vec3f(sigma_t) + a_b, step) + b_s * sj * over_step(k + a_b, step));
+        let tau = exp(-sigma_t * step);
+        sj = sj * exp(-k * step) + tj * (1.0 - tau) * m.yzw * f_f;
+        tj = tj * tau;
+        up *= exp(-a_b * step);
+    }
+    return returned;
 }
 
 @fragment
@@ -112,26 +163,34 @@ fn fs_update(@builtin(position) pos: vec4f) -> Propagated {
     let cos_l = max(abs(dot(dir, frame.axis.xyz)), 1e-3);
     let thickness = frame.axis.w / cos_l;
     let here = slab_at(uv, slice.z, thickness);
-    let incoming = direct + s_in;
-    var s_out = s_in * here.tau + incoming * here.scattered * model.fractions.x;
+    // The forward stream crosses the slab on paths 1 / mu_F longer than the direct light's
+    // (mu_F = 1 for the cones).
+    let tau_s = exp(-here.sigma * thickness / model.back.z);
+    let albedo = here.albedo;
+    var s_out = s_in * tau_s + (direct * (1.0 - here.tau) + s_in * (1.0 - tau_s)) * albedo * model.fractions.x;
     let window = u32(model.params.x);
     var b_out = vec3f(0.0);
     if (window > 1u) {
         // Back light arriving here turns forward by its own back-cone share.
         let b_in = textureLoad(back_in, vec2i(pos.xy), 0).rgb;
-        s_out += b_in * here.scattered * model.fractions.y;
-        // What reaches the next slab, sent back from the window beyond it.
-        let next = direct * here.tau + s_out;
+        let tau_b = exp(-here.sigma * thickness / model.back.w);
+        s_out += b_in * albedo * (1.0 - tau_b) * model.fractions.y;
         let step = model.back.x / f32(window - 1u);
-        var path = vec3f(1.0);
-        var returned = vec3f(0.0);
-        for (var j = 1u; j < window; j++) {
-            let z = slice.z + frame.axis.w * 0.5 + (f32(j) - 0.5) * step * cos_l;
-            let deeper = slab_at(uv, z, step);
-            returned += path * path * deeper.scattered;
-            path *= deeper.tau;
+        if (model.back.y > 0.5) {
+            b_out = streams_returned(uv, direct * here.tau, s_out, step, cos_l, window);
+        } else {
+            // What reaches the next slab, sent back from the window beyond it.
+            let next = direct * here.tau + s_out;
+            var path = vec3f(1.0);
+            var returned = vec3f(0.0);
+            for (var j = 1u; j < window; j++) {
+                let z = slice.z + frame.axis.w * 0.5 + (f32(j) - 0.5) * step * cos_l;
+                let deeper = slab_at(uv, z, step);
+                returned += path * path * deeper.scattered;
+                path *= deeper.tau;
+            }
+            b_out = next * returned * model.fractions.y;
         }
-        b_out = next * returned * model.fractions.y;
     }
     if (model.params.w > 0.5) {
         // Opaque polygons whose first hit lies in this slice's interval stop S there.

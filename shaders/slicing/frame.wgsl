@@ -29,6 +29,7 @@ struct Frame {
     // Written by the scattering model's node (ScatterUniforms):
     scatter: vec4f,      // x = 1 with a scattered-light channel, y = its phase g, z = octave count, w = 1 with a back channel
     octaves: vec4f,      // octave constants a (extinction), b (scattering), c (phase g); w = back channel's phase g
+    fluence: vec4f,      // the eye's weights of the scattered (x) and back (y) channels: fluence per unit flux
     // Written by the soft-shadow node (SoftUniforms):
     soft_shape: vec4f,   // the projected area light's half axes A (xy) and B (zw) on the light plane
     soft_params: vec4f,  // x = shape (0 none, 1 rectangle, 2 disk), y = kernel (0 Gaussian, 1 box), zw = light variance along e1, e2
@@ -329,10 +330,10 @@ fn light_phase_sum(t: vec3f, scattered: vec3f, back: vec3f, cos_theta: f32) -> v
         sum += bi * phase_hg(g * ci, cos_theta) * pow_transmittance(t, ai);
     }
     if (frame.scatter.x > 0.5) {
-        sum += phase_hg(frame.scatter.y, cos_theta) * scattered;
+        sum += phase_hg(frame.scatter.y, cos_theta) * scattered * frame.fluence.x;
     }
     if (frame.scatter.w > 0.5) {
-        sum += phase_hg(frame.octaves.w, -cos_theta) * back;
+        sum += phase_hg(frame.octaves.w, -cos_theta) * back * frame.fluence.y;
     }
     return sum;
 }

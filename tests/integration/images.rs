@@ -37,6 +37,10 @@ struct Golden {
     flip_previous: Option<f64>,
     /// FLIP mean (ACES) of the render's HDR against the reference's, and the reference used.
     flip_reference: f64,
+    /// The same for the image it replaced (from that image's record), so that each blessing
+    /// says whether the change moved the image toward the reference or away from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    flip_reference_previous: Option<f64>,
     reference: String,
 }
 
@@ -162,8 +166,24 @@ fn bless(
         "blessing {name} needs a reason: LIGHTPROP_BLESS_REASON=\"what changed and why\""
     );
     let golden_path = root().join("tests/data/golden").join(format!("{name}.png"));
-    let flip_previous = image::open(&golden_path).ok().map(|old| {
-        lightprop::metrics::flip(actual, &old.to_rgb8())
+    let old = image::open(&golden_path).ok().map(|o| o.to_rgb8());
+    let mut all: Vec<Golden> = if manifest_path().exists() {
+        manifest()
+    } else {
+        Vec::new()
+    };
+    let previous = all.iter().find(|g| g.image == name).cloned();
+    // An image this adapter reproduces exactly keeps its record: a blessing records changes.
+    if let (Some(old), Some(p)) = (&old, &previous)
+        && old == actual
+        && p.adapter == adapter
+        && p.pipeline == pipeline_file
+        && p.scene == scene_file
+    {
+        return;
+    }
+    let flip_previous = old.as_ref().map(|old| {
+        lightprop::metrics::flip(actual, old)
             .unwrap_or_else(|e| panic!("{e}"))
             .mean
     });
@@ -191,11 +211,6 @@ fn bless(
         });
     std::fs::create_dir_all(golden_path.parent().unwrap()).unwrap();
     actual.save(&golden_path).unwrap();
-    let mut all: Vec<Golden> = if manifest_path().exists() {
-        manifest()
-    } else {
-        Vec::new()
-    };
     all.retain(|g| g.image != name);
     all.push(Golden {
         image: name.to_owned(),
@@ -206,6 +221,7 @@ fn bless(
         reason,
         flip_previous,
         flip_reference,
+        flip_reference_previous: previous.map(|p| p.flip_reference),
         reference: format!("{mode:?} {BLESS_SPP} spp"),
     });
     all.sort_by(|a, b| a.image.cmp(&b.image));

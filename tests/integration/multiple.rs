@@ -166,19 +166,31 @@ fn light_in_the_buffers_never_exceeds_the_incident_flux() {
     }
 }
 
+/// The single-scattering pipeline `single` with the eye composite `model`'s file uses
+/// (in-slab attenuation on or off), so that a comparison isolates the scattering model.
+fn single_for(single: &str, model: &str, spacing: &str) -> PipelineFile {
+    let text = std::fs::read_to_string(root().join("pipelines").join(format!("{model}.ron")))
+        .expect("pipeline file");
+    if text.contains("in_slab: false") {
+        single_like_scattering(single, spacing)
+    } else {
+        pipeline(single, spacing)
+    }
+}
+
 #[test]
 fn at_albedo_zero_every_model_equals_single_scattering() {
     let Some(gpu) = gpu() else { return };
     let _g = gpu_lock();
     let dark = |text: &str| scene(&text.replace("(0.95, 0.95, 0.95)", "(0.0, 0.0, 0.0)"));
     let volume = dark(&cloud_text(8.0));
-    let (_, single) = render(
-        gpu,
-        volume.clone(),
-        &single_like_scattering("volume_hard", "Count(48)"),
-        (48, 48),
-    );
     for name in VOLUME_MODELS {
+        let (_, single) = render(
+            gpu,
+            volume.clone(),
+            &single_for("volume_hard", name, "Count(48)"),
+            (48, 48),
+        );
         let (_, out) = render(gpu, volume.clone(), &pipeline(name, "Count(48)"), (48, 48));
         assert_eq!(
             out.hdr.data, single.hdr.data,
@@ -190,7 +202,7 @@ fn at_albedo_zero_every_model_equals_single_scattering() {
     let (_, single) = render(
         gpu,
         mixed.clone(),
-        &single_like_scattering("mixed_hard", "Count(48)"),
+        &single_for("mixed_hard", "mixed_multiple", "Count(48)"),
         (48, 48),
     );
     let (_, out) = render(
@@ -472,4 +484,122 @@ fn models_against_the_multiple_scattering_reference() {
         held.insert(id);
     }
     targets::all_held("multiple.halves_single_error.", &held);
+}
+
+/// Volume-only scenes on a black background under a tilted directional light, at albedo 0.9
+/// to 0.99 and optical depth 1 to 30: the range where the scattering models must keep the
+/// light's energy (issue: mean radiance within 5% of full transport).
+fn energy_scene(albedo: f32, g: f32, density: f32, kind: &str) -> String {
+    format!(
+        r#"Scene(
+    camera: Perspective(eye: (1.6, 1.4, 2.9), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), fov_y_deg: 45.0),
+    lights: [Directional(direction: (-0.5, -1.0, 0.3), irradiance: (4.0, 4.0, 4.0))],
+    volumes: [Volume(
+        bounds: (min: (-1.0, -0.6, -0.8), max: (1.0, 0.6, 0.8)),
+        data: Procedural((kind: {kind}, resolution: (48, 32, 40))),
+        transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, ({albedo}, {albedo}, {albedo}))], density_scale: {density:.1}),
+    )],
+    phase_g: {g},
+    ambient: (0.0, 0.0, 0.0),
+    background: (0.0, 0.0, 0.0),
+)"#
+    )
+}
+
+/// volume_multiple.ron with the paper's cones in place of the energy-keeping streams.
+fn paper_cones() -> PipelineFile {
+    let text = std::fs::read_to_string(root().join("pipelines/volume_multiple.ron")).unwrap();
+    let cones = text.replace("Cone(", "Cone(energy: Cones, ");
+    assert_ne!(cones, text, "volume_multiple.ron has no Cone model");
+    PipelineFile::parse("volume_multiple.ron", &cones).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The image's mean radiance (mean of r, g and b over every pixel).
+fn mean_radiance(image: &HdrImage) -> f64 {
+    let n = image.data.len().max(1);
+    image
+        .data
+        .iter()
+        .map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0)
+        .sum::<f64>()
+        / n as f64
+}
+
+#[test]
+fn multiple_scattering_keeps_the_energy_of_full_transport() {
+    let Some(gpu) = gpu() else { return };
+    const CLOUDS: &str = "Clouds(seed: 11, ellipsoids: 7, octaves: 3, disturbance: 0.4)";
+    let cases = [
+        (
+            "cloud, albedo 0.9, g 0.3",
+            energy_scene(0.9, 0.3, 12.0, CLOUDS),
+        ),
+        (
+            "cloud, albedo 0.99, g 0.7",
+            energy_scene(0.99, 0.7, 24.0, CLOUDS),
+        ),
+        (
+            "thin cloud, albedo 0.95, g 0.5",
+            energy_scene(0.95, 0.5, 3.0, CLOUDS),
+        ),
+        (
+            "slab, albedo 0.95, g 0",
+            energy_scene(0.95, 0.0, 2.0, "Homogeneous"),
+        ),
+    ];
+    let mut rows = Vec::new();
+    for (name, text) in cases {
+        let scene = scene(&text);
+        let truth = reference(&scene, name, 1);
+        let _g = gpu_lock();
+        let depth = optical_depth(gpu, &scene, "volume_hard");
+        let measure = |p: &PipelineFile| {
+            let (_, out) = render(gpu, scene.clone(), p, REF_SIZE);
+            let report = compare(&out.hdr, &truth, Tonemap::Aces, 0.0).unwrap();
+            (mean_radiance(&out.hdr) / mean_radiance(&truth), report.rmse)
+        };
+        let single = measure(&pipeline("volume_hard", "VoxelSpacing(1.0)"));
+        let multiple = measure(&pipeline("volume_multiple", "VoxelSpacing(1.0)"));
+        let cones = measure(&paper_cones());
+        rows.push((name, depth, single, multiple, cones));
+    }
+    println!(
+        "mean radiance over full transport's, and RMSE ({REF_SPP} spp, {}x{}):",
+        REF_SIZE.0, REF_SIZE.1
+    );
+    for (name, depth, s, m, c) in &rows {
+        println!(
+            "  {name:<32} optical depth {depth:>5.1}: single {:.3} (RMSE {:.4}), volume_multiple {:.3} (RMSE {:.4}, {:.2} x single's), the paper's cones {:.3} (RMSE {:.4})",
+            s.0,
+            s.1,
+            m.0,
+            m.1,
+            m.1 / s.1,
+            c.0,
+            c.1
+        );
+    }
+    let mut held = std::collections::BTreeSet::new();
+    for (name, _, s, m, _) in &rows {
+        assert!(m.0.is_finite() && m.1.is_finite(), "{name}: {m:?}");
+        let id = format!("multiple.keeps_energy.{name}");
+        targets::hold(
+            &id,
+            (m.0 - 1.0).abs() <= 0.05,
+            m.0,
+            "mean radiance within 5% of full transport's",
+        );
+        held.insert(id);
+        let id = format!("multiple.rmse.{name}");
+        let ratio = m.1 / s.1;
+        targets::hold(
+            &id,
+            ratio <= 0.4,
+            ratio,
+            "RMSE at most 0.4 x single scattering's",
+        );
+        held.insert(id);
+    }
+    targets::all_held("multiple.keeps_energy.", &held);
+    targets::all_held("multiple.rmse.", &held);
 }

@@ -66,12 +66,9 @@ fn scattering_models_are_a_pipeline_choice() {
 
 #[test]
 fn a_scattering_model_the_eye_does_not_read_is_pruned() {
-    let text = std::fs::read_to_string(root().join("pipelines/volume_forward.ron"))
-        .unwrap()
-        .replace(
-            "EyeComposite(scattering: true, in_slab: false)",
-            "EyeComposite()",
-        );
+    let shipped = std::fs::read_to_string(root().join("pipelines/volume_forward.ron")).unwrap();
+    let text = shipped.replace("EyeComposite(scattering: true)", "EyeComposite()");
+    assert_ne!(text, shipped, "the edit must find the eye node");
     let p = PipelineFile::parse("volume_forward.ron (edited)", &text).unwrap();
     let g = lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap();
     assert!(

@@ -12,6 +12,7 @@ use lightprop_slicing::gpu::{GpuFrame, SCATTER_UNIFORMS_OFFSET, ScatterUniforms}
 use lightprop_slicing::kit::begin_pass;
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use serde::Deserialize;
+use std::f32::consts::FRAC_PI_2;
 
 /// The texel format of the scattered-light channel when the pipeline gives none: its
 /// per-slab increments are small against its value, which f16 would round away.
@@ -40,6 +41,21 @@ pub enum ScatteredPhase {
     Isotropic,
     /// This Henyey-Greenstein g, in (-1, 1).
     G(f32),
+}
+
+/// Where the cone model sends the light that each scattering event scatters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum Energy {
+    /// Two streams, nothing lost: the forward hemisphere's HG mass joins the scattered
+    /// channel S, the backward hemisphere's goes toward the light. The back window integrates
+    /// the returning stream in closed form per step with the two-stream decay rates (the
+    /// returning light's own forward share keeps it going, and the forward stream is fed back
+    /// by what returns), so light that turns around many times in a bright medium is kept.
+    #[default]
+    Streams,
+    /// The paper's cones: the forward cone's HG mass joins S, the back cone's goes toward the
+    /// light (single back scattering in the window), and the rest leaves the model.
+    Cones,
 }
 
 /// Parameters of the cone models (forward, and forward + back with `back_window` > 1).
@@ -73,6 +89,9 @@ pub struct ConeParams {
     /// How the scattered light is shaded toward the eye.
     #[serde(default)]
     pub scattered_phase: ScatteredPhase,
+    /// Where scattered light goes: two energy-keeping streams (default) or the paper's cones.
+    #[serde(default)]
+    pub energy: Energy,
 }
 
 /// Parameters of the octave model (Wrenninge et al.).
@@ -144,6 +163,14 @@ pub struct ConeConstants {
     pub back: f32,
     /// Share leaving the model: 1 - forward - back.
     pub out: f32,
+    /// Two energy-keeping streams ([`Energy::Streams`]) rather than the paper's cones.
+    pub streams: bool,
+    /// Mean cosine to the light of the forward stream's light (1 for the cones: along the
+    /// light): it crosses a slab of thickness D on a path D / mu, and its fluence is its flux
+    /// over mu.
+    pub forward_cos: f32,
+    /// The same for the back stream (to the direction toward the light).
+    pub back_cos: f32,
     /// Forward cone half angle, radians.
     pub cone: f32,
     /// Back cone half angle, radians.
@@ -272,7 +299,20 @@ impl ConeParams {
         let cone = angle("cone_deg", self.cone_deg, default_cone(g))?;
         let back_cone = angle("back_cone_deg", self.back_cone_deg, DEFAULT_BACK_CONE)?;
         let window = self.back_window.max(1);
-        let forward = hg_cone_mass(g, cone);
+        let streams = self.energy == Energy::Streams;
+        if streams && self.back_cone_deg.is_some() {
+            return Err(ParamError::new(
+                "back_cone_deg",
+                "the two streams (energy: Streams, the default) send the whole backward \
+                 hemisphere back; remove back_cone_deg or set `energy: Cones`",
+            ));
+        }
+        let (forward, back_cone) = if streams {
+            // The forward hemisphere; the cone angle still sets the lateral spread.
+            (hg_cone_mass(g, FRAC_PI_2), FRAC_PI_2)
+        } else {
+            (hg_cone_mass(g, cone), back_cone)
+        };
         // The back cone around the backward direction holds the forward-cone mass of -g.
         let back = if window > 1 {
             hg_cone_mass(-g, back_cone)
@@ -288,16 +328,37 @@ impl ConeParams {
             ScatteredPhase::G(g) => (g, g),
         };
         let free_path = 1.0 / max_sigma_t.max(1e-6);
+        // The window reaches 4 decay lengths of the returning light: with the cones, 4 free
+        // paths; with the streams, 4 over the sum of the two streams' decay rates at the
+        // largest extinction and albedo 1, the brightest case (there the forward stream does
+        // not decay and the returning one decays as its back share f_B scatters it, so the
+        // reach is 4 / f_B free paths); at most the medium's diagonal.
+        let reach = if streams {
+            4.0 * free_path / (1.0 - forward).max(0.05)
+        } else {
+            4.0 * free_path
+        };
+        // The streams' light is taken as once-scattered: HG's mean cosine over each
+        // hemisphere.
+        let (forward_cos, back_cos) = if streams {
+            (
+                hg_cone_mean_cosine(g, FRAC_PI_2),
+                hg_cone_mean_cosine(-g, FRAC_PI_2),
+            )
+        } else {
+            (1.0, 1.0)
+        };
         Ok(ConeConstants {
             forward,
             back,
             out: (1.0 - forward - back).max(0.0),
+            streams,
+            forward_cos,
+            back_cos,
             cone,
             back_cone,
             window,
-            back_depth: self
-                .back_depth
-                .unwrap_or((4.0 * free_path).min(diagonal.max(1e-6))),
+            back_depth: self.back_depth.unwrap_or(reach.min(diagonal.max(1e-6))),
             back_g,
             kernel: self.kernel,
             max_free_path: self
@@ -435,12 +496,31 @@ impl PreparedPass for ScatteringPrepared {
                 let c = params
                     .resolve(g, diagonal, max_sigma_t)
                     .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
-                let mut description = format!(
-                    "cone, forward {:.1} deg ({:.3} of scattered light)",
-                    c.cone.to_degrees(),
-                    c.forward
-                );
-                if c.window > 1 {
+                let mut description = if c.streams {
+                    format!(
+                        "two streams, forward hemisphere ({:.3} of scattered light, mean cosine \
+                         {:.3}), spread in a {:.1} deg cone",
+                        c.forward,
+                        c.forward_cos,
+                        c.cone.to_degrees()
+                    )
+                } else {
+                    format!(
+                        "cone, forward {:.1} deg ({:.3} of scattered light)",
+                        c.cone.to_degrees(),
+                        c.forward
+                    )
+                };
+                if c.window > 1 && c.streams {
+                    description += &format!(
+                        ", backward hemisphere ({:.3}, mean cosine {:.3}) returning from {} \
+                         two-stream steps over {:.3} beyond each slab",
+                        c.back,
+                        c.back_cos,
+                        c.window - 1,
+                        c.back_depth
+                    );
+                } else if c.window > 1 {
                     description += &format!(
                         ", back {:.1} deg ({:.3}) from {} steps over {:.3} beyond each slab",
                         c.back_cone.to_degrees(),
@@ -457,6 +537,7 @@ impl PreparedPass for ScatteringPrepared {
                 let u = ScatterUniforms {
                     scatter: [1.0, c.scattered_g, 1.0, back],
                     octaves: [1.0, 1.0, 1.0, c.back_g],
+                    fluence: [1.0 / c.forward_cos, 1.0 / c.back_cos, 0.0, 0.0],
                 };
                 (
                     u,
@@ -470,6 +551,7 @@ impl PreparedPass for ScatteringPrepared {
                 let u = ScatterUniforms {
                     scatter: [0.0, 0.0, o.count as f32, 0.0],
                     octaves: [o.a, o.b, o.c, 0.0],
+                    fluence: [1.0, 1.0, 0.0, 0.0],
                 };
                 let description = format!(
                     "{} octaves (a {}, b {}, c {}), no lateral spread",
@@ -543,6 +625,7 @@ mod tests {
         for g in [-0.5f32, 0.0, 0.5, 0.9, 0.99] {
             let params = ConeParams {
                 back_window: 3,
+                energy: Energy::Cones,
                 ..ConeParams::default()
             };
             let c = params.resolve(g, 2.0, 10.0).unwrap();
@@ -556,12 +639,51 @@ mod tests {
             let hemisphere = ConeParams {
                 back_window: 3,
                 back_cone_deg: Some(60.0),
+                energy: Energy::Cones,
                 ..ConeParams::default()
             }
             .resolve(g, 2.0, 10.0)
             .unwrap();
             assert!((hemisphere.back - mirrored_back(g)).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn the_streams_keep_all_scattered_light() {
+        for g in [-0.5f32, 0.0, 0.5, 0.9, 0.99] {
+            let c = ConeParams {
+                back_window: 8,
+                ..ConeParams::default()
+            }
+            .resolve(g, 2.0, 10.0)
+            .unwrap();
+            assert!(c.streams, "{c:?}");
+            assert!((c.forward + c.back - 1.0).abs() < 1e-5, "g {g}: {c:?}");
+            assert_eq!(c.out, 0.0, "g {g}: {c:?}");
+            // The hemispheres' mean cosines: 1/2 at g 0, forward light more aligned for g > 0.
+            assert!(
+                c.forward_cos > 0.0 && c.forward_cos < 1.0 && c.back_cos > 0.0,
+                "{c:?}"
+            );
+            if g == 0.0 {
+                assert!((c.forward_cos - 0.5).abs() < 1e-3 && (c.back_cos - 0.5).abs() < 1e-3);
+            }
+            if g > 0.0 {
+                assert!(c.forward_cos > c.back_cos, "g {g}: {c:?}");
+            }
+            // The window reaches farther than the cones' 4 free paths (at most the diagonal).
+            assert!(c.back_depth > 0.4 - 1e-6 && c.back_depth <= 2.0, "{c:?}");
+        }
+        // The whole backward hemisphere goes back: a back cone is the paper's parameter.
+        let e = ConeParams {
+            back_window: 3,
+            back_cone_deg: Some(60.0),
+            ..ConeParams::default()
+        }
+        .resolve(0.5, 2.0, 10.0)
+        .unwrap_err();
+        assert_eq!(e.field, "back_cone_deg");
+        assert!(e.message.contains("energy: Cones"), "{e}");
     }
 
     #[test]

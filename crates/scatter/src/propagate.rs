@@ -190,7 +190,12 @@ impl PreparedPass for PropagateGpu {
                 MAX_SPREAD_TAPS as f32,
                 if self.occluders { 1.0 } else { 0.0 },
             ],
-            back: [c.back_depth, 0.0, 0.0, 0.0],
+            back: [
+                c.back_depth,
+                if c.streams { 1.0 } else { 0.0 },
+                c.forward_cos,
+                c.back_cos,
+            ],
         };
         ctx.queue()
             .write_buffer(&gpu.params, 0, bytemuck::bytes_of(&values));

@@ -105,6 +105,10 @@ pub struct ScatterUniforms {
     /// Octave constants a (extinction), b (scattering), c (phase g), each raised to the
     /// octave's index; w = the HG g the back channel is shaded with.
     pub octaves: [f32; 4],
+    /// The eye's weights of the scattered (x) and back (y) channels: their light's fluence
+    /// per unit flux along the light, 1 / (its mean cosine to the light) for the
+    /// energy-keeping streams, 1 for the paper's cones (taken as travelling along the light).
+    pub fluence: [f32; 4],
 }
 
 impl ScatterUniforms {
@@ -112,6 +116,7 @@ impl ScatterUniforms {
     pub const NONE: ScatterUniforms = ScatterUniforms {
         scatter: [0.0, 0.0, 1.0, 0.0],
         octaves: [1.0, 1.0, 1.0, 0.0],
+        fluence: [1.0, 1.0, 0.0, 0.0],
     };
 }
 

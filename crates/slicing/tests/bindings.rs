@@ -64,6 +64,7 @@ fn frame_structs_match_their_rust_types() {
                 polygons.depth_range,
                 scattering.scatter,
                 scattering.octaves,
+                scattering.fluence,
                 soft.soft_shape,
                 soft.soft_params,
                 soft.soft_extra,

@@ -252,7 +252,7 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
         (
             "flip",
             "Light across the axis flip (v.l = 0)",
-            "A cloud lit by a directional light swept across v.l = 0 in 1 degree steps, the camera fixed: FLIP between neighbouring frames, single and multiple scattering, unmitigated and with the flip blend (`SlicePlanner(flip_blend: 3.0)`). A pop is a neighbour FLIP at the flip above the steady change beside it.",
+            "A cloud lit by a directional light swept across v.l = 0 in 1 degree steps, the camera fixed: FLIP between neighbouring frames, single and multiple scattering, unmitigated, with the flip blend (`SlicePlanner(flip_blend: 3.0)`) and as shipped. A pop is a neighbour FLIP at the flip above the steady change beside it.",
             case_flip,
         ),
         (
@@ -568,24 +568,62 @@ impl Ctx<'_> {
     }
 }
 
-/// An embedded pipeline with its `SlicePlanner(...)` parameters replaced by `planner`.
+/// An embedded pipeline with its `SlicePlanner(...)` parameters, whatever they are, replaced
+/// by `planner`.
 pub fn pipeline_with_planner(file: &str, planner: &str) -> Result<PipelineFile> {
+    let text = embedded(file)?;
+    let from = planner_params(text)
+        .ok_or_else(|| anyhow!("{file}: no `SlicePlanner(...)` node to set the planner of"))?;
     embedded_edited(
         file,
-        "SlicePlanner(spacing: VoxelSpacing(1.0))",
+        from,
         &format!("SlicePlanner({planner})"),
         "node to set the planner of",
     )
 }
 
-/// The embedded pipeline `file` with `from` replaced by `to`; an error naming `what` when the
-/// file does not hold `from`.
-fn embedded_edited(file: &str, from: &str, to: &str, what: &str) -> Result<PipelineFile> {
-    let text = EMBEDDED_PIPELINES
+/// An embedded pipeline as shipped (its flip blend and jitter kept), but for the planner's
+/// `spacing`, which becomes `spacing`.
+pub fn pipeline_with_spacing(file: &str, spacing: &str) -> Result<PipelineFile> {
+    embedded_edited(
+        file,
+        "spacing: VoxelSpacing(1.0)",
+        &format!("spacing: {spacing}"),
+        "spacing to set",
+    )
+}
+
+/// `SlicePlanner(...)` with its parameters, as written in `text` (parentheses matched).
+fn planner_params(text: &str) -> Option<&str> {
+    let start = text.find("SlicePlanner(")?;
+    let mut depth = 0usize;
+    for (i, c) in text[start..].char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => {
+                depth -= 1;
+                if depth == 0 {
+                    return Some(&text[start..=start + i]);
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+fn embedded(file: &str) -> Result<&'static str> {
+    EMBEDDED_PIPELINES
         .iter()
         .find(|(n, _)| *n == file)
         .map(|(_, t)| *t)
-        .ok_or_else(|| anyhow!("no embedded pipeline {file}"))?;
+        .ok_or_else(|| anyhow!("no embedded pipeline {file}"))
+}
+
+/// The embedded pipeline `file` with `from` replaced by `to`; an error naming `what` when the
+/// file does not hold `from`.
+fn embedded_edited(file: &str, from: &str, to: &str, what: &str) -> Result<PipelineFile> {
+    let text = embedded(file)?;
     if !text.contains(from) {
         bail!("{file}: no `{from}` {what}");
     }
@@ -724,7 +762,7 @@ fn flip_light(deg: f64) -> Vec3 {
 }
 
 fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
-    const BLEND: f32 = 3.0;
+    const BLEND: f32 = 6.0;
     let half = if ctx.quick { 3 } else { 6 };
     // Half-degree offsets: no frame sits exactly on the flip; the pair (-0.5, +0.5) straddles.
     let angles: Vec<f64> = (-half..half).map(|k| f64::from(k) + 0.5).collect();
@@ -760,14 +798,15 @@ fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
     for (label, file) in pipelines {
         let mut frames_of = Vec::new();
         let mut stats = Vec::new();
-        for (variant, planner) in [
-            ("off", "spacing: Count(48)".to_owned()),
-            (
-                "blend",
-                format!("spacing: Count(48), flip_blend: {BLEND:.1}"),
-            ),
-        ] {
-            let p = pipeline_with_planner(file, &planner)?;
+        for variant in ["off", "blend", "shipped"] {
+            let p = match variant {
+                "off" => pipeline_with_planner(file, "spacing: Count(48)")?,
+                "blend" => pipeline_with_planner(
+                    file,
+                    &format!("spacing: Count(48), flip_blend: {BLEND:.1}"),
+                )?,
+                _ => pipeline_with_spacing(file, "Count(48)")?,
+            };
             let mut r = ctx.renderer(&scene, &p)?;
             let mut frames = Vec::new();
             let mut ms = Vec::new();
@@ -800,10 +839,10 @@ fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
             case.value(format!("{key}/pop_ratio"), f0 / med);
             case.table.rows.push(vec![
                 format!("`{file}`"),
-                if variant == "off" {
-                    "none".into()
-                } else {
-                    format!("flip blend ±{BLEND}°")
+                match variant {
+                    "off" => "none".into(),
+                    "blend" => format!("flip blend ±{BLEND}°"),
+                    _ => "as shipped".into(),
                 },
                 fmt_num(f0),
                 fmt_num(med),
@@ -820,10 +859,20 @@ fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
                     .collect(),
             ));
             stats.push((med, max(&flips), f0));
-            frames_of.push(frames);
+            if variant != "shipped" {
+                frames_of.push(frames);
+            }
         }
         let (off_med, off_max, off_f0) = stats[0];
         let (_, blend_max, _) = stats[1];
+        let (shipped_med, _, shipped_f0) = stats[2];
+        case.check(
+            format!("{label}: pop ratio of `{file}` as shipped"),
+            shipped_f0 / shipped_med,
+            Op::AtMost,
+            1.3,
+            "users render with the pipelines as shipped: the pair of frames straddling the flip may differ at most 1.3x more than the steady change beside it",
+        );
         case.check(
             format!("{label}: largest neighbour FLIP with the blend / median unmitigated neighbour FLIP beside the flip"),
             blend_max / off_med,
