@@ -65,6 +65,14 @@ pub enum RendererError {
          and these lights are {now}: build a new Renderer for them"
     )]
     LightsChanged { was: String, now: String },
+    #[error(
+        "the renderer's shaders were specialised for a{was} camera at construction, and this \
+         camera is {now}: build a new Renderer for it"
+    )]
+    CameraChanged {
+        was: &'static str,
+        now: &'static str,
+    },
     #[error("pipeline `{pipeline}` ({file}): {message}")]
     Limits {
         pipeline: String,
@@ -673,6 +681,43 @@ impl Renderer {
         self.sweeps = light_sweeps(&lights);
         self.inputs.scene.lights = lights;
         Ok(())
+    }
+
+    /// Replaces the scene's camera for the next frames, the medium, meshes and graph staying
+    /// as they are (a camera moving through an animation, or a notebook orbiting a volume):
+    /// the slicing is planned anew every frame, so nothing else changes.
+    ///
+    /// The shaders were specialised on the projection at construction (`ORTHOGRAPHIC` in
+    /// frame.wgsl), so a camera of the other kind is refused with
+    /// [`RendererError::CameraChanged`], and one that does not validate (a zero field of
+    /// view, the eye on the target) with the scene's located error.
+    pub fn set_camera(&mut self, camera: lightprop_scene::Camera) -> Result<(), RendererError> {
+        use lightprop_scene::Camera;
+        let kind = |c: &Camera| match c {
+            Camera::Perspective { .. } => "perspective",
+            Camera::Orthographic { .. } => "orthographic",
+        };
+        let (was, now) = (kind(&self.inputs.scene.camera), kind(&camera));
+        if was != now {
+            return Err(RendererError::CameraChanged {
+                was: if was == "orthographic" {
+                    "n orthographic"
+                } else {
+                    " perspective"
+                },
+                now,
+            });
+        }
+        let mut scene = self.inputs.scene.clone();
+        scene.camera = camera;
+        scene.validate()?;
+        self.inputs.scene = scene;
+        Ok(())
+    }
+
+    /// The scene as the next frame renders it (its camera and lights as last set).
+    pub fn scene(&self) -> &Scene {
+        &self.inputs.scene
     }
 
     /// The light-buffer size in texels.
