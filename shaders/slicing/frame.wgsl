@@ -34,6 +34,7 @@ struct Frame {
     soft_shape: vec4f,   // the projected area light's half axes A (xy) and B (zw) on the light plane
     soft_params: vec4f,  // x = shape (0 none, 1 rectangle, 2 disk), y = kernel (0 Gaussian, 1 box), zw = light variance along e1, e2
     soft_extra: vec4f,   // x = s.p of the light plane, y = surface samples per axis, z = blocker samples per axis, w = most blur taps per side
+    soft_depth: vec4f,   // xy = the true light's offset along s per unit of each half axis, zw = the propagation direction's in-plane lean per unit of s
 }
 
 struct VolumeParams {

@@ -113,7 +113,8 @@ fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
 // occluder layers: the first hits (`depth`) and the back faces where rays leave the first
 // closed mesh (`exits`), so a closed mesh also blocks the oblique rays that pass its first
 // surface's edge and leave through its side. For each layer, search its map for blockers
-// over the light's shape scaled to the nearest mesh and take their mean zeta_b; then each
+// over the light's shape scaled to the nearest mesh and take their mean zeta_b (from the
+// blockers' mean ratio of receiver to blocker distance along their rays); then each
 // light sample is open where its ray passes both layers, each at the texel the sample sees
 // through it, shifted by Z_ref (zeta_b - zeta_r) times the sample's offset on the light. Exact
 // for one planar occluder parallel to the slices.
@@ -123,7 +124,16 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     let a = frame.soft_shape.xy;
     let b = frame.soft_shape.zw;
     let zref = soft_zref();
-    let search = zref * max(soft_zeta(frame.depth_range.x) - zeta_r, 0.0);
+    // The search covers blockers from the nearest mesh on, but none nearer the light plane
+    // than a quarter of x's distance from it: meshes reach behind the light plane when the
+    // slices are tilted against the light (half-angle slicing), and their depth there made
+    // the search so wide that its samples missed the blockers and lit x fully (a sphere's
+    // shadow on the floor vanished). Blockers nearer than that, whose penumbra would exceed 3
+    // times the light's size, are found only within that reach.
+    let sp = frame.soft_extra.x;
+    let zx = dot(frame.axis.xyz, x);
+    let near = max(frame.depth_range.x, sp + 0.25 * (zx - sp));
+    let search = zref * max(soft_zeta(near) - zeta_r, 0.0);
     let nb = max(search_samples, 1);
     let size = vec2i(textureDimensions(depth));
     var zeta_sum = vec2f(0.0);
@@ -139,14 +149,22 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
             }
             let t = clamp(vec2i(uv * vec2f(size)), vec2i(0), size - 1);
             let limit = receiver_depth(x, n, q) - bias;
+            // Each blocker as Z_r / Z_o along its own ray (the receiver's tangent plane over
+            // the blocker's depth): distances along s differ from ray to ray by the ray's
+            // cosine to s, their ratio along one ray does not, so a blocker plane tilted
+            // against the slices averages to its ratio at the edge, not to a mean depth. The
+            // tangent plane is held within 20% of x's own distance: a receiver the light
+            // grazes would put it far off (the desk in smoke: FLIP 0.124 unclamped, 0.100).
+            let reach = 0.2 * (zx - sp);
+            let zeta_t = soft_zeta(clamp(tangent_depth(x, n, q), zx - reach, zx + reach));
             let first = textureLoad(depth, t, 0).r;
             let leave = textureLoad(exits, t, 0).r;
             if (first < limit) {
-                zeta_sum.x += soft_zeta(first);
+                zeta_sum.x += soft_zeta(first) / zeta_t;
                 found.x += 1.0;
             }
             if (leave < limit) {
-                zeta_sum.y += soft_zeta(leave);
+                zeta_sum.y += soft_zeta(leave) / zeta_t;
                 found.y += 1.0;
             }
         }
@@ -154,21 +172,41 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     if (found.x == 0.0) {
         return 1.0;
     }
-    let width = zref * max(zeta_sum / max(found, vec2f(1.0)) - zeta_r, vec2f(0.0));
+    // zeta_b = (mean ratio) zeta_r, as a distance Z_b from the light plane per layer.
+    let z_x = 1.0 / zeta_r;
+    let z_b = z_x / max(zeta_sum / max(found, vec2f(1.0)), vec2f(1.0));
     let np = max(samples, 1);
     var lit = 0.0;
     for (var j = 0; j < np; j++) {
         for (var i = 0; i < np; i++) {
             let f = (vec2f(f32(i), f32(j)) + jitter) / f32(np) * 2.0 - 1.0;
             let y = soft_shape_point(f);
-            var open = layer_open(depth, x, n, q_r + width.x * (y.x * a + y.y * b), bias);
+            let offset = y.x * a + y.y * b;
+            let delta = dot(y, frame.soft_depth.xy);
+            var open = layer_open(depth, x, n, soft_sample_q(q_r, z_x, z_b.x, offset, delta), bias);
             if (found.y > 0.0) {
-                open *= layer_open(exits, x, n, q_r + width.y * (y.x * a + y.y * b), bias);
+                open *= layer_open(exits, x, n, soft_sample_q(q_r, z_x, z_b.y, offset, delta), bias);
             }
             lit += open;
         }
     }
     return lit / f32(np * np);
+}
+
+// The light-plane point through which light sample (virtual offset `offset`, true depth
+// `delta` off the light plane along s) reaches x (light-plane point q_r, distance z_x from the
+// light plane) past a blocker at distance z_b: where the segment from the sample's true
+// position to x crosses z_b, seen from the light's centre. With delta = 0 it is
+// q_r + Z_ref (1/z_b - 1/z_x) offset, the virtual light's shift; delta places a light tilted
+// against the slices at its true depth.
+fn soft_sample_q(q_r: vec2f, z_x: f32, z_b: f32, offset: vec2f, delta: f32) -> vec2f {
+    let p = frame.light_pos.xyz;
+    let ep = vec2f(dot(frame.light_e1.xyz, p), dot(frame.light_e2.xyz, p));
+    let zref = soft_zref();
+    let sample = offset + frame.soft_depth.zw * delta;
+    let lambda = clamp((z_b - delta) / max(z_x - delta, 1e-6), 0.0, 1.0);
+    let crossing = (1.0 - lambda) * sample + lambda * (q_r - ep) * (z_x / zref);
+    return ep + crossing * (zref / max(z_b, 1e-6));
 }
 
 // The share of light-plane point q's 2x2 texels of occluder layer `layer` that a ray toward x

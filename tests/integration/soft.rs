@@ -1,6 +1,7 @@
 //! Soft shadows from area lights (crates/soft_shadow) and scenes with several lights: the
-//! penumbra width against the analytic width and the path tracer, the umbra, the point-light
-//! limit, a medium's soft shadow, solid closed meshes, several lights, and the desk in smoke
+//! penumbra width against the analytic width and the path tracer (also with the slices 30 and
+//! 60 degrees off the light), the umbra, the point-light limit, a medium's soft shadow, solid
+//! closed meshes, several lights, and the desk in smoke
 //! under an area light.
 use crate::harness::{gpu, gpu_lock, root, scene};
 use crate::targets;
@@ -151,6 +152,185 @@ fn penumbra_width_matches_the_analytic_width_and_the_reference() {
             (0.5 * (a10 + a90) - centre).abs() <= 2.0 * pixel,
             "height {h}: penumbra centred at {:.4}, analytic {centre:.4}",
             0.5 * (a10 + a90)
+        );
+    }
+}
+
+/// The oblique penumbra scene: `penumbra_scene`'s floor and 1 x 1 square at `h`, the 0.6 x 0.6
+/// light at height 4 with its normal tilted `tilt_deg` about x (toward +z), and an orthographic
+/// camera at `elev_deg` elevation in the y-z plane, from +z.
+fn oblique_penumbra_scene(occluder: Option<f32>, tilt_deg: f32, elev_deg: f32) -> Scene {
+    let occluder = occluder.map_or(String::new(), |h| {
+        format!(
+            "Mesh(source: Plane(size: (1.0, 1.0)), transform: (translate: (0.0, {h}, 0.0)), \
+             material: (albedo: (0.5, 0.5, 0.5))),"
+        )
+    });
+    let (t, e) = (tilt_deg.to_radians(), elev_deg.to_radians());
+    let (eye, up) = if elev_deg >= 89.9 {
+        ("(0.0, 6.0, 0.0)".to_owned(), "(0.0, 0.0, -1.0)")
+    } else {
+        (
+            format!("(0.0, {}, {})", 6.0 * e.sin(), 6.0 * e.cos()),
+            "(0.0, 1.0, 0.0)",
+        )
+    };
+    scene(&format!(
+        r#"Scene(
+    camera: Orthographic(eye: {eye}, target: (0.0, 0.0, 0.0), up: {up}, height: {}),
+    lights: [RectArea(center: (0.0, {LIGHT_HEIGHT}, 0.0), direction: (0.0, {}, {}), up: (1.0, 0.0, 0.0),
+        size: ({LIGHT_SIDE}, {LIGHT_SIDE}), radiance: (40.0, 40.0, 40.0))],
+    meshes: [
+        Mesh(source: Plane(size: (6.0, 6.0)), material: (albedo: (0.8, 0.8, 0.8))),
+        {occluder}
+    ],
+    ambient: (0.0, 0.0, 0.0),
+    background: (0.0, 0.0, 0.0),
+)"#,
+        2.0 * HALF_VIEW,
+        -t.cos(),
+        t.sin(),
+    ))
+}
+
+/// Occluded over open radiance on the floor along z at x = 0 (the columns within 0.05 of it),
+/// as (z, ratio) for the floor points the pixels see, sorted by z.
+fn floor_profile_z(
+    camera: &lightprop::scene::Camera,
+    occluded: &HdrImage,
+    open: &HdrImage,
+) -> Vec<(f32, f32)> {
+    let (w, h) = (occluded.width, occluded.height);
+    let mut rows: Vec<(f32, f32)> = Vec::new();
+    for y in 0..h {
+        let (mut zs, mut rs, mut n) = (0.0, 0.0, 0.0);
+        for x in 0..w {
+            let ray = camera.ray_pixel(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let t = -ray.origin.y / ray.dir.y;
+            let p = ray.origin + ray.dir * t;
+            if p.x.abs() < 0.05 {
+                zs += p.z;
+                rs += occluded.get(x, y)[0] / open.get(x, y)[0].max(1e-9);
+                n += 1.0;
+            }
+        }
+        if n > 0.0 {
+            rows.push((zs / n, rs / n));
+        }
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rows
+}
+
+/// Where a (z, ratio) profile first rises through 10% and 90% going from z = `from` toward +z.
+fn rise_10_90_z(profile: &[(f32, f32)], from: f32) -> (f32, f32) {
+    let start = profile.iter().position(|p| p.0 >= from).unwrap_or(0).max(1);
+    let crossing = |t: f32| {
+        (start..profile.len())
+            .find(|&i| profile[i - 1].1 < t && profile[i].1 >= t)
+            .map(|i| {
+                let (a, b) = (profile[i - 1], profile[i]);
+                a.0 + (t - a.1) / (b.1 - a.1) * (b.0 - a.0)
+            })
+            .unwrap_or_else(|| panic!("the profile never rises through {t}: {profile:?}"))
+    };
+    (crossing(0.1), crossing(0.9))
+}
+
+/// The floor's irradiance at (0, 0, z) under the tilted light, occluded by the square at `h`
+/// over open, integrated over the light (400 x 400 points; cosines at both ends, 1 / r^2).
+fn analytic_ratio_z(z: f32, h: f32, tilt_deg: f32) -> f32 {
+    let t = tilt_deg.to_radians();
+    let n = glam::Vec3::new(0.0, -t.cos(), t.sin());
+    let u = glam::Vec3::X;
+    let v = n.cross(u).normalize();
+    let c = glam::Vec3::new(0.0, LIGHT_HEIGHT, 0.0);
+    let p = glam::Vec3::new(0.0, 0.0, z);
+    let k = 400;
+    let (mut open, mut lit) = (0.0f64, 0.0f64);
+    for i in 0..k {
+        for j in 0..k {
+            let a = ((i as f32 + 0.5) / k as f32 - 0.5) * LIGHT_SIDE;
+            let b = ((j as f32 + 0.5) / k as f32 - 0.5) * LIGHT_SIDE;
+            let y = c + u * a + v * b;
+            let d = y - p;
+            let r2 = d.length_squared();
+            let w = f64::from((d.y / r2.sqrt()) * (-n.dot(d) / r2.sqrt()).max(0.0) / r2);
+            open += w;
+            // The segment meets the occluder's plane at p + d (h / d.y).
+            let q = p + d * (h / d.y);
+            if q.x.abs() > 0.5 || q.z.abs() > 0.5 {
+                lit += w;
+            }
+        }
+    }
+    (lit / open) as f32
+}
+
+#[test]
+fn penumbra_width_holds_at_any_angle_between_the_light_and_the_slices() {
+    let Some(gpu) = gpu() else { return };
+    let soft = pipeline("mixed_soft");
+    let h = 1.5;
+    eprintln!("| slice axis to light normal | analytic 10-90% | slicer | reference |");
+    eprintln!("|---|---|---|---|");
+    // (light tilt, camera elevation): the half-angle axis lies (90 - elevation) / 2 from the
+    // light's direction, the light's normal `tilt` further.
+    for (tilt, elev, angle) in [
+        (0.0f32, 90.0f32, 0.0f32),
+        (0.0, 30.0, 30.0),
+        (30.0, 30.0, 60.0),
+    ] {
+        let open_s = oblique_penumbra_scene(None, tilt, elev);
+        let with_s = oblique_penumbra_scene(Some(h), tilt, elev);
+        let open_ref = reference(&open_s, PENUMBRA_SIZE, 256);
+        let truth = reference(&with_s, PENUMBRA_SIZE, 256);
+        let (open, occluded) = {
+            let _g = gpu_lock();
+            (
+                render(gpu, open_s.clone(), &soft, PENUMBRA_SIZE),
+                render(gpu, with_s.clone(), &soft, PENUMBRA_SIZE),
+            )
+        };
+        let normal = glam::Vec3::new(0.0, -tilt.to_radians().cos(), tilt.to_radians().sin());
+        let measured_angle = occluded
+            .plan
+            .axis
+            .dot(normal)
+            .abs()
+            .min(1.0)
+            .acos()
+            .to_degrees();
+        assert!(
+            (measured_angle - angle).abs() < 1.0,
+            "the slices lie {measured_angle:.1} deg from the light's normal, not {angle}"
+        );
+        let camera = &with_s.camera;
+        // The square's +z edge at 0.5 casts its penumbra around z = 0.5 * 4 / (4 - h).
+        let from = 0.3;
+        let (a10, a90) = rise_10_90_z(&floor_profile_z(camera, &occluded.hdr, &open.hdr), from);
+        let (r10, r90) = rise_10_90_z(&floor_profile_z(camera, &truth, &open_ref), from);
+        let analytic: Vec<(f32, f32)> = (0..=300)
+            .map(|i| {
+                let z = from + 1.2 * i as f32 / 300.0;
+                (z, analytic_ratio_z(z, h, tilt))
+            })
+            .collect();
+        let (n10, n90) = rise_10_90_z(&analytic, from);
+        let (slicer, traced, exact) = (a90 - a10, r90 - r10, n90 - n10);
+        eprintln!(
+            "| {angle} deg | {exact:.4} ({n10:.3}..{n90:.3}) | {slicer:.4} ({a10:.3}..{a90:.3}) | {traced:.4} ({r10:.3}..{r90:.3}) |"
+        );
+        // The truth itself: the path tracer within 10% of the integral (its noise and pixels).
+        assert!(
+            (traced - exact).abs() <= 0.1 * exact,
+            "{angle} deg: the reference's penumbra {traced:.4} against the integral's {exact:.4}"
+        );
+        targets::hold(
+            &format!("soft.oblique_penumbra.{angle} deg"),
+            (slicer - exact).abs() <= 0.1 * exact && (slicer - traced).abs() <= 0.1 * traced,
+            f64::from(slicer / exact),
+            "a penumbra width (10-90%) within 10% of the analytic width and of the reference's, at any angle between the slices and the light",
         );
     }
 }

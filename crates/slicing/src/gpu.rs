@@ -58,8 +58,9 @@ pub struct FrameUniforms {
 /// [`SOFT_UNIFORMS_OFFSET`]; without one they keep [`SoftUniforms::NONE`] (hard shadows: the
 /// light is its centre).
 ///
-/// The virtual light is the area light projected along the slice axis onto the plane through
-/// its centre parallel to the slices (the paper's section 5). A light point at offset `y` in
+/// The virtual light is the area light projected along its propagation direction onto the
+/// plane through its centre parallel to the slices (the paper's section 5, which projects
+/// along the slice axis; crates/soft_shadow/src/light.rs says why). A light point at offset `y` in
 /// that plane sees an occluder at distance `z_o` from the plane (along s) shifted, on the
 /// light-buffer plane at `z_ref`, by `(z_ref - s.p) * y * (1/z_o - 1/z_r)` for a receiver at
 /// `z_r`: the penumbra is the light's shape scaled by the difference of inverse distances.
@@ -77,6 +78,12 @@ pub struct SoftUniforms {
     /// (percentage-closer filtering over the light's shape), z = blocker-search samples per
     /// axis, w = most taps on each side of the per-slice blur.
     pub soft_extra: [f32; 4],
+    /// The depth the projection drops: xy = the true light's offset along s per unit of each
+    /// half axis (a light point `a A + b B` lies `a x + b y` off the plane), zw = the
+    /// propagation direction's in-plane lean per unit of s, `(e1.d, e2.d) / (s.d)`: that point
+    /// sits at in-plane offset `a A + b B + zw * depth` (percentage-closer filtering places
+    /// each light sample at its true position).
+    pub soft_depth: [f32; 4],
 }
 
 impl SoftUniforms {
@@ -85,6 +92,7 @@ impl SoftUniforms {
         soft_shape: [0.0; 4],
         soft_params: [0.0; 4],
         soft_extra: [0.0, 1.0, 1.0, 0.0],
+        soft_depth: [0.0; 4],
     };
 }
 

@@ -68,6 +68,7 @@ fn frame_structs_match_their_rust_types() {
                 soft.soft_shape,
                 soft.soft_params,
                 soft.soft_extra,
+                soft.soft_depth,
             }),
         ),
         compare_struct(

@@ -178,7 +178,7 @@ impl PreparedPass for SoftShadowsPrepared {
         let plan = ctx.get::<SlicePlan>()?;
         let light = inputs.scene.key_light();
         let lf = &plan.light_frame;
-        let v = VirtualLight::new(light, plan.axis, lf.e1, lf.e2);
+        let v = VirtualLight::new(light, plan.axis, plan.axis, lf.e1, lf.e2);
         let var = v.variance();
         let sp = light.position().map_or(0.0, |p| plan.axis.dot(p));
         let uniforms = SoftUniforms {
@@ -198,6 +198,7 @@ impl PreparedPass for SoftShadowsPrepared {
                 self.params.blocker_samples as f32,
                 MAX_BLUR_TAPS as f32,
             ],
+            soft_depth: [v.depth.x, v.depth.y, v.lean.x, v.lean.y],
         };
         let description = describe(&v, light, &self.params);
         let frame = ctx.get::<GpuFrame>()?;
