@@ -60,6 +60,9 @@ pub struct CacheEntry {
     pub spp_done: u32,
     pub seed: u64,
     pub max_depth: u32,
+    /// The limit on surface bounces (`None`: full transport).
+    #[serde(default)]
+    pub surface_bounces: Option<u32>,
     pub target_rel_error: Option<f32>,
     pub stopped_by: StopReason,
     pub mean_rel_std_error: f32,
@@ -107,7 +110,7 @@ impl ReferenceCache {
 
     /// The content hash of a scene and the settings that determine the image: the scene
     /// as RON, the bytes of every OBJ, volume file and spot texture it uses, mode, size, spp,
-    /// seed, max depth, error target, [`CACHE_FORMAT_VERSION`] and [`SOURCE_HASH`]. The time budget is not part of it: renders that
+    /// seed, max depth, the limit on surface bounces, error target, [`CACHE_FORMAT_VERSION`] and [`SOURCE_HASH`]. The time budget is not part of it: renders that
     /// stop on time are not cached.
     pub fn key(scene: &Scene, settings: &RenderSettings) -> Result<String, ReferenceError> {
         let mut h = Fnv1a::default();
@@ -147,6 +150,12 @@ impl ReferenceCache {
         h.field(&settings.spp.to_le_bytes());
         h.field(&settings.seed.to_le_bytes());
         h.field(&settings.max_depth.to_le_bytes());
+        h.field(
+            &settings
+                .surface_bounces
+                .map_or(u64::MAX, u64::from)
+                .to_le_bytes(),
+        );
         h.field(
             &settings
                 .target_rel_error
@@ -204,6 +213,7 @@ impl ReferenceCache {
             spp_done: out.spp_done,
             seed: settings.seed,
             max_depth: settings.max_depth,
+            surface_bounces: settings.surface_bounces,
             target_rel_error: settings.target_rel_error,
             stopped_by: out.stopped_by,
             mean_rel_std_error: out.mean_rel_std_error,
@@ -255,6 +265,26 @@ mod tests {
             crate::source_hash::source_hash(&here.join("no-such-dir")),
             SOURCE_HASH
         );
+    }
+
+    #[test]
+    fn the_key_tells_the_surface_bounce_limits_apart() {
+        let scene = lightprop_scene::Scene::default_scene();
+        let full = RenderSettings::default();
+        let key = |surface_bounces| {
+            ReferenceCache::key(
+                &scene,
+                &RenderSettings {
+                    surface_bounces,
+                    ..full.clone()
+                },
+            )
+            .unwrap()
+        };
+        assert_eq!(key(None), ReferenceCache::key(&scene, &full).unwrap());
+        assert_ne!(key(None), key(Some(0)));
+        assert_ne!(key(Some(0)), key(Some(1)));
+        assert_ne!(key(Some(0)), key(Some(u32::MAX)), "u32::MAX is not `no limit`");
     }
 
     #[test]

@@ -20,6 +20,8 @@ pub struct RenderCommand {
     pub width: u32,
     pub height: u32,
     pub seed: u64,
+    /// Multiple mode: the most surface bounces per path (`None`: full transport).
+    pub surface_bounces: Option<u32>,
     pub time_budget: Option<Duration>,
     pub target_rel_error: Option<f32>,
     /// Overwrite `output` if it exists.
@@ -40,6 +42,7 @@ impl RenderCommand {
             width: d.width,
             height: d.height,
             seed: d.seed,
+            surface_bounces: None,
             time_budget: None,
             target_rel_error: None,
             force: false,
@@ -115,6 +118,19 @@ pub fn progress_bar() -> ProgressBar {
 /// bar. Refuses to overwrite an existing output unless `force`; checks that before rendering.
 pub fn render_command(cmd: &RenderCommand) -> Result<RenderSummary, ReferenceError> {
     let format = output_format(&cmd.output)?;
+    // Settings that cannot render fail before anything is read or written.
+    let settings = RenderSettings {
+        width: cmd.width,
+        height: cmd.height,
+        mode: cmd.mode,
+        spp: cmd.spp,
+        time_budget: cmd.time_budget,
+        target_rel_error: cmd.target_rel_error,
+        seed: cmd.seed,
+        surface_bounces: cmd.surface_bounces,
+        ..RenderSettings::default()
+    };
+    settings.validate()?;
     if cmd.output.exists() && !cmd.force {
         return Err(ReferenceError::OutputExists {
             path: cmd.output.clone(),
@@ -127,17 +143,6 @@ pub fn render_command(cmd: &RenderCommand) -> Result<RenderSummary, ReferenceErr
     lightprop_io::check_output(&cmd.output, cmd.force)
         .map_err(lightprop_metrics::MetricsError::from)?;
     let scene = Scene::load(&cmd.scene)?;
-    let settings = RenderSettings {
-        width: cmd.width,
-        height: cmd.height,
-        mode: cmd.mode,
-        spp: cmd.spp,
-        time_budget: cmd.time_budget,
-        target_rel_error: cmd.target_rel_error,
-        seed: cmd.seed,
-        ..RenderSettings::default()
-    };
-    settings.validate()?;
     let pb = progress_bar();
     let (image, summary) = match &cmd.cache {
         Some(cache) => {

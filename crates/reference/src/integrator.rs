@@ -43,6 +43,26 @@ impl FromStr for Mode {
     }
 }
 
+/// How long a multiple-scattering path may get.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Depth {
+    /// Most scattering events (medium and surface) per path.
+    pub max: u32,
+    /// Most surface bounces per path (`None`: no limit); see
+    /// [`RenderSettings::surface_bounces`](crate::RenderSettings::surface_bounces).
+    pub surface_bounces: Option<u32>,
+}
+
+impl Depth {
+    /// `max` scattering events, no limit on surface bounces.
+    pub fn events(max: u32) -> Self {
+        Depth {
+            max,
+            surface_bounces: None,
+        }
+    }
+}
+
 /// Most surface crossings (semi-transparent pass-throughs) one path may make.
 const MAX_CROSSINGS: u32 = 256;
 /// Bounces before Russian roulette starts.
@@ -124,12 +144,12 @@ impl TraceScene {
         origin: Vec3,
         dir: Vec3,
         mode: Mode,
-        max_depth: u32,
+        depth: Depth,
         rng: &mut Rng,
     ) -> Vec3 {
         match mode {
             Mode::Single => self.single(origin, dir, rng),
-            Mode::Multiple => self.multiple(origin, dir, max_depth, rng),
+            Mode::Multiple => self.multiple(origin, dir, depth, rng),
         }
     }
 
@@ -234,12 +254,17 @@ impl TraceScene {
     }
 
     /// Full multiple scattering with NEE at every vertex, Russian roulette after 3 bounces,
-    /// at most `max_depth` scattering events. Semi-transparent surfaces are chosen
-    /// stochastically: reflect with probability opacity, else pass.
-    fn multiple(&self, mut o: Vec3, mut d: Vec3, max_depth: u32, rng: &mut Rng) -> Vec3 {
+    /// at most `depth.max` scattering events. Semi-transparent surfaces are chosen
+    /// stochastically: reflect with probability opacity, else pass. Once the path has made
+    /// `depth.surface_bounces` surface bounces, a surface ends it: with its direct light
+    /// when it is the camera ray's first vertex (that costs no bounce), with nothing
+    /// otherwise. A cut path draws the same random numbers as the full one up to the cut.
+    fn multiple(&self, mut o: Vec3, mut d: Vec3, depth: Depth, rng: &mut Rng) -> Vec3 {
+        let max_depth = depth.max;
         let mut l = Vec3::ZERO;
         let mut beta = Vec3::ONE;
         let mut bounces = 0u32;
+        let mut surface_bounces = 0u32;
         let mut crossings = 0u32;
         loop {
             let hit = self.bvh.closest(o, d, f32::INFINITY);
@@ -276,6 +301,13 @@ impl TraceScene {
                         o = offset(sh.p, sh.ng, d);
                         continue;
                     }
+                    if depth.surface_bounces.is_some_and(|n| surface_bounces >= n) {
+                        if bounces == 0 {
+                            l += beta * self.surface_nee(&sh, mat.albedo, rng);
+                        }
+                        return l;
+                    }
+                    surface_bounces += 1;
                     l += beta * self.surface_nee(&sh, mat.albedo, rng);
                     beta *= mat.albedo;
                     bounces += 1;

@@ -9,7 +9,9 @@
 //!   sampled over their area, spot lights carry their projected texture. Emitters are not
 //!   visible to rays and do not occlude.
 //! - [`Mode::Single`]: one scattering event, ambient added per vertex (as on the GPU);
-//!   [`Mode::Multiple`]: full transport, ambient is occluded environment light.
+//!   [`Mode::Multiple`]: full transport, ambient is occluded environment light; with
+//!   [`RenderSettings::surface_bounces`] `Some(0)`, medium multiple scattering with surfaces
+//!   lit by direct light only (no light reflected off a surface goes on).
 //! - [`render`] is progressive (spp, time or error budget) and deterministic: each path's
 //!   random numbers depend only on (seed, pixel, sample index), not on threads.
 //! - [`ReferenceCache`] stores images by a content hash of scene and settings and of the
@@ -33,7 +35,7 @@ pub use cache::{
 };
 pub use cli::{RenderCommand, RenderSummary, progress_bar, render_command};
 pub use error::ReferenceError;
-pub use integrator::{Mode, TraceScene, spot_textures};
+pub use integrator::{Depth, Mode, TraceScene, spot_textures};
 pub use lights::{LightSampleAt, sample_light};
 pub use render::{RenderOutput, RenderSettings, StopReason, render, render_prepared};
 pub use sampler::{Rng, sample_cosine_hemisphere, sample_disk, sample_henyey_greenstein};

@@ -1,7 +1,7 @@
 //! Progressive rendering: spp or time budget, per-pixel running statistics, rayon over
 //! bands of rows.
 use crate::error::ReferenceError;
-use crate::integrator::{Mode, TraceScene};
+use crate::integrator::{Depth, Mode, TraceScene};
 use crate::sampler::Rng;
 use indicatif::ProgressBar;
 use lightprop_metrics::HdrImage;
@@ -27,11 +27,19 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Most scattering events per path in multiple mode.
     pub max_depth: u32,
+    /// Multiple mode only: the most surface bounces per path, `None` for no limit (full
+    /// transport). A surface vertex counts as a bounce unless it is the camera ray's first
+    /// vertex and the path ends there; so `Some(0)` is full medium multiple scattering with
+    /// surfaces lit by direct light only and no light reflected off a surface going on
+    /// (`reference --surface-bounces 0`). With the same seed, `Some(n)` never exceeds
+    /// `Some(n + 1)` or `None` in any pixel: the paths are the same until one is cut.
+    #[serde(default)]
+    pub surface_bounces: Option<u32>,
 }
 
 impl Default for RenderSettings {
     /// 256x256, multiple scattering, 256 spp, no time budget or error target, seed 0,
-    /// max depth 256.
+    /// max depth 256, no limit on surface bounces.
     fn default() -> Self {
         RenderSettings {
             width: 256,
@@ -42,6 +50,7 @@ impl Default for RenderSettings {
             target_rel_error: None,
             seed: 0,
             max_depth: 256,
+            surface_bounces: None,
         }
     }
 }
@@ -63,6 +72,13 @@ impl RenderSettings {
         }
         if self.max_depth == 0 {
             return bad("max_depth", "must be at least 1");
+        }
+        if self.surface_bounces.is_some() && self.mode != Mode::Multiple {
+            return bad(
+                "surface_bounces",
+                "applies to multiple mode only (`--mode multiple --surface-bounces N`); \
+                 single scattering has no bounces",
+            );
         }
         if let Some(e) = self.target_rel_error
             && !(e > 0.0 && e.is_finite())
@@ -216,7 +232,10 @@ pub fn render_prepared(
                             ray.origin,
                             ray.dir,
                             settings.mode,
-                            settings.max_depth,
+                            Depth {
+                                max: settings.max_depth,
+                                surface_bounces: settings.surface_bounces,
+                            },
                             &mut rng,
                         );
                         let v = if l.is_finite() {

@@ -11,3 +11,4 @@ mod plane_lights;
 mod robustness;
 mod semi_infinite;
 mod slab_single_scattering;
+mod surface_bounces;
