@@ -284,7 +284,11 @@ mod tests {
         assert_eq!(key(None), ReferenceCache::key(&scene, &full).unwrap());
         assert_ne!(key(None), key(Some(0)));
         assert_ne!(key(Some(0)), key(Some(1)));
-        assert_ne!(key(Some(0)), key(Some(u32::MAX)), "u32::MAX is not `no limit`");
+        assert_ne!(
+            key(Some(0)),
+            key(Some(u32::MAX)),
+            "u32::MAX is not `no limit`"
+        );
     }
 
     #[test]

@@ -94,7 +94,9 @@ fn direct_lit_surfaces_lie_between_single_scattering_and_full_transport() {
     let (ms, ss) = mean_se(&single);
     let (md, sd) = mean_se(&direct);
     let (mf, sf) = mean_se(&full);
-    println!("single {ms:.5} ± {ss:.5}, surface bounces 0 {md:.5} ± {sd:.5}, full {mf:.5} ± {sf:.5}");
+    println!(
+        "single {ms:.5} ± {ss:.5}, surface bounces 0 {md:.5} ± {sd:.5}, full {mf:.5} ± {sf:.5}"
+    );
     assert!(
         md - ms > 4.0 * (sd + ss),
         "medium multiple scattering adds nothing: single {ms}, surface bounces 0 {md}"
