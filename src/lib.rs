@@ -2,7 +2,7 @@
 //! them, by half-angle slicing with a light buffer. The root crate is the `lightprop` CLI
 //! (`src/main.rs`); this library only gathers the workspace's crates under one name for the
 //! CLI, the integration tests and scripts: the renderer ([`Renderer`], from
-//! `lightprop-renderer`), the planner, the stability suite and the pass crates.
+//! `lightprop-renderer`), the planner, the stability and accuracy suites and the pass crates.
 
 pub use lightprop_renderer::{
     EMBEDDED_PIPELINES, GpuBackend, PipelineFile, RenderOptions, RenderOutput, Renderer,
@@ -10,6 +10,7 @@ pub use lightprop_renderer::{
 };
 
 pub use lightprop_ablation as ablation;
+pub use lightprop_accuracy as accuracy;
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;
 pub use lightprop_metrics as metrics;

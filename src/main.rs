@@ -93,6 +93,11 @@ enum Command {
         /// to); multiple: full transport.
         #[arg(long, default_value = "single")]
         mode: lightprop_reference::Mode,
+        /// With --mode multiple: the most surface bounces per path. 0: full medium multiple
+        /// scattering, surfaces lit by direct light only (no light reflected off a surface
+        /// goes on): the truth of a scattering model apart from surface interreflection.
+        #[arg(long, value_name = "N")]
+        surface_bounces: Option<u32>,
         /// Samples per pixel (at most).
         #[arg(long, default_value_t = 256)]
         spp: u32,
@@ -140,6 +145,47 @@ enum Command {
         /// Fewer steps, slice counts and samples: well under a minute on lavapipe.
         #[arg(long)]
         quick: bool,
+        /// auto, gpu, cpu, or part of an adapter's name.
+        #[arg(long, default_value = "auto")]
+        adapter: AdapterChoice,
+    },
+    /// Run the generalization suite: scenes drawn at random from a seed, every pipeline family
+    /// that applies against the reference's truths (single, full transport, surface-bounces
+    /// 0), every feature's claim checked on every scene; writes report.md, results.json,
+    /// charts and the scenes (docs/accuracy.md). Exits non-zero when a claim fails.
+    Accuracy {
+        /// Seed of the draw.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Scenes to draw.
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=10000))]
+        count: u32,
+        /// Image size of renders and truths, WxH.
+        #[arg(long, default_value = "64x64", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Samples per pixel of every truth.
+        #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+        /// Frames per render; the time per frame is the median after the first.
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        frames: u32,
+        /// Also render each full-transport truth at a second seed and report the FLIP
+        /// between the two (the truths' noise).
+        #[arg(long)]
+        noise: bool,
+        /// Output folder (created); default target/accuracy.
+        #[arg(short, long, default_value = "target/accuracy")]
+        output: PathBuf,
+        /// Write into a folder that holds files already (its report files are replaced).
+        #[arg(long)]
+        force: bool,
+        /// Only write the drawn scenes as DIR/<id>.ron (renderable RON) and stop.
+        #[arg(long, value_name = "DIR")]
+        write_scenes: Option<PathBuf>,
+        /// The folder with bunny.obj and mri_head_128x128x16.nrrd; default: ./assets, else
+        /// the repository's.
+        #[arg(long, value_name = "DIR")]
+        assets: Option<PathBuf>,
         /// auto, gpu, cpu, or part of an adapter's name.
         #[arg(long, default_value = "auto")]
         adapter: AdapterChoice,
@@ -732,6 +778,7 @@ fn passes() {
 fn reference(
     scene: &Path,
     mode: lightprop_reference::Mode,
+    surface_bounces: Option<u32>,
     spp: u32,
     time: Option<f64>,
     target_error: Option<f32>,
@@ -743,6 +790,7 @@ fn reference(
 ) -> Result<()> {
     let mut cmd = lightprop_reference::RenderCommand::new(scene, output);
     cmd.mode = mode;
+    cmd.surface_bounces = surface_bounces;
     cmd.spp = spp;
     cmd.time_budget = time.map(std::time::Duration::from_secs_f64);
     cmd.target_rel_error = target_error;
@@ -751,7 +799,10 @@ fn reference(
     cmd.force = force;
     cmd.cache = cache.then(lightprop_reference::ReferenceCache::with_default_dir);
     let summary = lightprop_reference::render_command(&cmd)?;
-    println!("lightprop reference ({mode}): {summary}");
+    match surface_bounces {
+        Some(n) => println!("lightprop reference ({mode}, surface bounces {n}): {summary}"),
+        None => println!("lightprop reference ({mode}): {summary}"),
+    }
     Ok(())
 }
 
@@ -917,6 +968,103 @@ fn stability(output: &Path, force: bool, quick: bool, adapter: &AdapterChoice) -
             "{} stability case(s) failed; see {}",
             report.failed,
             output.join("report.md").display()
+        );
+    }
+    Ok(())
+}
+
+/// What `lightprop accuracy` was asked (one struct, as clap gives it).
+struct AccuracyArgs<'a> {
+    seed: u64,
+    count: u32,
+    size: (u32, u32),
+    spp: u32,
+    frames: u32,
+    noise: bool,
+    output: &'a Path,
+    force: bool,
+    write_scenes: Option<&'a Path>,
+    assets: Option<&'a Path>,
+    adapter: &'a AdapterChoice,
+}
+
+fn accuracy(a: &AccuracyArgs) -> Result<()> {
+    use lightprop::accuracy;
+    let assets = a
+        .assets
+        .map_or_else(accuracy::draw::default_assets_dir, Path::to_path_buf);
+    if let Some(dir) = a.write_scenes {
+        let scenes = accuracy::draw_scenes(a.seed, 0, a.count, &assets)?;
+        let written = accuracy::write_scenes(&scenes, dir, a.force)?;
+        println!(
+            "lightprop accuracy: wrote {} scenes of seed {} to {}",
+            written.len(),
+            a.seed,
+            dir.display()
+        );
+        return Ok(());
+    }
+    // A bad folder fails before the device opens.
+    accuracy::prepare_output(a.output, a.force)?;
+    let gpu = GpuContext::new(a.adapter)?;
+    let command: Vec<String> = std::iter::once("lightprop".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect();
+    let report = accuracy::run(
+        &gpu,
+        &accuracy::AccuracyOptions {
+            seed: a.seed,
+            count: a.count,
+            size: a.size,
+            spp: a.spp,
+            frames: a.frames,
+            noise: a.noise,
+            out: a.output.to_path_buf(),
+            // prepare_output has checked the folder; the suite fills it.
+            force: true,
+            cache: lightprop_reference::ReferenceCache::with_default_dir(),
+            assets,
+            command: Some(command.join(" ")),
+            progress: true,
+        },
+    )?;
+    let failed: Vec<&lightprop::accuracy::Claim> = report.failed().collect();
+    println!(
+        "lightprop accuracy: seed {}, {} scenes at {}x{}, {:.0} s ({:.0} s truths) on {}",
+        report.seed,
+        report.count,
+        report.size.0,
+        report.size.1,
+        report.seconds,
+        report.reference_seconds,
+        report.adapter
+    );
+    for f in accuracy::report::summaries(&report) {
+        println!(
+            "  {:<22} FLIP median {:.4}, p90 {:.4}, worst {:.4} ({}), radiance ratio {:.3}, {:.1} ms/frame",
+            f.pipeline,
+            f.flip_median,
+            f.flip_p90,
+            f.worst.0,
+            f.worst.1,
+            f.ratio_median,
+            f.frame_ms_median
+        );
+    }
+    println!(
+        "  claims    {} of {} hold",
+        report.claims.len() - failed.len(),
+        report.claims.len()
+    );
+    for c in &failed {
+        println!("  FAILED    {}: {}", c.id, c.detail);
+    }
+    println!("  wrote     {}", a.output.join("report.md").display());
+    if !failed.is_empty() {
+        bail!(
+            "{} claim(s) failed; see {}",
+            failed.len(),
+            a.output.join("report.md").display()
         );
     }
     Ok(())
@@ -1145,6 +1293,7 @@ fn main() {
         Command::Reference {
             scene,
             mode,
+            surface_bounces,
             spp,
             time,
             target_error,
@@ -1158,6 +1307,7 @@ fn main() {
             reference(
                 scene,
                 *mode,
+                *surface_bounces,
                 *spp,
                 *time,
                 *target_error,
@@ -1177,6 +1327,31 @@ fn main() {
             force,
         } => compare(test, reference, map.as_deref(), tonemap, *exposure, *force),
         Command::Export { target } => export(target),
+        Command::Accuracy {
+            seed,
+            count,
+            size,
+            spp,
+            frames,
+            noise,
+            output,
+            force,
+            write_scenes,
+            assets,
+            adapter,
+        } => accuracy(&AccuracyArgs {
+            seed: *seed,
+            count: *count,
+            size: *size,
+            spp: *spp,
+            frames: *frames,
+            noise: *noise,
+            output,
+            force: *force,
+            write_scenes: write_scenes.as_deref(),
+            assets: assets.as_deref(),
+            adapter,
+        }),
         Command::Sweep(args) => sweep(args),
         Command::Stability {
             output,

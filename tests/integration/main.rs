@@ -2,6 +2,7 @@
 //! adapter the machine has (lavapipe in CI) and fail loudly without one, unless
 //! LIGHTPROP_SKIP_GPU_TESTS=1 asks to skip them.
 
+mod accuracy;
 mod cli;
 mod convergence;
 mod corpus;

@@ -11,6 +11,11 @@
 //! - `stability [-o DIR] [--force] [--quick] [--adapter A]`: the stability suite
 //!   (`lightprop stability`, docs/stability.md), built in release; DIR defaults to
 //!   target/stability.
+//! - `accuracy [--full] [-o DIR] [--force] [--seed S] [--count N] [--size WxH] [--spp N]
+//!   [--frames N] [--noise] [--adapter A]`: the generalization suite (`lightprop accuracy`,
+//!   docs/accuracy.md), built in release. Without --full: the small draw of the test suite
+//!   (8 scenes at 64x64) into target/accuracy. With --full: the committed report, 48 scenes at
+//!   128x128, 64 spp, with the truths' noise, regenerated into docs/accuracy/ (replacing it).
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -239,6 +244,81 @@ fn stability(args: &[String]) -> Result<()> {
     cargo(&cargo_args, &[])
 }
 
+/// The full draw's settings (`cargo xtask accuracy --full`): what docs/accuracy/ holds.
+const ACCURACY_FULL: &[(&str, Option<&str>)] = &[
+    ("--count", Some("48")),
+    ("--size", Some("128x128")),
+    ("--spp", Some("64")),
+    ("--noise", None),
+    ("--force", None),
+];
+
+/// `cargo xtask accuracy ...`: runs `lightprop accuracy` in release with the arguments given,
+/// `-o` resolved against the folder xtask was started in; `--full` adds [`ACCURACY_FULL`]
+/// where the arguments do not name the same option, and writes docs/accuracy/.
+fn accuracy(args: &[String]) -> Result<()> {
+    let root = root()?;
+    let cwd = std::env::current_dir()?;
+    let mut pass: Vec<String> = Vec::new();
+    let mut out: Option<PathBuf> = None;
+    let mut full = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--full" => full = true,
+            "-o" | "--output" => {
+                let dir = it
+                    .next()
+                    .context("-o needs a folder: cargo xtask accuracy -o DIR")?;
+                out = Some(cwd.join(dir));
+            }
+            "--force" | "--noise" => pass.push(a.clone()),
+            "--seed" | "--count" | "--size" | "--spp" | "--frames" | "--adapter" => {
+                pass.push(a.clone());
+                pass.push(
+                    it.next()
+                        .with_context(|| format!("{a} needs a value"))?
+                        .clone(),
+                );
+            }
+            other => bail!(
+                "cargo xtask accuracy: unknown argument `{other}`; use --full, -o DIR, --force, \
+                 --seed S, --count N, --size WxH, --spp N, --frames N, --noise, --adapter A"
+            ),
+        }
+    }
+    let out = out.unwrap_or_else(|| {
+        root.join(if full {
+            "docs/accuracy"
+        } else {
+            "target/accuracy"
+        })
+    });
+    let out = out
+        .to_str()
+        .context("the output folder is not valid UTF-8")?;
+    let mut cargo_args = vec![
+        "run",
+        "--release",
+        "-p",
+        "lightprop",
+        "--",
+        "accuracy",
+        "-o",
+        out,
+    ];
+    if full {
+        for (flag, value) in ACCURACY_FULL {
+            if !pass.iter().any(|p| p == flag) {
+                cargo_args.push(flag);
+                cargo_args.extend(value);
+            }
+        }
+    }
+    cargo_args.extend(pass.iter().map(String::as_str));
+    cargo(&cargo_args, &[])
+}
+
 /// The cargo-fuzz targets of `fuzz/Cargo.toml`.
 const FUZZ_TARGETS: &[&str] = &[
     "scene_ron",
@@ -328,12 +408,18 @@ fn main() -> Result<()> {
             let args: Vec<String> = std::env::args().skip(2).collect();
             stability(&args)
         }
+        "accuracy" => {
+            let args: Vec<String> = std::env::args().skip(2).collect();
+            accuracy(&args)
+        }
         "fuzz" => {
             let args: Vec<String> = std::env::args().skip(2).collect();
             fuzz(&args)
         }
         other => {
-            bail!("unknown task `{other}`; tasks: check, bless, benchmarks, stability, fuzz")
+            bail!(
+                "unknown task `{other}`; tasks: check, bless, benchmarks, stability, accuracy, fuzz"
+            )
         }
     }
 }
