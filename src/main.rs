@@ -164,7 +164,7 @@ enum Command {
         #[arg(long, default_value = "64x64", value_parser = parse_size)]
         size: (u32, u32),
         /// Samples per pixel of every truth.
-        #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(1..))]
+        #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
         /// Frames per render; the time per frame is the median after the first.
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]

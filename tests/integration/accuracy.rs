@@ -5,7 +5,7 @@
 //! measured).
 use crate::harness::{gpu, gpu_lock, root};
 use crate::targets;
-use lightprop::accuracy::{self, AccuracyOptions};
+use lightprop::accuracy::{self, AccuracyOptions, draw::Placement};
 use lightprop_reference::ReferenceCache;
 use std::collections::BTreeSet;
 use std::process::Command;
@@ -73,6 +73,34 @@ fn the_small_draw_holds_every_claim_or_registers_it() {
             hard.flip
         );
     }
+    // The objects lie where the draw says, as the renderer's region classifier sees them (the
+    // key light's sweep), and the draw has polygons in all three regions.
+    let mut regions = [0u32; 3];
+    for s in &report.scenes {
+        for r in s.rows.iter().filter(|r| r.error.is_none()) {
+            for (k, p) in [Placement::Before, Placement::Inside, Placement::After]
+                .iter()
+                .enumerate()
+            {
+                if s.facts.objects.iter().any(|o| o.placement == *p) {
+                    assert!(
+                        r.regions[k] > 0,
+                        "{} {}: an object drawn {p:?} the slices, yet no cluster in region {} \
+                         ({:?})",
+                        s.id,
+                        r.pipeline,
+                        k + 1,
+                        r.regions
+                    );
+                }
+                regions[k] += r.regions[k];
+            }
+        }
+    }
+    assert!(
+        regions.iter().all(|&n| n > 0),
+        "clusters per region over the draw: {regions:?}"
+    );
     // Every family ran on every scene it applies to, and the draw met every kind of claim.
     for claim in [
         "finite",

@@ -20,6 +20,8 @@ pub const MRI_HEAD: &str = "mri_head_128x128x16.nrrd";
 
 /// Ranges the generator draws from (the issue's: cameras, lights, media, meshes).
 pub const ELEVATION_DEG: (f32, f32) = (-30.0, 80.0);
+/// With a floor, the camera stays above it.
+pub const FLOOR_ELEVATION_DEG: (f32, f32) = (5.0, 80.0);
 pub const FOV_DEG: (f32, f32) = (20.0, 70.0);
 pub const AREA_SIZE: (f32, f32) = (0.1, 2.0);
 pub const AREA_TILT_DEG: (f32, f32) = (0.0, 70.0);
@@ -132,8 +134,11 @@ impl LightKind {
     }
 }
 
-/// Where an object lies relative to the medium along the key light (and so along the
-/// half-angle slices, whose axis is within 45 degrees of the light).
+/// Where an object lies along the key light's slice axis (the half-angle of the view and
+/// the key light, as `SlicePlan::new` computes it) relative to what the slices cover (the
+/// medium's non-empty extent and the semi-transparent objects): the paper's regions 1, 2 and 3
+/// as `lightprop_regions::classify` gives them for the key light's sweep, from the object's
+/// box (so every cluster of a `Before` object is region 1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Placement {
     Before,
@@ -226,6 +231,18 @@ pub fn draw(seed: u64, first: u32, count: u32, assets: &Path) -> Result<Vec<Draw
     let mut strata = Stream::new(seed ^ 0x5354_5241_5441);
     let medium_order = strata.permutation(MEDIUM_KINDS.len());
     let light_order = strata.permutation(LIGHT_KINDS.len());
+    let bunny = MeshSpec {
+        source: MeshSource::Obj(assets.join(BUNNY).to_string_lossy().into_owned()),
+        transform: Transform::default(),
+        material: Material {
+            albedo: Vec3::ONE,
+            opacity: 1.0,
+        },
+    }
+    .triangulate(&assets)
+    .with_context(|| format!("reading {}", assets.join(BUNNY).display()))?
+    .bounds()
+    .context("assets/bunny.obj has no triangles")?;
     (first..first + count)
         .map(|i| {
             let medium = MEDIUM_KINDS[medium_order[i as usize % MEDIUM_KINDS.len()]];
@@ -233,7 +250,7 @@ pub fn draw(seed: u64, first: u32, count: u32, assets: &Path) -> Result<Vec<Draw
             // pairs vary: index i takes kind (2i + i/5) mod 5.
             let light =
                 LIGHT_KINDS[light_order[(2 * i as usize + i as usize / 5) % LIGHT_KINDS.len()]];
-            draw_one(seed, i, medium, light, &assets)
+            draw_one(seed, i, medium, light, &assets, &bunny)
                 .with_context(|| format!("drawing scene {}", scene_id(seed, i)))
         })
         .collect()
@@ -268,6 +285,7 @@ fn draw_one(
     medium: MediumKind,
     key: LightKind,
     assets: &Path,
+    bunny: &Aabb,
 ) -> Result<DrawnScene> {
     let r = &mut scene_stream(seed, index);
     // Volume-only scenes one time in three (index-stratified so a small draw has both).
@@ -383,6 +401,29 @@ fn draw_one(
         shading: None,
     };
 
+    // The medium's non-empty extent: what the slices cover (`SlicePlanner`), so what the
+    // slice axis and the regions are measured against, and where the camera looks.
+    let probe = Medium::from_scene(&Scene {
+        camera: Camera::Orthographic {
+            eye: Vec3::Z,
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            height: 1.0,
+        },
+        lights: Vec::new(),
+        volumes: vec![volume.clone()],
+        meshes: Vec::new(),
+        phase_g,
+        ambient: Vec3::ZERO,
+        background: Vec3::ZERO,
+        base_dir: assets.to_path_buf(),
+        source_name: "<accuracy probe>".to_owned(),
+    })?;
+    let extent = probe
+        .nonempty_bounds()
+        .context("the drawn medium is empty")?;
+    let mid = extent.center();
+
     // Lights: the key light first (it drives the slicing), then 0..2 more.
     let n_lights = r.int(1, 3);
     let mut kinds = vec![key];
@@ -393,8 +434,9 @@ fn draw_one(
     let (mut area_sizes, mut area_tilts) = (Vec::new(), Vec::new());
     for (k, kind) in kinds.iter().enumerate() {
         let to_light = direction(r.range((20.0, 80.0)), r.range((0.0, 360.0)));
-        let distance = r.range((2.5, 4.0));
-        let position = centre + to_light * distance;
+        // Far enough that objects before the medium fit between it and the light.
+        let distance = r.range((3.0, 5.0));
+        let position = mid + to_light * distance;
         // Irradiance at the medium's centre: the key light's 2..5, the others' less.
         let e = r.range((2.0, 5.0)) * if k == 0 { 1.0 } else { r.range((0.25, 0.7)) };
         let colour = Vec3::new(
@@ -460,13 +502,29 @@ fn draw_one(
             }
         });
     }
+    let light_positions: Vec<Vec3> = lights.iter().filter_map(Light::position).collect();
 
-    // Meshes: a floor and 0..4 objects, cycling through the three placements.
-    let key_dir = lights[0].propagation_toward(centre);
-    let reach = |d: Vec3| (d.abs() * size * 0.5).element_sum();
+    // The camera's direction comes first: objects are placed along the slice axis it gives
+    // (its distance follows from the content). It looks at the medium's centre, so the view
+    // direction the slicer uses is -view for both projections. With a floor it stays above
+    // the floor (from below, the floor's unlit underside would hide the scene).
+    let elevation = r.range(if floor {
+        FLOOR_ELEVATION_DEG
+    } else {
+        ELEVATION_DEG
+    });
+    let view = direction(elevation, r.range((0.0, 360.0)));
+    let ortho = r.chance(0.25);
+    let fov = (!ortho).then(|| r.range(FOV_DEG));
+    let axis = slice_axis(-view, lights[0].propagation_toward(mid));
+
+    // Meshes: a floor and 0..4 objects, cycling through the three placements. Objects before
+    // and after the medium are opaque (a semi-transparent polygon is composited slice by
+    // slice, so the slices reach over it and it is region 2 wherever it is); inside, half of
+    // them are semi-transparent.
     let mut meshes = Vec::new();
     let mut objects = Vec::new();
-    let mut content = bounds;
+    let mut boxes = Vec::new();
     if floor {
         meshes.push(MeshSpec {
             source: MeshSource::Plane { size: (5.0, 5.0) },
@@ -479,43 +537,26 @@ fn draw_one(
         let n = r.int(0, 4);
         let offset = r.int(0, 2);
         for j in 0..n {
-            let placement = [Placement::Before, Placement::Inside, Placement::After]
+            let wanted = [Placement::Before, Placement::Inside, Placement::After]
                 [((j + offset) % 3) as usize];
             let s = r.range((0.2, 0.6));
-            let lateral = {
-                let (a, b) = key_dir.any_orthonormal_pair();
-                (a * r.range((-0.4, 0.4)) + b * r.range((-0.4, 0.4))) * size.min_element()
-            };
-            let mut at = match placement {
-                Placement::Inside => {
-                    let half = (size * 0.5 - Vec3::splat(s * 0.5)).max(Vec3::ZERO);
-                    centre
-                        + Vec3::new(
-                            r.range((-1.0, 1.0)) * half.x,
-                            r.range((-1.0, 1.0)) * half.y,
-                            r.range((-1.0, 1.0)) * half.z,
-                        )
-                }
-                Placement::Before => centre - key_dir * (reach(key_dir) + s + 0.15) + lateral,
-                Placement::After => centre + key_dir * (reach(key_dir) + s * 0.5 + 0.1) + lateral,
-            };
-            at.y = at.y.max(s * 0.5 + 0.01);
-            let shape_k = r.int(0, 5);
             let rotate = Vec3::new(
                 r.range((0.0, 90.0)),
                 r.range((0.0, 360.0)),
                 r.range((0.0, 90.0)),
             );
-            let (source, transform, shape) = match shape_k {
+            let turned = |translate: Vec3, scale: Vec3| Transform {
+                translate,
+                rotate_deg: rotate,
+                scale,
+            };
+            // Each shape about its own origin; the placement moves it.
+            let (source, transform, shape) = match r.int(0, 5) {
                 0 => (
                     MeshSource::Box {
                         size: Vec3::new(s, s * r.range((0.5, 1.5)), s * r.range((0.5, 1.5))),
                     },
-                    Transform {
-                        translate: at,
-                        rotate_deg: rotate,
-                        scale: Vec3::ONE,
-                    },
+                    turned(Vec3::ZERO, Vec3::ONE),
                     "box",
                 ),
                 1 => (
@@ -523,10 +564,7 @@ fn draw_one(
                         radius: s * 0.5,
                         segments: 24,
                     },
-                    Transform {
-                        translate: at,
-                        ..Transform::default()
-                    },
+                    Transform::default(),
                     "sphere",
                 ),
                 2 => (
@@ -535,11 +573,7 @@ fn draw_one(
                         height: s,
                         segments: 24,
                     },
-                    Transform {
-                        translate: at,
-                        rotate_deg: rotate,
-                        scale: Vec3::ONE,
-                    },
+                    turned(Vec3::ZERO, Vec3::ONE),
                     "cylinder",
                 ),
                 3 => (
@@ -548,11 +582,7 @@ fn draw_one(
                         height: s,
                         segments: 24,
                     },
-                    Transform {
-                        translate: at,
-                        rotate_deg: rotate,
-                        scale: Vec3::ONE,
-                    },
+                    turned(Vec3::ZERO, Vec3::ONE),
                     "cone",
                 ),
                 4 => (
@@ -562,39 +592,54 @@ fn draw_one(
                         segments: 32,
                         rings: 12,
                     },
-                    Transform {
-                        translate: at,
-                        rotate_deg: rotate,
-                        scale: Vec3::ONE,
-                    },
+                    turned(Vec3::ZERO, Vec3::ONE),
                     "torus",
                 ),
-                _ => {
-                    // assets/bunny.obj: 9.65 units tall, its base at y = 0.
-                    let k = s / 9.65;
-                    (
-                        MeshSource::Obj(assets.join(BUNNY).to_string_lossy().into_owned()),
-                        Transform {
-                            translate: at - Vec3::Y * s * 0.5,
-                            rotate_deg: Vec3::new(0.0, rotate.y, 0.0),
-                            scale: Vec3::splat(k),
-                        },
-                        "bunny (OBJ)",
-                    )
-                }
+                _ => (
+                    // assets/bunny.obj: 9.65 units tall, its base at y = 0; upright.
+                    MeshSource::Obj(assets.join(BUNNY).to_string_lossy().into_owned()),
+                    Transform {
+                        translate: -Vec3::Y * s * 0.5,
+                        rotate_deg: Vec3::new(0.0, rotate.y, 0.0),
+                        scale: Vec3::splat(s / 9.65),
+                    },
+                    OBJ_SHAPE,
+                ),
             };
-            let opacity = if r.chance(0.3) {
+            let local = local_box(&source, &transform, bunny)?;
+            let (at, placement) = match place(wanted, &local, &extent, axis, &light_positions, r) {
+                Some(at) => (at, wanted),
+                None => (
+                    place(
+                        Placement::Inside,
+                        &local,
+                        &extent,
+                        axis,
+                        &light_positions,
+                        r,
+                    )
+                    .context("an object fits nowhere")?,
+                    Placement::Inside,
+                ),
+            };
+            let opacity = if placement == Placement::Inside && r.chance(0.5) {
                 r.range((0.3, 0.8))
             } else {
                 1.0
             };
-            content = content.union(&Aabb {
-                min: at - Vec3::splat(s * 0.6),
-                max: at + Vec3::splat(s * 0.6),
-            });
+            boxes.push((
+                Aabb {
+                    min: local.min + at,
+                    max: local.max + at,
+                },
+                opacity < 1.0,
+            ));
             meshes.push(MeshSpec {
                 source,
-                transform,
+                transform: Transform {
+                    translate: transform.translate + at,
+                    ..transform
+                },
                 material: Material {
                     albedo: Vec3::new(
                         r.range((0.3, 0.9)),
@@ -612,40 +657,50 @@ fn draw_one(
         }
     }
 
-    // Camera: anywhere on a sphere around the content.
-    let elevation = r.range(ELEVATION_DEG);
-    let view = direction(elevation, r.range((0.0, 360.0)));
-    let target = content.center();
-    let radius = content.size().length() * 0.5;
-    let ortho = r.chance(0.25);
-    let (camera, fov) = if ortho {
-        (
-            Camera::Orthographic {
-                eye: target + view * (radius * 3.0),
-                target,
-                up: Vec3::Y,
-                height: 2.0 * radius * 1.05,
-            },
-            None,
-        )
-    } else {
-        let fov = r.range(FOV_DEG);
-        let distance = radius / (fov.to_radians() * 0.5).sin() * 1.05;
-        (
-            Camera::Perspective {
-                eye: target + view * distance,
-                target,
-                up: Vec3::Y,
-                fov_y_deg: fov,
-            },
-            Some(fov),
-        )
+    // The camera: on a sphere around the medium's centre that holds the medium's box and
+    // every object.
+    let radius = boxes
+        .iter()
+        .map(|(b, _)| *b)
+        .chain([bounds])
+        .flat_map(|b| b.corners())
+        .map(|c| c.distance(mid))
+        .fold(0.0f32, f32::max);
+    let camera = match fov {
+        None => Camera::Orthographic {
+            eye: mid + view * (radius * 3.0),
+            target: mid,
+            up: Vec3::Y,
+            height: 2.0 * radius * 1.05,
+        },
+        Some(fov) => Camera::Perspective {
+            eye: mid + view * (radius / (fov.to_radians() * 0.5).sin() * 1.05),
+            target: mid,
+            up: Vec3::Y,
+            fov_y_deg: fov,
+        },
     };
     let background = Vec3::new(
         r.range((0.01, 0.12)),
         r.range((0.01, 0.14)),
         r.range((0.02, 0.2)),
     );
+
+    // The regions as the slicer will see them: the slices cover the medium's extent and the
+    // semi-transparent objects; the axis is the half-angle of the final view and key light.
+    let sliced = boxes
+        .iter()
+        .filter(|(_, transparent)| *transparent)
+        .fold(extent, |a, (b, _)| a.union(b));
+    let v = match &camera {
+        Camera::Orthographic { .. } => -view,
+        Camera::Perspective { eye, .. } => (sliced.center() - *eye).normalize(),
+    };
+    let final_axis = slice_axis(v, lights[0].propagation_toward(sliced.center()));
+    let slices = s_range(&sliced, final_axis);
+    for (o, (b, _)) in objects.iter_mut().zip(&boxes) {
+        o.placement = classify(s_range(b, final_axis), slices);
+    }
 
     let id = scene_id(seed, index);
     let mut scene = Scene {
@@ -659,6 +714,7 @@ fn draw_one(
         base_dir: assets.to_path_buf(),
         source_name: format!("<accuracy scene {id}>"),
     };
+    let key_dir = scene.lights[0].propagation_toward(mid);
     let depth_at_unit_scale = optical_depth_along(&scene, key_dir)?;
     if depth_at_unit_scale.is_nan() || depth_at_unit_scale <= 1e-6 {
         bail!("the drawn medium is empty along the key light");
@@ -686,6 +742,131 @@ fn draw_one(
             objects,
         },
     })
+}
+
+/// The slice axis of `SlicePlan::new` (crates/slicing) for view direction `v` and light
+/// propagation direction `l`: the half-angle `v + l` when they agree (front to back), else
+/// `l - v` (back to front).
+pub fn slice_axis(v: Vec3, l: Vec3) -> Vec3 {
+    if v.dot(l) >= 0.0 {
+        (v + l).normalize()
+    } else {
+        (l - v).normalize()
+    }
+}
+
+/// The extent of a box along `axis`: (min, max) of `axis . corner`.
+pub fn s_range(b: &Aabb, axis: Vec3) -> (f32, f32) {
+    b.corners()
+        .iter()
+        .map(|c| axis.dot(*c))
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), z| {
+            (lo.min(z), hi.max(z))
+        })
+}
+
+/// The region of something spanning `range` along the axis, given the slices' `(lo, hi)`
+/// (as `lightprop_regions::classify`: at or before `lo` region 1, after `hi` region 3).
+pub fn classify(range: (f32, f32), slices: (f32, f32)) -> Placement {
+    if range.1 <= slices.0 {
+        Placement::Before
+    } else if range.0 > slices.1 {
+        Placement::After
+    } else {
+        Placement::Inside
+    }
+}
+
+/// The shape name of the OBJ mesh in [`ObjectFacts::shape`].
+pub const OBJ_SHAPE: &str = "bunny (OBJ)";
+
+/// Largest distance from the medium's centre at which an object before or after it is placed.
+const MAX_REACH: f32 = 3.0;
+/// Gap along the slice axis between the medium's extent and an object before or after it.
+const MARGIN: f32 = 0.05;
+
+/// The box of a shape with `transform` (no translation beyond the shape's own offset):
+/// primitives triangulated, the OBJ through its box `bunny` at unit transform (conservative:
+/// the box's corners transformed).
+fn local_box(source: &MeshSource, transform: &Transform, bunny: &Aabb) -> Result<Aabb> {
+    if matches!(source, MeshSource::Obj(_)) {
+        let m = transform.matrix();
+        let corners = bunny.corners().map(|c| m.transform_point3(c));
+        return Ok(bounds_of(&corners));
+    }
+    let mesh = MeshSpec {
+        source: source.clone(),
+        transform: transform.clone(),
+        material: Material {
+            albedo: Vec3::ONE,
+            opacity: 1.0,
+        },
+    }
+    .triangulate(Path::new("."))?;
+    mesh.bounds().context("a drawn shape has no triangles")
+}
+
+fn bounds_of(points: &[Vec3]) -> Aabb {
+    let first = points[0];
+    let (min, max) = points
+        .iter()
+        .fold((first, first), |(a, b), p| (a.min(*p), b.max(*p)));
+    Aabb { min, max }
+}
+
+/// Where to put an object whose box about its origin is `local`: `Inside`, somewhere in the
+/// medium's extent; `Before` (`After`), wholly before (after) the extent along `axis` with a
+/// margin, off to a side, above the floor and clear of the lights. `None` when no such place
+/// lies within [`MAX_REACH`] of the medium's centre. Directions from `-axis` (`axis`) bent
+/// upward in steps are tried in turn, for when the axis points into the floor.
+fn place(
+    placement: Placement,
+    local: &Aabb,
+    extent: &Aabb,
+    axis: Vec3,
+    lights: &[Vec3],
+    r: &mut Stream,
+) -> Option<Vec3> {
+    let c = extent.center();
+    let above_floor = |at: Vec3| at.y + local.min.y >= 0.01;
+    if placement == Placement::Inside {
+        let half = (extent.size() - local.size()).max(Vec3::ZERO) * 0.5;
+        let mut at = c - local.center()
+            + Vec3::new(
+                r.range((-1.0, 1.0)) * half.x,
+                r.range((-1.0, 1.0)) * half.y,
+                r.range((-1.0, 1.0)) * half.z,
+            );
+        at.y = at.y.max(0.01 - local.min.y);
+        return Some(at);
+    }
+    let (lo, hi) = s_range(extent, axis);
+    let (olo, ohi) = s_range(local, axis);
+    let (a, b) = axis.any_orthonormal_pair();
+    // Off to a side, across the axis (which leaves the object's range along it as it is).
+    let side = (a * r.range((-0.5, 0.5)) + b * r.range((-0.5, 0.5))) * extent.size().min_element();
+    let slack = r.range((1.0, 1.3));
+    let (sign, need) = match placement {
+        Placement::Before => (-1.0, c.dot(axis) + ohi - lo + MARGIN),
+        _ => (1.0, hi + MARGIN - c.dot(axis) - olo),
+    };
+    let d = axis * sign;
+    for bend in [0.0, 0.35, 0.7, 1.2, 2.0, 3.5] {
+        let u = (d + Vec3::Y * bend).normalize();
+        let along = u.dot(d);
+        if along < 0.2 {
+            break;
+        }
+        let distance = need.max(0.0) / along * slack;
+        let at = c + side + u * distance;
+        let clear = lights
+            .iter()
+            .all(|p| p.distance(at) > local.size().length() * 0.5 + 0.4);
+        if distance <= MAX_REACH && above_floor(at) && clear {
+            return Some(at);
+        }
+    }
+    None
 }
 
 /// The largest optical depth along `dir` through the scene's medium: a 16 x 16 grid of rays
@@ -785,8 +966,13 @@ mod tests {
     fn every_scene_hits_its_drawn_optical_depth_and_stays_in_range() {
         for s in draw(11, 0, 10, &assets()).unwrap() {
             let f = &s.facts;
-            let key =
-                s.scene.lights[0].propagation_toward(s.scene.volumes[0].bounds.unwrap().center());
+            // Along the key light toward the medium's non-empty centre, as drawn.
+            let mid = Medium::from_scene(&s.scene)
+                .unwrap()
+                .nonempty_bounds()
+                .unwrap()
+                .center();
+            let key = s.scene.lights[0].propagation_toward(mid);
             let depth = optical_depth_along(&s.scene, key).unwrap();
             assert!(
                 (depth / f.optical_depth - 1.0).abs() < 1e-3,
@@ -817,6 +1003,152 @@ mod tests {
         }
         assert!(scenes.iter().any(|s| !s.facts.floor));
         assert!(scenes.iter().any(|s| s.facts.camera == "orthographic"));
+    }
+
+    /// Issue 23's ranges and kinds, each met near both ends by a large draw (drawn only, no
+    /// render), and the same seed gives the same scenes.
+    #[test]
+    fn a_large_draw_covers_every_range_and_kind() {
+        let scenes = draw(7, 0, 200, &assets()).unwrap();
+        for (a, b) in scenes.iter().zip(&draw(7, 0, 200, &assets()).unwrap()) {
+            assert_eq!(a.scene, b.scene, "{}", a.id);
+            assert_eq!(a.facts, b.facts, "{}", a.id);
+        }
+        let facts: Vec<&DrawFacts> = scenes.iter().map(|s| &s.facts).collect();
+        // Every value in the range, and some within a tenth of its width of either end (of
+        // its logarithm's, for a log-uniform one).
+        let covers = |name: &str, (lo, hi): (f32, f32), values: &[f32], log: bool| {
+            assert!(!values.is_empty(), "{name}: nothing drawn");
+            for v in values {
+                assert!((lo..=hi).contains(v), "{name}: {v} outside {lo}..{hi}");
+            }
+            let f = |v: f32| if log { v.ln() } else { v };
+            let w = f(hi) - f(lo);
+            let (min, max) = values
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
+            assert!(
+                f(min) < f(lo) + 0.1 * w,
+                "{name}: the least is {min}, not near {lo}"
+            );
+            assert!(
+                f(max) > f(hi) - 0.1 * w,
+                "{name}: the largest is {max}, not near {hi}"
+            );
+        };
+        let all = |g: &dyn Fn(&DrawFacts) -> Vec<f32>| -> Vec<f32> {
+            facts.iter().flat_map(|f| g(f)).collect()
+        };
+        covers(
+            "elevation",
+            ELEVATION_DEG,
+            &all(&|f| vec![f.elevation_deg]),
+            false,
+        );
+        let above = all(&|f| {
+            if f.floor {
+                vec![f.elevation_deg]
+            } else {
+                vec![]
+            }
+        });
+        covers("elevation over a floor", FLOOR_ELEVATION_DEG, &above, false);
+        covers(
+            "field of view",
+            FOV_DEG,
+            &all(&|f| f.fov_deg.into_iter().collect()),
+            false,
+        );
+        covers(
+            "area light size",
+            AREA_SIZE,
+            &all(&|f| f.area_sizes.clone()),
+            false,
+        );
+        covers(
+            "area light tilt",
+            AREA_TILT_DEG,
+            &all(&|f| f.area_tilts_deg.clone()),
+            false,
+        );
+        covers("albedo", ALBEDO, &all(&|f| vec![f.albedo]), false);
+        covers("g", PHASE_G, &all(&|f| vec![f.phase_g]), false);
+        covers(
+            "optical depth",
+            OPTICAL_DEPTH,
+            &all(&|f| vec![f.optical_depth]),
+            true,
+        );
+        assert!(
+            facts
+                .iter()
+                .any(|f| f.camera == "orthographic" && f.fov_deg.is_none())
+        );
+        assert!(
+            facts
+                .iter()
+                .any(|f| f.camera == "perspective" && f.fov_deg.is_some())
+        );
+        for n in 1..=3 {
+            assert!(facts.iter().any(|f| f.lights.len() == n), "{n} lights");
+        }
+        for l in LIGHT_KINDS {
+            assert!(
+                facts.iter().any(|f| f.lights[0] == l),
+                "{l:?} as the key light"
+            );
+            assert!(
+                facts.iter().any(|f| f.lights[1..].contains(&l)),
+                "{l:?} as another"
+            );
+        }
+        for m in MEDIUM_KINDS {
+            assert!(facts.iter().any(|f| f.medium == m), "{m:?}");
+        }
+        // The file volume is the MRI head of assets/.
+        for s in &scenes {
+            let file = matches!(&s.scene.volumes[0].data,
+                VolumeData::File { path, .. } if path.ends_with(MRI_HEAD));
+            assert_eq!(file, s.facts.medium == MediumKind::FileVolume, "{}", s.id);
+        }
+        // A floor and 0 to 4 objects of every shape, opaque ones in all three regions and
+        // semi-transparent ones (inside: elsewhere they would be sliced, so region 2 anyway).
+        assert!(facts.iter().any(|f| !f.floor && f.objects.is_empty()));
+        for n in 0..=4 {
+            assert!(
+                facts.iter().any(|f| f.floor && f.objects.len() == n),
+                "{n} objects"
+            );
+        }
+        let objects: Vec<&ObjectFacts> = facts.iter().flat_map(|f| &f.objects).collect();
+        for shape in ["box", "sphere", "cylinder", "cone", "torus", OBJ_SHAPE] {
+            assert!(objects.iter().any(|o| o.shape == shape), "{shape}");
+        }
+        for p in [Placement::Before, Placement::Inside, Placement::After] {
+            let n = objects
+                .iter()
+                .filter(|o| o.placement == p && o.opacity == 1.0)
+                .count();
+            println!("{n} opaque objects {p:?} of {}", objects.len());
+            assert!(n >= 10, "{n} opaque objects {p:?} the slices");
+        }
+        let transparent: Vec<&&ObjectFacts> = objects.iter().filter(|o| o.opacity < 1.0).collect();
+        assert!(
+            transparent.len() >= 10,
+            "{} semi-transparent objects",
+            transparent.len()
+        );
+        assert!(transparent.iter().all(|o| o.placement == Placement::Inside));
+        // Every scene's facts agree with its scene.
+        for s in &scenes {
+            assert_eq!(s.scene.lights.len(), s.facts.lights.len(), "{}", s.id);
+            let n_meshes = s.facts.objects.len() + usize::from(s.facts.floor);
+            assert_eq!(s.scene.meshes.len(), n_meshes, "{}", s.id);
+            let ortho = matches!(s.scene.camera, Camera::Orthographic { .. });
+            assert_eq!(ortho, s.facts.camera == "orthographic", "{}", s.id);
+        }
     }
 
     #[test]

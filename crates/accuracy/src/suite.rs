@@ -133,13 +133,13 @@ pub struct AccuracyOptions {
 }
 
 impl AccuracyOptions {
-    /// The small draw: 8 scenes at 64x64, 32 spp, seed 1, one frame per render.
+    /// The small draw: 8 scenes at 64x64, 128 spp, seed 1, one frame per render.
     pub fn small(out: impl Into<PathBuf>) -> Self {
         AccuracyOptions {
             seed: 1,
             count: 8,
             size: (64, 64),
-            spp: 32,
+            spp: 128,
             frames: 1,
             noise: false,
             out: out.into(),
