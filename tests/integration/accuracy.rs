@@ -10,8 +10,13 @@ use lightprop_reference::ReferenceCache;
 use std::collections::BTreeSet;
 use std::process::Command;
 
-/// The small draw. 32 spp at 64x64: the truths' own noise is well below the errors the
-/// claims compare (the test below measures it).
+/// The small draw: 8 scenes of seed 1 at 64x64, truths at 128 spp, one frame per render.
+/// Measured on lavapipe (llvmpipe, LLVM 15.0.6) on the 2-core machine, 2026-12-24, with
+/// another build sharing the cores: `cargo test --release --test integration accuracy::`
+/// took 22 s cold (no truth of the draw in `target/lightprop-cache/reference`, as in CI; the
+/// 32 truths 5 s of it) and 12 s warm, so there is room under the few minutes a test may
+/// take. At 128 spp the truths' own noise (FLIP between full transport at seeds 1 and 2,
+/// 0.003 to 0.033) is at most a quarter of the error it judges (at 32 spp: up to 0.4).
 fn small_draw(out: &str) -> AccuracyOptions {
     AccuracyOptions {
         out: root().join("target").join(out),

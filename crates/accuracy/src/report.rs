@@ -100,11 +100,26 @@ pub fn markdown(report: &AccuracyReport) -> String {
     }
     let _ = writeln!(
         md,
-        "Adapter: {}. Truths: the reference at {} spp (seed 1). Time per frame: the median \
-         warm frame of {} frame(s). The run took {:.0} s, {:.0} s of it for the truths (0 where \
-         the reference cache had them). The scenes are in `scenes/`, every number in \
-         `results.json`; `docs/accuracy.md` explains the method.\n",
-        report.adapter, report.spp, report.frames, report.seconds, report.reference_seconds
+        "Adapter: {}. Truths: the reference at {} spp (seed 1). Time per frame: {}. The run \
+         took {:.0} s, {:.0} s of it for the truths (near 0 where the reference cache had them). \
+         The scenes are in `scenes/`, every number in `results.json`; `docs/accuracy.md` \
+         explains the method.\n",
+        report.adapter,
+        report.spp,
+        if report.frames > 1 {
+            format!(
+                "the median of the {} frames after the first of {} (which pays for lazy shader \
+                 compiles)",
+                report.frames - 1,
+                report.frames
+            )
+        } else {
+            "the one frame rendered (cold: it includes lazy shader compiles, so it is no \
+             frame time to quote)"
+                .to_owned()
+        },
+        report.seconds,
+        report.reference_seconds
     );
     let _ = writeln!(md, "## Per pipeline family\n");
     let _ = writeln!(
