@@ -294,6 +294,9 @@ fn accuracy(args: &[String]) -> Result<()> {
             "target/accuracy"
         })
     });
+    // lightprop runs in the root: a folder under it is named relative to it, so the report's
+    // command line is the same on every machine.
+    let out = out.strip_prefix(&root).unwrap_or(&out);
     let out = out
         .to_str()
         .context("the output folder is not valid UTF-8")?;
