@@ -549,6 +549,8 @@ fn reference<'py>(
         target_rel_error: target_error,
         seed,
         max_depth,
+        // Full transport in multiple mode: no bound on surface bounces.
+        surface_bounces: None,
     };
     let scene = scene.scene.clone();
     let (bytes, w, h, info) = py
