@@ -30,7 +30,8 @@ enum Command {
         /// Scene file (RON).
         scene: Option<PathBuf>,
         /// Pipeline file (RON); default: the embedded pipelines/mixed_hard.ron for scenes with
-        /// meshes, pipelines/volume_hard.ron for volumes alone.
+        /// meshes, pipelines/volume_hard.ron for volumes alone, and their soft twins
+        /// (mixed_soft.ron, volume_soft.ron) when the key light is a rect or disk light.
         #[arg(long)]
         pipeline: Option<PathBuf>,
         /// Output image: .png (tonemapped sRGB) or .exr (linear HDR). Without -o the image goes

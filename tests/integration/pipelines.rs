@@ -99,3 +99,20 @@ fn octaves_that_would_add_light_are_refused_at_their_field() {
         assert!(e.contains(part), "{e}");
     }
 }
+
+#[test]
+fn the_default_pipeline_follows_the_scene() {
+    let load = |name: &str| Scene::load(&root().join("scenes").join(name)).unwrap();
+    let default = |s: &Scene| PipelineFile::default_for(s).source.file;
+    // An area light gets soft shadows, with meshes and without; other lights hard ones.
+    let mushrooms = load("fig19_mushrooms_soft.ron");
+    assert!(matches!(mushrooms.lights[0], lightprop::scene::Light::RectArea { .. }));
+    assert!(default(&mushrooms).contains("mixed_soft.ron"), "{}", default(&mushrooms));
+    let mixed = load("mixed_default.ron");
+    assert!(default(&mixed).contains("mixed_hard.ron"), "{}", default(&mixed));
+    let mut volume = load("clouds_backlit.ron");
+    assert!(volume.meshes.is_empty());
+    assert!(default(&volume).contains("volume_hard.ron"), "{}", default(&volume));
+    volume.lights = mushrooms.lights.clone();
+    assert!(default(&volume).contains("volume_soft.ron"), "{}", default(&volume));
+}

@@ -109,15 +109,25 @@ impl PipelineFile {
         }
     }
 
-    /// The default pipeline for `scene`: mixed_hard.ron when it has meshes, else
-    /// volume_hard.ron (both embedded).
+    /// The default pipeline for `scene`, embedded: what its meshes and key light need.
+    /// mixed_hard.ron when it has meshes, else volume_hard.ron; the soft twins
+    /// (mixed_soft.ron, volume_soft.ron) when the key light is a rect or disk light, whose
+    /// shadows the hard pipelines would render as from its centre. Multiple scattering is not
+    /// chosen by default (it costs about 3x); `render --auto` weighs it.
     pub fn default_for(scene: &lightprop_scene::Scene) -> PipelineFile {
-        if scene.meshes.is_empty() {
-            return Self::default_pipeline();
-        }
+        let area = matches!(
+            scene.lights.first(),
+            Some(lightprop_scene::Light::RectArea { .. } | lightprop_scene::Light::DiskArea { .. })
+        );
+        let name = match (scene.meshes.is_empty(), area) {
+            (true, false) => return Self::default_pipeline(),
+            (true, true) => "volume_soft.ron",
+            (false, false) => "mixed_hard.ron",
+            (false, true) => "mixed_soft.ron",
+        };
         let (name, text) = EMBEDDED_PIPELINES
             .iter()
-            .find(|(n, _)| *n == "mixed_hard.ron")
+            .find(|(n, _)| *n == name)
             .copied()
             .unwrap_or(EMBEDDED_PIPELINES[0]);
         Self::parse(&format!("<embedded pipelines/{name}>"), text)
