@@ -31,12 +31,15 @@ pub enum Kernel {
 /// How the scattered and back channels' light is shaded toward the eye.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 pub enum ScatteredPhase {
-    /// Henyey-Greenstein with g times the cone's mean cosine: light scattered once into the
-    /// cone, then scattered toward the eye (HG lobes compose to roughly HG with the product
-    /// of their g). Best where the light is behind the medium (measured: clouds_backlit).
+    /// Henyey-Greenstein with g times the cone's mean cosine (with the two streams: each
+    /// hemisphere's): light scattered once into the cone, then scattered toward the eye (HG
+    /// lobes compose to roughly HG with the product of their g). Best where the light is
+    /// behind the medium (measured with the cones: clouds_backlit).
     Blurred,
     /// Isotropic: light that has bounced often enough to forget its direction. Best where
-    /// the light is on the eye's side (measured on front-lit clouds and slabs).
+    /// the light is on the eye's side (measured on front-lit clouds and slabs), and with the
+    /// two streams the default everywhere (as Blurred, the albedo-0.99 g-0.7 cloud rendered
+    /// 0.63 of full transport's mean radiance, against 0.97).
     #[default]
     Isotropic,
     /// This Henyey-Greenstein g, in (-1, 1).
@@ -320,6 +323,10 @@ impl ConeParams {
             0.0
         };
         let (scattered_g, back_g) = match self.scattered_phase {
+            ScatteredPhase::Blurred if streams => (
+                g * hg_cone_mean_cosine(g, FRAC_PI_2),
+                g * hg_cone_mean_cosine(-g, FRAC_PI_2),
+            ),
             ScatteredPhase::Blurred => (
                 g * hg_cone_mean_cosine(g, cone),
                 g * hg_cone_mean_cosine(-g, back_cone),
@@ -674,6 +681,16 @@ mod tests {
             // The window reaches farther than the cones' 4 free paths (at most the diagonal).
             assert!(c.back_depth > 0.4 - 1e-6 && c.back_depth <= 2.0, "{c:?}");
         }
+        // Blurred shading takes each hemisphere's mean cosine with the streams.
+        let c = ConeParams {
+            back_window: 8,
+            scattered_phase: ScatteredPhase::Blurred,
+            ..ConeParams::default()
+        }
+        .resolve(0.8, 2.0, 10.0)
+        .unwrap();
+        assert!((c.scattered_g - 0.8 * c.forward_cos).abs() < 1e-6, "{c:?}");
+        assert!((c.back_g - 0.8 * c.back_cos).abs() < 1e-6, "{c:?}");
         // The whole backward hemisphere goes back: a back cone is the paper's parameter.
         let e = ConeParams {
             back_window: 3,
