@@ -1244,7 +1244,21 @@ fn quiet_device_select() {
     }
 }
 
+/// Rust ignores SIGPIPE, so printing to a pipe whose reader has gone (`lightprop plan | head`)
+/// fails every later `println!` with a panic. A command-line tool ends quietly there, as the
+/// shell's other tools do: the default action, which ends the process at the write.
+fn default_sigpipe() {
+    // SAFETY: `signal` with SIG_DFL replaces a disposition and touches no memory of ours; this
+    // runs first in `main`, before any thread exists.
+    #[cfg(unix)]
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    default_sigpipe();
     quiet_device_select();
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();

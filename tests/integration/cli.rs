@@ -473,3 +473,23 @@ fn render_and_reference_default_to_the_same_size() {
     assert_eq!(size("render"), size("reference"));
     assert_eq!(size("render"), "512x512");
 }
+
+#[test]
+fn a_closed_pipe_ends_output_quietly() {
+    // `lightprop plan SCENE | head -1` where head has gone before plan prints: the read end
+    // closes at once, so every write of the child meets a closed pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lightprop"))
+        .arg("plan")
+        .arg(root().join("scenes/mixed_default.ron"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("Broken pipe"), "{err}");
+    // Ended by SIGPIPE, as the shell's tools are (no exit code).
+    assert_eq!(out.status.code(), None, "{:?}: {err}", out.status);
+}

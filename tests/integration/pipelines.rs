@@ -106,13 +106,32 @@ fn the_default_pipeline_follows_the_scene() {
     let default = |s: &Scene| PipelineFile::default_for(s).source.file;
     // An area light gets soft shadows, with meshes and without; other lights hard ones.
     let mushrooms = load("fig19_mushrooms_soft.ron");
-    assert!(matches!(mushrooms.lights[0], lightprop::scene::Light::RectArea { .. }));
-    assert!(default(&mushrooms).contains("mixed_soft.ron"), "{}", default(&mushrooms));
+    assert!(matches!(
+        mushrooms.lights[0],
+        lightprop::scene::Light::RectArea { .. }
+    ));
+    assert!(
+        default(&mushrooms).contains("mixed_soft.ron"),
+        "{}",
+        default(&mushrooms)
+    );
     let mixed = load("mixed_default.ron");
-    assert!(default(&mixed).contains("mixed_hard.ron"), "{}", default(&mixed));
+    assert!(
+        default(&mixed).contains("mixed_hard.ron"),
+        "{}",
+        default(&mixed)
+    );
     let mut volume = load("clouds_backlit.ron");
     assert!(volume.meshes.is_empty());
-    assert!(default(&volume).contains("volume_hard.ron"), "{}", default(&volume));
+    assert!(
+        default(&volume).contains("volume_hard.ron"),
+        "{}",
+        default(&volume)
+    );
     volume.lights = mushrooms.lights.clone();
-    assert!(default(&volume).contains("volume_soft.ron"), "{}", default(&volume));
+    assert!(
+        default(&volume).contains("volume_soft.ron"),
+        "{}",
+        default(&volume)
+    );
 }
