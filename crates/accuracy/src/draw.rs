@@ -755,15 +755,8 @@ pub fn slice_axis(v: Vec3, l: Vec3) -> Vec3 {
     }
 }
 
-/// The extent of a box along `axis`: (min, max) of `axis . corner`.
-pub fn s_range(b: &Aabb, axis: Vec3) -> (f32, f32) {
-    b.corners()
-        .iter()
-        .map(|c| axis.dot(*c))
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), z| {
-            (lo.min(z), hi.max(z))
-        })
-}
+/// The extent of a box along `axis`, as the region classifier takes it.
+pub use lightprop_regions::s_range;
 
 /// The region of something spanning `range` along the axis, given the slices' `(lo, hi)`
 /// (as `lightprop_regions::classify`: at or before `lo` region 1, after `hi` region 3).
