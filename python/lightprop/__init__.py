@@ -377,13 +377,16 @@ def render(scene, pipeline=None, size=512, *, pipeline_text=None, adapter="auto"
 
 
 def reference(scene, size=512, *, mode="single", spp=64, seed=0, time=None,
-              target_error=None, max_depth=256):
+              target_error=None, max_depth=256, surface_bounces=None):
     """The CPU path tracer's image of ``scene`` (the same optical model): (float32 array
     (H, W, 3), summary dict). ``mode`` ``"single"`` is what the single-scattering pipelines
     converge to, ``"multiple"`` full transport; it stops at ``spp`` samples per pixel, after
-    ``time`` seconds, or below ``target_error`` mean relative standard error."""
+    ``time`` seconds, or below ``target_error`` mean relative standard error. With
+    ``mode="multiple"``, ``surface_bounces`` bounds the bounces off surfaces per path (0: the
+    medium's full multiple scattering, surfaces lit directly only; None: full transport)."""
     buffer, w, h, info = _lightprop.reference(_scene(scene)._inner, _size(size), mode, spp,
-                                              seed, time, target_error, max_depth)
+                                              seed, time, target_error, max_depth,
+                                              surface_bounces)
     return _image(buffer, w, h), _json.loads(info)
 
 

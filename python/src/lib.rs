@@ -516,7 +516,7 @@ impl PyRenderer {
 
 /// The path tracer's image of `scene`: (f32 RGB bytes, width, height, summary JSON).
 #[pyfunction]
-#[pyo3(signature = (scene, size = (512, 512), mode = "single", spp = 64, seed = 0, time = None, target_error = None, max_depth = 256))]
+#[pyo3(signature = (scene, size = (512, 512), mode = "single", spp = 64, seed = 0, time = None, target_error = None, max_depth = 256, surface_bounces = None))]
 #[allow(clippy::too_many_arguments)]
 fn reference<'py>(
     py: Python<'py>,
@@ -528,6 +528,7 @@ fn reference<'py>(
     time: Option<f64>,
     target_error: Option<f32>,
     max_depth: u32,
+    surface_bounces: Option<u32>,
 ) -> PyResult<(Bound<'py, PyByteArray>, u32, u32, String)> {
     let mode = lightprop_reference::Mode::from_str(mode)
         .map_err(|e| fail_msg(format!("mode `{mode}`: {e}")))?;
@@ -549,8 +550,8 @@ fn reference<'py>(
         target_rel_error: target_error,
         seed,
         max_depth,
-        // Full transport in multiple mode: no bound on surface bounces.
-        surface_bounces: None,
+        // None: full transport in multiple mode; Some(0): surfaces lit directly only.
+        surface_bounces,
     };
     let scene = scene.scene.clone();
     let (bytes, w, h, info) = py

@@ -190,6 +190,32 @@ def test_reference_agrees_with_the_renderer():
     assert lp.compare(dim, truth)["flip"] > 2 * lp.compare(gpu, truth)["flip"]  # 0.146
 
 
+def test_reference_bounds_surface_bounces():
+    # A floor under the medium: with surfaces lit directly only, less light reaches the eye
+    # than with full transport, and more than with single scattering.
+    scene = lp.Scene.from_dict({
+        "camera": {"Perspective": {"eye": [0.0, 1.5, 3.0], "target": [0.0, 0.3, 0.0],
+                                   "fov_y_deg": 40.0}},
+        "lights": [{"Directional": {"direction": [0.3, -1.0, -0.2], "irradiance": [3.0, 3.0, 3.0]}}],
+        "volumes": [{"bounds": {"min": [-0.6, 0.2, -0.6], "max": [0.6, 0.8, 0.6]},
+                     "data": {"Procedural": {"kind": {"Box": {"min": [0.0, 0.0, 0.0],
+                                                              "max": [1.0, 1.0, 1.0]}},
+                                             "resolution": [8, 8, 8]}},
+                     "transfer": {"extinction": [[0.0, 0.0], [1.0, 1.0]],
+                                  "albedo": [[0.0, [0.95, 0.95, 0.95]]],
+                                  "density_scale": 3.0}}],
+        "meshes": [{"source": {"Plane": {"size": [4.0, 4.0]}},
+                    "material": {"albedo": [0.9, 0.9, 0.9]}}],
+    })
+    mean = lambda img: float(img.mean())
+    single, _ = lp.reference(scene, size=24, spp=64, seed=1)
+    direct, _ = lp.reference(scene, size=24, mode="multiple", spp=64, seed=1, surface_bounces=0)
+    full, _ = lp.reference(scene, size=24, mode="multiple", spp=64, seed=1)
+    assert mean(single) < mean(direct) < mean(full)
+    with pytest.raises(lp.LightpropError, match="surface_bounces"):
+        lp.reference(scene, size=8, spp=1, surface_bounces=0)
+
+
 def test_sweep_returns_rows(tmp_path):
     rows = lp.sweep({
         "scenes": [array_scene()],
