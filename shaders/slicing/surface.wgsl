@@ -119,7 +119,8 @@ fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
 // through it, shifted by Z_ref (zeta_b - zeta_r) times the sample's offset on the light. Exact
 // for one planar occluder parallel to the slices.
 fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f, bias: f32, samples: i32, search_samples: i32, jitter: vec2f) -> f32 {
-    let zeta_r = soft_zeta(dot(frame.axis.xyz, x));
+    let zx = dot(frame.axis.xyz, x);
+    let zeta_r = soft_zeta(zx);
     let q_r = light_plane_coords(x);
     let a = frame.soft_shape.xy;
     let b = frame.soft_shape.zw;
@@ -131,11 +132,17 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     // shadow on the floor vanished). Blockers nearer than that, whose penumbra would exceed 3
     // times the light's size, are found only within that reach.
     let sp = frame.soft_extra.x;
-    let zx = dot(frame.axis.xyz, x);
     let near = max(frame.depth_range.x, sp + 0.25 * (zx - sp));
     let search = zref * max(soft_zeta(near) - zeta_r, 0.0);
     let nb = max(search_samples, 1);
     let size = vec2i(textureDimensions(depth));
+    // Each blocker as Z_r / Z_o along its own ray (the receiver's tangent plane over the
+    // blocker's depth): distances along s differ from ray to ray by the ray's cosine to s,
+    // their ratio along one ray does not, so a blocker plane tilted against the slices
+    // averages to its ratio at the edge, not to a mean depth. The tangent plane is held within
+    // 20% of x's own distance: a receiver the light grazes would put it far off (the desk in
+    // smoke: FLIP 0.124 unclamped, 0.100).
+    let reach = 0.2 * (zx - sp);
     var zeta_sum = vec2f(0.0);
     var found = vec2f(0.0);
     for (var j = 0; j < nb; j++) {
@@ -148,15 +155,10 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
                 continue;
             }
             let t = clamp(vec2i(uv * vec2f(size)), vec2i(0), size - 1);
-            let limit = receiver_depth(x, n, q) - bias;
-            // Each blocker as Z_r / Z_o along its own ray (the receiver's tangent plane over
-            // the blocker's depth): distances along s differ from ray to ray by the ray's
-            // cosine to s, their ratio along one ray does not, so a blocker plane tilted
-            // against the slices averages to its ratio at the edge, not to a mean depth. The
-            // tangent plane is held within 20% of x's own distance: a receiver the light
-            // grazes would put it far off (the desk in smoke: FLIP 0.124 unclamped, 0.100).
-            let reach = 0.2 * (zx - sp);
-            let zeta_t = soft_zeta(clamp(tangent_depth(x, n, q), zx - reach, zx + reach));
+            // receiver_depth(x, n, q), from the tangent depth the ratio needs too.
+            let zt = tangent_depth(x, n, q);
+            let limit = min(zt, zx) - bias;
+            let zeta_t = soft_zeta(clamp(zt, zx - reach, zx + reach));
             let first = textureLoad(depth, t, 0).r;
             let leave = textureLoad(exits, t, 0).r;
             if (first < limit) {
@@ -175,6 +177,8 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
     // zeta_b = (mean ratio) zeta_r, as a distance Z_b from the light plane per layer.
     let z_x = 1.0 / zeta_r;
     let z_b = z_x / max(zeta_sum / max(found, vec2f(1.0)), vec2f(1.0));
+    let p = frame.light_pos.xyz;
+    let ep = vec2f(dot(frame.light_e1.xyz, p), dot(frame.light_e2.xyz, p));
     let np = max(samples, 1);
     var lit = 0.0;
     for (var j = 0; j < np; j++) {
@@ -183,9 +187,9 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
             let y = soft_shape_point(f);
             let offset = y.x * a + y.y * b;
             let delta = dot(y, frame.soft_depth.xy);
-            var open = layer_open(depth, x, n, soft_sample_q(q_r, z_x, z_b.x, offset, delta), bias);
+            var open = layer_open(depth, x, n, soft_sample_q(ep, zref, q_r, z_x, z_b.x, offset, delta), bias);
             if (found.y > 0.0) {
-                open *= layer_open(exits, x, n, soft_sample_q(q_r, z_x, z_b.y, offset, delta), bias);
+                open *= layer_open(exits, x, n, soft_sample_q(ep, zref, q_r, z_x, z_b.y, offset, delta), bias);
             }
             lit += open;
         }
@@ -198,11 +202,9 @@ fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: 
 // light plane) past a blocker at distance z_b: where the segment from the sample's true
 // position to x crosses z_b, seen from the light's centre. With delta = 0 it is
 // q_r + Z_ref (1/z_b - 1/z_x) offset, the virtual light's shift; delta places a light tilted
-// against the slices at its true depth.
-fn soft_sample_q(q_r: vec2f, z_x: f32, z_b: f32, offset: vec2f, delta: f32) -> vec2f {
-    let p = frame.light_pos.xyz;
-    let ep = vec2f(dot(frame.light_e1.xyz, p), dot(frame.light_e2.xyz, p));
-    let zref = soft_zref();
+// against the slices at its true depth. `ep` is the light centre's light-plane point, `zref`
+// the light-buffer plane's distance from the light plane.
+fn soft_sample_q(ep: vec2f, zref: f32, q_r: vec2f, z_x: f32, z_b: f32, offset: vec2f, delta: f32) -> vec2f {
     let sample = offset + frame.soft_depth.zw * delta;
     let lambda = clamp((z_b - delta) / max(z_x - delta, 1e-6), 0.0, 1.0);
     let crossing = (1.0 - lambda) * sample + lambda * (q_r - ep) * (z_x / zref);

@@ -227,6 +227,11 @@ fn stability(args: &[String]) -> Result<()> {
         }
     }
     let out = out.unwrap_or_else(|| root.join("target/stability"));
+    run_lightprop("stability", &out, &[], &pass)
+}
+
+/// `cargo run --release -p lightprop -- COMMAND -o OUT EXTRA... PASS...`.
+fn run_lightprop(command: &str, out: &Path, extra: &[&str], pass: &[String]) -> Result<()> {
     let out = out
         .to_str()
         .context("the output folder is not valid UTF-8")?;
@@ -236,10 +241,11 @@ fn stability(args: &[String]) -> Result<()> {
         "-p",
         "lightprop",
         "--",
-        "stability",
+        command,
         "-o",
         out,
     ];
+    cargo_args.extend(extra);
     cargo_args.extend(pass.iter().map(String::as_str));
     cargo(&cargo_args, &[])
 }
@@ -297,29 +303,16 @@ fn accuracy(args: &[String]) -> Result<()> {
     // lightprop runs in the root: a folder under it is named relative to it, so the report's
     // command line is the same on every machine.
     let out = out.strip_prefix(&root).unwrap_or(&out);
-    let out = out
-        .to_str()
-        .context("the output folder is not valid UTF-8")?;
-    let mut cargo_args = vec![
-        "run",
-        "--release",
-        "-p",
-        "lightprop",
-        "--",
-        "accuracy",
-        "-o",
-        out,
-    ];
+    let mut extra = Vec::new();
     if full {
         for (flag, value) in ACCURACY_FULL {
             if !pass.iter().any(|p| p == flag) {
-                cargo_args.push(flag);
-                cargo_args.extend(value);
+                extra.push(*flag);
+                extra.extend(value);
             }
         }
     }
-    cargo_args.extend(pass.iter().map(String::as_str));
-    cargo(&cargo_args, &[])
+    run_lightprop("accuracy", out, &extra, &pass)
 }
 
 /// The cargo-fuzz targets of `fuzz/Cargo.toml`.

@@ -328,19 +328,6 @@ fn score(img: &HdrImage, truth: &HdrImage) -> Result<Score> {
     })
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Renders every truth the run would need into the cache (no GPU): lets a caller fill the
 /// cache on the CPU before it takes the GPU. Returns the seconds each scene's truths took.
 pub fn prefetch_truths(opts: &AccuracyOptions) -> Result<Vec<(String, f64)>> {
@@ -405,7 +392,11 @@ fn render_pipeline(
     if times.len() > 1 {
         times.remove(0);
     }
-    Ok((out.hdr, median(&mut times), out.regions.counts.clusters))
+    Ok((
+        out.hdr,
+        lightprop_ablation::median(&times),
+        out.regions.counts.clusters,
+    ))
 }
 
 /// Runs the draw and writes the report into `opts.out` (see `report`); failed claims are in

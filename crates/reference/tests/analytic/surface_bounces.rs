@@ -2,9 +2,9 @@
 //! multiple scattering with surfaces lit by direct light only; it must lie between single
 //! scattering and full transport, equal full transport where there are no surfaces, and give
 //! a surface's closed-form direct light where a neighbour would add interreflection.
-use crate::common::{homogeneous, plane, run, scene, top_down};
+use crate::common::{homogeneous, image_mean, plane, run, scene, top_down};
 use glam::Vec3;
-use lightprop_reference::{Mode, RenderOutput, RenderSettings};
+use lightprop_reference::{Mode, RenderSettings};
 use lightprop_scene::{Aabb, Camera, Light, Material, MeshSource, MeshSpec, Transform};
 use std::f64::consts::PI;
 
@@ -20,20 +20,6 @@ fn settings(mode: Mode, surface_bounces: Option<u32>, spp: u32) -> RenderSetting
         surface_bounces,
         ..RenderSettings::default()
     }
-}
-
-/// Green-channel image mean and its standard error (pixels are independent).
-fn mean_se(out: &RenderOutput) -> (f64, f64) {
-    let n = out.image.data.len() as f64;
-    let se = out
-        .std_error
-        .data
-        .iter()
-        .map(|v| (v[1] as f64).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / n;
-    (out.image.mean()[1], se)
 }
 
 /// A fog slab (optical depth 2, albedo 0.9) lying on a bright floor, lit obliquely, seen
@@ -91,9 +77,9 @@ fn direct_lit_surfaces_lie_between_single_scattering_and_full_transport() {
             );
         }
     }
-    let (ms, ss) = mean_se(&single);
-    let (md, sd) = mean_se(&direct);
-    let (mf, sf) = mean_se(&full);
+    let (ms, ss) = image_mean(&single);
+    let (md, sd) = image_mean(&direct);
+    let (mf, sf) = image_mean(&full);
     println!(
         "single {ms:.5} ± {ss:.5}, surface bounces 0 {md:.5} ± {sd:.5}, full {mf:.5} ± {sf:.5}"
     );
