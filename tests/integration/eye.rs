@@ -264,7 +264,7 @@ fn in_slab_attenuation_lights_a_surface_inside_a_slab() {
         &text,
         "mixed_hard.ron",
         "Count(4)",
-        "EyeComposite(surfaces: true)",
+        "EyeComposite()",
         expected,
     );
     // Stated tolerances: the point sample lights the floor e^(tau / 4) too brightly and the fog

@@ -28,16 +28,10 @@ fn single_like_scattering(name: &str, spacing: &str) -> PipelineFile {
     let text = std::fs::read_to_string(root().join("pipelines").join(&file))
         .expect("pipeline file")
         .replace("VoxelSpacing(1.0)", spacing);
-    let eye = ["EyeComposite(surfaces: true)", "EyeComposite()"]
-        .into_iter()
-        .find(|e| text.contains(e))
-        .unwrap_or_else(|| panic!("{file} has no plain EyeComposite"));
-    let off = if eye == "EyeComposite()" {
-        "EyeComposite(in_slab: false)".to_owned()
-    } else {
-        eye.replace(')', ", in_slab: false)")
-    };
-    PipelineFile::parse(&file, &text.replace(eye, &off)).unwrap_or_else(|e| panic!("{e}"))
+    let eye = "EyeComposite()";
+    assert!(text.contains(eye), "{file} has no plain EyeComposite");
+    PipelineFile::parse(&file, &text.replace(eye, "EyeComposite(in_slab: false)"))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Renders keeping the final light, scattered and back channels for readback.

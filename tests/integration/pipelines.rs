@@ -65,25 +65,72 @@ fn scattering_models_are_a_pipeline_choice() {
 }
 
 #[test]
-fn a_scattering_model_the_eye_does_not_read_is_pruned() {
+fn a_feature_is_its_nodes_and_cannot_be_half_on() {
+    // The eye learns of multiple scattering from the graph: with the Scattering node it reads
+    // the scattered and back channels, without it neither.
+    let compile = |name: &str| {
+        let p = PipelineFile::load(&root().join("pipelines").join(name)).unwrap();
+        lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let reads = |g: &lightprop::frame_graph::CompiledGraph, node: &str| -> Vec<String> {
+        let n = g.node(node).unwrap_or_else(|| panic!("no node {node}"));
+        n.bindings
+            .iter()
+            .map(|b| g.resources()[b.resource].name.clone())
+            .collect()
+    };
+    let forward = compile("volume_forward.ron");
+    assert_eq!(
+        forward.features().provider("scattering"),
+        Some("scattering")
+    );
+    let eye = reads(&forward, "eye");
+    assert!(
+        eye.iter().any(|r| r == "scatter_buffer") && eye.iter().any(|r| r == "back_buffer"),
+        "{eye:?}"
+    );
+    let hard = compile("volume_hard.ron");
+    assert!(!hard.features().has("scattering"));
+    assert!(!reads(&hard, "eye").iter().any(|r| r.contains("scatter")));
+    // Half the feature (its per-slice node without its model) is refused, naming the node
+    // that is missing.
     let shipped = std::fs::read_to_string(root().join("pipelines/volume_forward.ron")).unwrap();
-    let text = shipped.replace("EyeComposite(scattering: true)", "EyeComposite()");
-    assert_ne!(text, shipped, "the edit must find the eye node");
+    let line = shipped
+        .lines()
+        .find(|l| l.contains("pass: Scattering("))
+        .expect("a Scattering node");
+    let text = shipped.replace(&format!("{line}\n"), "");
     let p = PipelineFile::parse("volume_forward.ron (edited)", &text).unwrap();
-    let g = lightprop::compile_pipeline(&p, (64, 64), &[]).unwrap();
+    let e = lightprop::compile_pipeline(&p, (64, 64), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("Scattering node"), "{e}");
+    let soft = std::fs::read_to_string(root().join("pipelines/volume_soft.ron")).unwrap();
+    let line = soft
+        .lines()
+        .find(|l| l.contains("pass: SoftShadows("))
+        .expect("a SoftShadows node");
+    let text = soft.replace(&format!("{line}\n"), "");
+    let p = PipelineFile::parse("volume_soft.ron (edited)", &text).unwrap();
+    let e = lightprop::compile_pipeline(&p, (64, 64), &[])
+        .unwrap_err()
+        .to_string();
     assert!(
-        !g.frame_order().contains(&"scattering"),
-        "{:?}",
-        g.frame_order()
+        e.contains("`blur` (SoftShadow)") && e.contains("SoftShadows node"),
+        "{e}"
     );
-    let mut order = g.per_slice_order();
-    order.sort();
-    assert_eq!(order, vec!["eye", "light"]);
-    let pruned: Vec<&str> = g.pruned().iter().map(|(n, _)| n.as_str()).collect();
-    assert!(
-        pruned.contains(&"scattering") && pruned.contains(&"scatter"),
-        "{pruned:?}"
-    );
+    // The flags the consuming passes had are gone: a file that sets one is told which field.
+    let old = shipped.replace("EyeComposite()", "EyeComposite(scattering: true)");
+    assert_ne!(old, shipped, "the edit must find the eye node");
+    let e = PipelineFile::parse("old.ron", &old)
+        .map_err(|e| e.to_string())
+        .and_then(|p| {
+            lightprop::compile_pipeline(&p, (64, 64), &[])
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })
+        .unwrap_err();
+    assert!(e.contains("scattering") && e.contains("old.ron"), "{e}");
 }
 
 #[test]

@@ -128,7 +128,7 @@ pub(crate) fn depth_slot(formats: &Formats) -> Slot {
     written_slot(LIGHT_DEPTH.0, formats.depth)
 }
 
-/// The read slot of the prepass's exit map (`PolygonPrepass(exits: true)`), which soft
+/// The read slot of the prepass's exit map (kept with a `SoftShadows` node), which soft
 /// shadows take as a second occluder layer.
 pub(crate) fn exit_slot(formats: &Formats) -> Slot {
     written_slot(LIGHT_EXIT.0, formats.depth)

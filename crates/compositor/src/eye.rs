@@ -11,28 +11,21 @@ use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, draw_polygons,
     render_pipeline, texture_group, texture_layout, window_state,
 };
-use lightprop_slicing::{SliceOrder, SlicePlan};
+use lightprop_slicing::{SliceOrder, SlicePlan, features};
 use serde::{Deserialize, Serialize};
 
-/// Parameters of `EyeComposite`.
+/// Parameters of `EyeComposite`. What it composites beyond the medium follows from the
+/// pipeline's feature nodes (`lightprop_slicing::features`): with a `PolygonPrepass` the
+/// polygon fragments of each slice's interval too (opaque ones from the prepass's G-buffer
+/// with opacity 1, semi-transparent ones drawn clipped to the interval), with the medium drawn
+/// only in front of opaque surfaces; with a `Scattering` node the scattering model's octaves
+/// and its scattered-light and back channels (`scatter_buffer`, `back_buffer`), read at each
+/// slice; with a `SoftShadows` node and polygons, surfaces read the light buffer blurred by
+/// what their shadows still owe at their depth (the blocker channel `soft_buffer`; volume
+/// samples read the per-slice blurred buffer as is).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EyeCompositeParams {
-    /// Mixed scenes: composite the polygon fragments of each slice's interval too (opaque ones
-    /// from the prepass's G-buffer with opacity 1, semi-transparent ones drawn clipped to the
-    /// interval), and draw the medium only in front of opaque surfaces.
-    #[serde(default)]
-    pub surfaces: bool,
-    /// Shade with the pipeline's scattering model (a `Scattering` node of crates/scatter):
-    /// its octaves and its scattered-light and back channels (`scatter_buffer`,
-    /// `back_buffer`), read at each slice.
-    #[serde(default)]
-    pub scattering: bool,
-    /// Soft shadows (a `SoftShadows` node of crates/soft_shadow): surfaces read the light
-    /// buffer blurred by what their shadows still owe at their depth (the blocker channel
-    /// `soft_buffer`). Needs `surfaces`; volume samples read the per-slice blurred buffer as is.
-    #[serde(default)]
-    pub soft: bool,
     /// Light each slab's in-scattering with the light's attenuation inside the slab (exact for
     /// a medium constant over the slab: `slab_lit` in slicing/frame.wgsl), and the polygons a
     /// slab holds with the light's attenuation from its light-near face to them
@@ -50,9 +43,6 @@ fn in_slab_default() -> bool {
 impl Default for EyeCompositeParams {
     fn default() -> Self {
         EyeCompositeParams {
-            surfaces: false,
-            scattering: false,
-            soft: false,
             in_slab: in_slab_default(),
         }
     }
@@ -63,9 +53,9 @@ pub struct EyeComposite {
     formats: Formats,
     surfaces: bool,
     in_slab: bool,
-    /// The scattered and back channels' read slots, with `scattering`.
+    /// The scattered and back channels' read slots, with a `Scattering` node.
     scattered: Option<[Slot; 2]>,
-    /// The blocker channel's read slot, with `soft`.
+    /// The blocker channel's read slot, with a `SoftShadows` node and polygons.
     soft: Option<Slot>,
 }
 
@@ -138,19 +128,16 @@ impl PassType for EyeComposite {
     type Params = EyeCompositeParams;
 
     fn new(params: EyeCompositeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
-        if params.soft && !params.surfaces {
-            return Err(ParamError::new(
-                "soft",
-                "only surfaces read the blocker channel; volume samples read the blurred light \
-                 buffer as is: set `surfaces: true` or leave `soft` out",
-            ));
-        }
+        let surfaces = ctx.has_feature(features::POLYGONS);
+        // Only surfaces read the blocker channel; volume samples read the blurred light buffer
+        // as is.
+        let soft = surfaces && ctx.has_feature(features::SOFT_SHADOWS);
         Ok(EyeComposite {
-            soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_buffer")),
+            soft: soft.then(|| soft_slot(ctx, "soft", "soft_buffer")),
             formats: Formats::new(ctx),
-            surfaces: params.surfaces,
+            surfaces,
             in_slab: params.in_slab,
-            scattered: params.scattering.then(|| {
+            scattered: ctx.has_feature(features::SCATTERING).then(|| {
                 [
                     scatter_slot(ctx, "scattered", "scatter_buffer"),
                     scatter_slot(ctx, "back", "back_buffer"),

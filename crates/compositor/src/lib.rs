@@ -8,9 +8,11 @@
 //!   step after the slices and writes `eye_surfaces`.
 //! - [`Resolve`] (frame): background, exposure, tonemap; writes `output` (sRGB8) and `hdr`.
 //!
-//! With `surfaces`/`occluders` set, EyeComposite, LightSeed and LightAttenuate also read the
-//! polygon prepass's G-buffer and light-depth map and draw semi-transparent triangles
-//! clipped to each slice's interval (paper section 4.1, region 2).
+//! No pass has a flag for a feature: with a `PolygonPrepass` in the pipeline (the `polygons`
+//! and `polygon_shadows` features of `lightprop_slicing::features`) EyeComposite, LightSeed
+//! and LightAttenuate also read its G-buffer and light-depth map and draw semi-transparent
+//! triangles clipped to each slice's interval (paper section 4.1, region 2); with a
+//! `Scattering` or `SoftShadows` node the eye and surface passes shade with the model.
 
 mod common;
 mod eye;

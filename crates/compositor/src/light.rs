@@ -3,6 +3,7 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, Slot, TextureHandle, UpdateContext,
 };
+use lightprop_slicing::features;
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, blendable, draw_polygons,
@@ -10,18 +11,15 @@ use lightprop_slicing::kit::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Parameters of `LightSeed`.
+/// Parameters of `LightSeed`: none. With polygon shadows (a `PolygonPrepass` with
+/// `shadows: true`) it also cuts the light buffer's polygon channel (alpha) where a region-1
+/// polygon blocks the light ray (reading the prepass's `light_depth`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LightSeedParams {
-    /// Mixed scenes: cut the light buffer's polygon channel (alpha) where a region-1 polygon
-    /// blocks the light ray (reads the prepass's `light_depth`).
-    #[serde(default)]
-    pub occluders: bool,
-}
+pub struct LightSeedParams {}
 
-/// Fills the light buffer with full transmittance before the first slice (and, with
-/// `occluders`, the shadow of region-1 polygons in its alpha channel).
+/// Fills the light buffer with full transmittance before the first slice (and, with polygon
+/// shadows, the shadow of region-1 polygons in its alpha channel).
 pub struct LightSeed {
     formats: Formats,
     occluders: bool,
@@ -45,10 +43,10 @@ impl PassType for LightSeed {
         "fills the light buffer with full transmittance (and region-1 polygon shadows)";
     type Params = LightSeedParams;
 
-    fn new(params: LightSeedParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+    fn new(_: LightSeedParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(LightSeed {
             formats: Formats::new(ctx),
-            occluders: params.occluders,
+            occluders: ctx.has_feature(features::POLYGON_SHADOWS),
         })
     }
 }
@@ -115,22 +113,16 @@ impl PreparedPass for SeedGpu {
     }
 }
 
-/// Parameters of `LightAttenuate`.
+/// Parameters of `LightAttenuate`: none. With polygon shadows (a `PolygonPrepass` with
+/// `shadows: true`) it also composites the polygons of each slice's interval into the light
+/// buffer: opaque ones (first hits in the prepass's `light_depth`) into its alpha channel,
+/// semi-transparent ones by multiplying rgb by 1 - opacity per layer. With soft shadows too
+/// (a `SoftShadows` node) the polygon channel is the opaque polygons' percentage-closer soft
+/// shadow at the next slice's plane, filtered over the light's shape in the light-depth and
+/// exit maps.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LightAttenuateParams {
-    /// Mixed scenes: also composite the polygons of each slice's interval into the light
-    /// buffer: opaque ones (first hits in the prepass's `light_depth`) into its alpha channel,
-    /// semi-transparent ones by multiplying rgb by 1 - opacity per layer.
-    #[serde(default)]
-    pub occluders: bool,
-    /// Soft pipelines (with a `SoftShadows` node): the polygon channel is the opaque
-    /// polygons' percentage-closer soft shadow at the next slice's plane, filtered over the
-    /// light's shape in the light-depth and exit maps (`PolygonPrepass(exits: true)`). Needs
-    /// `occluders`.
-    #[serde(default)]
-    pub soft: bool,
-}
+pub struct LightAttenuateParams {}
 
 /// Attenuates every light ray by the slab it crosses, per slice (ping-pong).
 pub struct LightAttenuate {
@@ -182,22 +174,22 @@ impl PassType for LightAttenuate {
         "attenuates every light ray by the slab it crosses (and by the slice's polygons)";
     type Params = LightAttenuateParams;
 
-    fn new(params: LightAttenuateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
-        if params.soft && !params.occluders {
-            return Err(ParamError::new(
-                "soft",
-                "soft shadows of polygons need their depth map: set `occluders: true` too",
-            ));
-        }
+    fn new(_: LightAttenuateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let occluders = ctx.has_feature(features::POLYGON_SHADOWS);
         Ok(LightAttenuate {
             formats: Formats::new(ctx),
-            occluders: params.occluders,
-            soft: params.soft,
+            occluders,
+            // Soft shadows of polygons need their depth map.
+            soft: occluders && ctx.has_feature(features::SOFT_SHADOWS),
         })
     }
 }
 
 impl Pass for LightAttenuate {
+    fn carries(&self) -> Vec<(&'static str, &'static str)> {
+        vec![("light_in", "light_out")]
+    }
+
     fn slots(&self) -> Vec<Slot> {
         let mut slots = kit::scene_slots(true);
         slots.extend([

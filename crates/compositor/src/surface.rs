@@ -6,6 +6,7 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
     RecordContext, Slot, TextureHandle,
 };
+use lightprop_slicing::features;
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
@@ -13,27 +14,22 @@ use lightprop_slicing::kit::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Parameters of `SurfaceShade`.
+/// Parameters of `SurfaceShade`: none. With a `Scattering` node, region-3 surfaces also
+/// receive the scattering model's final scattered light (`scatter_next`, after the last
+/// slice; region 1 lies before the medium and gets none); with a `SoftShadows` node, they
+/// read the final light buffer blurred by what their shadows still owe at their depth (the
+/// final blocker channel, `soft_next`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SurfaceShadeParams {
-    /// Region-3 surfaces also receive the scattering model's final scattered light
-    /// (`scatter_next`, after the last slice); region 1 lies before the medium and gets none.
-    #[serde(default)]
-    pub scattering: bool,
-    /// Soft shadows: region-3 surfaces read the final light buffer blurred by what their
-    /// shadows still owe at their depth (the final blocker channel, `soft_next`).
-    #[serde(default)]
-    pub soft: bool,
-}
+pub struct SurfaceShadeParams {}
 
 /// After the slices: shades the opaque surfaces of regions 1 and 3 in one step and places
 /// them in front of or behind the slices' result (paper section 4.1). Writes `eye_surfaces`.
 pub struct SurfaceShade {
     formats: Formats,
-    /// The final scattered channel's read slot, with `scattering`.
+    /// The final scattered channel's read slot, with a `Scattering` node.
     scattered: Option<Slot>,
-    /// The final blocker channel's read slot, with `soft`.
+    /// The final blocker channel's read slot, with a `SoftShadows` node.
     soft: Option<Slot>,
 }
 
@@ -54,13 +50,15 @@ impl PassType for SurfaceShade {
         "shades region-1 and region-3 surfaces after the slices and composites them";
     type Params = SurfaceShadeParams;
 
-    fn new(params: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+    fn new(_: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(SurfaceShade {
             formats: Formats::new(ctx),
-            scattered: params
-                .scattering
+            scattered: ctx
+                .has_feature(features::SCATTERING)
                 .then(|| scatter_slot(ctx, "scattered", "scatter_next")),
-            soft: params.soft.then(|| soft_slot(ctx, "soft", "soft_next")),
+            soft: ctx
+                .has_feature(features::SOFT_SHADOWS)
+                .then(|| soft_slot(ctx, "soft", "soft_next")),
         })
     }
 }

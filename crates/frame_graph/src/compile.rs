@@ -103,6 +103,7 @@ pub fn compile_keeping(
     };
     let mut draft = Draft::build(spec, source, registry, &sizes, &config.cannot_render)?;
     let substituted = std::mem::take(&mut draft.substituted);
+    let features = std::mem::take(&mut draft.features);
     let mut pruned = draft.apply_prunes(requested_prunes, source)?;
     let writers = writers(&draft)?;
     let carries = check_carries(&draft, &writers)?;
@@ -125,6 +126,7 @@ pub fn compile_keeping(
         resources: Vec::new(),
         physical: Vec::new(),
         pruned,
+        features,
     };
     assemble(&mut graph, draft, &kept, &order, &carries, keep_alive);
     Ok(graph)

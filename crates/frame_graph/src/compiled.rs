@@ -200,9 +200,15 @@ pub struct CompiledGraph {
     pub(crate) resources: Vec<CompiledResource>,
     pub(crate) physical: Vec<PhysicalResource>,
     pub(crate) pruned: Vec<(String, PruneReason)>,
+    pub(crate) features: crate::pass::Features,
 }
 
 impl CompiledGraph {
+    /// The features the pipeline's nodes provide (`PassType::provides`), with their nodes.
+    pub fn features(&self) -> &crate::pass::Features {
+        &self.features
+    }
+
     /// The pipeline's name.
     pub fn name(&self) -> &str {
         &self.name
@@ -333,6 +339,14 @@ pub(crate) fn human_bytes(bytes: u64) -> String {
 impl fmt::Display for CompiledGraph {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "pipeline \"{}\" ({})", self.name, self.file)?;
+        let features: Vec<String> = self
+            .features
+            .iter()
+            .map(|(feature, node)| format!("{feature} (`{node}`)"))
+            .collect();
+        if !features.is_empty() {
+            writeln!(f, "features: {}", features.join(", "))?;
+        }
         writeln!(f, "order:")?;
         for entry in &self.order {
             match *entry {

@@ -7,7 +7,7 @@ use crate::error::{GraphError, Location};
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 
-use crate::pass::{BuildContext, Pass, PassRegistry, PassScope};
+use crate::pass::{BuildContext, Features, Pass, PassRegistry, PassScope};
 use crate::prune::PruneReason;
 use crate::resource::{Access, BaseSizes, PhysicalDesc, ResourceDesc, SizeRule};
 use crate::spec::{NodeSpec, PassBody, PipelineSpec, SLICE_LOOP, SliceLoopSpec, Source};
@@ -76,6 +76,8 @@ pub(crate) struct Draft {
     pub slice_loop: Option<DraftLoop>,
     /// Formats replaced because the adapter cannot render them: target -> (asked, used).
     pub substituted: BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)>,
+    /// The features the nodes provide.
+    pub features: Features,
     /// How often each name was seen while building (to locate the n-th `name: "x"`).
     seen: BTreeMap<String, usize>,
 }
@@ -100,10 +102,12 @@ impl Draft {
     ) -> Result<Self, GraphError> {
         let used = RefCell::new(BTreeSet::new());
         let substituted = RefCell::new(BTreeMap::new());
+        let features = features(spec, source, registry);
         let inputs = Inputs {
             source,
             registry,
             build: BuildContext {
+                features: &features,
                 buffers: &spec.buffers,
                 used: &used,
                 cannot_render,
@@ -115,6 +119,7 @@ impl Draft {
             nodes: Vec::new(),
             slice_loop: None,
             substituted: BTreeMap::new(),
+            features: features.clone(),
             seen: BTreeMap::new(),
         };
         for node in &spec.frame {
@@ -286,7 +291,66 @@ impl Draft {
             let location = self.locate(inputs.source, &child.name)?;
             check_scope(child, &location, Some(&node.name), inputs.registry)?;
             let built = instantiate(child, location, NodeLevel::PerSlice, inputs)?;
+            self.add_carries(&built)?;
             self.nodes.push(built);
+        }
+        // Carries in name order, whoever declared them (the file's map is ordered so too).
+        if let Some(lp) = self.slice_loop.as_mut() {
+            lp.carry.sort();
+        }
+        Ok(())
+    }
+
+    /// Adds the carries per-slice node `node` declares (`Pass::carries`, pairs of its slots)
+    /// to the loop's, as the resources its slots are bound to. The same carry declared twice
+    /// (by the file and a node, or by two nodes) is one; one state carried to two nexts is
+    /// refused.
+    fn add_carries(&mut self, node: &DraftNode) -> Result<(), GraphError> {
+        let lp = self
+            .slice_loop
+            .as_mut()
+            .expect("per-slice nodes are added inside their loop");
+        for (state_slot, next_slot) in node.pass.carries() {
+            let resource = |slot: &str| {
+                node.bindings
+                    .iter()
+                    .find(|b| b.slot == slot)
+                    .map(|b| b.resource.clone())
+            };
+            let (Some(state), Some(next)) = (resource(state_slot), resource(next_slot)) else {
+                return Err(GraphError::Carry {
+                    location: node.location.clone(),
+                    node: lp.name.as_str().into(),
+                    state: state_slot.into(),
+                    next: next_slot.into(),
+                    message: format!(
+                        "node `{}` declares a carry between slots it does not have (a bug in \
+                         its pass kind `{}`)",
+                        node.name, node.kind
+                    )
+                    .into(),
+                });
+            };
+            match lp.carry.iter().find(|(s, _)| *s == state) {
+                Some((_, n)) if *n == next => {}
+                Some((_, other)) => {
+                    return Err(GraphError::Carry {
+                        location: node.location.clone(),
+                        node: lp.name.as_str().into(),
+                        state: state.as_str().into(),
+                        next: next.as_str().into(),
+                        message: format!(
+                            "node `{}` carries `{state}` to `{next}`, and the loop already \
+                             carries it to `{other}`: a state has one next; remove the \
+                             loop's `carry` entry or bind the node's `{next_slot}` to \
+                             `{other}`",
+                            node.name
+                        )
+                        .into(),
+                    });
+                }
+                None => lp.carry.push((state, next)),
+            }
         }
         Ok(())
     }
@@ -362,6 +426,25 @@ impl Draft {
     pub fn live_loop(&self) -> Option<&DraftLoop> {
         self.slice_loop.as_ref().filter(|lp| lp.removed.is_none())
     }
+}
+
+/// The features the pipeline's nodes provide, each with its first provider, in file order.
+fn features(spec: &PipelineSpec, source: &Source, registry: &PassRegistry) -> Features {
+    let mut features = Features::default();
+    let mut add = |node: &NodeSpec| {
+        if let PassBody::Call(call) = &node.pass {
+            for f in registry.provides(call, &source.file) {
+                features.insert(f, &node.name);
+            }
+        }
+    };
+    for node in &spec.frame {
+        match &node.pass {
+            PassBody::Loop(lp) => lp.per_slice.iter().for_each(&mut add),
+            PassBody::Call(_) => add(node),
+        }
+    }
+    features
 }
 
 /// Renames the bindings of `node` to `resource` of modify half `half` (`None`: the plain

@@ -37,6 +37,25 @@ impl fmt::Display for Location {
 /// Everything that can go wrong from parsing a pipeline file to executing a frame.
 #[derive(Debug, thiserror::Error)]
 pub enum GraphError {
+    /// A node is part of a feature whose providing node the pipeline lacks (a per-slice
+    /// scattering node without its model, say).
+    #[error(
+        "{location}: node `{node}` ({kind}) is part of the `{feature}` feature, which no node \
+         of the pipeline provides: {fix}"
+    )]
+    MissingFeature {
+        /// The node's `name:` in the file.
+        location: Location,
+        /// The node.
+        node: Box<str>,
+        /// Its pass kind.
+        kind: Box<str>,
+        /// The feature it needs.
+        feature: Box<str>,
+        /// What to add (the providing node, with an example).
+        fix: Box<str>,
+    },
+
     /// The pipeline file could not be read.
     #[error("{file}: cannot read the pipeline file: {message}")]
     Io {

@@ -94,6 +94,14 @@ impl PassError {
 pub trait Pass: Send + Sync {
     /// The resources and frame data the pass reads and writes; called once at compile time.
     fn slots(&self) -> Vec<Slot>;
+    /// A per-slice pass's loop carries, as pairs of its own slot names `(state, next)`: the
+    /// resource bound to `next` this slice is the one bound to `state` at the next slice
+    /// (`ScatterPropagate` carries `scatter_buffer` to `scatter_next`, say). The slice loop
+    /// adds them to its `carry` map, so a feature's nodes bring their carries with them.
+    /// The default carries nothing.
+    fn carries(&self) -> Vec<(&'static str, &'static str)> {
+        Vec::new()
+    }
     /// Builds the GPU objects and resolves slot handles, once per prepared graph.
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError>;
 }
@@ -128,9 +136,43 @@ pub trait Datum: Any + Send + Sync {
     const PRODUCER: &'static str;
 }
 
-/// What a pass constructor sees besides its parameters: the pipeline's buffer classes and
-/// the formats the adapter can render.
+/// The features a pipeline's nodes provide (`PassType::provides`), each with the node that
+/// provides it: what consuming passes adapt to when they are built
+/// ([`BuildContext::has_feature`]). The graph knows no feature; the names belong to the
+/// crates that provide and consume them.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    provided: BTreeMap<&'static str, String>,
+}
+
+impl Features {
+    /// Whether some node provides `feature`.
+    pub fn has(&self, feature: &str) -> bool {
+        self.provided.contains_key(feature)
+    }
+
+    /// The node that provides `feature`.
+    pub fn provider(&self, feature: &str) -> Option<&str> {
+        self.provided.get(feature).map(String::as_str)
+    }
+
+    /// Every provided feature with its node, by name.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, &str)> + '_ {
+        self.provided.iter().map(|(f, n)| (*f, n.as_str()))
+    }
+
+    /// Records that node `node` provides `feature` (the first provider is kept).
+    pub fn insert(&mut self, feature: &'static str, node: &str) {
+        self.provided
+            .entry(feature)
+            .or_insert_with(|| node.to_owned());
+    }
+}
+
+/// What a pass constructor sees besides its parameters: the pipeline's buffer classes, the
+/// formats the adapter can render and the features the pipeline's nodes provide.
 pub struct BuildContext<'a> {
+    pub(crate) features: &'a Features,
     pub(crate) buffers: &'a BTreeMap<String, BufferSpec>,
     pub(crate) used: &'a RefCell<BTreeSet<String>>,
     pub(crate) cannot_render: &'a [wgpu::TextureFormat],
@@ -139,6 +181,18 @@ pub struct BuildContext<'a> {
 }
 
 impl BuildContext<'_> {
+    /// Whether a node of the pipeline provides `feature` (`PassType::provides`): a consuming
+    /// pass builds the feature's contribution in (its slots, its shader code) exactly when
+    /// the feature's node is there, so a pipeline cannot enable half a feature.
+    pub fn has_feature(&self, feature: &str) -> bool {
+        self.features.has(feature)
+    }
+
+    /// The features the pipeline's nodes provide.
+    pub fn features(&self) -> &Features {
+        self.features
+    }
+
     /// The texel format of buffer class `class` (`buffers: {"light": (format: ...)}` in the
     /// file), or `default` when the file gives none; where the adapter cannot render it, its
     /// 16-bit fallback (listed in `CompiledGraph::format_fallbacks`).
@@ -185,12 +239,28 @@ pub trait PassType: Pass + Sized + 'static {
     type Params: DeserializeOwned;
     /// Validates the parameters and builds the pass.
     fn new(params: Self::Params, ctx: &BuildContext<'_>) -> Result<Self, ParamError>;
+    /// The features a node of this kind with `params` provides to the rest of the graph
+    /// (`"scattering"`, `"soft_shadows"`): the passes that consume a feature learn of it
+    /// through [`BuildContext::has_feature`] instead of a flag of their own. Called before any
+    /// node is built. The default provides none.
+    fn provides(params: &Self::Params) -> Vec<&'static str> {
+        let _ = params;
+        Vec::new()
+    }
+    /// Features this kind is part of and cannot work without, each with the fix to print
+    /// when no node provides it (`ScatterPropagate` needs `scattering`: "add a Scattering
+    /// node ..."). A node whose feature is missing is refused when it is built.
+    const REQUIRES: &'static [(&'static str, &'static str)] = &[];
 }
 
 /// A registered pass kind with its parameter type erased.
 trait Definition: Send + Sync {
     fn scope(&self) -> PassScope;
     fn summary(&self) -> &'static str;
+    /// The features the call provides; none when its parameters do not parse (building the
+    /// node reports that).
+    fn provides(&self, call: &PassCall, file: &str) -> Vec<&'static str>;
+    fn requires(&self) -> &'static [(&'static str, &'static str)];
     fn build(
         &self,
         call: &PassCall,
@@ -216,6 +286,16 @@ impl<T: PassType> Definition for Typed<T> {
 
     fn summary(&self) -> &'static str {
         T::SUMMARY
+    }
+
+    fn requires(&self) -> &'static [(&'static str, &'static str)] {
+        T::REQUIRES
+    }
+
+    fn provides(&self, call: &PassCall, file: &str) -> Vec<&'static str> {
+        call.parse_params::<T::Params>(file)
+            .map(|params| T::provides(&params))
+            .unwrap_or_default()
     }
 
     fn build(
@@ -295,6 +375,14 @@ impl PassRegistry {
         name == SLICE_LOOP || self.kinds.contains_key(name)
     }
 
+    /// The features call `call` provides (none for unknown kinds or bad parameters).
+    pub(crate) fn provides(&self, call: &PassCall, file: &str) -> Vec<&'static str> {
+        self.kinds
+            .get(call.kind.as_str())
+            .map(|def| def.provides(call, file))
+            .unwrap_or_default()
+    }
+
     pub(crate) fn scope(&self, name: &str) -> Option<PassScope> {
         self.kinds.get(name).map(|d| d.scope())
     }
@@ -319,6 +407,15 @@ impl PassRegistry {
                 known: self.kinds().iter().map(|k| k.0.into()).collect(),
             });
         };
+        if let Some((feature, fix)) = def.requires().iter().find(|(f, _)| !ctx.has_feature(f)) {
+            return Err(GraphError::MissingFeature {
+                location: location.clone(),
+                node: node.into(),
+                kind: call.kind.as_str().into(),
+                feature: (*feature).into(),
+                fix: (*fix).into(),
+            });
+        }
         def.build(call, file, ctx).map_err(|e| match e {
             BuildError::Parse(GraphError::Parse {
                 location, message, ..

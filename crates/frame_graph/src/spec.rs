@@ -65,7 +65,7 @@ pub struct PassCall {
     pub kind: String,
     /// 1-based line and column of the kind in the file.
     pub kind_position: (u32, u32),
-    /// The parameters as written, `(surfaces: true)`; `()` when the call has none.
+    /// The parameters as written, `(in_slab: false)`; `()` when the call has none.
     pub params: String,
     /// 1-based line and column where `params` starts in the file.
     pub params_position: (u32, u32),

@@ -21,7 +21,7 @@ use lightprop_slicing::gpu::{
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
 };
-use lightprop_slicing::{SceneInputs, SlicePlan};
+use lightprop_slicing::{SceneInputs, SlicePlan, features};
 use serde::{Deserialize, Serialize};
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -60,8 +60,9 @@ pub struct PolygonPrepassParams {
     pub shadows: bool,
     /// Also keep the nearest back-facing opaque hit per light ray (`light_exit`, where the ray
     /// leaves the first closed mesh it meets; meshes wound outward): soft shadows take it as
-    /// a second occluder layer, so a closed mesh shadows as a solid.
-    #[serde(default)]
+    /// a second occluder layer, so a closed mesh shadows as a solid. Not written in files: on
+    /// exactly when the pipeline has a `SoftShadows` node.
+    #[serde(skip)]
     pub exits: bool,
     /// Shadow-map depth bias and normal offset, in light-depth texels.
     #[serde(default = "default_bias")]
@@ -148,13 +149,22 @@ impl PassType for PolygonPrepass {
                                    light-space first-hit depth; writes the polygon uniforms";
     type Params = PolygonPrepassParams;
 
-    fn new(params: PolygonPrepassParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+    fn new(mut params: PolygonPrepassParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         params.validate()?;
+        params.exits = ctx.has_feature(features::SOFT_SHADOWS);
         Ok(PolygonPrepass {
             params,
             gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
             depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
         })
+    }
+
+    fn provides(params: &PolygonPrepassParams) -> Vec<&'static str> {
+        let mut provided = vec![features::POLYGONS];
+        if params.shadows {
+            provided.push(features::POLYGON_SHADOWS);
+        }
+        provided
     }
 }
 

@@ -1,7 +1,7 @@
 use crate::passes::{PipelineFile, registry};
 use lightprop_frame_graph::{
     CompiledGraph, External, ExternalLayouts, Externals, FrameData, FrameReport, GraphConfig,
-    GraphError, PassType, PreparedGraph, compile_keeping,
+    GraphError, PreparedGraph, compile_keeping,
 };
 use lightprop_gpu::GpuContext;
 use lightprop_metrics::HdrImage;
@@ -249,10 +249,7 @@ pub fn check_supported(
     pipeline: &str,
     graph: &CompiledGraph,
 ) -> Result<(), RendererError> {
-    let draws_meshes = graph
-        .nodes()
-        .iter()
-        .any(|n| *n.kind == *lightprop_prepass::PolygonPrepass::NAME);
+    let draws_meshes = graph.features().has(lightprop_slicing::features::POLYGONS);
     if !scene.meshes.is_empty() && !draws_meshes {
         return Err(RendererError::Unsupported {
             scene: scene.source_name.clone(),
@@ -549,9 +546,13 @@ impl Renderer {
         for i in 0..self.sweeps.len() {
             let inputs = self.sweep_inputs(i);
             let (mut hdr, mut report, plan, regions) = self.execute_sweep(gpu, inputs)?;
-            // The flip blend: near v.l = 0 the planner asks for the other slice order too
-            // and this render keeps `w` of the sum.
-            if let Some(w) = plan.flip_weight.filter(|w| *w < 1.0) {
+            // The flip blend: near v.l = 0 a FlipBlend node asks for the other slice order
+            // too and this render keeps `w` of the sum.
+            let flip = self
+                .data
+                .get::<lightprop_slicing::FlipWeight>()
+                .and_then(|f| f.0);
+            if let Some(w) = flip.filter(|w| *w < 1.0) {
                 let mut other = self.sweep_inputs(i);
                 other.order = Some(match plan.order {
                     lightprop_slicing::SliceOrder::FrontToBack => {

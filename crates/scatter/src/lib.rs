@@ -2,9 +2,9 @@
 //! octaves, chosen in pipeline files.
 //!
 //! - [`Scattering`] (frame) picks the model (`Cone` or `Octaves`), resolves its constants
-//!   from the scene's Henyey-Greenstein g, writes the frame's scattering uniforms (which the
-//!   eye and surface passes read with `scattering: true`) and seeds the scattered-light
-//!   channel `scatter_buffer` (buffer class `scatter`).
+//!   from the scene's Henyey-Greenstein g, writes the frame's scattering uniforms and seeds the scattered-light
+//!   channel `scatter_buffer` (buffer class `scatter`). It provides the `scattering`
+//!   feature, with which the eye and surface passes shade with the model.
 //! - [`ScatterPropagate`] (per slice, cone model) carries that channel one slab on: lateral
 //!   spread by variance, forward-cone scattering, the back-scattering window, attenuation.
 //! - [`LightBlur`] is a separable Gaussian blur of chosen light-buffer channels by a fixed

@@ -10,7 +10,7 @@ use lightprop_frame_graph::{
 use lightprop_slicing::SCATTER_BUFFER;
 use lightprop_slicing::gpu::{GpuFrame, SCATTER_UNIFORMS_OFFSET, ScatterUniforms};
 use lightprop_slicing::kit::begin_pass;
-use lightprop_slicing::{SceneInputs, SlicePlan};
+use lightprop_slicing::{SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 use std::f32::consts::FRAC_PI_2;
 
@@ -442,6 +442,10 @@ impl PassType for Scattering {
             model: params.model,
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
         })
+    }
+
+    fn provides(_: &ScatteringParams) -> Vec<&'static str> {
+        vec![features::SCATTERING]
     }
 }
 

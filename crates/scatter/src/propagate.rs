@@ -9,21 +9,18 @@ use lightprop_slicing::gpu::LIGHT_DEPTH;
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
 };
-use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER};
+use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER, features};
 use serde::Deserialize;
 
 /// Most taps on each side of the lateral blur.
 pub const MAX_SPREAD_TAPS: u32 = 32;
 
-/// Parameters of `ScatterPropagate`.
+/// Parameters of `ScatterPropagate`: none. With polygon shadows (a `PolygonPrepass` with
+/// `shadows: true`), opaque polygons (the prepass's light-depth map) stop scattered light at
+/// the slice whose interval holds their first hit.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ScatterPropagateParams {
-    /// Mixed scenes: opaque polygons (the prepass's light-depth map) stop scattered light at
-    /// the slice whose interval holds their first hit.
-    #[serde(default)]
-    pub occluders: bool,
-}
+pub struct ScatterPropagateParams {}
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -64,10 +61,15 @@ impl PassType for ScatterPropagate {
     const SCOPE: PassScope = PassScope::PerSlice;
     const SUMMARY: &'static str = "carries the cone model's scattered light one slab on: lateral spread, forward and back scattering, attenuation";
     type Params = ScatterPropagateParams;
+    const REQUIRES: &'static [(&'static str, &'static str)] = &[(
+        features::SCATTERING,
+        "add the model it propagates, a Scattering node in the frame list, e.g. \
+         `Node(name: \"scattering\", pass: Scattering(model: Cone(back_window: 8)))`",
+    )];
 
-    fn new(params: ScatterPropagateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+    fn new(_: ScatterPropagateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(ScatterPropagate {
-            occluders: params.occluders,
+            occluders: ctx.has_feature(features::POLYGON_SHADOWS),
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
             depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
@@ -76,6 +78,10 @@ impl PassType for ScatterPropagate {
 }
 
 impl Pass for ScatterPropagate {
+    fn carries(&self) -> Vec<(&'static str, &'static str)> {
+        vec![("scattered_in", "scattered_out"), ("back_in", "back_out")]
+    }
+
     fn slots(&self) -> Vec<Slot> {
         let as_written = |format| ResourceDesc::Texture2d {
             format,

@@ -170,7 +170,7 @@ pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) = ("light_depth", wgpu::Textu
 pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
     ("soft_buffer", wgpu::TextureFormat::Rgba32Float);
 
-/// The polygon prepass's light-exit map (`PolygonPrepass(exits: true)`): the s.x of the
+/// The polygon prepass's light-exit map (kept with a `SoftShadows` node): the s.x of the
 /// nearest back-facing opaque hit per light ray (where it leaves the first closed mesh it
 /// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
 pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) = ("light_exit", wgpu::TextureFormat::R32Float);

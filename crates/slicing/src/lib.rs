@@ -10,14 +10,36 @@ pub mod kit;
 mod plan;
 mod planner;
 
+/// The features a pipeline's nodes provide to the passes that consume them
+/// (`PassType::provides`, `BuildContext::has_feature`). A consuming pass (the eye, light and
+/// surface passes) builds a feature's contribution in exactly when the feature's node is in
+/// the pipeline, so a feature is its nodes: no consuming pass has a flag for it, and half a
+/// feature cannot be written.
+pub mod features {
+    /// Meshes: a `PolygonPrepass` node rasterizes them (the eye G-buffer, the light-depth
+    /// map); the eye pass composites their fragments and `SurfaceShade` shades regions 1
+    /// and 3.
+    pub const POLYGONS: &str = "polygons";
+    /// Polygon shadows (`PolygonPrepass(shadows: true)`, the default): the light passes cut
+    /// the light buffer where opaque polygons block it.
+    pub const POLYGON_SHADOWS: &str = "polygon_shadows";
+    /// Multiple scattering (a `Scattering` node): the eye and surface passes shade with its
+    /// model and read its scattered and back channels.
+    pub const SCATTERING: &str = "scattering";
+    /// Soft shadows from area lights (a `SoftShadows` node): surfaces read the blocker
+    /// channel, polygon shadows are percentage-closer over the light's shape, and the
+    /// prepass keeps each light ray's exit from the first closed mesh.
+    pub const SOFT_SHADOWS: &str = "soft_shadows";
+}
+
 pub use planner::{
-    EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs, SlicePlanner, SlicePlannerParams,
-    SlicedMeshes, eye_texture,
+    EYE_BUFFER, FlipBlend, FlipBlendParams, FlipWeight, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs,
+    SlicePlanner, SlicePlannerParams, SlicedMeshes, eye_texture,
 };
 
 /// Adds this crate's passes to `registry`.
 pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
-    registry.add::<SlicePlanner>();
+    registry.add::<SlicePlanner>().add::<FlipBlend>();
 }
 
 /// The shader library of a pass crate: this crate's shared WGSL and the crate's own files.

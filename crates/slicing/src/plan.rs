@@ -122,10 +122,6 @@ pub struct SlicePlan {
     /// Whether that box covers every mesh (`SlicePlanner(meshes: All)`), not only the
     /// semi-transparent ones: then no polygon lies in region 1 or 3 by design.
     pub all_meshes: bool,
-    /// The flip blend (`SlicePlanner(flip_blend: deg)`): this render's weight in a blend of
-    /// both slice orders, or `None` when the frame renders one order only. Near v.l = 0 the
-    /// renderer renders the other order too and adds `1 - weight` of it.
-    pub flip_weight: Option<f32>,
 }
 
 /// The weight of front-to-back slicing in a flip blend of half-width `half_deg` degrees:
@@ -222,7 +218,6 @@ impl SlicePlan {
             warnings,
             extent: inp.extent,
             all_meshes: false,
-            flip_weight: None,
         })
     }
 

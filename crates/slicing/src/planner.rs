@@ -49,7 +49,7 @@ pub struct SceneInputs {
     /// Fail instead of warning when slicing is not valid for the view and light.
     pub strict: bool,
     /// The slice order to use instead of the planner's choice: `None` always, except for the
-    /// renderer's second render of a flip blend (`SlicePlanner(flip_blend: ...)`).
+    /// renderer's second render of a flip blend (a `FlipBlend` node).
     pub order: Option<SliceOrder>,
 }
 
@@ -91,13 +91,6 @@ pub struct SlicePlannerParams {
     /// Which meshes the slices cover; default `Transparent`.
     #[serde(default)]
     pub meshes: SlicedMeshes,
-    /// Half-width in degrees of the flip blend (default 0: off). Within this many degrees of
-    /// v.l = 0, where the slicing switches between front to back and back to front, the frame
-    /// is rendered in both orders and blended with a smooth weight ([`flip_blend_weight`]), so
-    /// the image does not jump as the light or camera crosses the flip; those frames cost two
-    /// renders. Measured by `lightprop stability` (docs/stability.md).
-    #[serde(default)]
-    pub flip_blend: f32,
     /// Jittered slab offsets (default false): each pixel and light texel samples the medium
     /// at its own offset in [-D/2, D/2) from the slice plane along s (interleaved gradient
     /// noise, fixed across slices), so the slab steps of a hard-edged medium (wood-grain
@@ -164,15 +157,6 @@ impl PassType for SlicePlanner {
             }
             SliceSpacing::Count(_) => {}
         }
-        if !(params.flip_blend.is_finite() && (0.0..=45.0).contains(&params.flip_blend)) {
-            return Err(ParamError::new(
-                "flip_blend",
-                format!(
-                    "{} must be a half-width in degrees between 0 (off) and 45",
-                    params.flip_blend
-                ),
-            ));
-        }
         Ok(SlicePlanner { params })
     }
 }
@@ -219,14 +203,6 @@ impl PreparedPass for SlicePlanner {
         )
         .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
         plan.all_meshes = self.params.meshes == SlicedMeshes::All;
-        if self.params.flip_blend > 0.0 {
-            let w = flip_blend_weight(plan.view, plan.light_dir, self.params.flip_blend);
-            plan.flip_weight = Some(if plan.order == SliceOrder::FrontToBack {
-                w
-            } else {
-                1.0 - w
-            });
-        }
         if inputs.strict {
             plan.strict()
                 .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
@@ -238,6 +214,90 @@ impl PreparedPass for SlicePlanner {
         let slicing = &bytemuck::bytes_of(&frame)[..POLYGON_UNIFORMS_OFFSET as usize];
         ctx.queue().write_buffer(&buffers.frame_buffer, 0, slicing);
         ctx.put(plan)
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
+
+/// Parameters of `FlipBlend`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlipBlendParams {
+    /// Half-width in degrees of the blend, between 0 (off) and 45.
+    pub degrees: f32,
+}
+
+/// This frame's weight in a flip blend (a `FlipBlend` node's): the rendered order keeps
+/// `weight` and the other order `1 - weight`; `None` outside the blend's band, where one
+/// order renders alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlipWeight(pub Option<f32>);
+
+impl Datum for FlipWeight {
+    const PRODUCER: &'static str = "a FlipBlend node";
+}
+
+/// The flip blend: within `degrees` of v.l = 0, where the slicing switches between front to
+/// back and back to front, the frame is rendered in both orders and blended with a smooth
+/// weight ([`flip_blend_weight`]), so the image does not jump as the light or camera crosses
+/// the flip; those frames cost two renders. The multiple-scattering pipelines carry one
+/// (their scattered light changes most at the flip); measured by `lightprop stability`
+/// (docs/stability.md).
+pub struct FlipBlend {
+    degrees: f32,
+}
+
+impl PassType for FlipBlend {
+    const NAME: &'static str = "FlipBlend";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "near v.l = 0, blends the frame rendered in both slice orders";
+    type Params = FlipBlendParams;
+
+    fn new(params: FlipBlendParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        if !(params.degrees.is_finite() && (0.0..=45.0).contains(&params.degrees)) {
+            return Err(ParamError::new(
+                "degrees",
+                format!(
+                    "{} must be a half-width in degrees between 0 (off) and 45",
+                    params.degrees
+                ),
+            ));
+        }
+        Ok(FlipBlend {
+            degrees: params.degrees,
+        })
+    }
+}
+
+impl Pass for FlipBlend {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::consume::<SlicePlan>("slice_plan"),
+            Slot::produce::<FlipWeight>("flip_weight").sink(),
+        ]
+    }
+
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(FlipBlend {
+            degrees: self.degrees,
+        }))
+    }
+}
+
+impl PreparedPass for FlipBlend {
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let plan = ctx.get::<SlicePlan>()?;
+        let weight = (self.degrees > 0.0).then(|| {
+            let w = flip_blend_weight(plan.view, plan.light_dir, self.degrees);
+            if plan.order == SliceOrder::FrontToBack {
+                w
+            } else {
+                1.0 - w
+            }
+        });
+        ctx.put(FlipWeight(weight))
     }
 
     fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {

@@ -5,8 +5,8 @@
 //!   [`SoftUniforms`] and clears the blocker channel `soft_buffer`. With [`SoftUniforms`]
 //!   written, every surface's shadow test (`shadow_visibility` in
 //!   shaders/slicing/surface.wgsl) becomes a percentage-closer soft shadow of the opaque
-//!   polygons over the light's shape, and `LightAttenuate(soft: true)` gives the medium the
-//!   same.
+//!   polygons over the light's shape, and `LightAttenuate` gives the medium the same (it
+//!   provides the `soft_shadows` feature, which those passes and the prepass build in).
 //! - `SoftShadow` (per slice, after `LightAttenuate`): blurs the light buffer's transmittance
 //!   (what the medium and semi-transparent polygons leave) and the blocker channel by the
 //!   variance their shadows owe at the next slice (shaders/soft_shadow/soft_blur.wgsl) and
@@ -27,7 +27,7 @@ use lightprop_slicing::gpu::{GpuFrame, SOFT_BUFFER, SOFT_UNIFORMS_OFFSET, SoftUn
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
 };
-use lightprop_slicing::{LIGHT_BUFFER, SceneInputs, SlicePlan};
+use lightprop_slicing::{LIGHT_BUFFER, SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -150,6 +150,10 @@ impl PassType for SoftShadows {
             params,
             format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
         })
+    }
+
+    fn provides(_: &SoftShadowsParams) -> Vec<&'static str> {
+        vec![features::SOFT_SHADOWS]
     }
 }
 
@@ -282,6 +286,11 @@ impl PassType for SoftShadow {
     const SUMMARY: &'static str = "blurs the light buffer by the variance its shadows owe at \
                                    the next slice (soft shadows) and tracks their blockers";
     type Params = SoftShadowParams;
+    const REQUIRES: &'static [(&'static str, &'static str)] = &[(
+        features::SOFT_SHADOWS,
+        "add the virtual light it blurs by, a SoftShadows node in the frame list, e.g. \
+         `Node(name: \"soft\", pass: SoftShadows(kernel: Gaussian))`",
+    )];
 
     fn new(_: SoftShadowParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(SoftShadow {
@@ -292,6 +301,10 @@ impl PassType for SoftShadow {
 }
 
 impl Pass for SoftShadow {
+    fn carries(&self) -> Vec<(&'static str, &'static str)> {
+        vec![("soft_in", "soft_out")]
+    }
+
     fn slots(&self) -> Vec<Slot> {
         let light = ResourceDesc::Texture2d {
             format: self.light_format,

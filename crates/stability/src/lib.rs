@@ -252,7 +252,7 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
         (
             "flip",
             "Light across the axis flip (v.l = 0)",
-            "A cloud lit by a directional light swept across v.l = 0 in 1 degree steps, the camera fixed: FLIP between neighbouring frames, single and multiple scattering, unmitigated, with the flip blend (`SlicePlanner(flip_blend: 3.0)`) and as shipped. A pop is a neighbour FLIP at the flip above the steady change beside it.",
+            "A cloud lit by a directional light swept across v.l = 0 in 1 degree steps, the camera fixed: FLIP between neighbouring frames, single and multiple scattering, unmitigated, with the flip blend (a `FlipBlend(degrees: 3.0)` node) and as shipped. A pop is a neighbour FLIP at the flip above the steady change beside it.",
             case_flip,
         ),
         (
@@ -569,17 +569,39 @@ impl Ctx<'_> {
 }
 
 /// An embedded pipeline with its `SlicePlanner(...)` parameters, whatever they are, replaced
-/// by `planner`.
+/// by `planner`, and without a flip blend (its `FlipBlend` node, if any, removed): the
+/// slicing as `planner` says and nothing else.
 pub fn pipeline_with_planner(file: &str, planner: &str) -> Result<PipelineFile> {
+    pipeline_with_flip_blend(file, planner, None)
+}
+
+/// [`pipeline_with_planner`] with a `FlipBlend(degrees: ...)` node after the planner when
+/// `degrees` is given.
+pub fn pipeline_with_flip_blend(
+    file: &str,
+    planner: &str,
+    degrees: Option<f32>,
+) -> Result<PipelineFile> {
     let text = embedded(file)?;
     let from = planner_params(text)
         .ok_or_else(|| anyhow!("{file}: no `SlicePlanner(...)` node to set the planner of"))?;
-    embedded_edited(
-        file,
-        from,
-        &format!("SlicePlanner({planner})"),
-        "node to set the planner of",
-    )
+    let mut edited = String::with_capacity(text.len());
+    for line in text
+        .replace(from, &format!("SlicePlanner({planner})"))
+        .lines()
+    {
+        if line.contains("pass: FlipBlend(") {
+            continue;
+        }
+        edited.push_str(line);
+        edited.push('\n');
+        if let Some(d) = degrees.filter(|_| line.contains("pass: SlicePlanner(")) {
+            edited.push_str(&format!(
+                "        Node(name: \"flip\", pass: FlipBlend(degrees: {d:?})),\n"
+            ));
+        }
+    }
+    PipelineFile::parse(file, &edited).map_err(|e| anyhow!("{e}"))
 }
 
 /// An embedded pipeline as shipped (its flip blend and jitter kept), but for the planner's
@@ -801,10 +823,7 @@ fn case_flip(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
         for variant in ["off", "blend", "shipped"] {
             let p = match variant {
                 "off" => pipeline_with_planner(file, "spacing: Count(48)")?,
-                "blend" => pipeline_with_planner(
-                    file,
-                    &format!("spacing: Count(48), flip_blend: {BLEND:.1}"),
-                )?,
+                "blend" => pipeline_with_flip_blend(file, "spacing: Count(48)", Some(BLEND))?,
                 _ => pipeline_with_spacing(file, "Count(48)")?,
             };
             let mut r = ctx.renderer(&scene, &p)?;
@@ -1853,29 +1872,51 @@ mod tests {
     #[test]
     fn every_pipeline_the_suite_uses_takes_the_planner_parameters() {
         for (file, _) in EMBEDDED_PIPELINES {
-            pipeline_with_planner(file, "spacing: Count(16), flip_blend: 3.0, jitter: true")
+            pipeline_with_flip_blend(file, "spacing: Count(16), jitter: true", Some(3.0))
                 .unwrap_or_else(|e| panic!("{file}: {e}"));
         }
         assert!(pipeline_with_planner("nope.ron", "").is_err());
     }
 
     #[test]
+    fn the_suite_sets_or_removes_the_flip_blend() {
+        let nodes = |p: &PipelineFile| -> Vec<String> {
+            let g = lightprop_renderer::compile_pipeline(p, (64, 64), &[]).unwrap();
+            g.nodes()
+                .iter()
+                .filter(|n| &*n.kind == "FlipBlend")
+                .map(|n| n.name.clone())
+                .collect()
+        };
+        // volume_multiple.ron ships with one; the planner alone removes it.
+        let shipped = pipeline_with_spacing("volume_multiple.ron", "Count(16)").unwrap();
+        assert_eq!(nodes(&shipped), ["flip"]);
+        let off = pipeline_with_planner("volume_multiple.ron", "spacing: Count(16)").unwrap();
+        assert!(nodes(&off).is_empty());
+        let on = pipeline_with_flip_blend("volume_hard.ron", "spacing: Count(16)", Some(3.0));
+        assert_eq!(nodes(&on.unwrap()), ["flip"]);
+    }
+
+    #[test]
     fn planner_rejects_bad_flip_blend_and_jitter() {
-        let compile = |planner: &str| {
-            let p = pipeline_with_planner("volume_hard.ron", planner).map_err(|e| e.to_string())?;
+        let compile = |planner: &str, degrees: Option<f32>| {
+            let p = pipeline_with_flip_blend("volume_hard.ron", planner, degrees)
+                .map_err(|e| e.to_string())?;
             lightprop_renderer::compile_pipeline(&p, (64, 64), &[])
                 .map(|_| ())
                 .map_err(|e| e.to_string())
         };
-        compile("spacing: Count(16), flip_blend: 3.0, jitter: true").unwrap();
-        compile("spacing: Count(16), flip_blend: 0.0").unwrap();
-        compile("spacing: Count(16), flip_blend: 45.0").unwrap();
-        for bad in ["-1.0", "45.5", "inf", "NaN"] {
-            let e = compile(&format!("spacing: Count(16), flip_blend: {bad}")).unwrap_err();
-            assert!(e.contains("flip_blend"), "{bad}: {e}");
+        compile("spacing: Count(16), jitter: true", Some(3.0)).unwrap();
+        compile("spacing: Count(16)", Some(0.0)).unwrap();
+        compile("spacing: Count(16)", Some(45.0)).unwrap();
+        for bad in [-1.0, 45.5, f32::INFINITY, f32::NAN] {
+            let e = compile("spacing: Count(16)", Some(bad)).unwrap_err();
+            assert!(e.contains("degrees") && e.contains("flip"), "{bad}: {e}");
         }
-        assert!(compile("spacing: Count(16), jitter: 1").is_err());
-        assert!(compile("spacing: Count(16), flip_blnd: 3.0").is_err());
+        assert!(compile("spacing: Count(16), jitter: 1", None).is_err());
+        // The flip blend is a node of its own now: the planner refuses the old field.
+        assert!(compile("spacing: Count(16), flip_blend: 3.0", None).is_err());
+        assert!(compile("spacing: Count(16), flip_blnd: 3.0", None).is_err());
     }
 
     #[test]

@@ -556,3 +556,88 @@ Pipeline(
         "{light:?}"
     );
 }
+
+/// A pipeline whose feature node (`fog`) provides `fog`, and whose eye reads the fog's
+/// channel only because the graph has that feature; the light pass and the fog's per-slice
+/// node declare their own carries.
+const FEATURED: &str = r#"
+Pipeline(
+    name: "features",
+    frame: [
+        Node(name: "seed", pass: Frame(writes: ["light_buffer"])),
+        Node(name: "fog", pass: Frame(writes: ["fog_buffer"], provides: ["fog"])),
+        Node(name: "slices", pass: SliceLoop(
+            per_slice: [
+                Node(name: "eye", pass: Slice(reads: ["light_buffer"], accumulates: ["eye_buffer"], with_feature: {"fog": ["fog_buffer"]})),
+                Node(name: "light", pass: Slice(reads: ["light_buffer"], writes: ["light_next"], carries: [("light_buffer", "light_next")])),
+                Node(name: "fog_step", pass: Slice(reads: ["fog_buffer"], writes: ["fog_next"], carries: [("fog_buffer", "fog_next")])),
+            ],
+        )),
+        Node(name: "resolve", pass: Frame(reads: ["eye_buffer", "light_next"], sinks: ["output"])),
+    ],
+)
+"#;
+
+#[test]
+fn consuming_passes_learn_the_features_from_the_graph() {
+    let graph = compile_text(FEATURED, &[]).expect("compiles");
+    assert_eq!(graph.features().provider("fog"), Some("fog"));
+    assert!(!graph.features().has("smoke"));
+    let eye = graph.node("eye").expect("eye");
+    assert!(
+        eye.bindings.iter().any(|b| b.slot == "fog_buffer"),
+        "the eye reads the fog channel because the fog node is there"
+    );
+    assert!(graph.to_string().contains("features: fog (`fog`)"));
+    // Without the feature's nodes, the eye has no fog slot and nothing is left half on.
+    let plain = FEATURED
+        .replace(
+            "        Node(name: \"fog\", pass: Frame(writes: [\"fog_buffer\"], provides: [\"fog\"])),\n",
+            "",
+        )
+        .replace(
+            "                Node(name: \"fog_step\", pass: Slice(reads: [\"fog_buffer\"], writes: [\"fog_next\"], carries: [(\"fog_buffer\", \"fog_next\")])),\n",
+            "",
+        );
+    assert_ne!(plain, FEATURED);
+    let graph = compile_text(&plain, &[]).expect("compiles");
+    assert!(!graph.features().has("fog"));
+    let eye = graph.node("eye").expect("eye");
+    assert!(!eye.bindings.iter().any(|b| b.slot == "fog_buffer"));
+    assert!(!graph.to_string().contains("features:"));
+}
+
+#[test]
+fn per_slice_nodes_bring_their_carries() {
+    let graph = compile_text(FEATURED, &[]).expect("compiles");
+    let lp = graph.slice_loop().expect("loop");
+    assert_eq!(lp.carries.len(), 2, "the light's and the fog's");
+    for (state, next) in [("light_buffer", "light_next"), ("fog_buffer", "fog_next")] {
+        let res = graph.resource(state).expect(state);
+        assert_eq!(
+            res.carried.as_ref().map(|c| (c.role, c.partner.as_str())),
+            Some((CarryRole::State, next)),
+            "{state}"
+        );
+    }
+    // The same carry in the file too is one carry.
+    let both = FEATURED.replace(
+        "SliceLoop(\n",
+        "SliceLoop(\n            carry: {\"light_buffer\": \"light_next\"},\n",
+    );
+    assert_ne!(both, FEATURED);
+    let graph = compile_text(&both, &[]).expect("compiles");
+    assert_eq!(graph.slice_loop().expect("loop").carries.len(), 2);
+    // One state carried to two nexts is refused, naming the node and both nexts.
+    let clash = FEATURED.replace(
+        "SliceLoop(\n",
+        "SliceLoop(\n            carry: {\"light_buffer\": \"light_raw\"},\n",
+    );
+    let e = compile_text(&clash, &[]).expect_err("two nexts");
+    let text = e.to_string();
+    assert!(matches!(e, GraphError::Carry { .. }), "{text}");
+    assert!(
+        text.contains("`light`") && text.contains("light_next") && text.contains("light_raw"),
+        "{text}"
+    );
+}

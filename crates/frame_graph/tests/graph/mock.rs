@@ -80,13 +80,19 @@ pub struct Generic {
     pub light: bool,
     /// A parameter with a range, to test `InvalidParam` (must be at least 1).
     pub samples: Option<u32>,
+    /// Features the node provides (`PassType::provides`).
+    pub provides: Vec<String>,
+    /// Read slots the node adds when the pipeline has a feature: feature -> slots.
+    pub with_feature: BTreeMap<String, Vec<String>>,
+    /// Loop carries the node declares (`Pass::carries`): pairs of its slot names.
+    pub carries: Vec<(String, String)>,
 }
 
 fn leak(name: &str) -> &'static str {
     Box::leak(name.to_owned().into_boxed_str())
 }
 
-fn generic_slots(params: &Generic) -> Result<Vec<Slot>, ParamError> {
+fn generic_slots(params: &Generic, ctx: &BuildContext<'_>) -> Result<Vec<Slot>, ParamError> {
     if params.samples == Some(0) {
         return Err(ParamError::new(
             "samples",
@@ -157,13 +163,33 @@ fn generic_slots(params: &Generic) -> Result<Vec<Slot>, ParamError> {
             .map(|n| Slot::consume::<Plan>(leak(n))),
     );
     slots.extend(params.inputs.iter().map(|n| Slot::input::<Budget>(leak(n))));
+    for (feature, reads) in &params.with_feature {
+        if ctx.has_feature(feature) {
+            slots.extend(reads.iter().map(|n| Slot::read(leak(n), desc(n))));
+        }
+    }
     Ok(slots)
+}
+
+fn generic_pass<const PER_SLICE: bool>(
+    params: &Generic,
+    ctx: &BuildContext<'_>,
+) -> Result<GenericPass<PER_SLICE>, ParamError> {
+    Ok(GenericPass {
+        slots: generic_slots(params, ctx)?,
+        carries: params
+            .carries
+            .iter()
+            .map(|(s, n)| (leak(s), leak(n)))
+            .collect(),
+    })
 }
 
 /// A pass that only declares slots: `Frame(...)` when `PER_SLICE` is false, `Slice(...)`
 /// otherwise; both take the `Generic` parameters.
 pub struct GenericPass<const PER_SLICE: bool> {
     slots: Vec<Slot>,
+    carries: Vec<(&'static str, &'static str)>,
 }
 
 /// `Frame(...)`.
@@ -177,10 +203,12 @@ impl PassType for GenericPass<false> {
     const SUMMARY: &'static str = "a frame pass with parameterized slots";
     type Params = Generic;
 
-    fn new(params: Generic, _: &BuildContext<'_>) -> Result<Self, ParamError> {
-        Ok(GenericPass {
-            slots: generic_slots(&params)?,
-        })
+    fn new(params: Generic, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        generic_pass(&params, ctx)
+    }
+
+    fn provides(params: &Generic) -> Vec<&'static str> {
+        params.provides.iter().map(|f| leak(f)).collect()
     }
 }
 
@@ -190,16 +218,22 @@ impl PassType for GenericPass<true> {
     const SUMMARY: &'static str = "a per-slice pass with parameterized slots";
     type Params = Generic;
 
-    fn new(params: Generic, _: &BuildContext<'_>) -> Result<Self, ParamError> {
-        Ok(GenericPass {
-            slots: generic_slots(&params)?,
-        })
+    fn new(params: Generic, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        generic_pass(&params, ctx)
+    }
+
+    fn provides(params: &Generic) -> Vec<&'static str> {
+        params.provides.iter().map(|f| leak(f)).collect()
     }
 }
 
 impl<const PER_SLICE: bool> Pass for GenericPass<PER_SLICE> {
     fn slots(&self) -> Vec<Slot> {
         self.slots.clone()
+    }
+
+    fn carries(&self) -> Vec<(&'static str, &'static str)> {
+        self.carries.clone()
     }
 
     fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
