@@ -21,7 +21,7 @@
 @group(2) @binding(5) var scatter_in: texture_2d<f32>;
 // Its back channel (read only when frame.scatter.w is 1).
 @group(2) @binding(6) var back_in: texture_2d<f32>;
-// The soft-shadow blocker channel (read only with SOFT_SHADOWS, slicing/soft.wgsl).
+// The soft-shadow blocker channel (read only with the soft-shadow feature, feature/soft_shadows.wgsl).
 @group(2) @binding(7) var soft_in: texture_2d<f32>;
 // Soft shadows: the exit map (the light-depth map in its place otherwise).
 @group(2) @binding(8) var light_exit: texture_2d<f32>;
@@ -76,7 +76,7 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
     let g = textureLoad(gbuffer_position, vec2i(pos.xy), 0);
     let zs = dot(frame.axis.xyz, g.xyz);
-    let r = frame.surface_range;
+    let r = polygons.surface_range;
     if (g.w > 0.5 && zs > r.x && zs <= r.y) {
         return window_depth(zs);
     }

@@ -53,7 +53,7 @@ fn fs_copy(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 // (as occluded_between reads it); 1 where hard_open stays 1 at every slice.
 @fragment
 fn fs_occluder_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
-    if (frame.depth_params.w < 0.5) {
+    if (polygons.depth_params.w < 0.5) {
         return 1.0;
     }
     let d = depth_uv_of_light_uv(pos.xy * frame.light_size.zw);
@@ -115,10 +115,10 @@ fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let next = light_ray_at(pos.xy * frame.light_size.zw, slice.next);
     // Only medium samples read this channel (surfaces filter their own), so where the ray
     // meets no medium at the next plane it stays open and costs nothing.
-    if (frame.depth_params.w > 0.5 && sample_medium(next).x > 0.0) {
-        let texel_world = frame.depth_params.x * light_spread(next);
-        let samples = max(i32(frame.soft_extra.y) * 3 / 8, 2);
-        let search = max(i32(frame.soft_extra.z) * 3 / 4, 2);
+    if (polygons.depth_params.w > 0.5 && sample_medium(next).x > 0.0) {
+        let texel_world = polygons.depth_params.x * light_spread(next);
+        let samples = max(soft_samples().x * 3 / 8, 2);
+        let search = max(soft_samples().y * 3 / 4, 2);
         // A few samples per texel, at an offset in their cells that changes from texel to
         // texel (interleaved gradient noise) and from slice to slice (a 2D golden-ratio
         // sequence): the eye's bilinear lookups and its many slices average the light's shape
@@ -127,7 +127,7 @@ fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
         let p = pos.xy + vec2f(5.588, 4.123) * f32(slice.index % 64u);
         let ign = fract(52.9829189 * fract(dot(p, vec2f(0.06711056, 0.00583715))));
         let jitter = fract(vec2f(ign, fract(ign * 1.618034 + 0.5)) + f32(slice.index) * vec2f(0.7548777, 0.5698403));
-        open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * frame.depth_params.y, samples, search, jitter);
+        open = soft_visibility(light_depth, light_exit, next, vec3f(0.0), texel_world * polygons.depth_params.y, samples, search, jitter);
     }
     return vec4f(attenuated(pos), open);
 }
@@ -136,7 +136,7 @@ fn fs_soft(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 fn vs_polygon(@builtin(vertex_index) vi: u32) -> PolygonOut {
     let v = mesh_vertices[vi];
     let x = v.position.xyz;
-    return PolygonOut(light_clip(x, frame.light_rect, frame.depth_range.x, frame.depth_range.y), x, v.normal.xyz, u32(v.position.w));
+    return PolygonOut(light_clip(x, frame.light_rect, polygons.depth_range.x, polygons.depth_range.y), x, v.normal.xyz, u32(v.position.w));
 }
 
 @fragment

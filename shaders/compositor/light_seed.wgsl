@@ -10,6 +10,6 @@
 @fragment
 fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let uv = pos.xy * frame.light_size.zw;
-    let blocked = occluded_between(light_depth, uv, -3.0e38, frame.surface_range.x);
+    let blocked = occluded_between(light_depth, uv, -3.0e38, polygons.surface_range.x);
     return vec4f(1.0, 1.0, 1.0, 1.0 - blocked);
 }

@@ -19,7 +19,7 @@
 @group(2) @binding(5) var eye_in: texture_2d<f32>;
 // The scattering model's final scattered light (read only when frame.scatter.x is 1).
 @group(2) @binding(6) var scatter_final: texture_2d<f32>;
-// The final soft-shadow blocker channel (read only with SOFT_SHADOWS, slicing/soft.wgsl).
+// The final soft-shadow blocker channel (read only with the soft-shadow feature, feature/soft_shadows.wgsl).
 @group(2) @binding(7) var soft_final: texture_2d<f32>;
 // Soft shadows: the exit map (the light-depth map in its place otherwise).
 @group(2) @binding(8) var light_exit: texture_2d<f32>;
@@ -33,8 +33,8 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
         return slices;
     }
     let zs = dot(frame.axis.xyz, g.xyz);
-    let before = zs <= frame.surface_range.x;
-    let after = zs > frame.surface_range.y;
+    let before = zs <= polygons.surface_range.x;
+    let after = zs > polygons.surface_range.y;
     if (!(before || after)) {
         return slices;
     }

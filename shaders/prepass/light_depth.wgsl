@@ -12,7 +12,7 @@ struct VertexOut {
 @vertex
 fn vs(@builtin(vertex_index) vi: u32) -> VertexOut {
     let x = mesh_vertices[vi].position.xyz;
-    return VertexOut(light_clip(x, frame.depth_rect, frame.depth_range.x, frame.depth_range.y), x);
+    return VertexOut(light_clip(x, polygons.depth_rect, polygons.depth_range.x, polygons.depth_range.y), x);
 }
 
 @fragment
@@ -37,7 +37,7 @@ fn vs_faces(@builtin(vertex_index) vi: u32) -> FaceOut {
     let b = mesh_vertices[first + 1u].position.xyz;
     let c = mesh_vertices[first + 2u].position.xyz;
     let x = mesh_vertices[vi].position.xyz;
-    let clip = light_clip(x, frame.depth_rect, frame.depth_range.x, frame.depth_range.y);
+    let clip = light_clip(x, polygons.depth_rect, polygons.depth_range.x, polygons.depth_range.y);
     return FaceOut(clip, x, cross(b - a, c - a));
 }
 

@@ -21,20 +21,6 @@ struct Frame {
     image: vec4f,        // w, h, 1/w, 1/h
     background: vec4f,
     ambient: vec4f,      // w = Henyey-Greenstein g
-    depth_rect: vec4f,   // light-depth map: plane uv_min.xy, 1 / extent.xy
-    depth_size: vec4f,   // w, h, 1/w, 1/h
-    depth_params: vec4f, // texel world size on the light plane, bias and normal offset (texels), has meshes
-    surface_range: vec4f, // region 1 if s.x <= x, region 3 if s.x > y; eye near z, far w
-    depth_range: vec4f,  // s.x range of the light-depth attachment (x, y)
-    // Written by the scattering model's node (ScatterUniforms):
-    scatter: vec4f,      // x = 1 with a scattered-light channel, y = its phase g, z = octave count, w = 1 with a back channel
-    octaves: vec4f,      // octave constants a (extinction), b (scattering), c (phase g); w = back channel's phase g
-    fluence: vec4f,      // the eye's weights of the scattered (x) and back (y) channels: fluence per unit flux
-    // Written by the soft-shadow node (SoftUniforms):
-    soft_shape: vec4f,   // the projected area light's half axes A (xy) and B (zw) on the light plane
-    soft_params: vec4f,  // x = shape (0 none, 1 rectangle, 2 disk), y = kernel (0 Gaussian, 1 box), zw = light variance along e1, e2
-    soft_extra: vec4f,   // x = s.p of the light plane, y = surface samples per axis, z = blocker samples per axis, w = most blur taps per side
-    soft_depth: vec4f,   // xy = the true light's offset along s per unit of each half axis, zw = the propagation direction's in-plane lean per unit of s
 }
 
 struct VolumeParams {
@@ -184,13 +170,13 @@ fn light_uv(x: vec3f) -> vec2f {
 
 // Light-depth map coordinate of world point x.
 fn depth_uv(x: vec3f) -> vec2f {
-    return (light_plane_coords(x) - frame.depth_rect.xy) * frame.depth_rect.zw;
+    return (light_plane_coords(x) - polygons.depth_rect.xy) * polygons.depth_rect.zw;
 }
 
 // Light-depth map coordinate of light-buffer coordinate uv (same light ray).
 fn depth_uv_of_light_uv(uv: vec2f) -> vec2f {
     let q = frame.light_rect.xy + uv / frame.light_rect.zw;
-    return (q - frame.depth_rect.xy) * frame.depth_rect.zw;
+    return (q - polygons.depth_rect.xy) * polygons.depth_rect.zw;
 }
 
 // Distance factor of x from a point light along the slice axis relative to the light plane
@@ -261,16 +247,6 @@ fn phase_hg(g: f32, cos_theta: f32) -> f32 {
     return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
 }
 
-// Set (1) by the eye and surface passes that shade a scattering model (`scattering: true`):
-// without it their pipelines compile single scattering only, with no octave loop, channel
-// lookups or branches on frame.scatter (about 10% of the eye pass on lavapipe).
-override SCATTERING: bool = false;
-
-// t^e for transmittances t in [0, 1] and e > 0 (0 where t is 0; pow is undefined there).
-fn pow_transmittance(t: vec3f, e: f32) -> vec3f {
-    return select(exp2(e * log2(max(t, vec3f(1e-38)))), vec3f(0.0), t <= vec3f(0.0));
-}
-
 // In-slab light attenuation (EyeComposite's `in_slab`; off: the paper's point sample). A slab
 // holds its sample's medium over its thickness D along the slice axis, from its plane (where
 // the light buffer's transmittance holds) away from the light. Lit in-scattering of the slab
@@ -306,37 +282,6 @@ fn slab_lit(alpha: f32, sigma_t: f32, ds: f32, cos_l: f32) -> f32 {
         return a * one_minus_exp_over(a + b);
     }
     return a * exp(-b) * one_minus_exp_over(a - b);
-}
-
-// The phase-weighted fraction of the key light's irradiance that a medium sample scatters
-// toward the eye, per unit albedo: p(g) * T for single scattering. With octaves (Wrenninge et
-// al.), octave i scatters b^i of it with transmittance T^(a^i) and phase g c^i. `scattered`
-// is the scattered-light channel's value there (the model's forward-scattered light, taken as
-// travelling along the light; zero without one), shaded with the phase g frame.scatter.y;
-// `back` the back channel's (light travelling toward the light), with g frame.octaves.w.
-fn light_phase_sum(t: vec3f, scattered: vec3f, back: vec3f, cos_theta: f32) -> vec3f {
-    let g = frame.ambient.w;
-    var sum = phase_hg(g, cos_theta) * t;
-    if (!SCATTERING) {
-        return sum;
-    }
-    let octaves = u32(frame.scatter.z);
-    var ai = 1.0;
-    var bi = 1.0;
-    var ci = 1.0;
-    for (var i = 1u; i < octaves; i++) {
-        ai *= frame.octaves.x;
-        bi *= frame.octaves.y;
-        ci *= frame.octaves.z;
-        sum += bi * phase_hg(g * ci, cos_theta) * pow_transmittance(t, ai);
-    }
-    if (frame.scatter.x > 0.5) {
-        sum += phase_hg(frame.scatter.y, cos_theta) * scattered * frame.fluence.x;
-    }
-    if (frame.scatter.w > 0.5) {
-        sum += phase_hg(frame.octaves.w, -cos_theta) * back * frame.fluence.y;
-    }
-    return sum;
 }
 
 fn sample_volume(i: u32, uvw: vec3f) -> f32 {
@@ -543,23 +488,6 @@ fn light_buffer_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
     return light_buffer_lookup4(tex, uv).rgb;
 }
 
-// The scattered-light channel's rgb at light-buffer coordinate uv (bilinear, any size); zero
-// outside it and without a scattering model that keeps one.
-fn scattered_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
-    if (!SCATTERING || frame.scatter.x < 0.5) {
-        return vec3f(0.0);
-    }
-    return channel_lookup(tex, uv);
-}
-
-// The back channel's rgb at uv; zero without one.
-fn back_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
-    if (!SCATTERING || frame.scatter.w < 0.5) {
-        return vec3f(0.0);
-    }
-    return channel_lookup(tex, uv);
-}
-
 // Bilinear rgb of a scattering channel at uv; zero outside it.
 fn channel_lookup(tex: texture_2d<f32>, uv: vec2f) -> vec3f {
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
@@ -578,3 +506,8 @@ fn fullscreen_position(vi: u32) -> vec4f {
     let y = f32(vi & 2u) * 2.0 - 1.0;
     return vec4f(x, y, 0.0, 1.0);
 }
+
+// The features' modules: the polygon prepass's uniforms (`polygons`, crates/prepass) and
+// multiple scattering's light_phase_sum, scattered_lookup and back_lookup (crates/scatter).
+#include "feature/polygons.wgsl"
+#include "feature/scattering.wgsl"

@@ -1,7 +1,9 @@
 // Polygon helpers every pass that draws or shades meshes shares: eye and light projections
 // of world points, the shadow-map visibility test, and Lambertian surface shading (the
-// reference renderer's surface model). Include after slicing/frame.wgsl.
-#include "slicing/soft.wgsl"
+// reference renderer's surface model). The soft-shadow feature's module
+// (`feature/soft_shadows.wgsl`) supplies soft_on and soft_visibility.
+#include "slicing/frame.wgsl"
+#include "feature/soft_shadows.wgsl"
 
 // Clip position of world point x for the eye (the inverse of eye_ray): depth 0 at the
 // prepass near plane, 1 at its far plane.
@@ -10,8 +12,8 @@ fn eye_clip(x: vec3f) -> vec4f {
     let r = frame.cam_right.xyz;
     let u = frame.cam_up.xyz;
     let z = dot(d, frame.cam_fwd.xyz);
-    let near = frame.surface_range.z;
-    let far = frame.surface_range.w;
+    let near = polygons.surface_range.z;
+    let far = polygons.surface_range.w;
     let px = dot(d, r) / dot(r, r);
     let py = dot(d, u) / dot(u, u);
     if (is_orthographic()) {
@@ -46,13 +48,14 @@ fn light_clip(x: vec3f, rect: vec4f, zlo: f32, zhi: f32) -> vec4f {
 
 // Fraction of the key light reaching surface point x (normal n, zero for volume samples)
 // past opaque polygons: 2x2 bilinear percentage-closer test against the first-hit s.x the
-// prepass stored per light ray. Under an area light (soft.wgsl) the soft shadow instead, which
-// also reads the exit map `exits` (`PolygonPrepass(exits: true)`; any texture otherwise).
+// prepass stored per light ray. Under an area light with the soft-shadow feature
+// (soft_shadow/feature_soft_shadows.wgsl) its soft shadow instead, which also reads the exit
+// map `exits` (kept with a SoftShadows node; any texture otherwise).
 fn shadow_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f) -> f32 {
-    if (frame.depth_params.w < 0.5) {
+    if (polygons.depth_params.w < 0.5) {
         return 1.0;
     }
-    let texel = frame.depth_params.x * light_spread(x);
+    let texel = polygons.depth_params.x * light_spread(x);
     var xo = x;
     if (dot(n, n) > 0.0) {
         let l = light_at(x).dir;
@@ -60,7 +63,7 @@ fn shadow_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n
         if (dot(nl, l) > 0.0) {
             nl = -nl;
         }
-        xo = x + nl * (texel * frame.depth_params.z);
+        xo = x + nl * (texel * polygons.depth_params.z);
     }
     if (!is_directional() && dot(frame.axis.xyz, xo - frame.light_pos.xyz) <= 0.0) {
         return 1.0;
@@ -70,9 +73,10 @@ fn shadow_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n
         return 1.0;
     }
     if (soft_on()) {
-        return soft_visibility(depth, exits, xo, n, texel * frame.depth_params.y, i32(frame.soft_extra.y), i32(frame.soft_extra.z), vec2f(0.5));
+        let samples = soft_samples();
+        return soft_visibility(depth, exits, xo, n, texel * polygons.depth_params.y, samples.x, samples.y, vec2f(0.5));
     }
-    let zs = dot(frame.axis.xyz, xo) - texel * frame.depth_params.y;
+    let zs = dot(frame.axis.xyz, xo) - texel * polygons.depth_params.y;
     let fp = footprint(vec2i(textureDimensions(depth)), uv);
     let lit = select(vec4f(0.0), vec4f(1.0), vec4f(zs) <= depth_footprint(depth, fp));
     return dot(bilinear_weights(fp), lit);
@@ -107,114 +111,10 @@ fn tangent_depth(x: vec3f, n: vec3f, q: vec2f) -> f32 {
     return dot(s, p + d * t);
 }
 
-// Percentage-closer soft shadow of opaque polygons at point x (normal n; zero for a medium
-// sample) from the area light (soft.wgsl), `samples` per axis (`search_samples` for the
-// blocker search) at `jitter` in their cells (0.5: the centres), `bias` in s.x units. Two
-// occluder layers: the first hits (`depth`) and the back faces where rays leave the first
-// closed mesh (`exits`), so a closed mesh also blocks the oblique rays that pass its first
-// surface's edge and leave through its side. For each layer, search its map for blockers
-// over the light's shape scaled to the nearest mesh and take their mean zeta_b (from the
-// blockers' mean ratio of receiver to blocker distance along their rays); then each
-// light sample is open where its ray passes both layers, each at the texel the sample sees
-// through it, shifted by Z_ref (zeta_b - zeta_r) times the sample's offset on the light. Exact
-// for one planar occluder parallel to the slices.
-fn soft_visibility(depth: texture_2d<f32>, exits: texture_2d<f32>, x: vec3f, n: vec3f, bias: f32, samples: i32, search_samples: i32, jitter: vec2f) -> f32 {
-    let zx = dot(frame.axis.xyz, x);
-    let zeta_r = soft_zeta(zx);
-    let q_r = light_plane_coords(x);
-    let a = frame.soft_shape.xy;
-    let b = frame.soft_shape.zw;
-    let zref = soft_zref();
-    // The search covers blockers from the nearest mesh on, but none nearer the light plane
-    // than a quarter of x's distance from it: meshes reach behind the light plane when the
-    // slices are tilted against the light (half-angle slicing), and their depth there made
-    // the search so wide that its samples missed the blockers and lit x fully (a sphere's
-    // shadow on the floor vanished). Blockers nearer than that, whose penumbra would exceed 3
-    // times the light's size, are found only within that reach.
-    let sp = frame.soft_extra.x;
-    let near = max(frame.depth_range.x, sp + 0.25 * (zx - sp));
-    let search = zref * max(soft_zeta(near) - zeta_r, 0.0);
-    let nb = max(search_samples, 1);
-    let size = vec2i(textureDimensions(depth));
-    // Each blocker as Z_r / Z_o along its own ray (the receiver's tangent plane over the
-    // blocker's depth): distances along s differ from ray to ray by the ray's cosine to s,
-    // their ratio along one ray does not, so a blocker plane tilted against the slices
-    // averages to its ratio at the edge, not to a mean depth. The tangent plane is held within
-    // 20% of x's own distance: a receiver the light grazes would put it far off (the desk in
-    // smoke: FLIP 0.124 unclamped, 0.100).
-    let reach = 0.2 * (zx - sp);
-    var zeta_sum = vec2f(0.0);
-    var found = vec2f(0.0);
-    for (var j = 0; j < nb; j++) {
-        for (var i = 0; i < nb; i++) {
-            let f = (vec2f(f32(i), f32(j)) + jitter) / f32(nb) * 2.0 - 1.0;
-            let y = soft_shape_point(f);
-            let q = q_r + search * (y.x * a + y.y * b);
-            let uv = (q - frame.depth_rect.xy) * frame.depth_rect.zw;
-            if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
-                continue;
-            }
-            let t = clamp(vec2i(uv * vec2f(size)), vec2i(0), size - 1);
-            // receiver_depth(x, n, q), from the tangent depth the ratio needs too.
-            let zt = tangent_depth(x, n, q);
-            let limit = min(zt, zx) - bias;
-            let zeta_t = soft_zeta(clamp(zt, zx - reach, zx + reach));
-            let first = textureLoad(depth, t, 0).r;
-            let leave = textureLoad(exits, t, 0).r;
-            if (first < limit) {
-                zeta_sum.x += soft_zeta(first) / zeta_t;
-                found.x += 1.0;
-            }
-            if (leave < limit) {
-                zeta_sum.y += soft_zeta(leave) / zeta_t;
-                found.y += 1.0;
-            }
-        }
-    }
-    if (found.x == 0.0) {
-        return 1.0;
-    }
-    // zeta_b = (mean ratio) zeta_r, as a distance Z_b from the light plane per layer.
-    let z_x = 1.0 / zeta_r;
-    let z_b = z_x / max(zeta_sum / max(found, vec2f(1.0)), vec2f(1.0));
-    let p = frame.light_pos.xyz;
-    let ep = vec2f(dot(frame.light_e1.xyz, p), dot(frame.light_e2.xyz, p));
-    let np = max(samples, 1);
-    var lit = 0.0;
-    for (var j = 0; j < np; j++) {
-        for (var i = 0; i < np; i++) {
-            let f = (vec2f(f32(i), f32(j)) + jitter) / f32(np) * 2.0 - 1.0;
-            let y = soft_shape_point(f);
-            let offset = y.x * a + y.y * b;
-            let delta = dot(y, frame.soft_depth.xy);
-            var open = layer_open(depth, x, n, soft_sample_q(ep, zref, q_r, z_x, z_b.x, offset, delta), bias);
-            if (found.y > 0.0) {
-                open *= layer_open(exits, x, n, soft_sample_q(ep, zref, q_r, z_x, z_b.y, offset, delta), bias);
-            }
-            lit += open;
-        }
-    }
-    return lit / f32(np * np);
-}
-
-// The light-plane point through which light sample (virtual offset `offset`, true depth
-// `delta` off the light plane along s) reaches x (light-plane point q_r, distance z_x from the
-// light plane) past a blocker at distance z_b: where the segment from the sample's true
-// position to x crosses z_b, seen from the light's centre. With delta = 0 it is
-// q_r + Z_ref (1/z_b - 1/z_x) offset, the virtual light's shift; delta places a light tilted
-// against the slices at its true depth. `ep` is the light centre's light-plane point, `zref`
-// the light-buffer plane's distance from the light plane.
-fn soft_sample_q(ep: vec2f, zref: f32, q_r: vec2f, z_x: f32, z_b: f32, offset: vec2f, delta: f32) -> vec2f {
-    let sample = offset + frame.soft_depth.zw * delta;
-    let lambda = clamp((z_b - delta) / max(z_x - delta, 1e-6), 0.0, 1.0);
-    let crossing = (1.0 - lambda) * sample + lambda * (q_r - ep) * (z_x / zref);
-    return ep + crossing * (zref / max(z_b, 1e-6));
-}
-
 // The share of light-plane point q's 2x2 texels of occluder layer `layer` that a ray toward x
 // passes (their depth at or beyond x's receiver depth); 1 outside the map.
 fn layer_open(layer: texture_2d<f32>, x: vec3f, n: vec3f, q: vec2f, bias: f32) -> f32 {
-    let uv = (q - frame.depth_rect.xy) * frame.depth_rect.zw;
+    let uv = (q - polygons.depth_rect.xy) * polygons.depth_rect.zw;
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
         return 1.0;
     }
@@ -254,10 +154,10 @@ fn shade_surface(x: vec3f, n_in: vec3f, albedo: vec3f, view_dir: vec3f, transmit
 
 // Eye-ray parameter of world point x on the ray through its pixel.
 // The depth of s.x in the windows of the eye and light passes (crates/compositor/src/eye.rs,
-// light.rs): (0, 1) over the slice loop's surface range (frame.surface_range.xy), monotonic,
+// light.rs): (0, 1) over the slice loop's surface range (polygons.surface_range.xy), monotonic,
 // so a depth test of a slice's end against it compares s.x.
 fn window_depth(z: f32) -> f32 {
-    let r = frame.surface_range;
+    let r = polygons.surface_range;
     return 0.001 + 0.998 * clamp((z - r.x) / max(r.y - r.x, 1e-30), 0.0, 1.0);
 }
 
@@ -277,7 +177,7 @@ fn eye_t(ray: Ray, x: vec3f) -> f32 {
 // Fraction of the light ray through light-buffer coordinate uv whose first opaque hit lies
 // in (lo, hi]: 2x2 bilinear coverage of the light-depth map.
 fn occluded_between(depth: texture_2d<f32>, uv: vec2f, lo: f32, hi: f32) -> f32 {
-    if (frame.depth_params.w < 0.5) {
+    if (polygons.depth_params.w < 0.5) {
         return 0.0;
     }
     let d = depth_uv_of_light_uv(uv);

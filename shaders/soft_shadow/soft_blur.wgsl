@@ -4,7 +4,7 @@
 // polygon channel (a), opaque polygons' soft shadow, LightAttenuate filters afresh at each
 // slice and it passes through unblurred.
 //
-// Every texel keeps a blocker channel beside the light (the `soft` buffer; slicing/soft.wgsl):
+// Every texel keeps a blocker channel beside the light (the `soft` buffer; feature_soft_shadows.wgsl):
 // W, the luminance the ray has lost, M = sum of W zeta (where it was lost), P = sum of W V
 // (the zeta^2 variance each lost share's shadow has been blurred by) and, in w, the variance
 // the channel itself has been spread by. The light leaving this
@@ -51,7 +51,7 @@ fn soft_taps(sigma: f32, most: f32) -> BlurTaps {
 }
 
 fn soft_box() -> bool {
-    return frame.soft_params.y > 0.5;
+    return soft.soft_params.y > 0.5;
 }
 
 fn at(texel: vec2i, step: vec2i, i: i32) -> vec2i {
@@ -65,7 +65,7 @@ fn at(texel: vec2i, step: vec2i, i: i32) -> vec2i {
 fn blur_along(texel: vec2i, step: vec2i, sigma_light: f32, sigma_aux: f32) -> Blurred {
     let centre = Blurred(textureLoad(light_src, texel, 0), textureLoad(aux_src, texel, 0));
     var out = centre;
-    let tl = soft_taps(sigma_light, frame.soft_extra.w);
+    let tl = soft_taps(sigma_light, soft.soft_extra.w);
     if (tl.count > 0) {
         var light = vec4f(0.0);
         var weights = 0.0;

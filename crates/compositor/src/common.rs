@@ -82,20 +82,6 @@ pub(crate) fn soft_slot(
     written_slot(slot, ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1)).resource(resource)
 }
 
-/// The fragment constants of a pass that shades the scattering model (`SCATTERING` in
-/// slicing/frame.wgsl) and reads the soft-shadow blocker channel (`SOFT_SHADOWS` in
-/// slicing/soft.wgsl); none for single scattering under hard shadows.
-pub(crate) fn shading_constants(scattering: bool, soft: bool) -> Vec<(&'static str, f64)> {
-    let mut c = Vec::new();
-    if scattering {
-        c.push(("SCATTERING", 1.0));
-    }
-    if soft {
-        c.push(("SOFT_SHADOWS", 1.0));
-    }
-    c
-}
-
 /// The shader library the compositor's passes compile from.
 pub(crate) fn library() -> lightprop_gpu::ShaderLibrary {
     lightprop_slicing::shader_library(crate::SHADERS)

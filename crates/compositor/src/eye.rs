@@ -1,6 +1,6 @@
 use crate::common::{
-    Formats, exit_slot, library, scatter_slot, shading_constants, slice_polygons, soft_slot,
-    surface_handles, surface_slots,
+    Formats, exit_slot, library, scatter_slot, slice_polygons, soft_slot, surface_handles,
+    surface_slots,
 };
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
@@ -8,8 +8,8 @@ use lightprop_frame_graph::{
 };
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, draw_polygons,
-    render_pipeline, texture_group, texture_layout, window_state,
+    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
+    begin_pass, draw_polygons, render_pipeline, texture_group, texture_layout, window_state,
 };
 use lightprop_slicing::{SliceOrder, SlicePlan, features};
 use serde::{Deserialize, Serialize};
@@ -57,6 +57,9 @@ pub struct EyeComposite {
     scattered: Option<[Slot; 2]>,
     /// The blocker channel's read slot, with a `SoftShadows` node and polygons.
     soft: Option<Slot>,
+    /// The feature blocks the shaders read (scattering's; soft shadows' and the polygons' in
+    /// mixed scenes).
+    features: FeatureGroup,
 }
 
 /// A pipeline per slice order.
@@ -89,6 +92,7 @@ struct EyeGpu {
     inputs: Vec<TextureHandle>,
     eye: TextureHandle,
     scene: SceneHandles,
+    features: Option<PreparedFeatures>,
 }
 
 /// The surface window of mixed scenes (with `kit::depth_target`). lavapipe shades every fragment of a draw (a discard
@@ -132,7 +136,17 @@ impl PassType for EyeComposite {
         // Only surfaces read the blocker channel; volume samples read the blurred light buffer
         // as is.
         let soft = surfaces && ctx.has_feature(features::SOFT_SHADOWS);
+        let blocks: &[_] = if surfaces {
+            &[
+                features::SCATTERING_BLOCK,
+                features::SOFT_SHADOWS_BLOCK,
+                features::POLYGONS_BLOCK,
+            ]
+        } else {
+            &[features::SCATTERING_BLOCK]
+        };
         Ok(EyeComposite {
+            features: FeatureGroup::of(ctx, blocks),
             soft: soft.then(|| soft_slot(ctx, "soft", "soft_buffer")),
             formats: Formats::new(ctx),
             surfaces,
@@ -165,6 +179,7 @@ impl Pass for EyeComposite {
             slots.extend(self.soft);
             slots.push(exit_slot(&self.formats));
         }
+        slots.extend(self.features.slots());
         slots
     }
 
@@ -191,8 +206,10 @@ impl Pass for EyeComposite {
         }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "eye inputs", inputs.len() as u32, false);
+        let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
+        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
         let format = ctx.format("eye").unwrap_or(self.formats.eye);
         let name = if self.surfaces {
             "compositor/eye_mixed.wgsl"
@@ -200,7 +217,7 @@ impl Pass for EyeComposite {
             "compositor/eye_composite.wgsl"
         };
         let shader = Shader::new(ctx, &library(), name)?;
-        let mut constants = shading_constants(self.scattered.is_some(), self.soft.is_some());
+        let mut constants = Vec::new();
         if self.in_slab {
             constants.push(("IN_SLAB", 1.0));
         }
@@ -277,6 +294,7 @@ impl Pass for EyeComposite {
             inputs,
             eye: ctx.texture("eye")?,
             scene,
+            features,
         }))
     }
 }
@@ -292,7 +310,9 @@ impl PreparedPass for EyeGpu {
             .as_ref()
             .map(|p| p.get(order))
             .zip(slice_polygons(ctx, draws));
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let view = ctx.view(gpu.eye)?;
         let rect = ctx
             .slice()

@@ -6,8 +6,9 @@ use lightprop_frame_graph::{
 use lightprop_slicing::features;
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, WindowTest, begin_pass, blendable, draw_polygons,
-    draw_slice, fullscreen_pipeline, render_pipeline, texture_group, texture_layout, window_state,
+    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
+    begin_pass, blendable, draw_polygons, draw_slice, fullscreen_pipeline, render_pipeline,
+    texture_group, texture_layout, window_state,
 };
 use serde::{Deserialize, Serialize};
 
@@ -23,10 +24,13 @@ pub struct LightSeedParams {}
 pub struct LightSeed {
     formats: Formats,
     occluders: bool,
+    /// The polygons' uniform block, with occluders.
+    features: FeatureGroup,
 }
 
 struct SeedGpu {
     light: TextureHandle,
+    features: Option<PreparedFeatures>,
     /// With occluders: the pipeline, its group-2 layout, the depth map and the scene group.
     occluders: Option<(
         wgpu::RenderPipeline,
@@ -44,9 +48,16 @@ impl PassType for LightSeed {
     type Params = LightSeedParams;
 
     fn new(_: LightSeedParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let occluders = ctx.has_feature(features::POLYGON_SHADOWS);
+        let blocks: &[_] = if occluders {
+            &[features::POLYGONS_BLOCK]
+        } else {
+            &[]
+        };
         Ok(LightSeed {
             formats: Formats::new(ctx),
-            occluders: ctx.has_feature(features::POLYGON_SHADOWS),
+            occluders,
+            features: FeatureGroup::of(ctx, blocks),
         })
     }
 }
@@ -58,16 +69,19 @@ impl Pass for LightSeed {
             slots.extend(kit::scene_slots(false));
             slots.push(depth_slot(&self.formats));
         }
+        slots.extend(self.features.slots());
         slots
     }
 
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let light = ctx.texture("light")?;
+        let features = self.features.prepare(ctx)?;
         let occluders = if self.occluders {
             let scene = SceneHandles::new(ctx, false)?;
             let inputs = texture_layout(ctx.device(), "light seed inputs", 1, false);
             let mut layouts = scene.layouts(ctx)?;
             layouts.push(Some(inputs.get()));
+            layouts.extend(features.as_ref().map(|f| Some(f.layout())));
             let format = ctx.format("light").unwrap_or(self.formats.light);
             let pipeline = fullscreen_pipeline(
                 ctx,
@@ -79,18 +93,26 @@ impl Pass for LightSeed {
         } else {
             None
         };
-        Ok(Box::new(SeedGpu { light, occluders }))
+        Ok(Box::new(SeedGpu {
+            light,
+            features,
+            occluders,
+        }))
     }
 }
 
 impl PreparedPass for SeedGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
         let occluders = match &gpu.occluders {
             Some((pipeline, layout, depth, scene)) => Some((
                 pipeline,
                 texture_group(ctx, layout, &[*depth], None)?,
-                scene.groups(ctx)?,
+                kit::SceneGroups {
+                    features: blocks.as_ref(),
+                    ..scene.groups(ctx)?
+                },
             )),
             None => None,
         };
@@ -129,6 +151,8 @@ pub struct LightAttenuate {
     formats: Formats,
     occluders: bool,
     soft: bool,
+    /// The feature blocks the shader reads (soft shadows' and the polygons', with occluders).
+    features: FeatureGroup,
 }
 
 /// The occluder window of the hard pipelines with occluders. lavapipe shades every fragment of
@@ -165,6 +189,7 @@ struct LightGpu {
     output: TextureHandle,
     scene: SceneHandles,
     format: wgpu::TextureFormat,
+    features: Option<PreparedFeatures>,
 }
 
 impl PassType for LightAttenuate {
@@ -176,7 +201,13 @@ impl PassType for LightAttenuate {
 
     fn new(_: LightAttenuateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         let occluders = ctx.has_feature(features::POLYGON_SHADOWS);
+        let blocks: &[_] = if occluders {
+            &[features::SOFT_SHADOWS_BLOCK, features::POLYGONS_BLOCK]
+        } else {
+            &[]
+        };
         Ok(LightAttenuate {
+            features: FeatureGroup::of(ctx, blocks),
             formats: Formats::new(ctx),
             occluders,
             // Soft shadows of polygons need their depth map.
@@ -203,6 +234,7 @@ impl Pass for LightAttenuate {
         if self.soft {
             slots.push(exit_slot(&self.formats));
         }
+        slots.extend(self.features.slots());
         slots
     }
 
@@ -216,8 +248,10 @@ impl Pass for LightAttenuate {
         }
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(ctx.device(), "light inputs", inputs.len() as u32, false);
+        let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
+        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
         let format = ctx.format("light_out").unwrap_or(self.formats.light);
         let shader = Shader::new(ctx, &library(), "compositor/light_attenuate.wgsl")?;
 
@@ -319,6 +353,7 @@ impl Pass for LightAttenuate {
             output: ctx.texture("light_out")?,
             scene,
             format,
+            features,
         }))
     }
 }
@@ -347,7 +382,9 @@ impl PreparedPass for LightGpu {
         let draws = ctx.get::<SliceDraws>()?;
         let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
         let polygons = gpu.polygons.as_ref().zip(slice_polygons(ctx, draws));
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let view = ctx.view(gpu.output)?;
         let timestamps = ctx.timestamp_writes();
         let first = ctx.slice().is_none_or(|s| s.index == 0);

@@ -207,7 +207,11 @@ mod tests {
 
     #[test]
     fn resolve_params_match_the_wgsl_struct() {
-        let v = library().validated("compositor/resolve.wgsl").unwrap();
+        let [_, off] = lightprop_slicing::kit::feature_shader_variants();
+        let v = library()
+            .with(&off)
+            .validated("compositor/resolve.wgsl")
+            .unwrap();
         let wgsl = v
             .reflect()
             .struct_layout("ResolveParams")

@@ -1,6 +1,5 @@
 use crate::common::{
-    Formats, exit_slot, library, scatter_slot, shading_constants, soft_slot, surface_handles,
-    surface_slots,
+    Formats, exit_slot, library, scatter_slot, soft_slot, surface_handles, surface_slots,
 };
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
@@ -9,8 +8,8 @@ use lightprop_frame_graph::{
 use lightprop_slicing::features;
 use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT};
 use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_group,
-    texture_layout,
+    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, begin_pass,
+    render_pipeline, texture_group, texture_layout,
 };
 use serde::{Deserialize, Serialize};
 
@@ -31,6 +30,8 @@ pub struct SurfaceShade {
     scattered: Option<Slot>,
     /// The final blocker channel's read slot, with a `SoftShadows` node.
     soft: Option<Slot>,
+    /// The feature blocks the shader reads (scattering's, soft shadows' and the polygons').
+    features: FeatureGroup,
 }
 
 struct SurfaceGpu {
@@ -41,6 +42,7 @@ struct SurfaceGpu {
     inputs: Vec<TextureHandle>,
     output: TextureHandle,
     scene: SceneHandles,
+    features: Option<PreparedFeatures>,
 }
 
 impl PassType for SurfaceShade {
@@ -52,6 +54,14 @@ impl PassType for SurfaceShade {
 
     fn new(_: SurfaceShadeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(SurfaceShade {
+            features: FeatureGroup::of(
+                ctx,
+                &[
+                    features::SCATTERING_BLOCK,
+                    features::SOFT_SHADOWS_BLOCK,
+                    features::POLYGONS_BLOCK,
+                ],
+            ),
             formats: Formats::new(ctx),
             scattered: ctx
                 .has_feature(features::SCATTERING)
@@ -78,6 +88,7 @@ impl Pass for SurfaceShade {
             slots.extend(self.soft);
             slots.push(exit_slot(&self.formats));
         }
+        slots.extend(self.features.slots());
         slots
     }
 
@@ -98,8 +109,10 @@ impl Pass for SurfaceShade {
         }
         let scene = SceneHandles::new(ctx, false)?;
         let layout = texture_layout(ctx.device(), "surface inputs", inputs.len() as u32, false);
+        let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
+        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
         let format = ctx.format("eye_out").unwrap_or(self.formats.eye);
         let pipeline = render_pipeline(
             ctx,
@@ -109,7 +122,7 @@ impl Pass for SurfaceShade {
                 layouts: &layouts,
                 targets: &[kit::target(format)],
                 depth: None,
-                constants: &shading_constants(self.scattered.is_some(), self.soft.is_some()),
+                constants: &[],
             },
         )?;
         Ok(Box::new(SurfaceGpu {
@@ -118,6 +131,7 @@ impl Pass for SurfaceShade {
             inputs,
             output: ctx.texture("eye_out")?,
             scene,
+            features,
         }))
     }
 }
@@ -126,7 +140,9 @@ impl PreparedPass for SurfaceGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self;
         let inputs = texture_group(ctx, &gpu.layout, &gpu.inputs, None)?;
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let view = ctx.view(gpu.output)?;
         let timestamps = ctx.timestamp_writes();
         let mut pass = begin_pass(

@@ -2,7 +2,9 @@
 //! layouts the pass builds (groups 0 and 1 shared, group 2 its own textures and parameters),
 //! as data, without a GPU.
 use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
-use lightprop_slicing::kit::{check_bindings, texture_layout_entries};
+use lightprop_slicing::kit::{
+    check_bindings, feature_layout_entries, feature_shader_variants, texture_layout_entries,
+};
 use std::collections::BTreeSet;
 
 /// One pipeline configuration of a pass, as its `prepare` builds it.
@@ -101,19 +103,27 @@ fn library() -> lightprop_gpu::ShaderLibrary {
 
 #[test]
 fn compositor_pipelines_fit_their_layouts() {
-    let lib = library();
     let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
+    // Group 3: the feature blocks the passes bind where the pipeline has the feature.
+    let blocks = feature_layout_entries(lightprop_slicing::features::BLOCKS);
     let mut errors = Vec::new();
-    for p in PIPELINES {
-        let own = texture_layout_entries(p.textures, p.buffer);
-        let layouts = [
-            Some(scene.as_slice()),
-            p.per_slice.then_some(slice.as_slice()),
-            Some(own.as_slice()),
-        ];
-        for &entries in p.entries {
-            if let Err(e) = check_bindings(&lib, p.shader, entries, &layouts) {
-                errors.push(format!("{}: {e}", p.pass));
+    for (variant, modules) in ["features on", "features off"]
+        .into_iter()
+        .zip(feature_shader_variants())
+    {
+        let lib = library().with(&modules);
+        for p in PIPELINES {
+            let own = texture_layout_entries(p.textures, p.buffer);
+            let layouts = [
+                Some(scene.as_slice()),
+                p.per_slice.then_some(slice.as_slice()),
+                Some(own.as_slice()),
+                Some(blocks.as_slice()),
+            ];
+            for &entries in p.entries {
+                if let Err(e) = check_bindings(&lib, p.shader, entries, &layouts) {
+                    errors.push(format!("{} ({variant}): {e}", p.pass));
+                }
             }
         }
     }
@@ -130,7 +140,8 @@ fn compositor_pipelines_fit_their_layouts() {
 
 #[test]
 fn resolve_with_a_texture_for_its_params_names_file_and_line() {
-    let lib = library();
+    let [_, off] = feature_shader_variants();
+    let lib = library().with(&off);
     let (scene, own) = (scene_layout_entries(), texture_layout_entries(2, false));
     let err = check_bindings(
         &lib,

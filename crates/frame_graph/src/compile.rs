@@ -104,6 +104,7 @@ pub fn compile_keeping(
     let mut draft = Draft::build(spec, source, registry, &sizes, &config.cannot_render)?;
     let substituted = std::mem::take(&mut draft.substituted);
     let features = std::mem::take(&mut draft.features);
+    let shaders = registry.shaders_for(&features);
     let mut pruned = draft.apply_prunes(requested_prunes, source)?;
     let writers = writers(&draft)?;
     let carries = check_carries(&draft, &writers)?;
@@ -127,6 +128,7 @@ pub fn compile_keeping(
         physical: Vec::new(),
         pruned,
         features,
+        shaders,
     };
     assemble(&mut graph, draft, &kept, &order, &carries, keep_alive);
     Ok(graph)

@@ -201,12 +201,19 @@ pub struct CompiledGraph {
     pub(crate) physical: Vec<PhysicalResource>,
     pub(crate) pruned: Vec<(String, PruneReason)>,
     pub(crate) features: crate::pass::Features,
+    pub(crate) shaders: Vec<(&'static str, &'static str)>,
 }
 
 impl CompiledGraph {
     /// The features the pipeline's nodes provide (`PassType::provides`), with their nodes.
     pub fn features(&self) -> &crate::pass::Features {
         &self.features
+    }
+
+    /// The features' shader modules as this pipeline composes them (include name, text: the
+    /// feature's own where a node provides it, its off version where none does).
+    pub fn feature_shaders(&self) -> &[(&'static str, &'static str)] {
+        &self.shaders
     }
 
     /// The pipeline's name.

@@ -170,9 +170,16 @@ pub struct PrepareContext<'a> {
     pub(crate) node: &'a str,
     pub(crate) slots: &'a [SlotInfo],
     pub(crate) layouts: &'a ExternalLayouts,
+    pub(crate) shaders: &'a [(&'static str, &'static str)],
 }
 
 impl<'a> PrepareContext<'a> {
+    /// The features' shader modules as this pipeline composes them
+    /// (`CompiledGraph::feature_shaders`): add them to the library a shader is composed from.
+    pub fn feature_shaders(&self) -> &'a [(&'static str, &'static str)] {
+        self.shaders
+    }
+
     /// The device.
     pub fn device(&self) -> &'a wgpu::Device {
         self.device

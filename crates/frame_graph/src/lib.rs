@@ -48,8 +48,8 @@ pub use draft::NodeLevel;
 pub use error::{GraphError, Location};
 pub use execute::PreparedGraph;
 pub use pass::{
-    BuildContext, Datum, Features, Idle, ParamError, Pass, PassError, PassErrorKind, PassRegistry,
-    PassScope, PassType, PreparedPass,
+    BuildContext, Datum, FeatureShader, Features, Idle, ParamError, Pass, PassError, PassErrorKind,
+    PassRegistry, PassScope, PassType, PreparedPass,
 };
 pub use prune::PruneReason;
 pub use resource::{

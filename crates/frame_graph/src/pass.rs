@@ -317,11 +317,31 @@ impl<T: PassType> Definition for Typed<T> {
 #[derive(Default)]
 pub struct PassRegistry {
     kinds: BTreeMap<&'static str, Box<dyn Definition>>,
+    /// Per feature: its shader module's include name, and its text with the feature on and
+    /// off ([`PassRegistry::feature_shader`]).
+    feature_shaders: BTreeMap<&'static str, FeatureShader>,
+}
+
+/// What a feature adds to the shaders of the passes that consume it: one WGSL module, which
+/// consumers include by `name` (`feature/soft_shadows.wgsl`), in two versions: `on` where a
+/// node of the pipeline provides the feature, `off` (the consumers' defaults, without the
+/// feature's data) where none does. The graph picks one when it compiles.
+#[derive(Clone, Copy, Debug)]
+pub struct FeatureShader {
+    /// The include name.
+    pub name: &'static str,
+    /// The module with the feature on.
+    pub on: &'static str,
+    /// The module with the feature off.
+    pub off: &'static str,
 }
 
 impl std::fmt::Debug for PassRegistry {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list().entries(self.kinds.keys()).finish()
+        f.debug_list()
+            .entries(self.kinds.keys())
+            .entries(self.feature_shaders.keys())
+            .finish()
     }
 }
 
@@ -346,6 +366,29 @@ impl PassRegistry {
         self.kinds
             .insert(T::NAME, Box::new(Typed::<T>(PhantomData)));
         self
+    }
+
+    /// Registers the shader module of `feature` (its crate's `register` does, beside the
+    /// kinds that provide it): shaders that include `shader.name` get `shader.on` where the
+    /// pipeline has the feature and `shader.off` where it does not.
+    ///
+    /// # Panics
+    /// If `feature` has a module already (a bug in the program, as for kinds).
+    pub fn feature_shader(&mut self, feature: &'static str, shader: FeatureShader) -> &mut Self {
+        assert!(
+            self.feature_shaders.insert(feature, shader).is_none(),
+            "feature `{feature}` has two shader modules"
+        );
+        self
+    }
+
+    /// The shader modules for a pipeline with `features`: each registered feature's include
+    /// name with its on or off text.
+    pub(crate) fn shaders_for(&self, features: &Features) -> Vec<(&'static str, &'static str)> {
+        self.feature_shaders
+            .iter()
+            .map(|(f, s)| (s.name, if features.has(f) { s.on } else { s.off }))
+            .collect()
     }
 
     /// Every kind a file can name, with its scope and summary (the slice loop included).

@@ -95,6 +95,7 @@ impl CompiledGraph {
                 node: name,
                 slots: &slots,
                 layouts: externals,
+                shaders: &self.shaders,
             };
             let scopes = ErrorScopes::push(device);
             let prepared = pass.prepare(&ctx);

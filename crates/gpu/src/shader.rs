@@ -54,6 +54,19 @@ impl ShaderLibrary {
         }
     }
 
+    /// This library with `extra` files added (a pipeline's feature modules, say); a name it
+    /// has already keeps its text.
+    pub fn with(&self, extra: &[(&'static str, &'static str)]) -> Self {
+        let mut files = self.files.clone();
+        files.extend(
+            extra
+                .iter()
+                .filter(|(n, _)| self.lookup(n).is_none())
+                .copied(),
+        );
+        ShaderLibrary { files }
+    }
+
     fn lookup(&self, name: &str) -> Option<&'static str> {
         self.files.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
     }

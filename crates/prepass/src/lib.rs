@@ -14,10 +14,7 @@ use lightprop_frame_graph::{
     RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_scene::Camera;
-use lightprop_slicing::gpu::{
-    GBUFFER, GpuFrame, LIGHT_DEPTH, LIGHT_EXIT, POLYGON_UNIFORMS_OFFSET, PolygonUniforms,
-    SliceDraws,
-};
+use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
 };
@@ -44,8 +41,21 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Adds this crate's passes to `registry`.
 pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
-    registry.add::<PolygonPrepass>();
+    registry
+        .add::<PolygonPrepass>()
+        .feature_shader(features::POLYGONS, FEATURE_SHADER);
 }
+
+/// What the feature adds to the shaders of the passes that draw or shade meshes:
+/// `feature/polygons.wgsl`, on (feature_polygons.wgsl, the prepass's uniforms) where a
+/// PolygonPrepass node is in the pipeline, off (feature_polygons_off.wgsl, the uniforms of a
+/// scene without meshes as constants) where none is.
+pub const FEATURE_SHADER: lightprop_frame_graph::FeatureShader =
+    lightprop_frame_graph::FeatureShader {
+        name: "feature/polygons.wgsl",
+        on: include_str!("../../../shaders/prepass/feature_polygons.wgsl"),
+        off: include_str!("../../../shaders/prepass/feature_polygons_off.wgsl"),
+    };
 
 /// Parameters of `PolygonPrepass`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -120,6 +130,38 @@ impl PolygonPrepassParams {
     }
 }
 
+/// The polygon feature's uniforms, which the `PolygonPrepass` node writes into its own block
+/// (`features::POLYGONS_BLOCK`, `polygons` in shaders/prepass/feature_polygons.wgsl); without a
+/// prepass the shaders read [`PolygonUniforms::NONE`] as constants
+/// (feature_polygons_off.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable, PartialEq)]
+pub struct PolygonUniforms {
+    /// Light-depth map rectangle on the light plane: uv_min.xy, 1 / (uv_max - uv_min).xy.
+    pub depth_rect: [f32; 4],
+    /// Light-depth map texels: w, h, 1/w, 1/h.
+    pub depth_size: [f32; 4],
+    /// World size of one light-depth texel on the light plane, depth bias in texels, normal
+    /// offset in texels, 1 when the scene has meshes.
+    pub depth_params: [f32; 4],
+    /// Surfaces with s.x <= x are region 1 (shaded before the slices), s.x > y region 3
+    /// (after them); z = eye near plane, w = eye far plane of the polygon prepass.
+    pub surface_range: [f32; 4],
+    /// s.x range the light-depth attachment maps onto [0, 1] (x, y).
+    pub depth_range: [f32; 4],
+}
+
+impl PolygonUniforms {
+    /// No meshes: no depth map, every surface range empty.
+    pub const NONE: PolygonUniforms = PolygonUniforms {
+        depth_rect: [0.0, 0.0, 1.0, 1.0],
+        depth_size: [1.0, 1.0, 1.0, 1.0],
+        depth_params: [0.0; 4],
+        surface_range: [f32::MAX, f32::MAX, 0.01, 100.0],
+        depth_range: [0.0, 1.0, 0.0, 0.0],
+    };
+}
+
 /// The polygon prepass node.
 pub struct PolygonPrepass {
     params: PolygonPrepassParams,
@@ -140,6 +182,11 @@ struct PrepassGpu {
     /// With `exits`: the nearest-back-face pipeline, its depth view and target.
     exit: Option<(wgpu::RenderPipeline, wgpu::TextureView, TextureHandle)>,
     scene: SceneHandles,
+    /// The feature's uniform block (written here, read by its own shaders too) and this
+    /// frame's values for it.
+    features: Option<kit::PreparedFeatures>,
+    block: lightprop_frame_graph::BufferHandle,
+    uniforms: PolygonUniforms,
 }
 
 impl PassType for PolygonPrepass {
@@ -176,7 +223,7 @@ fn pipeline(
     ctx: &PrepareContext<'_>,
     shader: &str,
     entries: (&str, &str),
-    layout: kit::Layout<'_>,
+    layouts: &[Option<kit::Layout<'_>>],
     targets: &[Option<wgpu::ColorTargetState>],
     depth_compare: wgpu::CompareFunction,
 ) -> Result<wgpu::RenderPipeline, PassError> {
@@ -185,7 +232,7 @@ fn pipeline(
         &Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?,
         &PipelineDesc {
             entries,
-            layouts: &[Some(layout)],
+            layouts,
             targets,
             depth: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
@@ -225,9 +272,9 @@ impl Pass for PolygonPrepass {
         let mut slots = kit::scene_slots(false);
         slots.extend([
             Slot::input::<SceneInputs>("scene_inputs"),
-            Slot::input::<GpuFrame>("gpu_frame"),
             Slot::consume::<SlicePlan>("slice_plan"),
             Slot::consume::<SliceDraws>("slice_draws"),
+            kit::feature_block_write(&features::POLYGONS_BLOCK),
         ]);
         slots.extend(
             GBUFFER
@@ -251,7 +298,15 @@ impl Pass for PolygonPrepass {
 
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let scene = SceneHandles::new(ctx, false)?;
-        let layout = SceneHandles::scene_layout(ctx)?;
+        // Group 0 and the feature's own block (group 3; the prepass's shaders read it too).
+        let features = kit::FeatureGroup::of_provider(&[features::POLYGONS_BLOCK]).prepare(ctx)?;
+        let layouts = [
+            Some(SceneHandles::scene_layout(ctx)?),
+            None,
+            None,
+            features.as_ref().map(|f| f.layout()),
+        ];
+        let layout = &layouts[..];
         let formats: Vec<_> = GBUFFER
             .iter()
             .zip(self.gbuffer)
@@ -302,6 +357,9 @@ impl Pass for PolygonPrepass {
             light_target: ctx.texture(LIGHT_DEPTH.0)?,
             exit,
             scene,
+            block: ctx.buffer(features::POLYGONS_BLOCK.resource)?,
+            features,
+            uniforms: PolygonUniforms::NONE,
         }))
     }
 }
@@ -334,19 +392,17 @@ impl PreparedPass for PrepassGpu {
             surface_range: [lo, hi, near, far],
             depth_range: [depth.z_lo, depth.z_hi, 0.0, 0.0],
         };
-        let frame = ctx.get::<GpuFrame>()?;
-        ctx.queue().write_buffer(
-            &frame.frame_buffer,
-            POLYGON_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&uniforms),
-        );
+        self.uniforms = uniforms;
         Ok(())
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self;
+        kit::write_feature_block(ctx, gpu.block, &gpu.uniforms)?;
         let vertices = ctx.get::<SliceDraws>()?.opaque_vertices;
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let views = gpu
             .targets
             .iter()

@@ -1,26 +1,95 @@
-//! The prepass's pipelines (group 0 only: the scene) against the scene layout, as data.
+//! The prepass's pipelines (group 0, the scene, and group 3, its own uniform block) against
+//! their layouts, as data.
 use lightprop_slicing::gpu::scene_layout_entries;
 use lightprop_slicing::kit::check_bindings;
 
 #[test]
 fn prepass_pipelines_fit_the_scene_layout() {
-    let lib = lightprop_slicing::shader_library(lightprop_prepass::SHADERS);
+    // With every feature on (its own always is where it runs), and with the modules' off
+    // versions, which read no block.
+    for modules in lightprop_slicing::kit::feature_shader_variants() {
+        check(&lightprop_slicing::shader_library(lightprop_prepass::SHADERS).with(&modules));
+    }
+}
+
+fn check(lib: &lightprop_gpu::ShaderLibrary) {
     let scene = scene_layout_entries();
+    // Group 3: the prepass's own block, which its shaders read (with the feature on).
+    let blocks = lightprop_slicing::kit::feature_layout_entries(&[
+        lightprop_slicing::features::POLYGONS_BLOCK,
+    ]);
+    let layouts = [Some(scene.as_slice()), None, None, Some(blocks.as_slice())];
     let mut shaders = 0;
     for (name, text) in lightprop_prepass::SHADERS {
         if !lightprop_gpu::has_entry_point(text) {
             continue;
         }
         shaders += 1;
-        check_bindings(&lib, name, ("vs", "fs"), &[Some(&scene)]).unwrap_or_else(|e| panic!("{e}"));
+        check_bindings(lib, name, ("vs", "fs"), &layouts).unwrap_or_else(|e| panic!("{e}"));
     }
     assert_eq!(shaders, 2, "gbuffer.wgsl and light_depth.wgsl");
     // The exit map's pipeline (`exits: true`).
     check_bindings(
-        &lib,
+        lib,
         "prepass/light_depth.wgsl",
         ("vs_faces", "fs_exit"),
-        &[Some(&scene)],
+        &layouts,
     )
     .unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn polygon_uniforms_match_the_feature_module_on_and_off() {
+    use lightprop_prepass::PolygonUniforms;
+    for modules in lightprop_slicing::kit::feature_shader_variants() {
+        let lib = lightprop_slicing::shader_library(lightprop_prepass::SHADERS).with(&modules);
+        let v = lib.validated("prepass/gbuffer.wgsl").unwrap();
+        let layout = v
+            .reflect()
+            .struct_layout("PolygonUniforms")
+            .expect("struct PolygonUniforms");
+        lightprop_gpu::reflect::compare_struct(
+            &layout,
+            "PolygonUniforms",
+            std::mem::size_of::<PolygonUniforms>(),
+            &lightprop_gpu::repr_c_fields!(PolygonUniforms {
+                depth_rect,
+                depth_size,
+                depth_params,
+                surface_range,
+                depth_range
+            }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    }
+    assert!(
+        std::mem::size_of::<PolygonUniforms>() as u64
+            <= lightprop_slicing::kit::FEATURE_BLOCK_BYTES
+    );
+}
+
+#[test]
+fn the_off_module_holds_the_uniforms_of_a_scene_without_meshes() {
+    // feature_polygons_off.wgsl's constant, as the shaders see it without a prepass, is
+    // PolygonUniforms::NONE.
+    let off = lightprop_prepass::FEATURE_SHADER.off;
+    let start = off
+        .find("const polygons = PolygonUniforms(")
+        .expect("the constant");
+    let body = &off[start..off[start..].find(");").unwrap() + start];
+    let numbers: Vec<f32> = body
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+        .filter(|t| t.parse::<f32>().is_ok() && t.contains('.'))
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let none = lightprop_prepass::PolygonUniforms::NONE;
+    let expected: Vec<f32> = [
+        none.depth_rect,
+        none.depth_size,
+        none.depth_params,
+        none.surface_range,
+        none.depth_range,
+    ]
+    .concat();
+    assert_eq!(numbers, expected);
 }

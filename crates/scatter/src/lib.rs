@@ -42,12 +42,23 @@ pub const SHADERS: &[(&str, &str)] = &[
     ),
 ];
 
+/// What the feature adds to the shaders of the passes that read it: `feature/scattering.wgsl`,
+/// on (feature_scattering.wgsl) where a Scattering node is in the pipeline, off
+/// (feature_scattering_off.wgsl, single scattering) where none is.
+pub const FEATURE_SHADER: lightprop_frame_graph::FeatureShader =
+    lightprop_frame_graph::FeatureShader {
+        name: "feature/scattering.wgsl",
+        on: include_str!("../../../shaders/scatter/feature_scattering.wgsl"),
+        off: include_str!("../../../shaders/scatter/feature_scattering_off.wgsl"),
+    };
+
 /// Adds this crate's passes to `registry`.
 pub fn register(registry: &mut PassRegistry) {
     registry
         .add::<LightBlur>()
         .add::<Scattering>()
-        .add::<ScatterPropagate>();
+        .add::<ScatterPropagate>()
+        .feature_shader(lightprop_slicing::features::SCATTERING, FEATURE_SHADER);
 }
 
 /// Most taps on each side of a blur pass (so a huge radius costs at most 129 taps).
@@ -249,7 +260,8 @@ mod tests {
 
     #[test]
     fn light_blur_pipelines_fit_their_layouts_and_params() {
-        let lib = lightprop_slicing::shader_library(SHADERS);
+        let [on, _] = kit::feature_shader_variants();
+        let lib = lightprop_slicing::shader_library(SHADERS).with(&on);
         // As `prepare` builds them: scene, slice, the source texture and the params buffer.
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
         let own = kit::texture_layout_entries(1, true);

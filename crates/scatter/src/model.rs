@@ -2,14 +2,14 @@
 //! model's constants from the scene's phase function, writes the frame's scattering
 //! uniforms, seeds the scattered-light channel and publishes a [`ScatterModel`].
 
+use bytemuck::Zeroable;
 use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType,
     PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
     UpdateContext,
 };
 use lightprop_slicing::SCATTER_BUFFER;
-use lightprop_slicing::gpu::{GpuFrame, SCATTER_UNIFORMS_OFFSET, ScatterUniforms};
-use lightprop_slicing::kit::begin_pass;
+use lightprop_slicing::kit::{self, begin_pass};
 use lightprop_slicing::{SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 use std::f32::consts::FRAC_PI_2;
@@ -421,10 +421,33 @@ pub struct Scattering {
     format: wgpu::TextureFormat,
 }
 
-/// A prepared [`Scattering`] node: the model and the scattered and back channels.
+/// The scattering feature's uniforms, which the `Scattering` node writes into its own block
+/// (`features::SCATTERING_BLOCK`, `scattering` in shaders/scatter/feature_scattering.wgsl);
+/// the eye and surface passes read them.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable, PartialEq)]
+pub struct ScatterUniforms {
+    /// x = 1 when a scattered-light channel (`scatter` buffer) holds light, y = the
+    /// Henyey-Greenstein g its light is shaded with toward the eye, z = octave count (at most
+    /// 1: single scattering only), w = 1 when a back channel (light travelling toward the
+    /// light) holds light.
+    pub scatter: [f32; 4],
+    /// Octave constants a (extinction), b (scattering), c (phase g), each raised to the
+    /// octave's index; w = the HG g the back channel is shaded with.
+    pub octaves: [f32; 4],
+    /// The eye's weights of the scattered (x) and back (y) channels: their light's fluence
+    /// per unit flux along the light, 1 / (its mean cosine to the light) for the
+    /// energy-keeping streams, 1 for the paper's cones (taken as travelling along the light).
+    pub fluence: [f32; 4],
+}
+
+/// A prepared [`Scattering`] node: the model, the scattered and back channels, and the
+/// feature's uniform block with this frame's values for it.
 struct ScatteringPrepared {
     model: Model,
     outputs: [TextureHandle; 2],
+    block: lightprop_frame_graph::BufferHandle,
+    uniforms: ScatterUniforms,
 }
 
 impl PassType for Scattering {
@@ -474,8 +497,8 @@ impl Pass for Scattering {
         };
         vec![
             Slot::input::<SceneInputs>("scene_inputs"),
-            Slot::input::<GpuFrame>("gpu_frame"),
             Slot::consume::<SlicePlan>("slice_plan"),
+            kit::feature_block_write(&features::SCATTERING_BLOCK),
             Slot::write("scattered", desc).resource("scatter_buffer"),
             Slot::write("back", desc).resource("back_buffer"),
             Slot::produce::<ScatterModel>("scatter_model"),
@@ -486,6 +509,8 @@ impl Pass for Scattering {
         Ok(Box::new(ScatteringPrepared {
             model: self.model.clone(),
             outputs: [ctx.texture("scattered")?, ctx.texture("back")?],
+            block: ctx.buffer(features::SCATTERING_BLOCK.resource)?,
+            uniforms: ScatterUniforms::zeroed(),
         }))
     }
 }
@@ -577,16 +602,12 @@ impl PreparedPass for ScatteringPrepared {
                 )
             }
         };
-        let frame = ctx.get::<GpuFrame>()?;
-        ctx.queue().write_buffer(
-            &frame.frame_buffer,
-            SCATTER_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&uniforms),
-        );
+        self.uniforms = uniforms;
         ctx.put(model)
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        kit::write_feature_block(ctx, self.block, &self.uniforms)?;
         let outputs = self.outputs;
         let clear = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
         let views = [ctx.view(outputs[0])?, ctx.view(outputs[1])?];
@@ -606,6 +627,29 @@ impl PreparedPass for ScatteringPrepared {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scatter_uniforms_match_the_feature_module() {
+        let [on, _] = kit::feature_shader_variants();
+        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
+        let v = lib.validated("scatter/scatter_propagate.wgsl").unwrap();
+        let layout = v
+            .reflect()
+            .struct_layout("ScatterUniforms")
+            .expect("struct ScatterUniforms");
+        lightprop_gpu::reflect::compare_struct(
+            &layout,
+            "ScatterUniforms",
+            std::mem::size_of::<ScatterUniforms>(),
+            &lightprop_gpu::repr_c_fields!(ScatterUniforms {
+                scatter,
+                octaves,
+                fluence
+            }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!(std::mem::size_of::<ScatterUniforms>() as u64 <= kit::FEATURE_BLOCK_BYTES);
+    }
 
     fn numeric_mass(g: f64, mu_lo: f64, mu_hi: f64) -> f64 {
         let n = 20000;

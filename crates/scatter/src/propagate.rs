@@ -36,6 +36,8 @@ struct PropagateUniform {
 /// attenuation.
 pub struct ScatterPropagate {
     occluders: bool,
+    /// The polygons' uniform block, in mixed scenes.
+    features: kit::FeatureGroup,
     light_format: wgpu::TextureFormat,
     format: wgpu::TextureFormat,
     depth_format: wgpu::TextureFormat,
@@ -43,6 +45,7 @@ pub struct ScatterPropagate {
 
 struct PropagateGpu {
     occluders: bool,
+    features: Option<kit::PreparedFeatures>,
     /// The x blur and the update (which blurs in y); the scratch is the update's input.
     blur: kit::SeparableBlur,
     layout: kit::GroupLayout,
@@ -69,6 +72,7 @@ impl PassType for ScatterPropagate {
 
     fn new(_: ScatterPropagateParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(ScatterPropagate {
+            features: kit::FeatureGroup::of(ctx, &[features::POLYGONS_BLOCK]),
             occluders: ctx.has_feature(features::POLYGON_SHADOWS),
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
@@ -99,6 +103,7 @@ impl Pass for ScatterPropagate {
         if self.occluders {
             slots.push(Slot::read(LIGHT_DEPTH.0, as_written(self.depth_format)));
         }
+        slots.extend(self.features.slots());
         slots
     }
 
@@ -106,8 +111,10 @@ impl Pass for ScatterPropagate {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "scatter propagate inputs", 4, true);
+        let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
+        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
         let shader = Shader::new(
             ctx,
             &lightprop_slicing::shader_library(crate::SHADERS),
@@ -151,6 +158,7 @@ impl Pass for ScatterPropagate {
         );
         Ok(Box::new(PropagateGpu {
             occluders: self.occluders,
+            features,
             blur,
             layout,
             params,
@@ -238,7 +246,9 @@ impl PreparedPass for PropagateGpu {
         };
         let first = group(ctx.view(gpu.input)?);
         let second = group(&gpu.blur.scratch()[0]);
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let output = ctx.view(gpu.output)?;
         let back_output = ctx.view(gpu.back_output)?;
         gpu.blur
@@ -255,15 +265,18 @@ mod tests {
 
     #[test]
     fn propagate_pipelines_fit_their_layouts_and_params() {
-        let lib = lightprop_slicing::shader_library(crate::SHADERS);
+        let [on, _] = kit::feature_shader_variants();
+        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
         let own = kit::texture_layout_entries(4, true);
+        // Group 3: the polygons' block, in mixed scenes.
+        let blocks = kit::feature_layout_entries(&[features::POLYGONS_BLOCK]);
         for fs in ["fs_blur_x", "fs_update"] {
             kit::check_bindings(
                 &lib,
                 "scatter/scatter_propagate.wgsl",
                 ("vs", fs),
-                &[Some(&scene), Some(&slice), Some(&own)],
+                &[Some(&scene), Some(&slice), Some(&own), Some(&blocks)],
             )
             .unwrap_or_else(|e| panic!("{e}"));
         }

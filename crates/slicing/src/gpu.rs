@@ -46,108 +46,6 @@ pub struct FrameUniforms {
     pub background: [f32; 4],
     /// Ambient radiance; w = Henyey-Greenstein g.
     pub ambient: [f32; 4],
-    /// Written by the polygon prepass, the node that owns them.
-    pub polygons: PolygonUniforms,
-    /// Written by the scattering model's node (crates/scatter), the node that owns them.
-    pub scattering: ScatterUniforms,
-    /// Written by the soft-shadow node (crates/soft_shadow), the node that owns them.
-    pub soft: SoftUniforms,
-}
-
-/// The soft-shadow part of [`FrameUniforms`], written by the `SoftShadows` node at
-/// [`SOFT_UNIFORMS_OFFSET`]; without one they keep [`SoftUniforms::NONE`] (hard shadows: the
-/// light is its centre).
-///
-/// The virtual light is the area light projected along its propagation direction onto the
-/// plane through its centre parallel to the slices (the paper's section 5, which projects
-/// along the slice axis; crates/soft_shadow/src/light.rs says why). A light point at offset `y` in
-/// that plane sees an occluder at distance `z_o` from the plane (along s) shifted, on the
-/// light-buffer plane at `z_ref`, by `(z_ref - s.p) * y * (1/z_o - 1/z_r)` for a receiver at
-/// `z_r`: the penumbra is the light's shape scaled by the difference of inverse distances.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
-pub struct SoftUniforms {
-    /// The projected light's two half axes in light-plane coordinates (e1, e2): xy = A, zw =
-    /// B. A rectangle is `a A + b B` for a, b in [-1, 1]; a disk `r (cos t A + sin t B)`.
-    pub soft_shape: [f32; 4],
-    /// x = shape (0: none, hard shadows; 1 rectangle; 2 disk), y = per-slice kernel (0
-    /// Gaussian, 1 box of the same variance), zw = the projected light's variance along e1 and
-    /// e2 (world units squared).
-    pub soft_params: [f32; 4],
-    /// x = s.p (the light plane's offset along the slice axis), y = surface samples per axis
-    /// (percentage-closer filtering over the light's shape), z = blocker-search samples per
-    /// axis, w = most taps on each side of the per-slice blur.
-    pub soft_extra: [f32; 4],
-    /// The depth the projection drops: xy = the true light's offset along s per unit of each
-    /// half axis (a light point `a A + b B` lies `a x + b y` off the plane), zw = the
-    /// propagation direction's in-plane lean per unit of s, `(e1.d, e2.d) / (s.d)`: that point
-    /// sits at in-plane offset `a A + b B + zw * depth` (percentage-closer filtering places
-    /// each light sample at its true position).
-    pub soft_depth: [f32; 4],
-}
-
-impl SoftUniforms {
-    /// Hard shadows: no light shape.
-    pub const NONE: SoftUniforms = SoftUniforms {
-        soft_shape: [0.0; 4],
-        soft_params: [0.0; 4],
-        soft_extra: [0.0, 1.0, 1.0, 0.0],
-        soft_depth: [0.0; 4],
-    };
-}
-
-/// Byte offset of [`FrameUniforms::soft`] in the frame uniform buffer.
-pub const SOFT_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, soft) as u64;
-
-/// The scattering model's part of [`FrameUniforms`], written by that node at
-/// [`SCATTER_UNIFORMS_OFFSET`]; without one they keep [`ScatterUniforms::NONE`] (single
-/// scattering). The eye and surface passes read them.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
-pub struct ScatterUniforms {
-    /// x = 1 when a scattered-light channel (`scatter` buffer) holds light, y = the
-    /// Henyey-Greenstein g its light is shaded with toward the eye, z = octave count (at most
-    /// 1: single scattering only), w = 1 when a back channel (light travelling toward the
-    /// light) holds light.
-    pub scatter: [f32; 4],
-    /// Octave constants a (extinction), b (scattering), c (phase g), each raised to the
-    /// octave's index; w = the HG g the back channel is shaded with.
-    pub octaves: [f32; 4],
-    /// The eye's weights of the scattered (x) and back (y) channels: their light's fluence
-    /// per unit flux along the light, 1 / (its mean cosine to the light) for the
-    /// energy-keeping streams, 1 for the paper's cones (taken as travelling along the light).
-    pub fluence: [f32; 4],
-}
-
-impl ScatterUniforms {
-    /// Single scattering: no scattered channel, one octave.
-    pub const NONE: ScatterUniforms = ScatterUniforms {
-        scatter: [0.0, 0.0, 1.0, 0.0],
-        octaves: [1.0, 1.0, 1.0, 0.0],
-        fluence: [1.0, 1.0, 0.0, 0.0],
-    };
-}
-
-/// Byte offset of [`FrameUniforms::scattering`] in the frame uniform buffer.
-pub const SCATTER_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, scattering) as u64;
-
-/// The polygon prepass's part of [`FrameUniforms`] (its last five vectors), written by that
-/// node at [`POLYGON_UNIFORMS_OFFSET`]; without a prepass they keep [`PolygonUniforms::NONE`].
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
-pub struct PolygonUniforms {
-    /// Light-depth map rectangle on the light plane: uv_min.xy, 1 / (uv_max - uv_min).xy.
-    pub depth_rect: [f32; 4],
-    /// Light-depth map texels: w, h, 1/w, 1/h.
-    pub depth_size: [f32; 4],
-    /// World size of one light-depth texel on the light plane, depth bias in texels, normal
-    /// offset in texels, 1 when the scene has meshes.
-    pub depth_params: [f32; 4],
-    /// Surfaces with s.x <= x are region 1 (shaded before the slices), s.x > y region 3
-    /// (after them); z = eye near plane, w = eye far plane of the polygon prepass.
-    pub surface_range: [f32; 4],
-    /// s.x range the light-depth attachment maps onto [0, 1] (x, y).
-    pub depth_range: [f32; 4],
 }
 
 /// The polygon prepass's G-buffer attachments, in attachment order, as every pass that reads
@@ -166,7 +64,7 @@ pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) = ("light_depth", wgpu::Textu
 /// The soft-shadow blocker channel beside the light buffer (same size), carried by the slice
 /// loop (`soft_buffer` -> `soft_next`): per light ray W (luminance lost), M (W times the
 /// inverse distance where it was lost), P (W times the variance its shadow has been blurred
-/// by); see shaders/slicing/soft.wgsl.
+/// by); see shaders/soft_shadow/feature_soft_shadows.wgsl.
 pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
     ("soft_buffer", wgpu::TextureFormat::Rgba32Float);
 
@@ -174,9 +72,6 @@ pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
 /// nearest back-facing opaque hit per light ray (where it leaves the first closed mesh it
 /// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
 pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) = ("light_exit", wgpu::TextureFormat::R32Float);
-
-/// Byte offset of [`FrameUniforms::polygons`] in the frame uniform buffer.
-pub const POLYGON_UNIFORMS_OFFSET: u64 = std::mem::offset_of!(FrameUniforms, polygons) as u64;
 
 /// One volume's box and transfer function.
 #[repr(C)]
@@ -388,22 +283,8 @@ impl FrameUniforms {
             ],
             background: v4(scene.background, 0.0),
             ambient: v4(scene.ambient, scene.phase_g),
-            polygons: PolygonUniforms::NONE,
-            scattering: ScatterUniforms::NONE,
-            soft: SoftUniforms::NONE,
         }
     }
-}
-
-impl PolygonUniforms {
-    /// No meshes: no depth map, every surface range empty.
-    pub const NONE: PolygonUniforms = PolygonUniforms {
-        depth_rect: [0.0, 0.0, 1.0, 1.0],
-        depth_size: [1.0, 1.0, 1.0, 1.0],
-        depth_params: [0.0; 4],
-        surface_range: [f32::MAX, f32::MAX, 0.01, 100.0],
-        depth_range: [0.0, 1.0, 0.0, 0.0],
-    };
 }
 
 impl MediumUniforms {
@@ -780,22 +661,6 @@ impl SceneGpu {
         let uni = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let frame_buffer = buffer("frame", std::mem::size_of::<FrameUniforms>() as u64, uni);
         let medium_buffer = buffer("medium", std::mem::size_of::<MediumUniforms>() as u64, uni);
-        // The polygon part stays NONE unless a prepass writes it; the planner writes the rest.
-        queue.write_buffer(
-            &frame_buffer,
-            POLYGON_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&PolygonUniforms::NONE),
-        );
-        queue.write_buffer(
-            &frame_buffer,
-            SCATTER_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&ScatterUniforms::NONE),
-        );
-        queue.write_buffer(
-            &frame_buffer,
-            SOFT_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&SoftUniforms::NONE),
-        );
         queue.write_buffer(
             &medium_buffer,
             0,
@@ -944,8 +809,9 @@ impl SceneGpu {
 
 /// The uniform buffers of the frame (frame constants) and of the slices (one record per
 /// running slice at `slice_stride`); the caller supplies them, the nodes that own each part
-/// write it (SlicePlanner the frame constants, RegionClassifier the slice records, the
-/// polygon prepass [`PolygonUniforms`]).
+/// write it (SlicePlanner the frame constants, RegionClassifier the slice records). The
+/// features' uniforms are not here: each feature's node writes its own block
+/// (`kit::FeatureBlock`).
 #[derive(Clone, Debug)]
 pub struct GpuFrame {
     pub frame_buffer: wgpu::Buffer,

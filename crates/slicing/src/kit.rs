@@ -136,23 +136,32 @@ impl SceneHandles {
             }
             _ => None,
         };
-        Ok(SceneGroups { scene, slice })
+        Ok(SceneGroups {
+            scene,
+            slice,
+            features: None,
+        })
     }
 }
 
-/// Groups 0 and 1 of one invocation.
+/// Groups 0 and 1 of one invocation, and group 3 (the pass's feature blocks,
+/// [`PreparedFeatures::group`]) where it has one.
 #[derive(Clone, Copy, Debug)]
 pub struct SceneGroups<'a> {
     pub scene: &'a wgpu::BindGroup,
     pub slice: Option<(&'a wgpu::BindGroup, u32)>,
+    pub features: Option<&'a wgpu::BindGroup>,
 }
 
 impl SceneGroups<'_> {
-    /// Sets groups 0 and 1 on `pass`.
+    /// Sets groups 0 and 1 (and 3) on `pass`.
     pub fn set(&self, pass: &mut wgpu::RenderPass<'_>) {
         pass.set_bind_group(0, self.scene, &[]);
         if let Some((group, offset)) = self.slice {
             pass.set_bind_group(1, group, &[offset]);
+        }
+        if let Some(group) = self.features {
+            pass.set_bind_group(3, group, &[]);
         }
     }
 }
@@ -287,13 +296,17 @@ pub struct Shader {
 }
 
 impl Shader {
-    /// Composes and validates `name` from `library` and creates its module.
+    /// Composes and validates `name` from `library` and the pipeline's feature modules
+    /// (`PrepareContext::feature_shaders`: `#include "feature/<name>.wgsl"` resolves to the
+    /// feature's module where a node provides it, to its off version where none does), and
+    /// creates its module.
     pub fn new(
         ctx: &PrepareContext<'_>,
         library: &ShaderLibrary,
         name: &str,
     ) -> Result<Self, PassError> {
         let validated = library
+            .with(ctx.feature_shaders())
             .validated(name)
             .map_err(|e| PassError::of(PassErrorKind::Shader, format!("shader {name}: {e}")))?;
         let module = validated.create_module(ctx.device());
@@ -697,5 +710,184 @@ impl SeparableBlur {
             pass.set_bind_group(2, group, &[]);
             pass.draw(0..3, 0..1);
         }
+    }
+}
+
+/// Bytes of every feature's uniform block (a storage buffer the feature's node writes and the
+/// passes that read the feature bind at group 3): room for sixteen vectors.
+pub const FEATURE_BLOCK_BYTES: u64 = 256;
+
+/// A feature's uniform block: the graph resource its providing node writes
+/// ([`feature_block_write`]) and the binding of group 3 at which its WGSL module
+/// (`feature/<name>.wgsl`) declares it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FeatureBlock {
+    /// The feature (`crate::features`).
+    pub feature: &'static str,
+    /// The buffer resource, `<feature>_uniforms`.
+    pub resource: &'static str,
+    /// Its binding in group 3.
+    pub binding: u32,
+}
+
+fn block_desc() -> lightprop_frame_graph::ResourceDesc {
+    lightprop_frame_graph::ResourceDesc::Buffer {
+        size: FEATURE_BLOCK_BYTES,
+        usage: wgpu::BufferUsages::STORAGE,
+    }
+}
+
+/// The write slot of `block`, for the feature's providing node.
+pub fn feature_block_write(block: &FeatureBlock) -> Slot {
+    Slot::write(block.resource, block_desc())
+}
+
+/// Writes `value` into `block`'s buffer (a feature node's `record`: queue writes land before
+/// the frame's work), refusing a type larger than [`FEATURE_BLOCK_BYTES`].
+pub fn write_feature_block<T: bytemuck::Pod>(
+    ctx: &RecordContext<'_>,
+    block: lightprop_frame_graph::BufferHandle,
+    value: &T,
+) -> Result<(), PassError> {
+    let bytes = bytemuck::bytes_of(value);
+    if bytes.len() as u64 > FEATURE_BLOCK_BYTES {
+        return Err(PassError::of(
+            PassErrorKind::Other,
+            format!(
+                "node `{}`: its uniforms take {} bytes, over a feature block's {FEATURE_BLOCK_BYTES}",
+                ctx.node(),
+                bytes.len()
+            ),
+        ));
+    }
+    ctx.queue().write_buffer(ctx.buffer(block)?, 0, bytes);
+    Ok(())
+}
+
+/// The uniform blocks of the features a pass reads (group 3), as far as the pipeline has
+/// them: built with the pass ([`FeatureGroup::of`]), declared among its slots, resolved at
+/// prepare and bound at record. A feature the pipeline lacks has no block and its WGSL module
+/// is the off version, which reads none.
+#[derive(Clone, Debug, Default)]
+pub struct FeatureGroup {
+    blocks: Vec<FeatureBlock>,
+}
+
+impl FeatureGroup {
+    /// The blocks of `reads` (features the pass's shaders read) that the pipeline provides.
+    pub fn of(ctx: &lightprop_frame_graph::BuildContext<'_>, reads: &[FeatureBlock]) -> Self {
+        FeatureGroup {
+            blocks: reads
+                .iter()
+                .filter(|b| ctx.has_feature(b.feature))
+                .copied()
+                .collect(),
+        }
+    }
+
+    /// The blocks of a feature's providing node, which writes them
+    /// ([`feature_block_write`]) and whose own shaders read them: no read slots, the handles
+    /// are its write slots'.
+    pub fn of_provider(blocks: &[FeatureBlock]) -> Self {
+        FeatureGroup {
+            blocks: blocks.to_vec(),
+        }
+    }
+
+    /// The read slots of the blocks.
+    pub fn slots(&self) -> Vec<Slot> {
+        self.blocks
+            .iter()
+            .map(|b| Slot::read(b.resource, block_desc()))
+            .collect()
+    }
+
+    /// The group-3 layout and buffer handles; `None` without blocks (no group 3).
+    pub fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Option<PreparedFeatures>, PassError> {
+        if self.blocks.is_empty() {
+            return Ok(None);
+        }
+        let entries = feature_layout_entries(&self.blocks);
+        let handles = self
+            .blocks
+            .iter()
+            .map(|b| Ok((b.binding, ctx.buffer(b.resource)?)))
+            .collect::<Result<Vec<_>, PassError>>()?;
+        Ok(Some(PreparedFeatures {
+            layout: GroupLayout::new(ctx.device(), "feature uniforms", entries),
+            handles,
+        }))
+    }
+}
+
+/// Entries of group 3's layout for `blocks`: one read-only storage buffer per block at its
+/// binding.
+pub fn feature_layout_entries(blocks: &[FeatureBlock]) -> Vec<wgpu::BindGroupLayoutEntry> {
+    let vis =
+        wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE;
+    blocks
+        .iter()
+        .map(|b| wgpu::BindGroupLayoutEntry {
+            binding: b.binding,
+            visibility: vis,
+            ty: wgpu::BindingType::Buffer {
+                ty: crate::gpu::CONSTANTS,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect()
+}
+
+/// For tests that compose shaders without a pipeline (the binding checks): the feature
+/// modules in the two ways a pipeline composes them, every feature on and every feature off
+/// (`feature/<name>.wgsl` from `shaders/<crate>/feature_<name>[_off].wgsl`, read from the
+/// source tree). A pipeline gets its own from the frame graph
+/// (`PrepareContext::feature_shaders`).
+pub fn feature_shader_variants() -> [Vec<(&'static str, &'static str)>; 2] {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders");
+    let files = lightprop_wgsl::build::read_shaders(&root)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", root.display()));
+    let leak = |s: &str| -> &'static str { Box::leak(s.to_owned().into_boxed_str()) };
+    let modules = lightprop_wgsl::build::feature_modules(&files);
+    [true, false].map(|on| {
+        modules
+            .iter()
+            .map(|m| {
+                let file = if on { &m.on } else { &m.off };
+                (leak(&m.include), leak(&files[file]))
+            })
+            .collect()
+    })
+}
+
+/// A pass's group 3: its feature blocks' layout and buffers.
+#[derive(Debug)]
+pub struct PreparedFeatures {
+    layout: GroupLayout,
+    handles: Vec<(u32, lightprop_frame_graph::BufferHandle)>,
+}
+
+impl PreparedFeatures {
+    /// The layout with its entries, for [`PipelineDesc::layouts`] (index 3).
+    pub fn layout(&self) -> Layout<'_> {
+        self.layout.get()
+    }
+
+    /// The bind group of the blocks' buffers.
+    pub fn group(&self, ctx: &RecordContext<'_>) -> Result<wgpu::BindGroup, PassError> {
+        let mut entries = Vec::with_capacity(self.handles.len());
+        for &(binding, handle) in &self.handles {
+            entries.push(wgpu::BindGroupEntry {
+                binding,
+                resource: ctx.buffer(handle)?.as_entire_binding(),
+            });
+        }
+        Ok(ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(ctx.node()),
+            layout: &self.layout.layout,
+            entries: &entries,
+        }))
     }
 }

@@ -30,6 +30,34 @@ pub mod features {
     /// channel, polygon shadows are percentage-closer over the light's shape, and the
     /// prepass keeps each light ray's exit from the first closed mesh.
     pub const SOFT_SHADOWS: &str = "soft_shadows";
+
+    /// The polygon feature's uniform block (crates/prepass's `PolygonUniforms`), read by every
+    /// pass that draws or shades meshes or their shadows.
+    pub const POLYGONS_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+        feature: POLYGONS,
+        resource: "polygons_uniforms",
+        binding: 2,
+    };
+
+    /// Every feature's block, by binding.
+    pub const BLOCKS: &[crate::kit::FeatureBlock] =
+        &[SOFT_SHADOWS_BLOCK, SCATTERING_BLOCK, POLYGONS_BLOCK];
+
+    /// The scattering feature's uniform block (crates/scatter's `ScatterUniforms`), read by
+    /// the eye and surface passes.
+    pub const SCATTERING_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+        feature: SCATTERING,
+        resource: "scattering_uniforms",
+        binding: 1,
+    };
+
+    /// The soft-shadow feature's uniform block (crates/soft_shadow's `SoftUniforms`), read by
+    /// the passes that filter shadows over the light's shape.
+    pub const SOFT_SHADOWS_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+        feature: SOFT_SHADOWS,
+        resource: "soft_shadows_uniforms",
+        binding: 0,
+    };
 }
 
 pub use planner::{
@@ -61,10 +89,6 @@ pub const SHADERS: &[(&str, &str)] = &[
     (
         "slicing/surface.wgsl",
         include_str!("../../../shaders/slicing/surface.wgsl"),
-    ),
-    (
-        "slicing/soft.wgsl",
-        include_str!("../../../shaders/slicing/soft.wgsl"),
     ),
     (
         "slicing/fullscreen.wgsl",

@@ -9,7 +9,7 @@ use lightprop_frame_graph::{
 use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
 
-use crate::gpu::{FrameUniforms, GpuFrame, POLYGON_UNIFORMS_OFFSET};
+use crate::gpu::{FrameUniforms, GpuFrame};
 use crate::plan::{MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SliceSpacing, flip_blend_weight};
 
 /// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
@@ -210,9 +210,8 @@ impl PreparedPass for SlicePlanner {
         let mut frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
         frame.cam_fwd[3] = if self.params.jitter { 1.0 } else { 0.0 };
         let buffers = ctx.get::<GpuFrame>()?;
-        // Everything but the polygon part, which the prepass owns.
-        let slicing = &bytemuck::bytes_of(&frame)[..POLYGON_UNIFORMS_OFFSET as usize];
-        ctx.queue().write_buffer(&buffers.frame_buffer, 0, slicing);
+        ctx.queue()
+            .write_buffer(&buffers.frame_buffer, 0, bytemuck::bytes_of(&frame));
         ctx.put(plan)
     }
 

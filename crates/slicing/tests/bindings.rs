@@ -25,7 +25,8 @@ fn frame_text() -> &'static str {
 
 #[test]
 fn frame_structs_match_their_rust_types() {
-    let lib = lightprop_slicing::shader_library(&[]);
+    let [_, off] = kit::feature_shader_variants();
+    let lib = lightprop_slicing::shader_library(&[]).with(&off);
     let v = lib.validated("slicing/frame.wgsl").unwrap();
     let r = v.reflect();
     let layout = |name| {
@@ -57,18 +58,6 @@ fn frame_structs_match_their_rust_types() {
                 image,
                 background,
                 ambient,
-                polygons.depth_rect,
-                polygons.depth_size,
-                polygons.depth_params,
-                polygons.surface_range,
-                polygons.depth_range,
-                scattering.scatter,
-                scattering.octaves,
-                scattering.fluence,
-                soft.soft_shape,
-                soft.soft_params,
-                soft.soft_extra,
-                soft.soft_depth,
             }),
         ),
         compare_struct(
@@ -115,7 +104,8 @@ fn frame_structs_match_their_rust_types() {
 
 #[test]
 fn a_struct_that_drifts_is_reported_with_file_and_line() {
-    let lib = lightprop_slicing::shader_library(&[]);
+    let [_, off] = kit::feature_shader_variants();
+    let lib = lightprop_slicing::shader_library(&[]).with(&off);
     let v = lib.validated("slicing/frame.wgsl").unwrap();
     let slice = v.reflect().struct_layout("Slice").unwrap();
     // Rust side with `index` and `lo` swapped: same size, other names at those offsets.
@@ -159,7 +149,8 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 
 #[test]
 fn shared_bindings_fit_the_scene_and_slice_layouts() {
-    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]);
+    let [_, off] = kit::feature_shader_variants();
+    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
     let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
     let own = texture_layout_entries(1, true);
     kit::check_bindings(
@@ -185,7 +176,8 @@ fn shared_bindings_fit_the_scene_and_slice_layouts() {
 
 #[test]
 fn a_wrong_binding_kind_is_an_error_naming_file_and_line() {
-    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]);
+    let [_, off] = kit::feature_shader_variants();
+    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
     let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
     // Group 2 with a texture where the shader reads a storage buffer.
     let own = texture_layout_entries(2, false);

@@ -19,11 +19,13 @@ mod light;
 
 pub use light::{Shape, VirtualLight};
 
+use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
-    BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
-    PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    BufferHandle, BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType,
+    PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
+    UpdateContext,
 };
-use lightprop_slicing::gpu::{GpuFrame, SOFT_BUFFER, SOFT_UNIFORMS_OFFSET, SoftUniforms};
+use lightprop_slicing::gpu::SOFT_BUFFER;
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
 };
@@ -36,6 +38,58 @@ pub const SHADERS: &[(&str, &str)] = &[(
     include_str!("../../../shaders/soft_shadow/soft_blur.wgsl"),
 )];
 
+/// What the feature adds to the shaders of the passes that read it: `feature/soft_shadows.wgsl`,
+/// on (feature_soft_shadows.wgsl) where a SoftShadows node is in the pipeline, off
+/// (feature_soft_shadows_off.wgsl, hard shadows) where none is.
+pub const FEATURE_SHADER: lightprop_frame_graph::FeatureShader =
+    lightprop_frame_graph::FeatureShader {
+        name: "feature/soft_shadows.wgsl",
+        on: include_str!("../../../shaders/soft_shadow/feature_soft_shadows.wgsl"),
+        off: include_str!("../../../shaders/soft_shadow/feature_soft_shadows_off.wgsl"),
+    };
+
+/// The soft-shadow feature's uniforms, which the `SoftShadows` node writes into its own
+/// block (`features::SOFT_SHADOWS_BLOCK`, `soft` in shaders/soft_shadow/feature_soft_shadows.wgsl);
+/// [`SoftUniforms::NONE`] for a light without a shape (hard shadows: the light is its centre).
+///
+/// The virtual light is the area light projected along its propagation direction onto the
+/// plane through its centre parallel to the slices (the paper's section 5, which projects
+/// along the slice axis; crates/soft_shadow/src/light.rs says why). A light point at offset `y` in
+/// that plane sees an occluder at distance `z_o` from the plane (along s) shifted, on the
+/// light-buffer plane at `z_ref`, by `(z_ref - s.p) * y * (1/z_o - 1/z_r)` for a receiver at
+/// `z_r`: the penumbra is the light's shape scaled by the difference of inverse distances.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct SoftUniforms {
+    /// The projected light's two half axes in light-plane coordinates (e1, e2): xy = A, zw =
+    /// B. A rectangle is `a A + b B` for a, b in [-1, 1]; a disk `r (cos t A + sin t B)`.
+    pub soft_shape: [f32; 4],
+    /// x = shape (0: none, hard shadows; 1 rectangle; 2 disk), y = per-slice kernel (0
+    /// Gaussian, 1 box of the same variance), zw = the projected light's variance along e1 and
+    /// e2 (world units squared).
+    pub soft_params: [f32; 4],
+    /// x = s.p (the light plane's offset along the slice axis), y = surface samples per axis
+    /// (percentage-closer filtering over the light's shape), z = blocker-search samples per
+    /// axis, w = most taps on each side of the per-slice blur.
+    pub soft_extra: [f32; 4],
+    /// The depth the projection drops: xy = the true light's offset along s per unit of each
+    /// half axis (a light point `a A + b B` lies `a x + b y` off the plane), zw = the
+    /// propagation direction's in-plane lean per unit of s, `(e1.d, e2.d) / (s.d)`: that point
+    /// sits at in-plane offset `a A + b B + zw * depth` (percentage-closer filtering places
+    /// each light sample at its true position).
+    pub soft_depth: [f32; 4],
+}
+
+impl SoftUniforms {
+    /// Hard shadows: no light shape.
+    pub const NONE: SoftUniforms = SoftUniforms {
+        soft_shape: [0.0; 4],
+        soft_params: [0.0; 4],
+        soft_extra: [0.0, 1.0, 1.0, 0.0],
+        soft_depth: [0.0; 4],
+    };
+}
+
 /// Most taps on each side of the per-slice blur (wider kernels take strided taps).
 pub const MAX_BLUR_TAPS: u32 = 11;
 
@@ -43,6 +97,7 @@ pub const MAX_BLUR_TAPS: u32 = 11;
 pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
     registry.add::<SoftShadows>();
     registry.add::<SoftShadow>();
+    registry.feature_shader(features::SOFT_SHADOWS, FEATURE_SHADER);
 }
 
 fn library() -> lightprop_gpu::ShaderLibrary {
@@ -124,6 +179,9 @@ pub struct SoftShadows {
 struct SoftShadowsPrepared {
     params: SoftShadowsParams,
     output: TextureHandle,
+    /// The feature's uniform block and this frame's values for it.
+    block: BufferHandle,
+    uniforms: SoftUniforms,
 }
 
 impl PassType for SoftShadows {
@@ -161,9 +219,9 @@ impl Pass for SoftShadows {
     fn slots(&self) -> Vec<Slot> {
         vec![
             Slot::input::<SceneInputs>("scene_inputs"),
-            Slot::input::<GpuFrame>("gpu_frame"),
             Slot::consume::<SlicePlan>("slice_plan"),
             Slot::write("soft", soft_desc(self.format)).resource(SOFT_BUFFER.0),
+            kit::feature_block_write(&features::SOFT_SHADOWS_BLOCK),
             Slot::produce::<SoftShadowModel>("soft_model"),
         ]
     }
@@ -172,6 +230,8 @@ impl Pass for SoftShadows {
         Ok(Box::new(SoftShadowsPrepared {
             params: self.params.clone(),
             output: ctx.texture("soft")?,
+            block: ctx.buffer(features::SOFT_SHADOWS_BLOCK.resource)?,
+            uniforms: SoftUniforms::NONE,
         }))
     }
 }
@@ -205,12 +265,7 @@ impl PreparedPass for SoftShadowsPrepared {
             soft_depth: [v.depth.x, v.depth.y, v.lean.x, v.lean.y],
         };
         let description = describe(&v, light, &self.params);
-        let frame = ctx.get::<GpuFrame>()?;
-        ctx.queue().write_buffer(
-            &frame.frame_buffer,
-            SOFT_UNIFORMS_OFFSET,
-            bytemuck::bytes_of(&uniforms),
-        );
+        self.uniforms = uniforms;
         ctx.put(SoftShadowModel {
             description,
             light: v,
@@ -218,6 +273,7 @@ impl PreparedPass for SoftShadowsPrepared {
     }
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        kit::write_feature_block(ctx, self.block, &self.uniforms)?;
         let output = self.output;
         let view = ctx.view(output)?;
         let timestamps = ctx.timestamp_writes();
@@ -266,6 +322,8 @@ pub struct SoftShadowParams {}
 pub struct SoftShadow {
     light_format: wgpu::TextureFormat,
     format: wgpu::TextureFormat,
+    /// The feature's own uniform block (and the polygons', in mixed scenes).
+    features: kit::FeatureGroup,
 }
 
 struct BlurGpu {
@@ -278,6 +336,7 @@ struct BlurGpu {
     aux_in: TextureHandle,
     aux_out: TextureHandle,
     scene: SceneHandles,
+    features: Option<kit::PreparedFeatures>,
 }
 
 impl PassType for SoftShadow {
@@ -294,6 +353,10 @@ impl PassType for SoftShadow {
 
     fn new(_: SoftShadowParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         Ok(SoftShadow {
+            features: kit::FeatureGroup::of(
+                ctx,
+                &[features::SOFT_SHADOWS_BLOCK, features::POLYGONS_BLOCK],
+            ),
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.renderable(SOFT_BUFFER.0, SOFT_BUFFER.1),
         })
@@ -321,6 +384,7 @@ impl Pass for SoftShadow {
             Slot::read("soft_in", soft_desc(self.format)).resource(SOFT_BUFFER.0),
             Slot::write("soft_out", soft_desc(self.format)).resource("soft_next"),
         ]);
+        slots.extend(self.features.slots());
         slots
     }
 
@@ -328,8 +392,10 @@ impl Pass for SoftShadow {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "soft shadow inputs", 5, false);
+        let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
+        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
         let shader = Shader::new(ctx, &library(), "soft_shadow/soft_blur.wgsl")?;
         let light_format = ctx.format("light").unwrap_or(self.light_format);
         let format = ctx.format("soft_out").unwrap_or(self.format);
@@ -370,6 +436,7 @@ impl Pass for SoftShadow {
             aux_in: ctx.texture("soft_in")?,
             aux_out: ctx.texture("soft_out")?,
             scene,
+            features,
         }))
     }
 }
@@ -403,7 +470,9 @@ impl PreparedPass for BlurGpu {
         let first = group(after, aux_start);
         let scratch = gpu.blur.scratch();
         let second = group(&scratch[0], &scratch[1]);
-        let scene = gpu.scene.groups(ctx)?;
+        let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
+        let mut scene = gpu.scene.groups(ctx)?;
+        scene.features = blocks.as_ref();
         let output = ctx.view(gpu.output)?;
         let aux_out = ctx.view(gpu.aux_out)?;
         gpu.blur
@@ -419,17 +488,54 @@ mod tests {
 
     #[test]
     fn blur_pipelines_fit_their_layouts() {
-        let lib = library();
+        // The blur runs only where the feature is on (its node needs a SoftShadows node).
+        let [on, _] = kit::feature_shader_variants();
+        let lib = library().with(&on);
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
         let own = kit::texture_layout_entries(5, false);
+        let blocks = kit::feature_layout_entries(&[features::SOFT_SHADOWS_BLOCK]);
         for fs in ["fs_x", "fs_y"] {
             kit::check_bindings(
                 &lib,
                 "soft_shadow/soft_blur.wgsl",
                 ("vs", fs),
-                &[Some(&scene), Some(&slice), Some(&own)],
+                &[Some(&scene), Some(&slice), Some(&own), Some(&blocks)],
             )
             .unwrap_or_else(|e| panic!("{e}"));
+            // Without group 3 the feature's uniforms are unbound, and the check says so.
+            let e = kit::check_bindings(
+                &lib,
+                "soft_shadow/soft_blur.wgsl",
+                ("vs", fs),
+                &[Some(&scene), Some(&slice), Some(&own)],
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("@group(3) @binding(0)"), "{e}");
         }
+    }
+
+    #[test]
+    fn soft_uniforms_match_the_feature_module() {
+        let [on, _] = kit::feature_shader_variants();
+        let lib = library().with(&on);
+        let v = lib.validated("soft_shadow/soft_blur.wgsl").unwrap();
+        let r = v.reflect();
+        let layout = r
+            .struct_layout("SoftUniforms")
+            .expect("struct SoftUniforms");
+        lightprop_gpu::reflect::compare_struct(
+            &layout,
+            "SoftUniforms",
+            std::mem::size_of::<SoftUniforms>(),
+            &lightprop_gpu::repr_c_fields!(SoftUniforms {
+                soft_shape,
+                soft_params,
+                soft_extra,
+                soft_depth
+            }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!(std::mem::size_of::<SoftUniforms>() as u64 <= kit::FEATURE_BLOCK_BYTES);
     }
 }

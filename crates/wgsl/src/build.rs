@@ -52,6 +52,56 @@ pub fn compose_file(files: &BTreeMap<String, String>, name: &str) -> Result<Comp
     compose(if root.is_some() { ROOT } else { name }, &lookup)
 }
 
+/// A feature's shader module: `shaders/<owner>/feature_<name>.wgsl` (on) beside
+/// `feature_<name>_off.wgsl` (off), which shaders include as `feature/<name>.wgsl` and the
+/// frame graph resolves to one of the two per pipeline.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FeatureModule {
+    /// The include name, `feature/<name>.wgsl`.
+    pub include: String,
+    /// The crate directory that owns it.
+    pub owner: String,
+    /// The on and off files' names in `files`.
+    pub on: String,
+    pub off: String,
+}
+
+/// The feature modules among `files`.
+pub fn feature_modules(files: &BTreeMap<String, String>) -> Vec<FeatureModule> {
+    files
+        .keys()
+        .filter_map(|name| {
+            let (owner, file) = name.split_once('/')?;
+            let feature = file.strip_prefix("feature_")?.strip_suffix(".wgsl")?;
+            if feature.ends_with("_off") {
+                return None;
+            }
+            let off = format!("{owner}/feature_{feature}_off.wgsl");
+            files.contains_key(&off).then(|| FeatureModule {
+                include: format!("feature/{feature}.wgsl"),
+                owner: owner.to_owned(),
+                on: name.clone(),
+                off,
+            })
+        })
+        .collect()
+}
+
+/// `files` with every feature module's include name resolved: on for the features `on` says
+/// (by owner crate), off for the rest.
+pub fn with_features(
+    files: &BTreeMap<String, String>,
+    modules: &[FeatureModule],
+    on: impl Fn(&FeatureModule) -> bool,
+) -> BTreeMap<String, String> {
+    let mut resolved = files.clone();
+    for m in modules {
+        let text = if on(m) { &files[&m.on] } else { &files[&m.off] };
+        resolved.insert(m.include.clone(), text.clone());
+    }
+    resolved
+}
+
 /// The workspace's `shaders/` directory, seen from a crate's manifest directory.
 fn shader_root(manifest: &Path) -> PathBuf {
     manifest
@@ -65,6 +115,10 @@ fn shader_root(manifest: &Path) -> PathBuf {
 /// includes from any crate's directory), asks Cargo to rerun when any file it read changes,
 /// and on errors prints each as a `cargo:warning=shaders/<file>:<line>:<col>: <message>` line
 /// and exits with status 1, failing the build.
+///
+/// Feature modules ([`FeatureModule`]) are checked inside the shaders that include them, in
+/// the two ways a pipeline can compose them: every feature on, and only the crate's own
+/// features on (a crate's own passes run only where its feature node is).
 pub fn validate_crate_shaders(krate: &str) {
     let manifest =
         PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("run from build.rs"));
@@ -75,11 +129,24 @@ pub fn validate_crate_shaders(krate: &str) {
     let prefix = format!("{krate}/");
     let own: Vec<&String> = files.keys().filter(|n| n.starts_with(&prefix)).collect();
     assert!(!own.is_empty(), "no WGSL files in {}", dir.display());
+    let modules = feature_modules(&files);
+    let variants = [
+        with_features(&files, &modules, |_| true),
+        with_features(&files, &modules, |m| m.owner == krate),
+    ];
     let mut read = std::collections::BTreeSet::new();
+    for m in &modules {
+        read.insert(m.on.clone());
+        read.insert(m.off.clone());
+    }
     let mut errors = Vec::new();
-    for name in own {
+    let checks = own
+        .iter()
+        .filter(|n| !n[prefix.len()..].starts_with("feature_"))
+        .flat_map(|n| variants.iter().map(move |v| (*n, v)));
+    for (name, files) in checks {
         read.insert(name.clone());
-        let checked = compose_file(&files, name).and_then(|c| {
+        let checked = compose_file(files, name).and_then(|c| {
             read.extend(c.origin.iter().map(|(f, _)| f.clone()));
             validate_wgsl(&c)
         });
@@ -104,6 +171,8 @@ pub fn validate_crate_shaders(krate: &str) {
             println!("cargo:rerun-if-changed={}", root.join(f).display());
         }
     }
+    errors.sort();
+    errors.dedup();
     if !errors.is_empty() {
         for e in &errors {
             for line in e.lines() {
