@@ -16,6 +16,11 @@
 //!   docs/accuracy.md), built in release. Without --full: the small draw of the test suite
 //!   (8 scenes at 64x64) into target/accuracy. With --full: the committed report, 48 scenes at
 //!   128x128, 64 spp, with the truths' noise, regenerated into docs/accuracy/ (replacing it).
+//! - `mutants [--list] [--only NAME]`: deliberate errors in the shaders, the CPU models and
+//!   the reference, one at a time, each against the tests that should catch it; prints which
+//!   survive and writes target/mutants/report.md (xtask/src/mutants.rs).
+mod mutants;
+
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -412,9 +417,14 @@ fn main() -> Result<()> {
             let args: Vec<String> = std::env::args().skip(2).collect();
             fuzz(&args)
         }
+        "mutants" => {
+            let args: Vec<String> = std::env::args().skip(2).collect();
+            mutants::mutants(&root()?, &args)
+        }
         other => {
             bail!(
-                "unknown task `{other}`; tasks: check, bless, benchmarks, stability, accuracy, fuzz"
+                "unknown task `{other}`; tasks: check, bless, benchmarks, stability, accuracy, \
+                 fuzz, mutants"
             )
         }
     }
