@@ -441,3 +441,72 @@ fn figure_scenes_match_the_reference() {
     }
     assert!(failures.is_empty(), "{failures:?}");
 }
+
+/// A 1 x 1 x 1 box standing on the ground under a 45-degree light, seen from above at an
+/// angle, with a coarse light-depth map (64 texels over the scene's 8-unit extent, 0.125 a
+/// texel, 0.18 on the ground) so that the shadow map's filtering spans pixels. The box's
+/// shadow covers the ground from its foot (x = 0.5) to 1.5 (its height times tan 45): in full
+/// shadow from the foot to short of its end by what the shadow map's offsets and filter
+/// blur (below), and fully lit from one texel footprint beyond its end.
+#[test]
+fn a_box_on_the_ground_casts_its_shadow_from_its_foot_to_its_length() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let light = Vec3::new(1.0, -1.0, 0.0);
+    let text = format!(
+        "Scene(
+            camera: Perspective(eye: (1.0, 4.0, 2.0), target: (1.0, 0.0, 0.0), fov_y_deg: 45.0),
+            lights: [Directional(direction: {}, irradiance: (2.0, 2.0, 2.0))],
+            meshes: [
+                Mesh(source: Plane(size: (8.0, 8.0)), material: (albedo: (0.8, 0.8, 0.8))),
+                Mesh(source: Box(size: (1.0, 1.0, 1.0)), transform: (translate: (0.0, 0.5, 0.0)),
+                     material: (albedo: (0.5, 0.5, 0.5))),
+            ],
+        )",
+        v(light)
+    );
+    let s = scene(&text);
+    let size = (128, 128);
+    let shipped = std::fs::read_to_string(root().join("pipelines/mixed_hard.ron")).unwrap();
+    let coarse = shipped.replace("light_depth_size: 2048", "light_depth_size: 64");
+    assert_ne!(coarse, shipped, "the edit must find the prepass");
+    let p = lightprop::PipelineFile::parse("mixed_hard.ron (coarse light depth)", &coarse).unwrap();
+    let (_, out) = render(gpu, s.clone(), &p, size);
+    // The footprint of a texel on the ground is 0.125 / cos 45 = 0.18 along x and 0.125 along
+    // z; the normal offset (1.5 texels along the ground's normal) moves the shadow's edges in
+    // by about one footprint, and the 2x2 filter's ramp spans up to two more: full shadow is
+    // held 0.5 short of the shadow's end and 0.3 inside its sides (|z| < 0.2).
+    let (err_dark, n_dark) = ground_error(
+        &s,
+        &out.hdr,
+        |p| p.z.abs() < 0.2 && (0.55..1.0).contains(&p.x),
+        |_| 0.0,
+    );
+    let (err_lit, n_lit) = ground_error(
+        &s,
+        &out.hdr,
+        |p| p.z.abs() < 0.2 && (1.7..2.5).contains(&p.x),
+        |_| lit_ground(light),
+    );
+    let dark = err_dark * 1e-3;
+    println!(
+        "shadow: {n_dark} px, max radiance {dark:.5} (lit {:.4}); beyond: {n_lit} px, max rel \
+         err {err_lit:.4}",
+        lit_ground(light)
+    );
+    assert!(
+        n_dark > 100 && n_lit > 100,
+        "{n_dark} shadow, {n_lit} lit pixels"
+    );
+    // In the shadow the radiance is zero (no ambient): ground_error's relative error is it
+    // over 1e-3.
+    assert!(
+        dark < 0.01 * lit_ground(light),
+        "the shadow is full from the box's foot on: radiance {dark} against {} lit",
+        lit_ground(light)
+    );
+    assert!(
+        err_lit < 0.01,
+        "beyond the shadow the ground is lit: {err_lit}"
+    );
+}

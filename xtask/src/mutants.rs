@@ -1,6 +1,8 @@
 //! `cargo xtask mutants`: small deliberate errors put into the shaders, the CPU models and the
 //! reference one at a time, with the tests that should notice each run against it. A mutant
-//! the tests pass is a defect the suite would let through (docs/testing.md).
+//! the tests pass is a defect the suite would let through (docs/testing.md). One that only
+//! golden images notice counts as surviving too: the goldens are the renderer's own output,
+//! and a re-bless would hide the error.
 //!
 //! Each mutant replaces one exact text in one file (it must occur once, so a mutant that no
 //! longer applies says so instead of testing nothing) and marks the line with `MUTANT`; the
@@ -98,8 +100,11 @@ pub const MUTANTS: &[Mutant] = &[
 
 /// How a mutant fared.
 enum Outcome {
-    /// Some test failed: the suite catches it. The failing tests, by name.
+    /// A test that checks physics failed (an analytic answer, the reference, energy): the
+    /// suite catches it. The failing tests, by name.
     Killed(Vec<String>),
+    /// Only golden images failed: a re-bless would hide it, so it counts as survived.
+    GoldensOnly(Vec<String>),
     /// Every test passed.
     Survived,
     /// It did not compile (the mutant is wrong, not the suite).
@@ -147,7 +152,7 @@ fn run_tests(root: &Path, m: &Mutant, log: &Path) -> Result<Outcome> {
     if !failed {
         return Ok(Outcome::Survived);
     }
-    let tests = text
+    let tests: Vec<String> = text
         .lines()
         .filter_map(|l| {
             l.strip_prefix("test ")
@@ -155,7 +160,18 @@ fn run_tests(root: &Path, m: &Mutant, log: &Path) -> Result<Outcome> {
         })
         .map(str::to_owned)
         .collect();
-    Ok(Outcome::Killed(tests))
+    if !tests.is_empty() && tests.iter().all(|t| is_golden(t)) {
+        return Ok(Outcome::GoldensOnly(tests));
+    }
+    Ok(Outcome::Killed(
+        tests.into_iter().filter(|t| !is_golden(t)).collect(),
+    ))
+}
+
+/// A golden-image comparison (`tests/integration/images.rs`): the renderer against its own
+/// earlier output, which a re-bless replaces.
+fn is_golden(test: &str) -> bool {
+    test.starts_with("images::")
 }
 
 /// `cargo xtask mutants [--list] [--only NAME]`.
@@ -208,7 +224,8 @@ pub fn mutants(root: &Path, args: &[String]) -> Result<()> {
     let dir = root.join("target").join("mutants");
     std::fs::create_dir_all(&dir)?;
     let mut report = String::from(
-        "| mutant | what | outcome | tests that failed | minutes |\n|---|---|---|---|---|\n",
+        "| mutant | what | outcome | tests that failed (golden images only where no other did) | minutes |\n\
+         |---|---|---|---|---|\n",
     );
     let mut survivors = 0;
     for m in chosen {
@@ -227,6 +244,10 @@ pub fn mutants(root: &Path, args: &[String]) -> Result<()> {
         let minutes = started.elapsed().as_secs_f64() / 60.0;
         let (label, tests) = match &outcome {
             Outcome::Killed(t) => ("killed", t.join(", ")),
+            Outcome::GoldensOnly(t) => {
+                survivors += 1;
+                ("**survived** (golden images only)", t.join(", "))
+            }
             Outcome::Survived => {
                 survivors += 1;
                 ("**survived**", String::new())
