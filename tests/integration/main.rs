@@ -10,6 +10,7 @@ mod docs;
 mod eye;
 mod harness;
 mod images;
+mod matrix;
 mod mesh_files;
 mod mixed;
 mod multiple;
