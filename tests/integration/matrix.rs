@@ -109,7 +109,7 @@ fn every_shipped_pipeline_renders_every_light_kind() {
                     "{name} under a {kind} light: a non-finite or negative pixel"
                 ));
             }
-            if !(mean > 1e-3) {
+            if mean.is_nan() || mean <= 1e-3 {
                 problems.push(format!(
                     "{name} under a {kind} light: mean radiance {mean}, the light does not reach \
                      the image"
