@@ -94,31 +94,28 @@ fn a_feature_is_its_nodes_and_cannot_be_half_on() {
     assert!(!reads(&hard, "eye").iter().any(|r| r.contains("scatter")));
     // Half the feature (its per-slice node without its model) is refused, naming the node
     // that is missing.
-    let shipped = std::fs::read_to_string(root().join("pipelines/volume_forward.ron")).unwrap();
-    let line = shipped
-        .lines()
-        .find(|l| l.contains("pass: Scattering("))
-        .expect("a Scattering node");
-    let text = shipped.replace(&format!("{line}\n"), "");
-    let p = PipelineFile::parse("volume_forward.ron (edited)", &text).unwrap();
-    let e = lightprop::compile_pipeline(&p, (64, 64), &[])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("Scattering node"), "{e}");
-    let soft = std::fs::read_to_string(root().join("pipelines/volume_soft.ron")).unwrap();
-    let line = soft
-        .lines()
-        .find(|l| l.contains("pass: SoftShadows("))
-        .expect("a SoftShadows node");
-    let text = soft.replace(&format!("{line}\n"), "");
-    let p = PipelineFile::parse("volume_soft.ron (edited)", &text).unwrap();
-    let e = lightprop::compile_pipeline(&p, (64, 64), &[])
-        .unwrap_err()
-        .to_string();
+    let without = |file: &str, kind: &str| -> String {
+        let text = std::fs::read_to_string(root().join("pipelines").join(file)).unwrap();
+        let line = text
+            .lines()
+            .find(|l| l.contains(&format!("pass: {kind}(")))
+            .unwrap_or_else(|| panic!("{file} has no {kind} node"));
+        let p = PipelineFile::parse(file, &text.replace(&format!("{line}\n"), "")).unwrap();
+        lightprop::compile_pipeline(&p, (64, 64), &[])
+            .unwrap_err()
+            .to_string()
+    };
+    let e = without("volume_forward.ron", "Scattering");
+    assert!(
+        e.contains("`scatter` (ScatterPropagate)") && e.contains("Scattering node"),
+        "{e}"
+    );
+    let e = without("volume_soft.ron", "SoftShadows");
     assert!(
         e.contains("`blur` (SoftShadow)") && e.contains("SoftShadows node"),
         "{e}"
     );
+    let shipped = std::fs::read_to_string(root().join("pipelines/volume_forward.ron")).unwrap();
     // The flags the consuming passes had are gone: a file that sets one is told which field.
     let old = shipped.replace("EyeComposite()", "EyeComposite(scattering: true)");
     assert_ne!(old, shipped, "the edit must find the eye node");

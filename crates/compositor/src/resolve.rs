@@ -208,24 +208,15 @@ mod tests {
     #[test]
     fn resolve_params_match_the_wgsl_struct() {
         let [_, off] = lightprop_slicing::kit::feature_shader_variants();
-        let v = library()
-            .with(&off)
-            .validated("compositor/resolve.wgsl")
-            .unwrap();
-        let wgsl = v
-            .reflect()
-            .struct_layout("ResolveParams")
-            .expect("struct ResolveParams");
-        lightprop_gpu::reflect::compare_struct(
-            &wgsl,
-            "ResolveUniform",
-            std::mem::size_of::<ResolveUniform>(),
-            &lightprop_gpu::repr_c_fields!(ResolveUniform {
+        lightprop_gpu::assert_mirrors!(
+            library().with(&off),
+            "compositor/resolve.wgsl",
+            "ResolveParams",
+            ResolveUniform {
                 exposure_scale,
                 tonemap,
                 eye_per_pixel
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+            }
+        );
     }
 }

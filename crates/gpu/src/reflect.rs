@@ -639,6 +639,29 @@ macro_rules! repr_c_fields {
     };
 }
 
+/// Panics unless WGSL struct `$wgsl` of shader `$shader`, composed from library `$lib`,
+/// mirrors Rust type `$t` with the fields listed ([`compare_struct`]), naming every
+/// difference: the one-line check a crate's tests make for each struct it shares with WGSL.
+#[macro_export]
+macro_rules! assert_mirrors {
+    ($lib:expr, $shader:expr, $wgsl:expr, $t:ty { $($($f:ident).+),* $(,)? }) => {{
+        let validated = $lib
+            .validated($shader)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let layout = validated
+            .reflect()
+            .struct_layout($wgsl)
+            .unwrap_or_else(|| panic!("{}: no struct {}", $shader, $wgsl));
+        $crate::reflect::compare_struct(
+            &layout,
+            stringify!($t),
+            ::std::mem::size_of::<$t>(),
+            &$crate::repr_c_fields!($t { $($($f).+),* }),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    }};
+}
+
 /// Padding, not data: Rust fields named `_...`, WGSL members named `_...` or `pad<digits>`.
 fn is_padding(name: &str) -> bool {
     name.starts_with('_')

@@ -43,24 +43,18 @@ fn polygon_uniforms_match_the_feature_module_on_and_off() {
     use lightprop_prepass::PolygonUniforms;
     for modules in lightprop_slicing::kit::feature_shader_variants() {
         let lib = lightprop_slicing::shader_library(lightprop_prepass::SHADERS).with(&modules);
-        let v = lib.validated("prepass/gbuffer.wgsl").unwrap();
-        let layout = v
-            .reflect()
-            .struct_layout("PolygonUniforms")
-            .expect("struct PolygonUniforms");
-        lightprop_gpu::reflect::compare_struct(
-            &layout,
+        lightprop_gpu::assert_mirrors!(
+            lib,
+            "prepass/gbuffer.wgsl",
             "PolygonUniforms",
-            std::mem::size_of::<PolygonUniforms>(),
-            &lightprop_gpu::repr_c_fields!(PolygonUniforms {
+            PolygonUniforms {
                 depth_rect,
                 depth_size,
                 depth_params,
                 surface_range,
                 depth_range
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+            }
+        );
     }
     assert!(
         std::mem::size_of::<PolygonUniforms>() as u64

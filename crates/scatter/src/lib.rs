@@ -255,7 +255,6 @@ impl PreparedPass for BlurGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_gpu::reflect::compare_struct;
     use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
 
     #[test]
@@ -274,14 +273,11 @@ mod tests {
             )
             .unwrap_or_else(|e| panic!("{e}"));
         }
-        let v = lib.validated("scatter/light_blur.wgsl").unwrap();
-        let blur = v.reflect().struct_layout("Blur").expect("struct Blur");
-        compare_struct(
-            &blur,
-            "BlurUniform",
-            std::mem::size_of::<BlurUniform>(),
-            &lightprop_gpu::repr_c_fields!(BlurUniform { mask, params }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        lightprop_gpu::assert_mirrors!(
+            lib,
+            "scatter/light_blur.wgsl",
+            "Blur",
+            BlurUniform { mask, params }
+        );
     }
 }

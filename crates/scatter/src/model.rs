@@ -632,22 +632,16 @@ mod tests {
     fn scatter_uniforms_match_the_feature_module() {
         let [on, _] = kit::feature_shader_variants();
         let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
-        let v = lib.validated("scatter/scatter_propagate.wgsl").unwrap();
-        let layout = v
-            .reflect()
-            .struct_layout("ScatterUniforms")
-            .expect("struct ScatterUniforms");
-        lightprop_gpu::reflect::compare_struct(
-            &layout,
+        lightprop_gpu::assert_mirrors!(
+            lib,
+            "scatter/scatter_propagate.wgsl",
             "ScatterUniforms",
-            std::mem::size_of::<ScatterUniforms>(),
-            &lightprop_gpu::repr_c_fields!(ScatterUniforms {
+            ScatterUniforms {
                 scatter,
                 octaves,
                 fluence
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+            }
+        );
         assert!(std::mem::size_of::<ScatterUniforms>() as u64 <= kit::FEATURE_BLOCK_BYTES);
     }
 

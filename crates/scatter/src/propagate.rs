@@ -260,7 +260,6 @@ impl PreparedPass for PropagateGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_gpu::reflect::compare_struct;
     use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
 
     #[test]
@@ -280,21 +279,15 @@ mod tests {
             )
             .unwrap_or_else(|e| panic!("{e}"));
         }
-        let v = lib.validated("scatter/scatter_propagate.wgsl").unwrap();
-        let layout = v
-            .reflect()
-            .struct_layout("Propagate")
-            .expect("struct Propagate");
-        compare_struct(
-            &layout,
-            "PropagateUniform",
-            std::mem::size_of::<PropagateUniform>(),
-            &lightprop_gpu::repr_c_fields!(PropagateUniform {
+        lightprop_gpu::assert_mirrors!(
+            lib,
+            "scatter/scatter_propagate.wgsl",
+            "Propagate",
+            PropagateUniform {
                 fractions,
                 params,
                 back
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+            }
+        );
     }
 }

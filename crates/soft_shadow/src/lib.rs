@@ -519,23 +519,17 @@ mod tests {
     fn soft_uniforms_match_the_feature_module() {
         let [on, _] = kit::feature_shader_variants();
         let lib = library().with(&on);
-        let v = lib.validated("soft_shadow/soft_blur.wgsl").unwrap();
-        let r = v.reflect();
-        let layout = r
-            .struct_layout("SoftUniforms")
-            .expect("struct SoftUniforms");
-        lightprop_gpu::reflect::compare_struct(
-            &layout,
+        lightprop_gpu::assert_mirrors!(
+            lib,
+            "soft_shadow/soft_blur.wgsl",
             "SoftUniforms",
-            std::mem::size_of::<SoftUniforms>(),
-            &lightprop_gpu::repr_c_fields!(SoftUniforms {
+            SoftUniforms {
                 soft_shape,
                 soft_params,
                 soft_extra,
                 soft_depth
-            }),
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+            }
+        );
         assert!(std::mem::size_of::<SoftUniforms>() as u64 <= kit::FEATURE_BLOCK_BYTES);
     }
 }
