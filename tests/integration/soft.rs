@@ -647,3 +647,76 @@ fn the_desk_in_smoke_under_an_area_light_matches_the_reference() {
     assert!(soft < 0.6 * hard, "soft {soft} not well below hard {hard}");
     assert!(soft <= 0.12, "soft {soft}");
 }
+
+/// The penumbra scene with the 1 x 1 occluder made of medium instead of a polygon: a 0.04
+/// thick slab of optical depth 16 across it (opaque; albedo 0, so it scatters nothing), at
+/// height `h`, lit straight down and seen from above.
+fn medium_penumbra_scene(occluder: Option<f32>) -> Scene {
+    let volume = occluder.map_or(String::new(), |h| {
+        format!(
+            "Volume(bounds: (min: (-0.5, {}, -0.5), max: (0.5, {}, 0.5)),
+                data: Procedural((kind: Homogeneous, resolution: (16, 4, 16))),
+                transfer: (albedo: [(0.0, (0.0, 0.0, 0.0))], density_scale: 400.0)),",
+            h - 0.02,
+            h + 0.02
+        )
+    });
+    scene(&format!(
+        r#"Scene(
+    camera: {},
+    lights: [RectArea(center: (0.0, {LIGHT_HEIGHT}, 0.0), direction: (0.0, -1.0, 0.0), up: (1.0, 0.0, 0.0),
+        size: ({LIGHT_SIDE}, {LIGHT_SIDE}), radiance: (40.0, 40.0, 40.0))],
+    volumes: [{volume}],
+    meshes: [Mesh(source: Plane(size: (6.0, 6.0)), material: (albedo: (0.8, 0.8, 0.8)))],
+    ambient: (0.0, 0.0, 0.0),
+    background: (0.0, 0.0, 0.0),
+)"#,
+        top_camera()
+    ))
+}
+
+/// The medium's own soft shadow (the per-slice blur of the light buffer and the blocker
+/// channel, read by the floor behind it) has the width of the polygon's: the 10-90% rise
+/// within 10% of the analytic integral over the light's square and of the reference's.
+#[test]
+fn a_medium_casts_the_penumbra_a_polygon_of_its_shape_casts() {
+    let Some(gpu) = gpu() else { return };
+    let soft = pipeline("mixed_soft");
+    let h = 1.5;
+    let (open_s, with_s) = (medium_penumbra_scene(None), medium_penumbra_scene(Some(h)));
+    let open_ref = reference(&open_s, PENUMBRA_SIZE, 256);
+    let truth = reference(&with_s, PENUMBRA_SIZE, 256);
+    let (open, occluded) = {
+        let _g = gpu_lock();
+        (
+            render(gpu, open_s.clone(), &soft, PENUMBRA_SIZE),
+            render(gpu, with_s.clone(), &soft, PENUMBRA_SIZE),
+        )
+    };
+    let from = 0.3;
+    let camera = &with_s.camera;
+    let (a10, a90) = rise_10_90_z(&floor_profile_z(camera, &occluded.hdr, &open.hdr), from);
+    let (r10, r90) = rise_10_90_z(&floor_profile_z(camera, &truth, &open_ref), from);
+    let analytic: Vec<(f32, f32)> = (0..=300)
+        .map(|i| {
+            let z = from + 1.2 * i as f32 / 300.0;
+            (z, analytic_ratio_z(z, h, 0.0))
+        })
+        .collect();
+    let (n10, n90) = rise_10_90_z(&analytic, from);
+    let (slicer, traced, exact) = (a90 - a10, r90 - r10, n90 - n10);
+    println!(
+        "medium penumbra: analytic {exact:.4} ({n10:.3}..{n90:.3}), slicer {slicer:.4} \
+         ({a10:.3}..{a90:.3}), reference {traced:.4} ({r10:.3}..{r90:.3})"
+    );
+    assert!(
+        (traced - exact).abs() <= 0.1 * exact,
+        "the reference's penumbra {traced:.4} against the integral's {exact:.4}"
+    );
+    targets::hold(
+        "soft.medium_penumbra",
+        (slicer - exact).abs() <= 0.1 * exact && (slicer - traced).abs() <= 0.1 * traced,
+        f64::from(slicer / exact),
+        "a medium's penumbra width (10-90%) within 10% of the analytic width and of the reference's",
+    );
+}

@@ -816,6 +816,7 @@ impl FeatureGroup {
         Ok(Some(PreparedFeatures {
             layout: GroupLayout::new(ctx.device(), "feature uniforms", entries),
             handles,
+            group: std::sync::OnceLock::new(),
         }))
     }
 }
@@ -867,6 +868,10 @@ pub fn feature_shader_variants() -> [Vec<(&'static str, &'static str)>; 2] {
 pub struct PreparedFeatures {
     layout: GroupLayout,
     handles: Vec<(u32, lightprop_frame_graph::BufferHandle)>,
+    /// The bind group, made at the first record: the blocks are plain graph buffers, never
+    /// carried from slice to slice, so one group serves every slice and frame of the
+    /// prepared graph.
+    group: std::sync::OnceLock<wgpu::BindGroup>,
 }
 
 impl PreparedFeatures {
@@ -875,8 +880,11 @@ impl PreparedFeatures {
         self.layout.get()
     }
 
-    /// The bind group of the blocks' buffers.
+    /// The bind group of the blocks' buffers (made once).
     pub fn group(&self, ctx: &RecordContext<'_>) -> Result<wgpu::BindGroup, PassError> {
+        if let Some(group) = self.group.get() {
+            return Ok(group.clone());
+        }
         let mut entries = Vec::with_capacity(self.handles.len());
         for &(binding, handle) in &self.handles {
             entries.push(wgpu::BindGroupEntry {
@@ -884,10 +892,11 @@ impl PreparedFeatures {
                 resource: ctx.buffer(handle)?.as_entire_binding(),
             });
         }
-        Ok(ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+        let group = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(ctx.node()),
             layout: &self.layout.layout,
             entries: &entries,
-        }))
+        });
+        Ok(self.group.get_or_init(|| group).clone())
     }
 }
