@@ -91,10 +91,8 @@ fn soft_light_lookup(light: texture_2d<f32>, aux_tex: texture_2d<f32>, uv: vec2f
     if (!soft_on()) {
         return base;
     }
-    // Outside the buffer the blocker channel is its nearest edge's: a penumbra reaches past
-    // the medium's footprint, where the buffer itself reads as unshadowed.
-    let owed = soft_owed(bilinear_load(aux_tex, clamp(uv, vec2f(0.0), vec2f(1.0))), z);
     let size = vec2f(textureDimensions(light));
+    let owed = soft_owed(soft_spread_blockers(aux_tex, uv, z), z);
     let sigma = sqrt(owed * soft_texel_variance(size));
     if (max(sigma.x, sigma.y) < 0.35) {
         return base;
@@ -112,6 +110,35 @@ fn soft_light_lookup(light: texture_2d<f32>, aux_tex: texture_2d<f32>, uv: vec2f
                 offset = f * 0.4 * sqrt(3.0) * sigma;
             }
             sum += w * light_buffer_lookup4(light, uv + offset / size);
+            weights += w;
+        }
+    }
+    return sum / weights;
+}
+
+// The blocker channel at uv as a receiver at plane offset z sees it: spread further by how
+// much the widest shadow grows from where the channel was last spread (its w) to z. The
+// per-slice blur spreads the channel only up to the last slice; a surface behind it
+// (region 3) lies in penumbrae reaching past the medium's footprint, where no light was lost
+// at the surface's own texel (W = 0, nothing owed) and the shadow would stay sharp. The
+// channel's W, M and P are linear, so their mean over a Gaussian of the extra spread keeps
+// the mean blocker (M / W) and its variance (P / W). Outside the buffer the channel is its
+// nearest edge's.
+fn soft_spread_blockers(aux_tex: texture_2d<f32>, uv: vec2f, z: f32) -> vec4f {
+    let at = clamp(uv, vec2f(0.0), vec2f(1.0));
+    let centre = bilinear_load(aux_tex, at);
+    let size = vec2f(textureDimensions(aux_tex));
+    let sigma = sqrt(max(soft_widest(z) - centre.w, 0.0) * soft_texel_variance(size));
+    if (max(sigma.x, sigma.y) < 0.35) {
+        return centre;
+    }
+    var sum = vec4f(0.0);
+    var weights = 0.0;
+    for (var j = -2; j <= 2; j++) {
+        for (var i = -2; i <= 2; i++) {
+            let f = vec2f(f32(i), f32(j));
+            let w = exp(-0.5 * dot(f, f));
+            sum += w * bilinear_load(aux_tex, clamp(at + f * sigma / size, vec2f(0.0), vec2f(1.0)));
             weights += w;
         }
     }
