@@ -267,6 +267,25 @@ fn analytic_ratio_z(z: f32, h: f32, tilt_deg: f32) -> f32 {
     (lit / open) as f32
 }
 
+/// A penumbra scene without and with its occluder, traced (256 spp) and rendered with `p`:
+/// (open truth, truth, open render, occluded render).
+fn penumbra_renders(
+    gpu: &GpuContext,
+    p: &PipelineFile,
+    open: &Scene,
+    occluded: &Scene,
+) -> (HdrImage, HdrImage, RenderOutput, RenderOutput) {
+    let open_ref = reference(open, PENUMBRA_SIZE, 256);
+    let truth = reference(occluded, PENUMBRA_SIZE, 256);
+    let _g = gpu_lock();
+    (
+        open_ref,
+        truth,
+        render(gpu, open.clone(), p, PENUMBRA_SIZE),
+        render(gpu, occluded.clone(), p, PENUMBRA_SIZE),
+    )
+}
+
 #[test]
 fn penumbra_width_holds_at_any_angle_between_the_light_and_the_slices() {
     let Some(gpu) = gpu() else { return };
@@ -283,15 +302,7 @@ fn penumbra_width_holds_at_any_angle_between_the_light_and_the_slices() {
     ] {
         let open_s = oblique_penumbra_scene(None, tilt, elev);
         let with_s = oblique_penumbra_scene(Some(h), tilt, elev);
-        let open_ref = reference(&open_s, PENUMBRA_SIZE, 256);
-        let truth = reference(&with_s, PENUMBRA_SIZE, 256);
-        let (open, occluded) = {
-            let _g = gpu_lock();
-            (
-                render(gpu, open_s.clone(), &soft, PENUMBRA_SIZE),
-                render(gpu, with_s.clone(), &soft, PENUMBRA_SIZE),
-            )
-        };
+        let (open_ref, truth, open, occluded) = penumbra_renders(gpu, &soft, &open_s, &with_s);
         let normal = glam::Vec3::new(0.0, -tilt.to_radians().cos(), tilt.to_radians().sin());
         let measured_angle = occluded
             .plan
@@ -684,15 +695,7 @@ fn a_medium_casts_the_penumbra_a_polygon_of_its_shape_casts() {
     let soft = pipeline("mixed_soft");
     let h = 1.5;
     let (open_s, with_s) = (medium_penumbra_scene(None), medium_penumbra_scene(Some(h)));
-    let open_ref = reference(&open_s, PENUMBRA_SIZE, 256);
-    let truth = reference(&with_s, PENUMBRA_SIZE, 256);
-    let (open, occluded) = {
-        let _g = gpu_lock();
-        (
-            render(gpu, open_s.clone(), &soft, PENUMBRA_SIZE),
-            render(gpu, with_s.clone(), &soft, PENUMBRA_SIZE),
-        )
-    };
+    let (open_ref, truth, open, occluded) = penumbra_renders(gpu, &soft, &open_s, &with_s);
     let from = 0.3;
     let camera = &with_s.camera;
     let (a10, a90) = rise_10_90_z(&floor_profile_z(camera, &occluded.hdr, &open.hdr), from);
