@@ -66,6 +66,32 @@ enum Command {
         #[arg(long, requires = "auto", value_name = "MS", allow_hyphen_values = true, value_parser = parse_time_budget)]
         time_budget: Option<f64>,
     },
+    /// Open the interactive viewer on a scene (the embedded default scene when none is
+    /// given): orbit, move the lights, edit the transfer function and the pipeline's
+    /// parameters live; edits to the scene or pipeline file on disk are picked up. Needs a
+    /// display (under `xvfb-run` on a headless machine). docs/viewer.md.
+    View {
+        /// Scene file (RON).
+        scene: Option<PathBuf>,
+        /// Pipeline: an embedded one by name (volume_soft.ron) or a file; default: as `render`.
+        #[arg(long)]
+        pipeline: Option<String>,
+        /// The view's size, WxH (the window adds its side panel).
+        #[arg(long, default_value = DEFAULT_SIZE, value_parser = parse_size)]
+        size: (u32, u32),
+        /// auto, gpu, cpu, or part of an adapter's name.
+        #[arg(long, default_value = "auto")]
+        adapter: AdapterChoice,
+        /// Run the steps of this script (RON, one step per frame) and close.
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// With --script: write each step's outcome and every frame's cost and memory (JSON).
+        #[arg(long, requires = "script")]
+        report: Option<PathBuf>,
+        /// Screenshots replace existing files.
+        #[arg(long)]
+        force: bool,
+    },
     /// Choose a pipeline and its parameters for a scene from its features and the measured
     /// sweep (docs/planner.md): prints each choice and why, writes the pipeline with -o. With
     /// --fit, fit the planner's model from a sweep's results instead.
@@ -1294,6 +1320,23 @@ fn main() {
                 },
             )
         }
+        Command::View {
+            scene,
+            pipeline,
+            size,
+            adapter,
+            script,
+            report,
+            force,
+        } => lightprop_viewer::run(lightprop_viewer::ViewOptions {
+            scene: scene.clone(),
+            pipeline: pipeline.clone(),
+            size: *size,
+            adapter: adapter.clone(),
+            script: script.clone(),
+            report: report.clone(),
+            force: *force,
+        }),
         Command::Plan(args) => plan_command(args),
         Command::Graph {
             pipeline,

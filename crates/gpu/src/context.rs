@@ -113,6 +113,16 @@ impl GpuContext {
     pub fn new(choice: &AdapterChoice) -> Result<GpuContext, GpuError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        Self::with_instance(instance, choice, None)
+    }
+
+    /// Open a device on the chosen adapter of `instance`; with `surface`, only adapters that
+    /// can present to it are chosen (the viewer's window).
+    pub fn with_instance(
+        instance: wgpu::Instance,
+        choice: &AdapterChoice,
+        surface: Option<&wgpu::Surface<'_>>,
+    ) -> Result<GpuContext, GpuError> {
         let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
         let seen = adapters
             .iter()
@@ -123,6 +133,9 @@ impl GpuContext {
             .collect::<Vec<_>>()
             .join("; ");
         adapters.retain(|a| {
+            if surface.is_some_and(|s| !a.is_surface_supported(s)) {
+                return false;
+            }
             let i = a.get_info();
             match choice {
                 AdapterChoice::Auto => true,

@@ -215,6 +215,13 @@ fn describe_light(l: &lightprop_scene::Light) -> String {
 /// graph's nodes' work.
 pub struct Renderer {
     graph: PreparedGraph,
+    /// The pipeline `graph` was compiled from (its file name and text) and the image size.
+    graph_key: GraphKey,
+    /// Graphs prepared before for other pipelines or sizes, most recent last, kept so that
+    /// switching back ([`Renderer::set_pipeline`], [`Renderer::set_size`]) costs no compile.
+    prepared: Vec<(GraphKey, PreparedGraph)>,
+    /// What the externals hold that the shaders specialise on, for graphs prepared later.
+    layouts: ExternalLayouts,
     scene_gpu: SceneGpu,
     /// The frame data: the loaded scene and GPU frame buffers (inputs), then what the nodes
     /// produce each frame.
@@ -242,6 +249,17 @@ impl std::fmt::Debug for Renderer {
             .finish()
     }
 }
+
+/// What a prepared graph was made from: the pipeline's file name and text, the image size.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct GraphKey {
+    file: String,
+    text: String,
+    size: (u32, u32),
+}
+
+/// Prepared graphs a renderer keeps beside the current one.
+const KEEP_PREPARED: usize = 3;
 
 /// Refuses a scene the compiled pipeline cannot show: meshes without a node that draws them.
 pub fn check_supported(
@@ -290,6 +308,24 @@ pub fn compile_pipeline(
     keep_alive: &[&str],
 ) -> Result<CompiledGraph, GraphError> {
     compile_for(pipeline, &GraphConfig::new(size), keep_alive)
+}
+
+/// Compiles `pipeline` for `options` on `gpu`'s adapter and checks it for `scene`.
+fn compile_checked(
+    gpu: &GpuContext,
+    scene: &Scene,
+    pipeline: &PipelineFile,
+    options: &RenderOptions,
+) -> Result<CompiledGraph, RendererError> {
+    let keep: Vec<&str> = options.keep_alive.iter().map(String::as_str).collect();
+    let config = GraphConfig {
+        image_size: options.size,
+        cannot_render: unrenderable_formats(gpu),
+    };
+    let compiled = compile_for(pipeline, &config, &keep)?;
+    check_graph(&compiled, &gpu.device.limits())?;
+    check_supported(scene, &pipeline.spec.name, &compiled)?;
+    Ok(compiled)
 }
 
 fn compile_for(
@@ -382,14 +418,7 @@ impl Renderer {
         pipeline: &PipelineFile,
         options: RenderOptions,
     ) -> Result<Renderer, RendererError> {
-        let keep: Vec<&str> = options.keep_alive.iter().map(String::as_str).collect();
-        let config = GraphConfig {
-            image_size: options.size,
-            cannot_render: unrenderable_formats(gpu),
-        };
-        let compiled = compile_for(pipeline, &config, &keep)?;
-        check_graph(&compiled, &gpu.device.limits())?;
-        check_supported(&scene, &pipeline.spec.name, &compiled)?;
+        let compiled = compile_checked(gpu, &scene, pipeline, &options)?;
         let started = Instant::now();
         let medium = Arc::new(Medium::from_scene(&scene)?);
         let medium_seconds = started.elapsed().as_secs_f64();
@@ -451,6 +480,11 @@ impl Renderer {
             ))),
         );
         let graph = compiled.prepare(&gpu.device, &gpu.queue, &layouts)?;
+        let graph_key = GraphKey {
+            file: pipeline.source.file.clone(),
+            text: pipeline.source.text.clone(),
+            size: options.size,
+        };
         let mut externals = Externals::new();
         externals
             .insert("scene", External::bind_group(scene_gpu.scene_group.clone()))
@@ -470,6 +504,9 @@ impl Renderer {
             .insert(scene_gpu.frame_buffers());
         Ok(Renderer {
             graph,
+            graph_key,
+            prepared: Vec::new(),
+            layouts,
             scene_gpu,
             data,
             externals,
@@ -714,6 +751,116 @@ impl Renderer {
         scene.validate()?;
         self.inputs.scene = scene;
         Ok(())
+    }
+
+    /// Renders the next frames with `pipeline`, the scene, medium and meshes staying on the
+    /// device: the graph is compiled and prepared anew (or taken from the few kept from
+    /// earlier switches, so switching back compiles nothing). A pipeline the scene cannot
+    /// use (meshes without a PolygonPrepass, a texture over the limits) is refused and the
+    /// renderer keeps its pipeline.
+    pub fn set_pipeline(
+        &mut self,
+        gpu: &GpuContext,
+        pipeline: &PipelineFile,
+    ) -> Result<(), RendererError> {
+        self.switch_graph(gpu, pipeline, self.options.size)
+    }
+
+    /// Renders the next frames at `size` pixels with the current pipeline (a resized
+    /// window, a screenshot at another size). The graph is recompiled for the size.
+    pub fn set_size(&mut self, gpu: &GpuContext, size: (u32, u32)) -> Result<(), RendererError> {
+        if size == self.options.size {
+            return Ok(());
+        }
+        let pipeline = PipelineFile::parse(&self.graph_key.file, &self.graph_key.text)?;
+        self.switch_graph(gpu, &pipeline, size)
+    }
+
+    fn switch_graph(
+        &mut self,
+        gpu: &GpuContext,
+        pipeline: &PipelineFile,
+        size: (u32, u32),
+    ) -> Result<(), RendererError> {
+        let key = GraphKey {
+            file: pipeline.source.file.clone(),
+            text: pipeline.source.text.clone(),
+            size,
+        };
+        if key == self.graph_key {
+            return Ok(());
+        }
+        let graph = match self.prepared.iter().position(|(k, _)| *k == key) {
+            Some(i) => self.prepared.remove(i).1,
+            None => {
+                let options = RenderOptions {
+                    size,
+                    ..self.options.clone()
+                };
+                let compiled = compile_checked(gpu, &self.inputs.scene, pipeline, &options)?;
+                compiled.prepare(&gpu.device, &gpu.queue, &self.layouts)?
+            }
+        };
+        let old = std::mem::replace(&mut self.graph, graph);
+        let old_key = std::mem::replace(&mut self.graph_key, key);
+        self.prepared.push((old_key, old));
+        if self.prepared.len() > KEEP_PREPARED {
+            self.prepared.remove(0);
+        }
+        self.options.size = size;
+        self.pipeline = pipeline.spec.name.clone();
+        // What the old graph's nodes left (a scattering model, a flip weight) is not this
+        // graph's: start the frame data afresh, as a new renderer would.
+        let mut data = FrameData::new();
+        data.insert(SceneMeshes(self.meshes.clone()))
+            .insert(self.scene_gpu.frame_buffers());
+        self.data = data;
+        Ok(())
+    }
+
+    /// Replaces volume `volume`'s transfer function for the next frames (as a scene file
+    /// writes it: a file volume's normalization window is folded in as at load). The grids,
+    /// meshes and graph stay on the device; only the medium's uniforms and the transfer
+    /// table are rewritten. A function that does not validate gets the scene's located
+    /// error and changes nothing.
+    pub fn set_transfer(
+        &mut self,
+        gpu: &GpuContext,
+        volume: usize,
+        transfer: lightprop_scene::TransferFunction,
+    ) -> Result<(), RendererError> {
+        let mut scene = self.inputs.scene.clone();
+        let Some(spec) = scene.volumes.get_mut(volume) else {
+            return Err(RendererError::Scene(SceneError::invalid(
+                &scene.source_name,
+                format!("volumes[{volume}]"),
+                format!(
+                    "the scene has {} volume(s); give an index below that",
+                    scene.volumes.len()
+                ),
+            )));
+        };
+        spec.transfer = transfer.clone();
+        scene.validate()?;
+        let mut medium = (*self.medium).clone();
+        medium.volumes[volume] = medium.volumes[volume].with_transfer(&transfer);
+        let medium = Arc::new(medium);
+        self.scene_gpu.write_transfer(&gpu.queue, &medium);
+        self.inputs.nonempty = medium.nonempty_bounds();
+        self.inputs.medium = medium.clone();
+        self.inputs.scene = scene;
+        self.medium = medium;
+        Ok(())
+    }
+
+    /// The pipeline the next frame runs: its file name and text.
+    pub fn pipeline_source(&self) -> (&str, &str) {
+        (&self.graph_key.file, &self.graph_key.text)
+    }
+
+    /// The image size of the next frame.
+    pub fn size(&self) -> (u32, u32) {
+        self.options.size
     }
 
     /// The scene as the next frame renders it (its camera and lights as last set).

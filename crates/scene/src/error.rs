@@ -74,11 +74,7 @@ fn location(file: &std::path::Path, line: Option<usize>) -> String {
 }
 
 impl SceneError {
-    pub(crate) fn invalid(
-        file: &str,
-        field: impl Into<String>,
-        message: impl Into<String>,
-    ) -> Self {
+    pub fn invalid(file: &str, field: impl Into<String>, message: impl Into<String>) -> Self {
         SceneError::Invalid {
             file: file.to_string(),
             field: field.into(),

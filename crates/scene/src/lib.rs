@@ -36,7 +36,7 @@ pub use procedural::{ProceduralKind, ProceduralSpec, SlabAxis};
 pub use shading::Shading;
 pub use shapes::revolve;
 pub use spec::{Aabb, DEFAULT_SCENE_NAME, DEFAULT_SCENE_RON, Scene, VolumeData, VolumeSpec};
-pub use transfer::TransferFunction;
+pub use transfer::{MAX_TF_POINTS, TransferFunction};
 pub use volume_file::{
     Endian, LoadedVolume, Normalize, RawLayout, ScalarType, VolumeFormat, read_raw_volume,
     read_volume_file, volume_file_parts,

@@ -19,6 +19,10 @@ pub struct VolumeInstance {
     /// Applied to the grid's normalized value; a file volume's normalization window is
     /// folded in ([`TransferFunction::windowed`]), so every renderer uses this as it is.
     pub transfer: TransferFunction,
+    /// The normalization window `(lo, hi)` of the grid's values that `transfer` folds in
+    /// (`(0, 1)` for procedural data): [`VolumeInstance::with_transfer`] folds a new function
+    /// in the same way.
+    pub window: (f32, f32),
     /// Gradient shading (GPU slicer only); its gain is per unit of the grid's normalized
     /// value, i.e. the scene's gain divided by the normalization window's width.
     pub shading: Option<Shading>,
@@ -51,8 +55,21 @@ impl VolumeInstance {
             grid: Arc::new(grid),
             bricks,
             transfer,
+            window: (0.0, 1.0),
             shading: None,
             source_note: None,
+        }
+    }
+
+    /// The same grid under the scene-level transfer function `tf` (as a scene file writes
+    /// it), with this volume's normalization window folded in as loading folded it: an
+    /// interactive transfer-function edit that reloads nothing. The brick ranges hold
+    /// densities, so they stay valid.
+    pub fn with_transfer(&self, tf: &TransferFunction) -> Self {
+        let (lo, hi) = self.window;
+        VolumeInstance {
+            transfer: tf.windowed(lo, hi),
+            ..self.clone()
         }
     }
 
@@ -71,6 +88,7 @@ impl VolumeInstance {
             .unwrap_or_else(|| loaded.bounds(spec.data.scale()));
         let (lo, hi) = loaded.window;
         let mut v = VolumeInstance::new(bounds, loaded.grid, spec.transfer.windowed(lo, hi));
+        v.window = (lo, hi);
         v.shading = spec.shading.map(|s| s.scaled_gain(1.0 / (hi - lo)));
         v.source_note = loaded.note;
         v

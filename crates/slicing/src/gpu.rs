@@ -417,6 +417,8 @@ pub struct SceneGpu {
     pub scene_group: wgpu::BindGroup,
     pub slice_group: wgpu::BindGroup,
     pub uploads: Vec<VolumeUpload>,
+    /// The [`tf_table`] texture, rewritten in place by [`SceneGpu::write_transfer`].
+    tf_table: wgpu::Texture,
     _textures: Vec<wgpu::Texture>,
     _buffers: Vec<wgpu::Buffer>,
 }
@@ -566,14 +568,9 @@ fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) 
     let full = device
         .features()
         .contains(wgpu::Features::FLOAT32_FILTERABLE);
-    let size = wgpu::Extent3d {
-        width: TF_TABLE_WIDTH,
-        height: MAX_VOLUMES as u32,
-        depth_or_array_layers: 1,
-    };
     let tex = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("transfer-function table"),
-        size,
+        size: tf_table_extent(),
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
@@ -585,6 +582,21 @@ fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) 
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
+    write_tf_table(queue, &tex, medium);
+    tex
+}
+
+fn tf_table_extent() -> wgpu::Extent3d {
+    wgpu::Extent3d {
+        width: TF_TABLE_WIDTH,
+        height: MAX_VOLUMES as u32,
+        depth_or_array_layers: 1,
+    }
+}
+
+/// Writes `medium`'s [`tf_table`] into `tex` in the texture's format (f32 or f16).
+fn write_tf_table(queue: &wgpu::Queue, tex: &wgpu::Texture, medium: &Medium) {
+    let full = tex.format() == wgpu::TextureFormat::Rgba32Float;
     let table = tf_table(medium);
     let half: Vec<half::f16>;
     let bytes: &[u8] = if full {
@@ -601,9 +613,8 @@ fn upload_tf_table(device: &wgpu::Device, queue: &wgpu::Queue, medium: &Medium) 
             bytes_per_row: Some(TF_TABLE_WIDTH * if full { 16 } else { 8 }),
             rows_per_image: Some(MAX_VOLUMES as u32),
         },
-        size,
+        tf_table_extent(),
     );
-    tex
 }
 
 impl SceneGpu {
@@ -746,7 +757,6 @@ impl SceneGpu {
         });
         textures.push(dummy3);
         textures.push(spot);
-        textures.push(table);
         let limits = device.limits();
         let align = limits
             .min_uniform_buffer_offset_alignment
@@ -765,6 +775,7 @@ impl SceneGpu {
             scene_group,
             slice_group,
             uploads,
+            tf_table: table,
             _textures: textures,
             _buffers: vec![vertex_buffer, material_buffer],
         }
@@ -795,6 +806,18 @@ impl SceneGpu {
             }],
         });
         (buffer, group)
+    }
+
+    /// Rewrites the medium's boxes and transfer functions (the `medium` uniforms and the
+    /// transfer-function table) for `medium`, which must hold the same grids as the medium
+    /// this scene was uploaded with: a transfer-function edit without a reload.
+    pub fn write_transfer(&self, queue: &wgpu::Queue, medium: &Medium) {
+        queue.write_buffer(
+            &self.medium_buffer,
+            0,
+            bytemuck::bytes_of(&MediumUniforms::new(medium)),
+        );
+        write_tf_table(queue, &self.tf_table, medium);
     }
 
     /// The buffers nodes write each frame, as frame data.
