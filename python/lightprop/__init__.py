@@ -350,6 +350,12 @@ class Renderer:
     def lights(self, value):
         self._inner.set_lights(_json.dumps(value, default=_json_default))
 
+    def set_transfer(self, volume, transfer):
+        """Replaces volume ``volume``'s transfer function (a dict as the scene file writes
+        it: ``extinction``, ``albedo``, ``density_scale``) for the next frames, without
+        loading the grid again."""
+        self._inner.set_transfer(int(volume), _json.dumps(transfer, default=_json_default))
+
     @property
     def scene(self):
         """The scene as the next frame renders it."""

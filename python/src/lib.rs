@@ -482,6 +482,15 @@ impl PyRenderer {
         guard.renderer.set_lights(lights).map_err(fail)
     }
 
+    /// Replaces volume `volume`'s transfer function (JSON of a `TransferFunction`) for the
+    /// next frames; the grids stay on the device.
+    fn set_transfer(&self, volume: usize, text: &str) -> PyResult<()> {
+        let mut guard = self.lock()?;
+        let transfer: lightprop_scene::TransferFunction = from_json(text, "transfer")?;
+        let Loaded { gpu, renderer } = &mut *guard;
+        renderer.set_transfer(gpu, volume, transfer).map_err(fail)
+    }
+
     /// The scene as the next frame renders it.
     fn scene(&self) -> PyResult<PyScene> {
         Ok(PyScene {

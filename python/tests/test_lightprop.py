@@ -140,6 +140,23 @@ def test_moving_the_light_changes_the_image_and_back_restores_it():
         r.lights = []
 
 
+def test_a_transfer_edit_changes_the_image_and_back_restores_it():
+    r = lp.Renderer(array_scene(), "volume_hard", size=40)
+    first, _ = r.render()
+    r.set_transfer(0, {"extinction": [[0.0, 0.0], [1.0, 3.0]], "albedo": [[0.0, [0.9, 0.5, 0.3]]],
+                       "density_scale": 2.0})
+    edited, _ = r.render()
+    assert np.abs(first - edited).mean() > 1e-3
+    assert r.scene.to_dict()["volumes"][0]["transfer"]["density_scale"] == 2.0
+    with pytest.raises(lp.LightpropError, match=r"volumes\[0\]\.transfer"):
+        r.set_transfer(0, {"extinction": [], "albedo": [[0.0, [0.9, 0.9, 0.9]]]})
+    with pytest.raises(lp.LightpropError, match=r"volumes\[3\]"):
+        r.set_transfer(3, {"extinction": [[0.0, 1.0]]})
+    r.set_transfer(0, TRANSFER)
+    again, _ = r.render()
+    np.testing.assert_array_equal(first, again)
+
+
 def test_a_bad_scene_names_line_and_column(tmp_path):
     text = ("Scene(\n  camera: Perspective(eye: (0, 0, 5), target: (0, 0, 0), fov_y_deg: 30),\n"
             "  lights: [Directional(direction: (0, -1, 0), irradiance: (1, 1, 1))],\n"
