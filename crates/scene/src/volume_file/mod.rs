@@ -8,6 +8,7 @@
 mod metaimage;
 mod nrrd;
 mod raw;
+mod vdb;
 
 pub use raw::RawLayout;
 
@@ -126,6 +127,8 @@ pub enum VolumeFormat {
     Nrrd,
     /// `.mha` (local data) or `.mhd` (header with a data file).
     MetaImage,
+    /// `.vdb`: an OpenVDB file's float grid, made dense.
+    OpenVdb,
 }
 
 impl VolumeFormat {
@@ -135,13 +138,14 @@ impl VolumeFormat {
         match ext.as_str() {
             "nrrd" | "nhdr" => Some(VolumeFormat::Nrrd),
             "mha" | "mhd" => Some(VolumeFormat::MetaImage),
+            "vdb" => Some(VolumeFormat::OpenVdb),
             _ => None,
         }
     }
 }
 
 /// What the volume file extensions are, for messages.
-pub(crate) const EXTENSIONS: &str = ".nrrd, .nhdr (NRRD), .mha or .mhd (MetaImage)";
+pub(crate) const EXTENSIONS: &str = ".nrrd, .nhdr (NRRD), .mha or .mhd (MetaImage), .vdb (OpenVDB)";
 
 /// A volume read into memory, before it is placed in a scene.
 #[derive(Clone, Debug)]
@@ -189,6 +193,9 @@ pub(crate) fn read_volume_file_for(
     normalize: Option<Normalize>,
     referrer: &str,
 ) -> Result<LoadedVolume, SceneError> {
+    if VolumeFormat::of(path) == Some(VolumeFormat::OpenVdb) {
+        return vdb::read(path, normalize, referrer);
+    }
     decode(&read_header(path, referrer)?, normalize)
 }
 
@@ -215,6 +222,9 @@ pub(crate) fn read_raw_volume_for(
 
 /// The files a volume file consists of: the header and every data file it names.
 pub fn volume_file_parts(path: &Path, referrer: &str) -> Result<Vec<PathBuf>, SceneError> {
+    if VolumeFormat::of(path) == Some(VolumeFormat::OpenVdb) {
+        return Ok(vec![path.to_path_buf()]);
+    }
     Ok(read_header(path, referrer)?.files())
 }
 
@@ -239,7 +249,7 @@ fn read_header(path: &Path, referrer: &str) -> Result<Header, SceneError> {
     match VolumeFormat::of(path) {
         Some(VolumeFormat::Nrrd) => nrrd::parse(path, &bytes),
         Some(VolumeFormat::MetaImage) => metaimage::parse(path, &bytes),
-        None => Err(SceneError::volume_file(
+        Some(VolumeFormat::OpenVdb) | None => Err(SceneError::volume_file(
             path,
             None,
             "path",

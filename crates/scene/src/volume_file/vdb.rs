@@ -1,0 +1,246 @@
+//! OpenVDB files (`.vdb`), read with the `vdb-rs` crate: a float grid (the one named
+//! `density`, or the file's only float grid) made dense over its active voxels' bounding box,
+//! leaf voxels and constant tiles alike, then normalized like any float volume file.
+//!
+//! vdb-rs panics on some input it does not support (other transform maps, old file
+//! versions, a tree that names a missing child). Each read runs under `catch_unwind`, with
+//! the panic message kept from stderr and turned into this file's error. The whole file must
+//! fit the memory budget, and so must the dense grid, before either is allocated.
+
+use super::{Data, Encoding, Endian, Field, Header, Normalize, ScalarType, finish};
+use crate::error::SceneError;
+use glam::{DVec3, IVec3, UVec3};
+use std::cell::Cell;
+use std::io::Cursor;
+use std::path::Path;
+use std::sync::Once;
+
+thread_local! {
+    /// Set while this thread parses a VDB file: its panics are errors, not crashes.
+    static PARSING: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Keeps panics raised inside a VDB parse off stderr (they come back as errors); every other
+/// panic goes to the hook that was installed before.
+fn quiet_parse_panics() {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !PARSING.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// Runs `f` (a vdb-rs call) with its panics caught as `Err(message)`.
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    quiet_parse_panics();
+    PARSING.with(|p| p.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    PARSING.with(|p| p.set(false));
+    r.map_err(|e| {
+        e.downcast_ref::<String>()
+            .cloned()
+            .or_else(|| e.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+            .unwrap_or_else(|| "an unsupported structure".into())
+    })
+}
+
+fn err(path: &Path, field: &str, message: impl Into<String>) -> SceneError {
+    SceneError::volume_file(path, None, field, message)
+}
+
+/// Reads `path` as an OpenVDB file.
+pub(crate) fn read(
+    path: &Path,
+    normalize: Option<Normalize>,
+    referrer: &str,
+) -> Result<super::LoadedVolume, SceneError> {
+    let io = |source| SceneError::Io {
+        file: referrer.to_string(),
+        path: path.to_path_buf(),
+        source,
+    };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    // The file's bytes and the tree vdb-rs decodes from them (at most a few times larger
+    // than a compressed file; checked again against the dense grid below).
+    lightprop_io::check_budget(len.saturating_mul(4), &format!("{}, which", path.display()))
+        .map_err(|m| err(path, "path", m))?;
+    let bytes = std::fs::read(path).map_err(io)?;
+    let unsupported = |what: &str, m: String| {
+        err(
+            path,
+            "path",
+            format!(
+                "{what}: {m} (lightprop reads OpenVDB files of version 222 and later with \
+                 float grids and linear transforms; re-save it with OpenVDB 10 or later)"
+            ),
+        )
+    };
+    let mut reader = guarded(|| vdb_rs::VdbReader::new(Cursor::new(bytes.as_slice())))
+        .map_err(|m| unsupported("not a readable OpenVDB file", m))?
+        .map_err(|e| unsupported("not a readable OpenVDB file", e.to_string()))?;
+    let mut floats: Vec<(String, String)> = reader
+        .grid_descriptors
+        .values()
+        .map(|d| (d.name.clone(), d.grid_type.clone()))
+        .collect();
+    floats.sort();
+    let all: Vec<String> = floats.iter().map(|(n, t)| format!("`{n}` ({t})")).collect();
+    floats.retain(|(_, t)| t.starts_with("Tree_float_5_4_3"));
+    let name = match floats.iter().find(|(n, _)| n == "density") {
+        Some((n, _)) => n.clone(),
+        None if floats.len() == 1 => floats[0].0.clone(),
+        None => {
+            return Err(err(
+                path,
+                "path",
+                if floats.is_empty() {
+                    format!(
+                        "the file has no float grid to read as density (it has {}); write the \
+                         density as a float grid",
+                        if all.is_empty() {
+                            "no grid".to_owned()
+                        } else {
+                            all.join(", ")
+                        }
+                    )
+                } else {
+                    format!(
+                        "the file has {} float grids and none is named `density` ({}); name \
+                         the one to render `density`",
+                        floats.len(),
+                        all.join(", ")
+                    )
+                },
+            ));
+        }
+    };
+    if floats
+        .iter()
+        .any(|(n, t)| *n == name && t.ends_with("_HalfFloat"))
+    {
+        return Err(err(
+            path,
+            "path",
+            format!(
+                "grid `{name}` is saved as half floats, which lightprop does not read yet;                  save it as 32-bit floats (OpenVDB: `grid.saveFloatAsHalf = False`; Houdini:                  turn off 16-bit float on the VDB output)"
+            ),
+        ));
+    }
+    let grid = guarded(|| reader.read_grid::<f32>(&name))
+        .map_err(|m| unsupported(&format!("grid `{name}`"), m))?
+        .map_err(|e| unsupported(&format!("grid `{name}`"), e.to_string()))?;
+    // Leaf voxels and tiles, with the size of each in voxels.
+    let cells: Vec<(IVec3, i32, f32)> = guarded(|| {
+        grid.iter()
+            .map(|(p, v, level)| {
+                let p = p.round();
+                (
+                    IVec3::new(p.x as i32, p.y as i32, p.z as i32),
+                    level.scale() as i32,
+                    v,
+                )
+            })
+            .collect()
+    })
+    .map_err(|m| unsupported(&format!("grid `{name}`"), m))?;
+    let count = cells.len();
+    if cells.is_empty() {
+        return Err(err(
+            path,
+            "path",
+            format!("grid `{name}` has no active voxel: there is nothing to render"),
+        ));
+    }
+    let lo = cells.iter().fold(IVec3::MAX, |m, c| m.min(c.0));
+    let hi = cells
+        .iter()
+        .fold(IVec3::MIN, |m, c| m.max(c.0 + IVec3::splat(c.1 - 1)));
+    let extent = (hi - lo).as_i64vec3() + 1;
+    let voxels = (extent.x as u64)
+        .saturating_mul(extent.y as u64)
+        .saturating_mul(extent.z as u64);
+    let what = format!(
+        "grid `{name}`'s active voxels span {} x {} x {} voxels (from {lo} to {hi}), which",
+        extent.x, extent.y, extent.z
+    );
+    // The dense values, their bytes and the stored grid are alive together.
+    lightprop_io::check_budget(voxels.saturating_mul(12), &what)
+        .map_err(|m| err(path, "path", m))?;
+    if extent.max_element() > i64::from(u32::MAX) {
+        return Err(err(path, "path", format!("{what} is too large")));
+    }
+    let dims = UVec3::new(extent.x as u32, extent.y as u32, extent.z as u32);
+    let mut dense = vec![0.0f32; voxels as usize];
+    let index = |p: IVec3| {
+        let q = (p - lo).as_uvec3();
+        (q.x as usize) + dims.x as usize * (q.y as usize + dims.y as usize * q.z as usize)
+    };
+    for (p, size, v) in cells {
+        if size == 1 {
+            dense[index(p)] = v;
+            continue;
+        }
+        for z in 0..size {
+            for y in 0..size {
+                let row = index(p + IVec3::new(0, y, z));
+                dense[row..row + size as usize].fill(v);
+            }
+        }
+    }
+    let (spacing, translation) = match &grid.transform {
+        vdb_rs::Map::UniformScaleMap { voxel_size, .. } => (*voxel_size, [0.0; 3]),
+        vdb_rs::Map::ScaleTranslateMap {
+            voxel_size,
+            translation,
+            ..
+        } => (*voxel_size, translation.to_array()),
+    };
+    let spacing = DVec3::from_array(spacing.to_array());
+    let origin = DVec3::from_array(translation) + lo.as_dvec3() * spacing;
+    let mut bytes = Vec::with_capacity(dense.len() * 4);
+    for v in dense {
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    let field = |n: &str| Field::new(n, None);
+    let header = Header {
+        path: path.to_path_buf(),
+        referrer: referrer.to_string(),
+        dims,
+        scalar: ScalarType::F32,
+        endian: Endian::Little,
+        spacing,
+        origin,
+        encoding: Encoding::Raw,
+        skip_decoded: false,
+        pieces: Vec::new(),
+        sizes_field: field(&format!("grid `{name}`")),
+        type_field: field("grid type"),
+        encoding_field: field("compression"),
+        skip_field: field("path"),
+        origin_field: field("transform"),
+        spacing_field: field("transform (voxel size)"),
+    };
+    if !(spacing.is_finite() && spacing.min_element() > 0.0) {
+        return Err(err(
+            path,
+            "transform",
+            format!(
+                "voxel size ({}, {}, {}): each must be finite and positive (a mirrored or \
+                 degenerate transform is not supported)",
+                spacing.x, spacing.y, spacing.z
+            ),
+        ));
+    }
+    header.check_declared()?;
+    let mut volume = finish::<f32>(&header, Data::Bytes(bytes), normalize)?;
+    let note = format!("OpenVDB grid `{name}`, {count} leaf voxels and tiles");
+    volume.note = Some(match volume.note {
+        Some(n) => format!("{note}; {n}"),
+        None => note,
+    });
+    Ok(volume)
+}

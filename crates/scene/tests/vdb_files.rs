@@ -1,0 +1,176 @@
+//! OpenVDB files: a float grid of leaf voxels and a constant tile, read dense over its active
+//! box, must hold exactly the values and world box OpenVDB itself reports (the dense copy and
+//! origin `tests/data/vdb/make_vdb.py` wrote with OpenVDB 10); half floats are refused with the
+//! way to re-save them; every file that cannot be read says why, names the file and never panics.
+use glam::{UVec3, Vec3};
+use lightprop_scene::{
+    GridData, Normalize, RawLayout, ScalarType, read_raw_volume, read_volume_file,
+};
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/vdb")
+        .join(name)
+}
+
+/// The dense copy's dims and first voxel centre, from cloud.txt.
+fn dense_layout() -> (UVec3, Vec3) {
+    let text = std::fs::read_to_string(data("cloud.txt")).unwrap();
+    let mut dims = UVec3::ZERO;
+    let mut origin = Vec3::ZERO;
+    for line in text.lines() {
+        let parts: Vec<&str> = line.split_whitespace().collect();
+        match parts[0] {
+            "dims" => {
+                dims = UVec3::new(
+                    parts[1].parse().unwrap(),
+                    parts[2].parse().unwrap(),
+                    parts[3].parse().unwrap(),
+                )
+            }
+            "origin" => {
+                origin = Vec3::new(
+                    parts[1].parse().unwrap(),
+                    parts[2].parse().unwrap(),
+                    parts[3].parse().unwrap(),
+                )
+            }
+            _ => {}
+        }
+    }
+    (dims, origin)
+}
+
+fn floats(g: &GridData) -> &[f32] {
+    match g {
+        GridData::F32(v) => v,
+        other => panic!("expected f32 data, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_vdb_grid_reads_as_the_dense_values_openvdb_gives() {
+    let v = read_volume_file(&data("cloud.vdb"), Some(Normalize::TypeRange)).unwrap();
+    let (dims, origin) = dense_layout();
+    let dense = read_raw_volume(
+        &data("cloud.raw"),
+        &RawLayout {
+            dims,
+            scalar: ScalarType::F32,
+            endian: lightprop_scene::Endian::Little,
+            spacing: Vec3::splat(0.05),
+            origin,
+            header_bytes: 0,
+        },
+        Some(Normalize::TypeRange),
+    )
+    .unwrap();
+    assert_eq!(v.grid.dims, dims);
+    assert_eq!(floats(&v.grid.data), floats(&dense.grid.data));
+    // The tile's constant block and the ball's leaf voxels are both there.
+    let values = floats(&v.grid.data);
+    assert_eq!(values.iter().filter(|x| **x == 0.5).count(), 512);
+    assert!(values.iter().any(|x| *x > 0.9));
+    assert!((v.spacing - Vec3::splat(0.05)).abs().max_element() < 1e-6);
+    assert!(
+        (v.origin - origin).abs().max_element() < 1e-5,
+        "{} vs {origin}",
+        v.origin
+    );
+    let b = v.bounds(1.0);
+    assert!((b.min - (origin - 0.025)).abs().max_element() < 1e-5);
+    assert!(
+        v.note.as_deref().unwrap().contains("`density`"),
+        "{:?}",
+        v.note
+    );
+}
+
+/// Half-float grids are not read yet (vdb-rs misreads their nodes): the error says so and
+/// how to re-save the file. The target is to read them within half precision.
+#[test]
+fn a_half_float_grid_is_refused_with_the_way_to_resave_it() {
+    let e = read_volume_file(&data("half.vdb"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("half floats") && e.contains("saveFloatAsHalf"),
+        "{e}"
+    );
+}
+
+#[test]
+fn float_data_normalizes_to_its_own_range_by_default() {
+    let v = read_volume_file(&data("cloud.vdb"), None).unwrap();
+    let note = v.note.unwrap();
+    assert!(note.contains("Auto range [0, "), "{note}");
+}
+
+fn error(path: &Path) -> String {
+    let e = read_volume_file(path, None).unwrap_err().to_string();
+    assert!(
+        e.contains(&path.display().to_string()),
+        "names the file: {e}"
+    );
+    e
+}
+
+#[test]
+fn files_it_cannot_read_say_why() {
+    // Several float grids, none named density: say which there are.
+    let e = error(&data("two_grids.vdb"));
+    assert!(
+        e.contains("`smoke`") && e.contains("`temperature`") && e.contains("density"),
+        "{e}"
+    );
+    // Only a vector grid.
+    let e = error(&data("vector.vdb"));
+    assert!(
+        e.contains("no float grid") && e.contains("`velocity`"),
+        "{e}"
+    );
+
+    let dir = std::env::temp_dir().join(format!("lightprop-vdb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = std::fs::read(data("cloud.vdb")).unwrap();
+    // Not a VDB file at all, an empty one, and the real file cut at many lengths: errors,
+    // never a panic. (A byte changed inside the tree can make vdb-rs allocate what a damaged
+    // size field claims and abort; docs/volume-files.md lists this gap.)
+    let mut cases: Vec<(String, Vec<u8>)> = vec![
+        ("text.vdb".into(), b"Scene(camera: ...)".to_vec()),
+        ("empty.vdb".into(), Vec::new()),
+    ];
+    for cut in [
+        4,
+        8,
+        12,
+        16,
+        17,
+        40,
+        53,
+        60,
+        100,
+        200,
+        400,
+        1000,
+        4000,
+        good.len() - 10,
+    ] {
+        cases.push((format!("cut{cut}.vdb"), good[..cut].to_vec()));
+    }
+    let mut read = 0;
+    for (name, bytes) in cases {
+        let p = dir.join(&name);
+        std::fs::write(&p, &bytes).unwrap();
+        match read_volume_file(&p, None) {
+            Err(e) => {
+                let e = e.to_string();
+                assert!(e.contains(&p.display().to_string()), "{name}: {e}");
+            }
+            Ok(_) => read += 1,
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(read, 0, "{read} damaged files read as if whole");
+}
