@@ -6,6 +6,7 @@
 //! which is exact), wider and float types as f32.
 
 mod metaimage;
+mod nifti;
 mod nrrd;
 mod raw;
 mod vdb;
@@ -129,16 +130,22 @@ pub enum VolumeFormat {
     MetaImage,
     /// `.vdb`: an OpenVDB file's float grid, made dense.
     OpenVdb,
+    /// `.nii` or `.nii.gz`: a single-file NIfTI-1 image.
+    Nifti,
 }
 
 impl VolumeFormat {
     /// The format a path's extension names, if any (case-insensitive).
     pub fn of(path: &Path) -> Option<VolumeFormat> {
+        if nifti::is_gzip(path) {
+            return Some(VolumeFormat::Nifti);
+        }
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
         match ext.as_str() {
             "nrrd" | "nhdr" => Some(VolumeFormat::Nrrd),
             "mha" | "mhd" => Some(VolumeFormat::MetaImage),
             "vdb" => Some(VolumeFormat::OpenVdb),
+            "nii" => Some(VolumeFormat::Nifti),
             _ => None,
         }
     }
@@ -193,10 +200,14 @@ pub(crate) fn read_volume_file_for(
     normalize: Option<Normalize>,
     referrer: &str,
 ) -> Result<LoadedVolume, SceneError> {
-    if VolumeFormat::of(path) == Some(VolumeFormat::OpenVdb) {
-        return vdb::read(path, normalize, referrer);
+    match VolumeFormat::of(path) {
+        Some(VolumeFormat::OpenVdb) => vdb::read(path, normalize, referrer),
+        Some(VolumeFormat::Nifti) => {
+            let (header, scaling) = nifti::parse(path, referrer)?;
+            decode(&header, nifti::stored_normalize(normalize, scaling))
+        }
+        _ => decode(&read_header(path, referrer)?, normalize),
     }
-    decode(&read_header(path, referrer)?, normalize)
 }
 
 /// Read a raw grid whose layout is given.
@@ -222,7 +233,10 @@ pub(crate) fn read_raw_volume_for(
 
 /// The files a volume file consists of: the header and every data file it names.
 pub fn volume_file_parts(path: &Path, referrer: &str) -> Result<Vec<PathBuf>, SceneError> {
-    if VolumeFormat::of(path) == Some(VolumeFormat::OpenVdb) {
+    if matches!(
+        VolumeFormat::of(path),
+        Some(VolumeFormat::OpenVdb | VolumeFormat::Nifti)
+    ) {
         return Ok(vec![path.to_path_buf()]);
     }
     Ok(read_header(path, referrer)?.files())
@@ -249,7 +263,7 @@ fn read_header(path: &Path, referrer: &str) -> Result<Header, SceneError> {
     match VolumeFormat::of(path) {
         Some(VolumeFormat::Nrrd) => nrrd::parse(path, &bytes),
         Some(VolumeFormat::MetaImage) => metaimage::parse(path, &bytes),
-        Some(VolumeFormat::OpenVdb) | None => Err(SceneError::volume_file(
+        Some(VolumeFormat::OpenVdb | VolumeFormat::Nifti) | None => Err(SceneError::volume_file(
             path,
             None,
             "path",
