@@ -13,7 +13,10 @@ fn fresh(s: &Scene, p: &PipelineFile, size: (u32, u32)) -> RenderOutput {
 fn same(a: &RenderOutput, b: &RenderOutput, what: &str) {
     assert_eq!(a.hdr.width, b.hdr.width, "{what}");
     assert_eq!(a.hdr.height, b.hdr.height, "{what}");
-    assert!(a.hdr.data == b.hdr.data, "{what}: the set frame is not the fresh renderer's");
+    assert!(
+        a.hdr.data == b.hdr.data,
+        "{what}: the set frame is not the fresh renderer's"
+    );
     assert_eq!(a.display, b.display, "{what}");
 }
 
@@ -33,7 +36,11 @@ fn each_setter_gives_the_frame_a_new_renderer_of_that_state_gives() {
     };
     *eye = glam::Vec3::new(2.5, 1.7, -3.1);
     r.set_camera(s.camera.clone()).unwrap();
-    same(&r.render(g).unwrap(), &fresh(&s, &hard, (48, 40)), "set_camera");
+    same(
+        &r.render(g).unwrap(),
+        &fresh(&s, &hard, (48, 40)),
+        "set_camera",
+    );
 
     let tf = TransferFunction {
         extinction: vec![(0.0, 0.0), (0.3, 0.1), (1.0, 2.0)],
@@ -47,11 +54,19 @@ fn each_setter_gives_the_frame_a_new_renderer_of_that_state_gives() {
     assert!(after_tf.hdr.data != first.hdr.data);
 
     r.set_pipeline(g, &soft).unwrap();
-    same(&r.render(g).unwrap(), &fresh(&s, &soft, (48, 40)), "set_pipeline");
+    same(
+        &r.render(g).unwrap(),
+        &fresh(&s, &soft, (48, 40)),
+        "set_pipeline",
+    );
     assert!(r.render(g).unwrap().scattering.is_some());
 
     r.set_size(g, (33, 57)).unwrap();
-    same(&r.render(g).unwrap(), &fresh(&s, &soft, (33, 57)), "set_size");
+    same(
+        &r.render(g).unwrap(),
+        &fresh(&s, &soft, (33, 57)),
+        "set_size",
+    );
 
     // Back to the first pipeline: its prepared graph is reused, and nothing of the
     // scattering pipeline's frame data is left.

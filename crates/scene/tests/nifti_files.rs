@@ -21,7 +21,12 @@ fn value(x: u32, y: u32, z: u32) -> f64 {
 fn values(g: &GridData) -> Vec<f64> {
     match g {
         GridData::U16(v) => v.iter().map(|&u| f64::from(u) - 32768.0).collect(),
-        other => panic!("int16 data is stored as u16, not {other:?}"),
+        // Resampled grids keep the u16 units as f32.
+        GridData::F32(v) => v
+            .iter()
+            .map(|&u| f64::from(u) * 65535.0 - 32768.0)
+            .collect(),
+        GridData::U8(_) => panic!("int16 data is stored as u16"),
     }
 }
 
@@ -75,9 +80,51 @@ fn error(name: &str) -> String {
 }
 
 #[test]
-fn images_it_cannot_place_or_hold_say_what_to_do() {
-    let e = error("rotated.nii");
-    assert!(e.contains("rotated") && e.contains("resample"), "{e}");
+fn a_rotated_image_is_resampled_where_its_voxels_are() {
+    // rotated.nii: the grid turned 30 degrees about z (make_nifti.py). Its values are linear
+    // in the voxel index, so every resampled voxel whose centre falls inside the file's voxel
+    // centres must hold the value there.
+    let v = read_volume_file(&data("rotated.nii"), Some(Normalize::TypeRange)).unwrap();
+    assert!(
+        v.note.as_deref().unwrap().contains("resampled"),
+        "{:?}",
+        v.note
+    );
+    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    let m = glam::DMat3::from_cols(
+        glam::DVec3::new(c, s, 0.0) * 0.5,
+        glam::DVec3::new(-s, c, 0.0) * 0.75,
+        glam::DVec3::new(0.0, 0.0, 2.0),
+    );
+    let inverse = m.inverse();
+    let got = values(&v.grid.data);
+    let d = v.grid.dims;
+    let mut checked = 0;
+    for z in 0..d.z {
+        for y in 0..d.y {
+            for x in 0..d.x {
+                let w = v.origin.as_dvec3()
+                    + glam::DVec3::new(x as f64, y as f64, z as f64) * f64::from(v.spacing.x);
+                let q = inverse * (w - glam::DVec3::new(10.0, -20.0, 30.0));
+                if q.min_element() < 0.0 || q.x > 4.0 || q.y > 2.0 || q.z > 1.0 {
+                    continue;
+                }
+                let want = 100.0 * q.x + 10.0 * q.y + q.z - 50.0;
+                let i = (x + d.x * (y + d.y * z)) as usize;
+                assert!(
+                    (got[i] - want).abs() < 0.05,
+                    "({x}, {y}, {z}): {} vs {want}",
+                    got[i]
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 20, "only {checked} voxels fell inside");
+}
+
+#[test]
+fn images_it_cannot_hold_say_what_to_do() {
     let e = error("series.nii");
     assert!(e.contains("more than three dimensions"), "{e}");
 }

@@ -839,41 +839,151 @@ fn nan_and_inf_are_rejected_with_the_voxel() {
     }
 }
 
+/// The values of a grid read with `TypeRange` from u8 storage, as bytes again.
+fn u8_values(v: &lightprop_scene::LoadedVolume) -> Vec<f32> {
+    match &v.grid.data {
+        GridData::U8(b) => b.iter().map(|&x| f32::from(x)).collect(),
+        GridData::F32(f) => f.iter().map(|&x| (x * 255.0).round()).collect(),
+        GridData::U16(_) => panic!("u8 data"),
+    }
+}
+
 #[test]
-fn non_axis_aligned_and_non_3d_grids() {
+fn rotated_and_permuted_grids_are_resampled_onto_axis_aligned_ones() {
     let dir = temp_dir("aligned");
-    let p = dir.join("rot.nrrd");
-    let extra = "space directions: (0.7,0.7,0) (-0.7,0.7,0) (0,0,1)\n\n";
+    let bytes: Vec<u8> = (0..30u8).collect();
+    // x and y swapped: the resampled grid is the file's transposed, voxel for voxel (its
+    // centres fall on the file's).
+    let p = dir.join("swap.mha");
+    let extra = "TransformMatrix = 0 1 0 1 0 0 0 0 1\n";
     write(
         &p,
         &[
-            nrrd_header(ScalarType::U8, Endian::Little, "raw", extra).as_bytes(),
-            &[0u8; 30],
+            met_header(ScalarType::U8, Endian::Little, extra, "LOCAL").as_bytes(),
+            &bytes,
+        ],
+    );
+    let v = read_volume_file(&p, Some(Normalize::TypeRange)).unwrap();
+    assert_eq!(v.grid.dims, UVec3::new(DIMS.y, DIMS.x, DIMS.z));
+    let got = u8_values(&v);
+    for z in 0..DIMS.z {
+        for y in 0..DIMS.x {
+            for x in 0..DIMS.y {
+                let want = bytes[(y + DIMS.x * (x + DIMS.y * z)) as usize];
+                let i = (x + DIMS.y * (y + DIMS.x * z)) as usize;
+                assert_eq!(got[i], f32::from(want), "({x}, {y}, {z})");
+            }
+        }
+    }
+    assert!(v.note.unwrap().contains("resampled"));
+
+    // Turned 45 degrees about z: the box grows to hold the turned cells, and each voxel is the
+    // trilinear value of the file's grid at its centre (exact for these linear values away
+    // from the edges), density 0 outside.
+    let p = dir.join("rot.nrrd");
+    let (c, s) = (
+        std::f64::consts::FRAC_1_SQRT_2,
+        std::f64::consts::FRAC_1_SQRT_2,
+    );
+    let extra = format!(
+        "space directions: ({c},{s},0) ({},{c},0) (0,0,1)\nspace origin: (1,2,3)\n\n",
+        -s
+    );
+    write(
+        &p,
+        &[
+            nrrd_header(ScalarType::U8, Endian::Little, "raw", &extra).as_bytes(),
+            &bytes,
+        ],
+    );
+    let v = read_volume_file(&p, Some(Normalize::TypeRange)).unwrap();
+    let got = u8_values(&v);
+    let (mut inside, mut outside) = (0, 0);
+    for z in 0..v.grid.dims.z {
+        for y in 0..v.grid.dims.y {
+            for x in 0..v.grid.dims.x {
+                let w = v.origin.as_dvec3() + glam::DVec3::new(x as f64, y as f64, z as f64);
+                let d = w - glam::DVec3::new(1.0, 2.0, 3.0);
+                // Back into the file's index space (the rotation's inverse).
+                let q = glam::DVec3::new(c * d.x + s * d.y, -s * d.x + c * d.y, d.z);
+                let i = (x + v.grid.dims.x * (y + v.grid.dims.y * z)) as usize;
+                let interior = q.x >= 0.0
+                    && q.y >= 0.0
+                    && q.z >= 0.0
+                    && q.x <= f64::from(DIMS.x - 1)
+                    && q.y <= f64::from(DIMS.y - 1)
+                    && q.z <= f64::from(DIMS.z - 1);
+                if interior {
+                    let want = q.x + f64::from(DIMS.x) * (q.y + f64::from(DIMS.y) * q.z);
+                    assert!(
+                        (f64::from(got[i]) - want).abs() < 0.6,
+                        "({x}, {y}, {z}): {} vs {want}",
+                        got[i]
+                    );
+                    inside += 1;
+                } else if q.x < -0.5
+                    || q.y < -0.5
+                    || q.x > f64::from(DIMS.x) - 0.5
+                    || q.y > f64::from(DIMS.y) - 0.5
+                {
+                    assert_eq!(got[i], 0.0, "outside the turned grid at ({x}, {y}, {z})");
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        inside >= 8 && outside >= 8,
+        "{inside} inside, {outside} outside"
+    );
+
+    // Axis vectors that do not span a volume, and a turned grid so thin along one axis that
+    // resampling at its spacing would multiply the voxels: errors that say so.
+    let p = dir.join("flat.nrrd");
+    write(
+        &p,
+        &[
+            nrrd_header(
+                ScalarType::U8,
+                Endian::Little,
+                "raw",
+                "space directions: (1,1,0) (2,2,0) (0,0,1)\n\n",
+            )
+            .as_bytes(),
+            &bytes,
         ],
     );
     message(
         read_volume_file(&p, None).unwrap_err(),
         &p,
         "space directions",
-        &["not axis-aligned"],
+        &["independent"],
     );
-
-    let p = dir.join("rot.mha");
-    let extra = "TransformMatrix = 0 1 0 1 0 0 0 0 1\n";
+    let p = dir.join("thin.nrrd");
     write(
         &p,
         &[
-            met_header(ScalarType::U8, Endian::Little, extra, "LOCAL").as_bytes(),
-            &[0u8; 30],
+            nrrd_header(
+                ScalarType::U8,
+                Endian::Little,
+                "raw",
+                "space directions: (10,10,0) (-0.01,0.01,0) (0,0,1)\n\n",
+            )
+            .as_bytes(),
+            &bytes,
         ],
     );
     message(
         read_volume_file(&p, None).unwrap_err(),
         &p,
-        "TransformMatrix",
-        &["not axis-aligned"],
+        "space directions",
+        &["times as many voxels"],
     );
+}
 
+#[test]
+fn non_3d_grids() {
+    let dir = temp_dir("non3d");
     let p = dir.join("2d.nrrd");
     let h = "NRRD0004\ntype: uchar\ndimension: 2\nsizes: 5 3\nencoding: raw\n\n";
     write(&p, &[h.as_bytes(), &[0u8; 15]]);

@@ -7,7 +7,7 @@ first voxel's centre at (10, -20, 30), stored as
 - grid_qform.nii.gz: gzip, the affine as a qform with the x axis running backwards
   (the first stored voxel at the highest x);
 - grid_big.nii: big-endian;
-- rotated.nii: the grid turned 30 degrees about z (refused: resample);
+- rotated.nii: the grid turned 30 degrees about z (resampled on load);
 - series.nii: a 4D image of two time points (refused: one volume at a time).
 Run it again only to change the files; the tests read the committed copies."""
 import os

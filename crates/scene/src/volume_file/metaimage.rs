@@ -1,8 +1,8 @@
 //! MetaImage headers: `Key = Value` lines ending with `ElementDataFile`, which names the data
 //! file (`.mhd`) or says `LOCAL` for data right after the header (`.mha`).
 use super::{
-    ByteSkip, Encoding, Endian, Field, Header, Piece, ScalarType, axis_aligned_diagonal,
-    check_spacing, header_lines, parse_numbers, positive_sizes,
+    ByteSkip, Encoding, Endian, Field, Header, Piece, ScalarType, axes, check_spacing,
+    header_lines, parse_numbers, positive_sizes,
 };
 use crate::error::SceneError;
 use glam::DVec3;
@@ -170,22 +170,18 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
         }
         None => DVec3::ZERO,
     };
+    let mut directions = None;
     let spacing = match any_of(&["TransformMatrix", "Rotation", "Orientation"]) {
         Some((f, v)) => {
             let m: Vec<f64> = parse_numbers(path, &f, v, 9, "matrix entries")?;
-            let d = axis_aligned_diagonal(
-                path,
-                &f,
-                [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]],
-            )?;
-            if (d.abs() - 1.0).abs().max_element() > 1e-6 {
-                return Err(err(
-                    f.line,
-                    &f.name,
-                    format!("`{v}`: the diagonal must be +1 or -1 (a rotation)"),
-                ));
-            }
-            check_spacing(path, &f, spacing * d.signum())?
+            // Rows are the grid axes' unit directions; the spacing scales each.
+            let scaled = [0, 1, 2].map(|i| {
+                let s = [spacing.x, spacing.y, spacing.z][i];
+                [m[3 * i] * s, m[3 * i + 1] * s, m[3 * i + 2] * s]
+            });
+            let (d, rotated) = axes(path, &f, scaled)?;
+            directions = rotated;
+            check_spacing(path, &f, d)?
         }
         None => spacing,
     };
@@ -276,5 +272,6 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
         skip_field: skip_f,
         origin_field: origin_f,
         spacing_field: spacing_f,
+        directions,
     })
 }

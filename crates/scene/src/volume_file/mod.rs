@@ -16,7 +16,7 @@ pub use raw::RawLayout;
 use crate::error::SceneError;
 use crate::grid::{DensityGrid, GridData};
 use crate::spec::Aabb;
-use glam::{DVec3, UVec3, Vec3};
+use glam::{DMat3, DVec3, UVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -375,6 +375,10 @@ pub(crate) struct Header {
     /// The fields that give the origin and the spacing, for messages.
     pub origin_field: Field,
     pub spacing_field: Field,
+    /// For a grid whose axes are not the world's: column i is one step along grid axis i in
+    /// file units (`spacing` then holds the columns' lengths). The grid is resampled onto an
+    /// axis-aligned one on load ([`resample`]).
+    pub directions: Option<DMat3>,
 }
 
 impl Header {
@@ -882,7 +886,7 @@ fn finish<T: Scalar>(
         }
         _ => {}
     }
-    Ok(LoadedVolume {
+    let volume = LoadedVolume {
         grid: DensityGrid { dims, data: grid },
         scalar: h.scalar,
         spacing: h.spacing.abs().as_vec3(),
@@ -891,7 +895,11 @@ fn finish<T: Scalar>(
         window,
         note: (!notes.is_empty()).then(|| notes.join("; ")),
         files: h.files(),
-    })
+    };
+    match h.directions {
+        Some(m) => resample(volume, m, h.origin, &h.path, &h.spacing_field),
+        None => Ok(volume),
+    }
 }
 
 /// Reverse the axes marked in `flip` (x fastest order).
@@ -994,46 +1002,138 @@ pub(crate) fn check_spacing(
     Ok(spacing)
 }
 
-/// The diagonal of a 3x3 matrix (row-major) that must be axis-aligned: only diagonal entries
-/// may be non-zero, and they must be. Off-diagonal entries below `1e-6` of the largest count as
-/// zero.
-pub(crate) fn axis_aligned_diagonal(
+/// A grid's placement from its three axis vectors (`m[i]` is one step along grid axis `i`, in
+/// file units): the signed spacings when the axes are the world's (backwards ones negative),
+/// else the vectors' lengths and the direction matrix, for [`resample`]. Entries must be finite
+/// and at most 1e15, and the vectors independent.
+pub(crate) fn axes(
     path: &Path,
     field: &Field,
     m: [[f64; 3]; 3],
-) -> Result<DVec3, SceneError> {
+) -> Result<(DVec3, Option<DMat3>), SceneError> {
+    let fail =
+        |message: String| SceneError::volume_file(path, field.line, field.name.clone(), message);
     if let Some(v) = m
         .iter()
         .flatten()
         .find(|v| !(v.is_finite() && v.abs() <= 1e15))
     {
-        return Err(SceneError::volume_file(
-            path,
-            field.line,
-            field.name.clone(),
-            format!(
-                "{m:?} holds {v}: every entry must be finite and at most 1e15 in magnitude (file \
-                 units per voxel); fix the header"
-            ),
-        ));
+        return Err(fail(format!(
+            "{m:?} holds {v}: every entry must be finite and at most 1e15 in magnitude (file \
+             units per voxel); fix the header"
+        )));
+    }
+    let cols = m.map(DVec3::from_array);
+    let lengths = DVec3::new(cols[0].length(), cols[1].length(), cols[2].length());
+    let matrix = DMat3::from_cols(cols[0], cols[1], cols[2]);
+    let det = matrix.determinant().abs();
+    if !(lengths.min_element() > 0.0 && det > 1e-9 * lengths.x * lengths.y * lengths.z) {
+        return Err(fail(format!(
+            "{m:?}: the three axis vectors must be non-zero and independent (the grid would be \
+             flat); fix the header"
+        )));
     }
     let largest = m.iter().flatten().fold(0.0f64, |a, &b| a.max(b.abs()));
-    for (i, row) in m.iter().enumerate() {
-        for (j, &v) in row.iter().enumerate() {
-            let off = i != j && v.abs() > 1e-6 * largest;
-            if off || (i == j && v.abs() <= 1e-6 * largest) || !v.is_finite() {
-                return Err(SceneError::volume_file(
-                    path,
-                    field.line,
-                    field.name.clone(),
-                    format!(
-                        "{m:?} is not axis-aligned; lightprop renders grids whose axes are \
-                         the world axes (each axis vector has one non-zero component, on its \
-                         own axis): resample the volume"
-                    ),
-                ));
-            }
-        }
+    let aligned = (0..3).all(|i| (0..3).all(|j| i == j || m[i][j].abs() <= 1e-6 * largest));
+    if aligned {
+        Ok((DVec3::new(m[0][0], m[1][1], m[2][2]), None))
+    } else {
+        Ok((lengths, Some(matrix)))
     }
-    Ok(DVec3::new(m[0][0], m[1][1], m[2][2]))
+}
+
+/// The most voxels a resampled grid may have per voxel of the file's grid: a thin voxel
+/// spacing along one axis of a rotated grid would otherwise ask for a huge box.
+const MAX_RESAMPLE_GROWTH: f64 = 64.0;
+
+/// A rotated or permuted grid (`directions`, columns in file units per grid step; `origin`
+/// the first voxel's centre) made axis-aligned: a grid over the box the rotated cells cover,
+/// at the finest of the file's spacings, each voxel the trilinear value of the file's grid at
+/// its centre, and the lowest normalized value (density 0) outside it.
+pub(crate) fn resample(
+    volume: LoadedVolume,
+    directions: DMat3,
+    origin: DVec3,
+    path: &Path,
+    field: &Field,
+) -> Result<LoadedVolume, SceneError> {
+    let fail =
+        |message: String| SceneError::volume_file(path, field.line, field.name.clone(), message);
+    let n = volume.grid.dims.as_dvec3();
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for c in 0..8 {
+        let corner = DVec3::new(
+            if c & 1 == 0 { -0.5 } else { n.x - 0.5 },
+            if c & 2 == 0 { -0.5 } else { n.y - 0.5 },
+            if c & 4 == 0 { -0.5 } else { n.z - 0.5 },
+        );
+        let p = origin + directions * corner;
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let step = [directions.x_axis, directions.y_axis, directions.z_axis]
+        .iter()
+        .map(|c| c.length())
+        .fold(f64::INFINITY, f64::min);
+    let dims = ((hi - lo) / step).ceil().max(DVec3::ONE);
+    let voxels = dims.x * dims.y * dims.z;
+    let source = n.x * n.y * n.z;
+    if !(voxels.is_finite() && voxels <= MAX_RESAMPLE_GROWTH * source.max(1.0)) {
+        return Err(fail(format!(
+            "the rotated grid of {} x {} x {} voxels resamples onto {} x {} x {} at its finest \
+             spacing {step}, over {MAX_RESAMPLE_GROWTH} times as many voxels: resample it \
+             yourself to a coarser axis-aligned grid",
+            n.x, n.y, n.z, dims.x, dims.y, dims.z
+        )));
+    }
+    let dims = UVec3::new(dims.x as u32, dims.y as u32, dims.z as u32);
+    lightprop_io::check_budget(
+        (voxels as u64).saturating_mul(8),
+        &format!(
+            "resampling the rotated grid onto {} x {} x {} voxels, which",
+            dims.x, dims.y, dims.z
+        ),
+    )
+    .map_err(fail)?;
+    let first = lo + DVec3::splat(step * 0.5);
+    let inverse = directions.inverse();
+    // At or below the window's low end: density 0 once normalized.
+    let outside = volume.window.0;
+    let grid = &volume.grid;
+    let (nx, ny) = (dims.x as usize, dims.y as usize);
+    use rayon::prelude::*;
+    let values: Vec<f32> = (0..dims.z as usize)
+        .into_par_iter()
+        .flat_map_iter(|z| {
+            (0..ny * nx).map(move |i| {
+                let (x, y) = (i % nx, i / nx);
+                let p = first + DVec3::new(x as f64, y as f64, z as f64) * step;
+                let q = inverse * (p - origin);
+                if q.cmplt(DVec3::splat(-0.5)).any() || q.cmpgt(n - 0.5).any() {
+                    outside
+                } else {
+                    grid.sample(((q + 0.5) / n).as_vec3())
+                }
+            })
+        })
+        .collect();
+    let mut note = volume.note.clone().unwrap_or_default();
+    if !note.is_empty() {
+        note.push_str("; ");
+    }
+    note.push_str(&format!(
+        "rotated grid resampled onto {} x {} x {} axis-aligned voxels at spacing {step:.4}",
+        dims.x, dims.y, dims.z
+    ));
+    Ok(LoadedVolume {
+        grid: DensityGrid {
+            dims,
+            data: GridData::F32(values),
+        },
+        spacing: Vec3::splat(step as f32),
+        origin: first.as_vec3(),
+        note: Some(note),
+        ..volume
+    })
 }

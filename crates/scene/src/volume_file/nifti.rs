@@ -1,8 +1,8 @@
 //! NIfTI-1 (`.nii`, `.nii.gz`; single-file images with magic `n+1`): the 348-byte binary
 //! header in either byte order, its dims, datatype, voxel offset and value scaling, and its
-//! affine (the sform when set, else the qform, else the voxel spacing alone). The affine must
-//! map the grid's axes onto the world's (spacings that may be negative, axes in order); a
-//! rotated or permuted grid is refused with what to do, as for NRRD.
+//! affine (the sform when set, else the qform, else the voxel spacing alone). A grid whose
+//! axes are the world's (spacings that may be negative) is read as it is; a rotated or
+//! permuted one is resampled onto an axis-aligned grid, as for every format.
 
 use super::{ByteSkip, Encoding, Endian, Field, Header, Normalize, Piece, ScalarType};
 use crate::error::SceneError;
@@ -204,26 +204,8 @@ pub(crate) fn parse(path: &Path, referrer: &str) -> Result<(Header, (f64, f64)),
         (DMat3::from_diagonal(spacing), DVec3::ZERO, "pixdim")
     };
     // Column i is where one step along the grid's axis i goes in the world.
-    let cols = [m.x_axis, m.y_axis, m.z_axis];
-    let mut signed = DVec3::ZERO;
-    for (i, c) in cols.iter().enumerate() {
-        let len = c.length();
-        let along = c[i];
-        if !(len.is_finite() && len > 0.0) || (along.abs() - len).abs() > 1e-4 * len {
-            return Err(err(
-                path,
-                which,
-                format!(
-                    "the grid's axes are rotated or permuted in the world (axis {i} steps by \
-                     ({:.4}, {:.4}, {:.4})); lightprop reads grids whose axes run along the \
-                     world's: resample it to an axis-aligned grid (e.g. `mri_convert \
-                     --out_orientation RAS`, or nibabel's `as_closest_canonical`)",
-                    c.x, c.y, c.z
-                ),
-            ));
-        }
-        signed[i] = along;
-    }
+    let cols = [m.x_axis, m.y_axis, m.z_axis].map(|c| c.to_array());
+    let (signed, directions) = super::axes(path, &Field::new(which, None), cols)?;
     let slope = f.f32(112);
     let inter = f.f32(116);
     // A slope of 0 means no scaling (the standard's rule).
@@ -257,6 +239,7 @@ pub(crate) fn parse(path: &Path, referrer: &str) -> Result<(Header, (f64, f64)),
         skip_field: field("vox_offset"),
         origin_field: field(which),
         spacing_field: field(which),
+        directions,
     };
     Ok((header, scaling))
 }

@@ -2,8 +2,8 @@
 //! `#` comments and `key:=value` pairs (ignored), ending at a blank line after which attached
 //! data starts, or at the end of a detached `.nhdr` whose `data file` names the data.
 use super::{
-    ByteSkip, Encoding, Endian, Field, Header, Piece, ScalarType, axis_aligned_diagonal,
-    check_spacing, header_lines, parse_numbers, positive_sizes,
+    ByteSkip, Encoding, Endian, Field, Header, Piece, ScalarType, axes, check_spacing,
+    header_lines, parse_numbers, positive_sizes,
 };
 use crate::error::SceneError;
 use glam::DVec3;
@@ -315,6 +315,7 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
             format!("`{v}`: lightprop places volumes in 3D space: expected 3"),
         ));
     }
+    let mut rotation = None;
     let spacing = match (fields.get("space directions"), fields.get("spacings")) {
         (Some(_), Some(_)) => {
             return Err(err(
@@ -359,7 +360,9 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
                     }
                 }
             }
-            axis_aligned_diagonal(path, &f, m)?
+            let (spacing, rotated) = axes(path, &f, m)?;
+            rotation = rotated;
+            spacing
         }
         (None, Some((line, v))) => {
             let f = Field::new("spacings", Some(*line));
@@ -501,5 +504,6 @@ pub(crate) fn parse(path: &Path, bytes: &[u8]) -> Result<Header, SceneError> {
         } else {
             field("spacings")
         },
+        directions: rotation,
     })
 }

@@ -60,6 +60,7 @@ impl RawLayout {
             skip_field: Field::new("header_bytes", None),
             origin_field: Field::new("origin", None),
             spacing_field: Field::new("spacing", None),
+            directions: None,
         })
     }
 }

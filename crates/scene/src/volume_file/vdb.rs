@@ -223,6 +223,7 @@ pub(crate) fn read(
         skip_field: field("path"),
         origin_field: field("transform"),
         spacing_field: field("transform (voxel size)"),
+        directions: None,
     };
     if !(spacing.is_finite() && spacing.min_element() > 0.0) {
         return Err(err(
