@@ -223,54 +223,56 @@ fn volume_over_the_3d_texture_limit_is_an_error() {
     );
 }
 
-/// An OpenVDB grid renders exactly as the same densities given as a raw grid over the same
-/// box (tests/data/vdb: cloud.vdb and OpenVDB's own dense copy of it).
+/// An OpenVDB cloud shadows a floor mesh, and renders exactly as the same grid read from
+/// NRRD (tests/data/vdb: cloud.vdb, and OpenVDB's own dense copy of it behind cloud.nhdr).
 #[test]
-fn an_openvdb_cloud_renders_as_its_dense_copy() {
+fn an_openvdb_cloud_shadows_a_mesh_as_its_nrrd_copy_does() {
     let Some(g) = gpu() else { return };
     let _lock = gpu_lock();
     let dir = root().join("tests/data/vdb");
-    let layout = std::fs::read_to_string(dir.join("cloud.txt")).unwrap();
-    let field = |name: &str| -> Vec<String> {
-        layout
-            .lines()
-            .find(|l| l.starts_with(name))
-            .unwrap()
-            .split_whitespace()
-            .skip(1)
-            .map(str::to_owned)
-            .collect()
-    };
-    let (d, o) = (field("dims"), field("origin"));
-    let scene = |data: String| {
+    let scene = |volume: &str| {
         Scene::parse(
             &format!(
-                "Scene(camera: Perspective(eye: (2.2, 0.4, 3.6), target: (1.1, -0.1, 1.7), fov_y_deg: 40),
+                "Scene(camera: Perspective(eye: (2.9, 1.6, 4.2), target: (1.1, -0.5, 1.7), fov_y_deg: 45),
                        lights: [Directional(direction: (0.3, -1, 0.2), irradiance: (2, 2, 2))],
-                       volumes: [Volume(data: {data}, transfer: (density_scale: 30.0))])"
+                       volumes: [{volume}],
+                       meshes: [Mesh(source: Plane(size: (3.0, 3.0)), transform: (translate: (1.1, -0.8, 1.7)),
+                                     material: (albedo: (0.8, 0.8, 0.8)))])"
             ),
             "<vdb test>",
             &dir,
         )
         .unwrap_or_else(|e| panic!("{e}"))
     };
-    let vdb = scene("File(path: \"cloud.vdb\", normalize: TypeRange)".into());
-    let raw = scene(format!(
-        "Raw(path: \"cloud.raw\", dims: ({}, {}, {}), type: F32, spacing: (0.05, 0.05, 0.05), \
-         origin: ({}, {}, {}), normalize: TypeRange)",
-        d[0], d[1], d[2], o[0], o[1], o[2]
-    ));
-    let p = pipeline("volume_hard.ron", "VoxelSpacing(1.0)");
+    let vdb = scene(
+        "Volume(data: File(path: \"cloud.vdb\", grid: \"density\", normalize: TypeRange), transfer: (density_scale: 40.0))",
+    );
+    let nrrd = scene(
+        "Volume(data: File(path: \"cloud.nhdr\", normalize: TypeRange), transfer: (density_scale: 40.0))",
+    );
+    // The floor alone: the same scene with the cloud made empty.
+    let floor = scene(
+        "Volume(data: File(path: \"cloud.vdb\", normalize: TypeRange), transfer: (density_scale: 0.0))",
+    );
+    let p = pipeline("mixed_hard.ron", "VoxelSpacing(1.0)");
     let (_, a) = render(g, vdb, &p, (64, 48));
-    let (_, b) = render(g, raw, &p, (64, 48));
-    let lit = a.hdr.data.iter().filter(|px| px[0] > 1e-3).count();
-    assert!(lit > 200, "the cloud shows ({lit} lit pixels)");
+    let (_, b) = render(g, nrrd, &p, (64, 48));
+    let (_, f) = render(g, floor, &p, (64, 48));
     let diff = a
         .hdr
         .data
         .iter()
         .zip(&b.hdr.data)
-        .map(|(x, y)| (x[0] - y[0]).abs().max((x[1] - y[1]).abs()))
+        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
         .fold(0.0f32, f32::max);
-    assert!(diff < 1e-5, "the VDB and its dense copy differ by {diff}");
+    assert!(diff < 1e-5, "the VDB and its NRRD copy differ by {diff}");
+    // The cloud darkens the floor it shadows: pixels darker with shadows than without.
+    let darker = a
+        .hdr
+        .data
+        .iter()
+        .zip(&f.hdr.data)
+        .filter(|(x, y)| y[1] > 0.05 && x[1] < 0.7 * y[1])
+        .count();
+    assert!(darker > 60, "{darker} floor pixels in shadow");
 }

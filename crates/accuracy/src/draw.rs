@@ -373,6 +373,7 @@ fn draw_one(
         MediumKind::FileVolume => (
             VolumeData::File {
                 path: assets.join(MRI_HEAD),
+                grid: None,
                 normalize: Some(Normalize::Window(0.0, 40000.0)),
                 scale: 1.0,
             },

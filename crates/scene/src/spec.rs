@@ -100,10 +100,14 @@ impl Aabb {
 pub enum VolumeData {
     /// Generated deterministically at load time.
     Procedural(ProceduralSpec),
-    /// A NRRD (`.nrrd`, `.nhdr`) or MetaImage (`.mha`, `.mhd`) file, chosen by extension;
-    /// a relative path resolves against the scene file's folder.
+    /// A NRRD (`.nrrd`, `.nhdr`), MetaImage (`.mha`, `.mhd`), NIfTI-1 (`.nii`, `.nii.gz`)
+    /// or OpenVDB (`.vdb`) file, chosen by extension; a relative path resolves against the
+    /// scene file's folder.
     File {
         path: PathBuf,
+        /// The OpenVDB grid to read (default: `density`, or the file's only float grid).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        grid: Option<String>,
         /// How values map onto density; default: the type range for integer data, `Auto`
         /// for float data.
         #[serde(default)]
@@ -159,8 +163,11 @@ impl VolumeData {
         Ok(Some(match self {
             VolumeData::Procedural(_) => return Ok(None),
             VolumeData::File {
-                path, normalize, ..
-            } => read_volume_file_for(&base_dir.join(path), *normalize, scene)?,
+                path,
+                normalize,
+                grid,
+                ..
+            } => read_volume_file_for(&base_dir.join(path), *normalize, grid.as_deref(), scene)?,
             VolumeData::Raw {
                 path,
                 dims,
@@ -200,7 +207,18 @@ impl VolumeData {
                 path,
                 normalize,
                 scale,
+                grid,
             } => {
+                if grid.is_some() && VolumeFormat::of(path) != Some(VolumeFormat::OpenVdb) {
+                    return Err((
+                        format!("{field}.grid"),
+                        format!(
+                            "`{}` is not an OpenVDB file: only .vdb files hold named grids; \
+                             remove `grid`",
+                            path.display()
+                        ),
+                    ));
+                }
                 if VolumeFormat::of(path).is_none() {
                     return Err((
                         format!("{field}.path"),

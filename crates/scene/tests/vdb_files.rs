@@ -174,3 +174,36 @@ fn files_it_cannot_read_say_why() {
     let _ = std::fs::remove_dir_all(&dir);
     assert_eq!(read, 0, "{read} damaged files read as if whole");
 }
+
+fn scene_with(data: &str) -> Result<lightprop_scene::Medium, String> {
+    let text = format!(
+        "Scene(camera: Perspective(eye: (0, 0, 5), target: (0, 0, 0), fov_y_deg: 30),
+               lights: [Directional(direction: (0, -1, 0), irradiance: (1, 1, 1))],
+               volumes: [Volume(data: {data})])"
+    );
+    let dir = data_dir();
+    let scene = lightprop_scene::Scene::parse(&text, "s.ron", &dir).map_err(|e| e.to_string())?;
+    lightprop_scene::Medium::from_scene(&scene).map_err(|e| e.to_string())
+}
+
+fn data_dir() -> PathBuf {
+    data("cloud.vdb").parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn the_scene_picks_a_grid_by_name() {
+    let m = scene_with("File(path: \"two_grids.vdb\", grid: \"temperature\")").unwrap();
+    assert_eq!(m.volumes.len(), 1);
+    let e = scene_with("File(path: \"two_grids.vdb\", grid: \"pressure\")").unwrap_err();
+    assert!(
+        e.contains("no float grid named `pressure`") && e.contains("`smoke`"),
+        "{e}"
+    );
+    let e = scene_with("File(path: \"two_grids.vdb\")").unwrap_err();
+    assert!(e.contains("grid: \"smoke\""), "{e}");
+    let e = scene_with("File(path: \"cloud.nhdr\", grid: \"density\")").unwrap_err();
+    assert!(
+        e.contains("volumes[0].data.grid") && e.contains("not an OpenVDB file"),
+        "{e}"
+    );
+}

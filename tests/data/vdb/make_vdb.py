@@ -4,7 +4,8 @@
 - cloud.vdb: a float grid `density`: a soft ball of leaf voxels (values in (0, 1]) and one
   constant 8^3 tile (a leaf-level tile, value 0.5), voxel size 0.05, translated;
 - cloud.raw: the same densities as a dense float32 grid (x fastest) over the grid's active
-  bounding box, with cloud.txt giving its dims and origin: the test reads both and compares;
+  bounding box, with cloud.txt giving its dims and origin, and cloud.nhdr a NRRD header for
+  it: the tests read both and compare;
 - half.vdb: the same grid saved as half floats;
 - two_grids.vdb: two float grids, neither named `density`;
 - vector.vdb: a Vec3 grid only.
@@ -50,6 +51,11 @@ dense.astype("<f4").tofile(os.path.join(here, "cloud.raw"))
 origin = [0.25 + 0.05 * lo[0], -0.5 + 0.05 * lo[1], 1.0 + 0.05 * lo[2]]
 with open(os.path.join(here, "cloud.txt"), "w") as f:
     f.write(f"dims {dims[0]} {dims[1]} {dims[2]}\norigin {origin[0]} {origin[1]} {origin[2]}\n")
+with open(os.path.join(here, "cloud.nhdr"), "w") as f:
+    f.write("NRRD0004\ntype: float\ndimension: 3\n"
+            f"sizes: {dims[0]} {dims[1]} {dims[2]}\nendian: little\nencoding: raw\n"
+            f"space dimension: 3\nspace directions: (0.05,0,0) (0,0.05,0) (0,0,0.05)\n"
+            f"space origin: ({origin[0]},{origin[1]},{origin[2]})\ndata file: cloud.raw\n")
 
 a = cloud(); a.name = "smoke"
 b = cloud(); b.name = "temperature"

@@ -191,17 +191,18 @@ pub fn read_volume_file(
     path: &Path,
     normalize: Option<Normalize>,
 ) -> Result<LoadedVolume, SceneError> {
-    read_volume_file_for(path, normalize, &path.display().to_string())
+    read_volume_file_for(path, normalize, None, &path.display().to_string())
 }
 
 /// As [`read_volume_file`]; `referrer` names who asked for the file in I/O errors.
 pub(crate) fn read_volume_file_for(
     path: &Path,
     normalize: Option<Normalize>,
+    grid: Option<&str>,
     referrer: &str,
 ) -> Result<LoadedVolume, SceneError> {
     match VolumeFormat::of(path) {
-        Some(VolumeFormat::OpenVdb) => vdb::read(path, normalize, referrer),
+        Some(VolumeFormat::OpenVdb) => vdb::read(path, normalize, grid, referrer),
         Some(VolumeFormat::Nifti) => {
             let (header, scaling) = nifti::parse(path, referrer)?;
             decode(&header, nifti::stored_normalize(normalize, scaling))

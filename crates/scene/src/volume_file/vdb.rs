@@ -1,5 +1,5 @@
-//! OpenVDB files (`.vdb`), read with the `vdb-rs` crate: a float grid (the one named
-//! `density`, or the file's only float grid) made dense over its active voxels' bounding box,
+//! OpenVDB files (`.vdb`), read with the `vdb-rs` crate: a float grid (the one the scene's
+//! `grid` names, else `density`, else the file's only float grid) made dense over its active voxels' bounding box,
 //! leaf voxels and constant tiles alike, then normalized like any float volume file.
 //!
 //! vdb-rs panics on some input it does not support (other transform maps, old file
@@ -56,6 +56,7 @@ fn err(path: &Path, field: &str, message: impl Into<String>) -> SceneError {
 pub(crate) fn read(
     path: &Path,
     normalize: Option<Normalize>,
+    grid: Option<&str>,
     referrer: &str,
 ) -> Result<super::LoadedVolume, SceneError> {
     let io = |source| SceneError::Io {
@@ -90,7 +91,24 @@ pub(crate) fn read(
     floats.sort();
     let all: Vec<String> = floats.iter().map(|(n, t)| format!("`{n}` ({t})")).collect();
     floats.retain(|(_, t)| t.starts_with("Tree_float_5_4_3"));
-    let name = match floats.iter().find(|(n, _)| n == "density") {
+    let chosen = match grid {
+        Some(g) => Some(floats.iter().find(|(n, _)| n == g).ok_or_else(|| {
+            err(
+                path,
+                "grid",
+                format!(
+                    "the file has no float grid named `{g}`; it has {}",
+                    if all.is_empty() {
+                        "no grid".to_owned()
+                    } else {
+                        all.join(", ")
+                    }
+                ),
+            )
+        })?),
+        None => floats.iter().find(|(n, _)| n == "density"),
+    };
+    let name = match chosen {
         Some((n, _)) => n.clone(),
         None if floats.len() == 1 => floats[0].0.clone(),
         None => {
@@ -109,10 +127,14 @@ pub(crate) fn read(
                     )
                 } else {
                     format!(
-                        "the file has {} float grids and none is named `density` ({}); name \
-                         the one to render `density`",
+                        "the file has {} float grids and none is named `density` ({}); pick \
+                         one with the volume's `grid` field, e.g. `File(path: \"{}\", grid: \
+                         \"{}\")`",
                         floats.len(),
-                        all.join(", ")
+                        all.join(", "),
+                        path.file_name()
+                            .map_or(String::new(), |n| n.to_string_lossy().into()),
+                        floats[0].0
                     )
                 },
             ));
