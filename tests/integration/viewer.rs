@@ -1,6 +1,6 @@
 //! The interactive viewer (`lightprop view`), driven in a real window under Xvfb by a script:
 //! each kind of edit (a mouse orbit, a light move, a transfer-function edit, a pipeline
-//! switch, a parameter edit, a pipeline file on disk) is captured as the window shows it and
+//! switch, a parameter edit, a pipeline file and the scene file edited on disk) is captured as the window shows it and
 //! compared with an offline `lightprop render` of the state the viewer saved beside it. A bad
 //! edit of the watched pipeline file must show its located error and keep the last frame, and
 //! 300 frames must not grow the process.
@@ -96,6 +96,16 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
     std::fs::write(dir.join("scene.ron"), lightprop::scene::DEFAULT_SCENE_RON).unwrap();
     let good = std::fs::read_to_string(root().join("pipelines/mixed_hard.ron")).unwrap();
     std::fs::write(dir.join("p.ron"), &good).unwrap();
+    let scene_text = lightprop::scene::DEFAULT_SCENE_RON;
+    let edited_scene = scene_text.replace(
+        "background: (0.22, 0.28, 0.36)",
+        "background: (0.45, 0.25, 0.1)",
+    );
+    assert_ne!(
+        edited_scene, scene_text,
+        "the default scene sets its background"
+    );
+    let broken_scene = edited_scene.replace("lights: [", "lights: [[");
     let bad = "Pipeline(\n    name: \"broken\",\n    frame: [\n        Node(name: \"plan\", pass: SlicePlanner(spacing: Sideways(1.0))),\n    ],\n)\n";
     let script = format!(
         r#"[
@@ -112,6 +122,10 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
     WriteFile(path: "p.ron", text: {bad:?}), WaitReload(20.0), ExpectError("p.ron:4:"),
     Frames(2), Capture(path: "after_bad.png"),
     WriteFile(path: "p.ron", text: {good:?}), WaitReload(20.0), ExpectNoError,
+    WriteFile(path: "scene.ron", text: {edited_scene:?}), WaitReload(20.0), ExpectNoError,
+    Settle, Capture(path: "scene_edit.png"),
+    WriteFile(path: "scene.ron", text: {broken_scene:?}), WaitReload(20.0), ExpectError("scene.ron:"),
+    Frames(2), Capture(path: "after_bad_scene.png"),
     Frames(300),
 ]"#
     );
@@ -151,6 +165,7 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
         "switch.png",
         "param.png",
         "file.png",
+        "scene_edit.png",
     ];
     for c in captures {
         let f = flip_against_render(dir, c, SIZE);
@@ -167,8 +182,12 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
             pair[1]
         );
     }
-    // The bad edit kept the last good frame, and its error named the file's line.
+    // The bad edits kept the last good frame, and their errors named the file's line.
     assert_eq!(png(&dir.join("file.png")), png(&dir.join("after_bad.png")));
+    assert_eq!(
+        png(&dir.join("scene_edit.png")),
+        png(&dir.join("after_bad_scene.png"))
+    );
     let steps = report["steps"].as_array().unwrap();
     let shown = steps
         .iter()
@@ -183,6 +202,13 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
     let last = &frames[frames.len() - 250..];
     let rss = |f: &serde_json::Value| f["rss_kib"].as_i64().unwrap();
     let growth = rss(&last[last.len() - 1]) - rss(&last[0]);
+    eprintln!(
+        "viewer: resident set {} KiB at frame {}, {} KiB at frame {} ({growth:+} KiB)",
+        rss(&last[0]),
+        last[0]["index"],
+        rss(&last[last.len() - 1]),
+        last[last.len() - 1]["index"]
+    );
     assert!(
         growth <= MAX_GROWTH_KIB,
         "the resident set grew {growth} KiB over 250 frames"

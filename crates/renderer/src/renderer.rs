@@ -776,6 +776,18 @@ impl Renderer {
         self.switch_graph(gpu, &pipeline, size)
     }
 
+    /// Renders the next frames with `pipeline` at `size` pixels: [`Renderer::set_pipeline`]
+    /// and [`Renderer::set_size`] in one switch (one compile at most, and none for a pipeline
+    /// and size among the last few used).
+    pub fn set_pipeline_at(
+        &mut self,
+        gpu: &GpuContext,
+        pipeline: &PipelineFile,
+        size: (u32, u32),
+    ) -> Result<(), RendererError> {
+        self.switch_graph(gpu, pipeline, size)
+    }
+
     fn switch_graph(
         &mut self,
         gpu: &GpuContext,

@@ -397,6 +397,12 @@ impl App {
             .map_or(0.0, |t| now.duration_since(t).as_secs_f64() * 1e3);
         view.last_present = Some(now);
         view.frames += 1;
+        if view.frames == 1 {
+            // After the first frame is on screen: the coarse twin, so the first drag is quick.
+            if let Err(e) = view.session.prewarm() {
+                log::warn!("preparing the coarse pipeline: {e:#}");
+            }
+        }
         if let (Some(run), Some(f)) = (&mut self.steps, &view.session.frame) {
             run.report.frames.push(FrameRecord {
                 index: view.frames,
@@ -1018,9 +1024,7 @@ fn pipeline_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
                         .push(Action::Pipeline(view.ui.pipeline_path.clone()));
                 }
             });
-            let Ok(file) = s.pipeline() else {
-                return;
-            };
+            let file = s.pipeline();
             let text = s.pipeline_text.clone();
             let hash = text_hash(&text);
             let all = params::params(&file.spec, &text);

@@ -90,6 +90,9 @@ pub struct Session {
     /// The pipeline at rest: its file name and text.
     pub pipeline_name: String,
     pub pipeline_text: String,
+    /// The pipeline at rest, parsed, and its coarse twin for moving views.
+    rest: PipelineFile,
+    coarse: PipelineFile,
     pub orbit: Orbit,
     /// The view's size at rest.
     pub size: (u32, u32),
@@ -152,6 +155,19 @@ pub fn coarse_text(pipeline: &PipelineFile) -> String {
         out = params::edit(&out, p, &value);
     }
     out
+}
+
+/// The size the coarse twin renders at while the view moves: half the view's.
+fn coarse_size(size: (u32, u32)) -> (u32, u32) {
+    ((size.0 / 2).max(16), (size.1 / 2).max(16))
+}
+
+/// The coarse twin of `rest` ([`coarse_text`]), checked to compile at `size`.
+fn coarse_twin(rest: &PipelineFile, size: (u32, u32)) -> Result<PipelineFile> {
+    let text = coarse_text(rest);
+    let coarse = PipelineFile::parse(&format!("{} (coarse)", rest.source.file), &text)?;
+    compile_pipeline(&coarse, size, &[])?;
+    Ok(coarse)
 }
 
 /// The resident set of this process, KiB (Linux; 0 elsewhere).
@@ -294,6 +310,7 @@ impl Session {
                 ..RenderOptions::default()
             },
         )?;
+        let coarse = coarse_twin(&pipeline, coarse_size(size))?;
         Ok(Session {
             orbit: Orbit::from_camera(&scene.camera),
             gpu,
@@ -303,6 +320,8 @@ impl Session {
             pipeline_origin: origin,
             pipeline_name: pipeline.source.file.clone(),
             pipeline_text: pipeline.source.text.clone(),
+            rest: pipeline,
+            coarse,
             size,
             progressive: true,
             error: None,
@@ -313,11 +332,8 @@ impl Session {
     }
 
     /// The rest pipeline, parsed.
-    pub fn pipeline(&self) -> Result<PipelineFile> {
-        Ok(PipelineFile::parse(
-            &self.pipeline_name,
-            &self.pipeline_text,
-        )?)
+    pub fn pipeline(&self) -> &PipelineFile {
+        &self.rest
     }
 
     /// Whether the view changed within [`SETTLE`].
@@ -397,8 +413,7 @@ impl Session {
                 index,
                 value,
             } => {
-                let pipeline = self.pipeline()?;
-                let all = params::params(&pipeline.spec, &self.pipeline_text);
+                let all = params::params(&self.rest.spec, &self.pipeline_text);
                 let p = all
                     .iter()
                     .filter(|p| p.node == *node && p.label == *label)
@@ -452,32 +467,17 @@ impl Session {
     }
 
     fn use_pipeline(&mut self, file: &PipelineFile) -> Result<()> {
-        // Compile the coarse twin too, so a refusal of either comes now, not mid-drag.
-        self.renderer.set_size(&self.gpu, self.size)?;
-        let previous = (self.pipeline_name.clone(), self.pipeline_text.clone());
-        self.renderer.set_pipeline(&self.gpu, file)?;
+        // Both checked before either is used: the pipeline itself (its errors point into its
+        // file), then its coarse twin, so that a refusal comes now, not mid-drag.
+        compile_pipeline(file, self.size, &[])?;
+        let coarse = coarse_twin(file, coarse_size(self.size))
+            .map_err(|e| e.context("the coarse pipeline made from it for moving views"))?;
+        self.renderer.set_pipeline_at(&self.gpu, file, self.size)?;
         self.pipeline_name = file.source.file.clone();
         self.pipeline_text = file.source.text.clone();
-        if let Err(e) = self.coarse_pipeline() {
-            let old = PipelineFile::parse(&previous.0, &previous.1)?;
-            self.renderer.set_pipeline(&self.gpu, &old)?;
-            (self.pipeline_name, self.pipeline_text) = previous;
-            return Err(e.context("the coarse pipeline made from it for moving views"));
-        }
+        self.rest = PipelineFile::parse(&file.source.file, &file.source.text)?;
+        self.coarse = coarse;
         Ok(())
-    }
-
-    fn coarse_pipeline(&self) -> Result<PipelineFile> {
-        let rest = self.pipeline()?;
-        let text = coarse_text(&rest);
-        let file = format!("{} (coarse)", self.pipeline_name);
-        let coarse = PipelineFile::parse(&file, &text)?;
-        compile_pipeline(&coarse, self.coarse_size(), &[])?;
-        Ok(coarse)
-    }
-
-    fn coarse_size(&self) -> (u32, u32) {
-        ((self.size.0 / 2).max(16), (self.size.1 / 2).max(16))
     }
 
     /// The view's rest size changed (the window was resized).
@@ -492,15 +492,12 @@ impl Session {
         let coarse = self.moving();
         let started = Instant::now();
         let result = (|| -> Result<RenderOutput> {
-            if coarse {
-                let file = self.coarse_pipeline()?;
-                self.renderer.set_size(&self.gpu, self.coarse_size())?;
-                self.renderer.set_pipeline(&self.gpu, &file)?;
+            let (file, size) = if coarse {
+                (&self.coarse, coarse_size(self.size))
             } else {
-                let file = self.pipeline()?;
-                self.renderer.set_size(&self.gpu, self.size)?;
-                self.renderer.set_pipeline(&self.gpu, &file)?;
-            }
+                (&self.rest, self.size)
+            };
+            self.renderer.set_pipeline_at(&self.gpu, file, size)?;
             Ok(self.renderer.render(&self.gpu)?)
         })();
         match result {
@@ -522,6 +519,21 @@ impl Session {
                 Err(e)
             }
         }
+    }
+
+    /// Prepares the coarse twin and renders one frame of it, unshown, so that the first
+    /// move does not pay for its compile (about 250 ms at 256² on lavapipe). The next frame
+    /// renders at rest as before.
+    pub fn prewarm(&mut self) -> Result<()> {
+        if !self.progressive {
+            return Ok(());
+        }
+        self.renderer
+            .set_pipeline_at(&self.gpu, &self.coarse, coarse_size(self.size))?;
+        let r = self.renderer.render(&self.gpu).map(drop);
+        self.renderer
+            .set_pipeline_at(&self.gpu, &self.rest, self.size)?;
+        Ok(r?)
     }
 
     /// The scene as shown now (camera, lights, transfer functions), paths made absolute.
@@ -558,12 +570,12 @@ impl Session {
             bail!("{}: a screenshot must end in .png or .exr", path.display());
         }
         lightprop_io::check_output(path, force)?;
-        let file = self.pipeline()?;
-        self.renderer.set_size(&self.gpu, size)?;
-        self.renderer.set_pipeline(&self.gpu, &file)?;
+        self.renderer.set_pipeline_at(&self.gpu, &self.rest, size)?;
         let out = self.renderer.render(&self.gpu);
         // The view goes on at its own size whatever happened.
-        let back = self.renderer.set_size(&self.gpu, self.size);
+        let back = self
+            .renderer
+            .set_pipeline_at(&self.gpu, &self.rest, self.size);
         let out = out?;
         back?;
         self.write_image(&out, path, force)?;
@@ -599,7 +611,6 @@ impl Session {
                 return Ok(());
             };
             let scene = Scene::load(&path)?;
-            let file = self.pipeline()?;
             let mut shown = scene.clone();
             if scene.camera == self.scene_file.camera {
                 shown.camera = self.orbit.camera();
@@ -607,7 +618,7 @@ impl Session {
             let renderer = Renderer::new(
                 &self.gpu,
                 shown,
-                &file,
+                &self.rest,
                 RenderOptions {
                     size: self.size,
                     ..RenderOptions::default()
