@@ -166,7 +166,7 @@ impl App {
         let attributes = Window::default_attributes()
             .with_title("lightprop view")
             .with_inner_size(winit::dpi::PhysicalSize::new(
-                w + PANEL_WIDTH as u32 + 24,
+                w + PANEL_WIDTH as u32 + 80,
                 h.max(640),
             ));
         let window = Arc::new(event_loop.create_window(attributes)?);
@@ -667,8 +667,11 @@ fn panels(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
             ui.label("rendering the first frame…");
             return;
         };
+        // The frame fitted into the space beside the panels, its aspect kept.
         let (w, h) = view.session.size;
-        let image = egui::Image::new((tex.id(), egui::vec2(w as f32, h as f32)))
+        let room = ui.available_size();
+        let fit = (room.x / w as f32).min(room.y / h as f32).max(0.05);
+        let image = egui::Image::new((tex.id(), egui::vec2(w as f32 * fit, h as f32 * fit)))
             .sense(egui::Sense::click_and_drag());
         let r = ui.add(image);
         let d = r.drag_delta();
@@ -680,7 +683,8 @@ fn panels(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
             } else {
                 Button::Secondary
             };
-            requests.drag = Some((d.x, d.y, button));
+            // In points of the frame as rendered, whatever it is scaled to on screen.
+            requests.drag = Some((d.x / fit, d.y / fit, button));
         }
         if r.hovered() {
             let s = ui.input(|i| i.smooth_scroll_delta.y);
