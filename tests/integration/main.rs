@@ -8,6 +8,7 @@ mod convergence;
 mod corpus;
 mod docs;
 mod eye;
+mod faults;
 mod harness;
 mod images;
 mod matrix;

@@ -64,6 +64,8 @@ pub struct GpuContext {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
+    /// Why the device was lost, once it is (set by wgpu's device-lost callback).
+    lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl fmt::Debug for GpuContext {
@@ -172,13 +174,26 @@ impl GpuContext {
             info.backend,
             info.device_type
         );
+        let lost = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let record = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut l) = record.lock() {
+                *l = Some(format!("{reason:?}: {message}"));
+            }
+        });
         Ok(GpuContext {
             instance,
             adapter,
             device,
             queue,
             info,
+            lost,
         })
+    }
+
+    /// Why the device was lost (driver reset, destroyed, out of memory), if it was.
+    pub fn lost(&self) -> Option<String> {
+        self.lost.lock().ok().and_then(|l| l.clone())
     }
 
     /// One line naming the adapter, its backend and type.

@@ -79,6 +79,30 @@ pub enum RendererError {
         file: String,
         message: String,
     },
+    #[error(
+        "the device ({adapter}) was lost while pipeline `{pipeline}` rendered ({reason}); the \
+         failing step said: {during}. Open the device again (a new process or GpuContext) \
+         and render again"
+    )]
+    DeviceLost {
+        adapter: String,
+        pipeline: String,
+        reason: String,
+        during: String,
+    },
+    #[error(
+        "pipeline `{pipeline}`: {pixels} pixel(s) of the image are NaN or infinite (the first at \
+         ({x}, {y})); {origin}. No image is written: lower the scene's extreme values (light \
+         power, density scale) or report the node"
+    )]
+    NonFinite {
+        pipeline: String,
+        pixels: usize,
+        x: u32,
+        y: u32,
+        /// Which node first wrote a non-finite value, as found.
+        origin: String,
+    },
     #[error("pipeline `{pipeline}` produced no {what}: it needs a {node} node")]
     MissingOutput {
         pipeline: String,
@@ -572,8 +596,23 @@ impl Renderer {
     }
 
     /// Render one frame: run the graph once per light sweep, add the radiance, read the
-    /// outputs (the slicing and regions reported are the first light's).
+    /// outputs (the slicing and regions reported are the first light's). An image holding
+    /// NaN or Inf is refused ([`RendererError::NonFinite`], naming the node that first wrote
+    /// one), and a failure on a lost device says so ([`RendererError::DeviceLost`]).
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
+        let out = self.render_frame(gpu);
+        match (out, gpu.lost()) {
+            (Err(e), Some(reason)) => Err(RendererError::DeviceLost {
+                adapter: gpu.describe(),
+                pipeline: self.pipeline.clone(),
+                reason,
+                during: e.to_string(),
+            }),
+            (out, _) => out,
+        }
+    }
+
+    fn render_frame(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
         let (w, h) = self.options.size;
         let mut total: Option<(HdrImage, FrameReport, SlicePlan, RegionPlan)> = None;
         let mut lights = Vec::with_capacity(self.sweeps.len());
@@ -633,6 +672,31 @@ impl Renderer {
                 node: "SlicePlanner",
             });
         };
+        if let Some(bad) = hdr
+            .data
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            let origin = match self.first_non_finite(gpu) {
+                Ok(Some((node, resource, sweep))) => format!(
+                    "node `{node}` wrote the first non-finite value, into `{resource}` (light \
+                     sweep {sweep})"
+                ),
+                Ok(None) => "every sweep's image is finite: their sum overflowed".to_owned(),
+                Err(e) => format!("looking for the node that made them failed: {e}"),
+            };
+            return Err(RendererError::NonFinite {
+                pipeline: self.pipeline.clone(),
+                pixels: hdr
+                    .data
+                    .iter()
+                    .filter(|p| !p.iter().all(|c| c.is_finite()))
+                    .count(),
+                x: bad as u32 % w,
+                y: bad as u32 / w,
+                origin,
+            });
+        }
         let scattering = self
             .data
             .get::<lightprop_scatter::ScatterModel>()
@@ -682,6 +746,75 @@ impl Renderer {
             soft_shadows,
             lights,
         })
+    }
+
+    /// Which node first writes a non-finite value: the frame run again, sweep by sweep, with
+    /// every frame-scope texture kept to the frame's end, each read back in the order its
+    /// writer runs. `(node, resource, sweep)`, or `None` when every texture stays finite.
+    fn first_non_finite(
+        &mut self,
+        gpu: &GpuContext,
+    ) -> Result<Option<(String, String, usize)>, RendererError> {
+        let compiled = self.graph.graph();
+        // The order nodes run in, the slice loop's nodes at the loop's place.
+        let mut rank: Vec<&str> = Vec::new();
+        let per_slice = compiled.per_slice_order();
+        for name in compiled.frame_order() {
+            if compiled.slice_loop().is_some_and(|l| l.name == name) {
+                rank.extend(per_slice.iter().copied());
+            } else {
+                rank.push(name);
+            }
+        }
+        let mut written: Vec<(usize, String, String)> = compiled
+            .resources()
+            .iter()
+            .filter(|r| {
+                r.scope == lightprop_frame_graph::ResourceScope::Frame
+                    && matches!(
+                        r.resolved,
+                        Some(lightprop_frame_graph::PhysicalDesc::Texture { .. })
+                    )
+            })
+            .filter_map(|r| {
+                let node = &compiled.nodes()[r.writer?].name;
+                let at = rank.iter().position(|n| n == node)?;
+                Some((at, node.clone(), r.name.clone()))
+            })
+            .collect();
+        written.sort();
+        let keep: Vec<String> = written.iter().map(|w| w.2.clone()).collect();
+        let options = RenderOptions {
+            keep_alive: keep,
+            ..self.options.clone()
+        };
+        let pipeline = PipelineFile::parse(&self.graph_key.file, &self.graph_key.text)?;
+        let probe = compile_checked(gpu, &self.inputs.scene, &pipeline, &options)?.prepare(
+            &gpu.device,
+            &gpu.queue,
+            &self.layouts,
+        )?;
+        let normal = std::mem::replace(&mut self.graph, probe);
+        let found = (|| {
+            for sweep in 0..self.sweeps.len() {
+                let inputs = self.sweep_inputs(sweep);
+                self.data.insert(inputs);
+                self.graph
+                    .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
+                for (_, node, resource) in &written {
+                    // Formats readback cannot convert (depth) are passed over.
+                    let Ok(values) = self.read(resource, gpu) else {
+                        continue;
+                    };
+                    if values.iter().any(|v| !v.is_finite()) {
+                        return Ok(Some((node.clone(), resource.clone(), sweep)));
+                    }
+                }
+            }
+            Ok(None)
+        })();
+        self.graph = normal;
+        found
     }
 
     /// Read a graph resource's final value back as RGBA f32 (tests inspect the light buffer).
