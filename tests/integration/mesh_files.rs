@@ -116,3 +116,45 @@ fn ply_and_gltf_cubes_render_as_the_obj_cube() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A scene that takes its camera and its three lights (directional, point, spot) from a glTF
+/// file renders a floor lit by them: a sweep per light, a finite image, far brighter than
+/// with the scene's own dim light alone.
+#[test]
+fn a_gltf_camera_and_lights_render_a_lit_floor() {
+    let Some(g) = crate::harness::gpu() else {
+        return;
+    };
+    let _lock = crate::harness::gpu_lock();
+    let dir = crate::harness::root().join("tests/data/gltf");
+    let scene = |lights: bool| {
+        lightprop::scene::Scene::parse(
+            &format!(
+                "Scene(gltf: (path: \"camera_lights.gltf\", lights: {lights}),
+                       lights: [Directional(direction: (0, -1, 0), irradiance: (0.2, 0.2, 0.2))],
+                       meshes: [Mesh(source: Plane(size: (6.0, 6.0)), material: (albedo: (0.8, 0.8, 0.8)))])"
+            ),
+            "<gltf scene>",
+            &dir,
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let p = crate::harness::pipeline("mixed_hard.ron", "VoxelSpacing(1.0)");
+    let (_, lit) = crate::harness::render(g, scene(true), &p, (48, 40));
+    let (_, dim) = crate::harness::render(g, scene(false), &p, (48, 40));
+    // The scene's own light and the file's sun both shine straight down: they share a sweep.
+    assert_eq!(
+        lit.lights.len(),
+        3,
+        "one sweep per light, the two suns as one"
+    );
+    assert_eq!(lit.lights[0].members, vec![0, 1]);
+    assert!(lit.hdr.data.iter().flatten().all(|v| v.is_finite()));
+    let mean = |o: &lightprop::RenderOutput| o.hdr.mean()[1];
+    assert!(
+        mean(&lit) > 2.0 * mean(&dim),
+        "{} vs {}",
+        mean(&lit),
+        mean(&dim)
+    );
+}

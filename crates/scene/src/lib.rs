@@ -9,6 +9,7 @@ mod camera;
 mod composite_meshes;
 mod error;
 mod gltf_mesh;
+mod gltf_scene;
 mod grid;
 mod light;
 mod medium;
@@ -26,6 +27,7 @@ mod volume_file;
 
 pub use camera::{Camera, CameraRay};
 pub use error::SceneError;
+pub use gltf_scene::GltfImport;
 pub use grid::{BRICK_SIZE, BrickGrid, DensityGrid, GridData};
 pub use light::{Light, LightSample, SpotTexture, spot_frame};
 pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};

@@ -1,5 +1,6 @@
 use crate::camera::Camera;
 use crate::error::SceneError;
+use crate::gltf_scene::GltfImport;
 use crate::light::Light;
 use crate::medium::MAX_VOLUMES;
 use crate::mesh::MeshSpec;
@@ -283,6 +284,31 @@ pub struct VolumeSpec {
     pub shading: Option<Shading>,
 }
 
+/// A scene file as written: a [`Scene`] whose camera may be left out and whose lights may be
+/// few when `gltf` brings them. Parsing resolves it into a `Scene`, which holds the camera and
+/// every light itself (so that its text, written back, renders alone).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, rename = "Scene")]
+struct SceneFile {
+    #[serde(default)]
+    camera: Option<Camera>,
+    #[serde(default)]
+    lights: Vec<Light>,
+    #[serde(default)]
+    volumes: Vec<VolumeSpec>,
+    #[serde(default)]
+    meshes: Vec<MeshSpec>,
+    #[serde(default)]
+    phase_g: f32,
+    #[serde(default)]
+    ambient: Vec3,
+    #[serde(default)]
+    background: Vec3,
+    /// A glTF file's camera and lights ([`GltfImport`]).
+    #[serde(default)]
+    gltf: Option<GltfImport>,
+}
+
 /// A whole scene as written in a RON scene file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -348,7 +374,7 @@ impl Scene {
     /// relative paths.
     pub fn parse(text: &str, name: &str, base_dir: &Path) -> Result<Scene, SceneError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut scene: Scene = ron::Options::default()
+        let file: SceneFile = ron::Options::default()
             .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
             .from_str(text)
             .map_err(|e| SceneError::Parse {
@@ -357,8 +383,46 @@ impl Scene {
                 col: e.span.start.col,
                 message: e.code.to_string(),
             })?;
-        scene.base_dir = base_dir.to_path_buf();
-        scene.source_name = name.to_string();
+        let mut lights = file.lights;
+        let mut camera = file.camera;
+        if let Some(g) = &file.gltf {
+            if !(g.light_scale.is_finite() && g.light_scale >= 0.0) {
+                return Err(SceneError::invalid(
+                    name,
+                    "gltf.light_scale",
+                    format!("{}: must be finite and not negative", g.light_scale),
+                ));
+            }
+            let path = base_dir.join(&g.path);
+            if camera.is_none()
+                && let Some(i) = g.camera
+            {
+                camera = Some(crate::gltf_scene::camera(&path, i)?);
+            }
+            if g.lights {
+                lights.extend(crate::gltf_scene::lights(&path, g.light_scale)?);
+            }
+        }
+        let camera = camera.ok_or_else(|| {
+            SceneError::invalid(
+                name,
+                "camera",
+                "missing: give a camera, e.g. `camera: Perspective(eye: (0, 1, 4), target: (0, 0, \
+                 0), fov_y_deg: 40)`, or take one from a glTF file with `gltf: (path: \
+                 \"scene.glb\")`",
+            )
+        })?;
+        let scene = Scene {
+            camera,
+            lights,
+            volumes: file.volumes,
+            meshes: file.meshes,
+            phase_g: file.phase_g,
+            ambient: file.ambient,
+            background: file.background,
+            base_dir: base_dir.to_path_buf(),
+            source_name: name.to_string(),
+        };
         scene.validate()?;
         Ok(scene)
     }
