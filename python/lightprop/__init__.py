@@ -350,6 +350,13 @@ class Renderer:
     def lights(self, value):
         self._inner.set_lights(_json.dumps(value, default=_json_default))
 
+    def set_pipeline(self, pipeline=None, *, pipeline_text=None):
+        """Renders the next frames with another pipeline (an embedded name, a file, or RON
+        text), without loading the scene again."""
+        if pipeline is not None:
+            pipeline = _os.fspath(pipeline)
+        self._inner.set_pipeline(pipeline, pipeline_text)
+
     def set_transfer(self, volume, transfer):
         """Replaces volume ``volume``'s transfer function (a dict as the scene file writes
         it: ``extinction``, ``albedo``, ``density_scale``) for the next frames, without

@@ -330,8 +330,6 @@ struct Loaded {
 #[pyclass(name = "Renderer", module = "lightprop._lightprop")]
 struct PyRenderer {
     loaded: Mutex<Loaded>,
-    pipeline: String,
-    pipeline_file: String,
     size: (u32, u32),
 }
 
@@ -410,10 +408,6 @@ impl PyRenderer {
         let pipeline_file = pipeline_for(&scene.scene, pipeline, pipeline_text)?;
         let choice = adapter_choice(adapter)?;
         let scene = scene.scene.clone();
-        let (name, file) = (
-            pipeline_file.spec.name.clone(),
-            pipeline_file.source.file.to_string(),
-        );
         let loaded = py.detach(move || -> Result<Loaded, String> {
             let gpu = GpuContext::new(&choice).map_err(|e| error_text(&e))?;
             let renderer = Renderer::new(
@@ -432,8 +426,6 @@ impl PyRenderer {
         let loaded = loaded.map_err(fail_msg)?;
         Ok(PyRenderer {
             loaded: Mutex::new(loaded),
-            pipeline: name,
-            pipeline_file: file,
             size,
         })
     }
@@ -444,10 +436,10 @@ impl PyRenderer {
         &self,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyByteArray>, u32, u32, String)> {
-        let pipeline = self.pipeline.clone();
         let result = py.detach(|| -> PyResult<(Vec<u8>, u32, u32, String)> {
             let mut guard = self.lock()?;
             let Loaded { gpu, renderer } = &mut *guard;
+            let pipeline = renderer.pipeline_name().to_owned();
             let out = renderer.render(gpu).map_err(fail)?;
             let report = report_json(&out, renderer, gpu, &pipeline).to_string();
             Ok((
@@ -500,14 +492,24 @@ impl PyRenderer {
 
     /// The pipeline's name.
     #[getter]
-    fn pipeline(&self) -> String {
-        self.pipeline.clone()
+    fn pipeline(&self) -> PyResult<String> {
+        Ok(self.lock()?.renderer.pipeline_name().to_owned())
     }
 
     /// Where the pipeline came from (a file, or `<embedded pipelines/...>`).
     #[getter]
-    fn pipeline_file(&self) -> String {
-        self.pipeline_file.clone()
+    fn pipeline_file(&self) -> PyResult<String> {
+        Ok(self.lock()?.renderer.pipeline_source().0.to_owned())
+    }
+
+    /// Switches to another pipeline (an embedded name or a file, or RON text) for the next
+    /// frames; the scene stays on the device and the last few graphs stay prepared.
+    #[pyo3(signature = (pipeline = None, pipeline_text = None))]
+    fn set_pipeline(&self, pipeline: Option<&str>, pipeline_text: Option<&str>) -> PyResult<()> {
+        let mut guard = self.lock()?;
+        let Loaded { gpu, renderer } = &mut *guard;
+        let file = pipeline_for(renderer.scene(), pipeline, pipeline_text)?;
+        renderer.set_pipeline(gpu, &file).map_err(fail)
     }
 
     /// The image size (W, H).

@@ -157,6 +157,22 @@ def test_a_transfer_edit_changes_the_image_and_back_restores_it():
     np.testing.assert_array_equal(first, again)
 
 
+def test_switching_pipelines_gives_what_a_new_renderer_gives():
+    r = lp.Renderer(array_scene(), "volume_hard", size=40)
+    hard, _ = r.render()
+    r.set_pipeline("volume_multiple")
+    assert r.pipeline.startswith("volume"), r.pipeline
+    multiple, report = r.render()
+    fresh, _ = lp.Renderer(array_scene(), "volume_multiple", size=40).render()
+    np.testing.assert_array_equal(multiple, fresh)
+    assert report["scattering"] is not None
+    r.set_pipeline("volume_hard")
+    again, _ = r.render()
+    np.testing.assert_array_equal(hard, again)
+    with pytest.raises(lp.LightpropError, match="no embedded pipeline"):
+        r.set_pipeline("no_such_pipeline")
+
+
 def test_a_bad_scene_names_line_and_column(tmp_path):
     text = ("Scene(\n  camera: Perspective(eye: (0, 0, 5), target: (0, 0, 0), fov_y_deg: 30),\n"
             "  lights: [Directional(direction: (0, -1, 0), irradiance: (1, 1, 1))],\n"

@@ -998,6 +998,11 @@ impl Renderer {
         Ok(())
     }
 
+    /// The name of the pipeline the next frame runs (its `name:`).
+    pub fn pipeline_name(&self) -> &str {
+        &self.pipeline
+    }
+
     /// The pipeline the next frame runs: its file name and text.
     pub fn pipeline_source(&self) -> (&str, &str) {
         (&self.graph_key.file, &self.graph_key.text)
