@@ -22,22 +22,28 @@ pub fn gpu() -> Option<&'static GpuContext> {
         })
         .as_ref();
     if gpu.is_none() {
-        // libtest names each test's thread after the test.
-        let test = std::thread::current()
-            .name()
-            .unwrap_or("unnamed test")
-            .to_owned();
-        eprintln!("SKIPPED {test}: LIGHTPROP_SKIP_GPU_TESTS=1 skips the GPU tests");
-        let dir = root().join("target/skipped-gpu-tests");
-        if std::fs::create_dir_all(&dir).is_ok() {
-            let file: String = test
-                .chars()
-                .map(|c| if c.is_alphanumeric() { c } else { '_' })
-                .collect();
-            let _ = std::fs::write(dir.join(file), format!("{test}\n"));
-        }
+        record_skip("LIGHTPROP_SKIP_GPU_TESTS=1 skips the GPU tests");
     }
     gpu
+}
+
+/// Says that the running test is skipped and why, and leaves its name in
+/// `target/skipped-gpu-tests/`, which `.ci/run` refuses.
+pub fn record_skip(why: &str) {
+    // libtest names each test's thread after the test.
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("unnamed test")
+        .to_owned();
+    eprintln!("SKIPPED {test}: {why}");
+    let dir = root().join("target/skipped-gpu-tests");
+    if std::fs::create_dir_all(&dir).is_ok() {
+        let file: String = test
+            .chars()
+            .map(|c| if c.is_alphanumeric() { c } else { '_' })
+            .collect();
+        let _ = std::fs::write(dir.join(file), format!("{test}\n"));
+    }
 }
 
 /// Serializes GPU work between tests: lavapipe already uses every core.

@@ -23,15 +23,7 @@ fn xvfb() -> Option<PathBuf> {
             .find(|p| p.is_file())
     });
     if found.is_none() {
-        let test = std::thread::current()
-            .name()
-            .unwrap_or("viewer test")
-            .to_owned();
-        eprintln!("SKIPPED {test}: xvfb-run is not installed (apt-get install xvfb xauth)");
-        let dir = root().join("target/skipped-gpu-tests");
-        if std::fs::create_dir_all(&dir).is_ok() {
-            let _ = std::fs::write(dir.join(test.replace("::", "_")), format!("{test}\n"));
-        }
+        crate::harness::record_skip("xvfb-run is not installed (apt-get install xvfb xauth)");
     }
     found
 }
@@ -215,34 +207,36 @@ fn the_viewer_shows_what_render_renders_through_every_kind_of_edit() {
     );
 }
 
-#[test]
-fn the_viewer_without_a_display_says_how_to_get_one() {
+/// Runs `lightprop view ARGS` in a fresh folder holding `files`, with no display; its stderr.
+fn view_without_display(files: &[(&str, &str)], args: &[&str]) -> String {
     let tmp = tempfile::tempdir().unwrap();
+    for (name, text) in files {
+        std::fs::write(tmp.path().join(name), text).unwrap();
+    }
     let out = Command::new(env!("CARGO_BIN_EXE_lightprop"))
-        .args(["view", "--size", "64x64"])
+        .arg("view")
+        .args(args)
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
         .current_dir(tmp.path())
         .output()
         .unwrap();
     assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn the_viewer_without_a_display_says_how_to_get_one() {
+    let err = view_without_display(&[], &["--size", "64x64"]);
     assert!(err.contains("xvfb-run"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
 
 #[test]
 fn a_bad_script_is_refused_at_its_line_before_a_window_opens() {
-    let tmp = tempfile::tempdir().unwrap();
-    std::fs::write(tmp.path().join("s.ron"), "[\n  Settle,\n  Orbit(1.0),\n]").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_lightprop"))
-        .args(["view", "--script", "s.ron"])
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = view_without_display(
+        &[("s.ron", "[\n  Settle,\n  Orbit(1.0),\n]")],
+        &["--script", "s.ron"],
+    );
     assert!(err.contains("s.ron:3:"), "{err}");
 }
