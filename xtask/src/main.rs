@@ -328,6 +328,7 @@ const FUZZ_TARGETS: &[&str] = &[
     "metaimage",
     "raw",
     "obj",
+    "nifti",
 ];
 
 /// `cargo xtask fuzz TARGET MINUTES`: `cargo +nightly fuzz run TARGET` in `fuzz/` for that
