@@ -7,7 +7,7 @@
 use lightprop_gpu::{AdapterChoice, GpuContext};
 use lightprop_metrics::{HdrImage, Tonemap};
 use lightprop_renderer::{EMBEDDED_PIPELINES, PipelineFile, RenderOptions, Renderer};
-use lightprop_scene::{Camera, Light, MeshSource, Scene, VolumeData};
+use lightprop_scene::{Camera, Light, Scene};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -142,41 +142,6 @@ const SCENE_FIELDS: &[&str] = &[
     "background",
 ];
 
-/// The scene with every relative path it names made absolute (against its folder), so its
-/// RON reads the same files from anywhere.
-fn absolute_paths(scene: &Scene) -> Scene {
-    let mut s = scene.clone();
-    let base = if s.base_dir.is_absolute() {
-        s.base_dir.clone()
-    } else {
-        std::env::current_dir()
-            .unwrap_or_default()
-            .join(&s.base_dir)
-    };
-    let join = |p: &Path| -> PathBuf { base.join(p) };
-    for v in &mut s.volumes {
-        match &mut v.data {
-            VolumeData::Procedural(_) => {}
-            VolumeData::File { path, .. } | VolumeData::Raw { path, .. } => *path = join(path),
-        }
-    }
-    for m in &mut s.meshes {
-        if let MeshSource::Obj(p) | MeshSource::Ply(p) | MeshSource::Gltf(p) = &mut m.source {
-            *p = join(Path::new(p)).display().to_string();
-        }
-    }
-    for l in &mut s.lights {
-        if let Light::Spot {
-            texture: Some(t), ..
-        } = l
-        {
-            *t = join(Path::new(t)).display().to_string();
-        }
-    }
-    s.base_dir = base;
-    s
-}
-
 #[pymethods]
 impl PyScene {
     /// Reads and validates a RON scene file.
@@ -226,7 +191,7 @@ impl PyScene {
         let pretty = ron::ser::PrettyConfig::default()
             .struct_names(true)
             .extensions(ron::extensions::Extensions::IMPLICIT_SOME);
-        ron::ser::to_string_pretty(&absolute_paths(&self.scene), pretty)
+        ron::ser::to_string_pretty(&Scene::with_absolute_paths(&self.scene), pretty)
             .map_err(|e| fail_msg(format!("to RON: {e}")))
     }
 

@@ -927,15 +927,19 @@ impl Renderer {
         pipeline: &PipelineFile,
         size: (u32, u32),
     ) -> Result<(), RendererError> {
+        let is = |k: &GraphKey| {
+            k.size == size && k.file == pipeline.source.file && k.text == pipeline.source.text
+        };
+        // The frame's own pipeline and size, every frame of a view at rest: nothing to copy.
+        if is(&self.graph_key) {
+            return Ok(());
+        }
         let key = GraphKey {
             file: pipeline.source.file.clone(),
             text: pipeline.source.text.clone(),
             size,
         };
-        if key == self.graph_key {
-            return Ok(());
-        }
-        let graph = match self.prepared.iter().position(|(k, _)| *k == key) {
+        let graph = match self.prepared.iter().position(|(k, _)| is(k)) {
             Some(i) => self.prepared.remove(i).1,
             None => {
                 let options = RenderOptions {

@@ -364,6 +364,45 @@ impl Scene {
         Scene::parse(&text, &name, &base)
     }
 
+    /// The scene with every relative path it names (volume files, meshes, a spot light's
+    /// texture) made absolute against its folder, so its RON text reads the same files from
+    /// anywhere (the viewer's saved states, Python's scene text).
+    pub fn with_absolute_paths(&self) -> Scene {
+        let mut s = self.clone();
+        let base = if s.base_dir.is_absolute() {
+            s.base_dir.clone()
+        } else {
+            std::env::current_dir()
+                .unwrap_or_default()
+                .join(&s.base_dir)
+        };
+        let join = |p: &Path| -> PathBuf { base.join(p) };
+        for v in &mut s.volumes {
+            match &mut v.data {
+                VolumeData::Procedural(_) => {}
+                VolumeData::File { path, .. } | VolumeData::Raw { path, .. } => *path = join(path),
+            }
+        }
+        for m in &mut s.meshes {
+            if let crate::MeshSource::Obj(p)
+            | crate::MeshSource::Ply(p)
+            | crate::MeshSource::Gltf(p) = &mut m.source
+            {
+                *p = join(Path::new(p)).display().to_string();
+            }
+        }
+        for l in &mut s.lights {
+            if let Light::Spot {
+                texture: Some(t), ..
+            } = l
+            {
+                *t = join(Path::new(t)).display().to_string();
+            }
+        }
+        s.base_dir = base;
+        s
+    }
+
     /// The embedded default scene.
     pub fn default_scene() -> Scene {
         Scene::parse(DEFAULT_SCENE_RON, DEFAULT_SCENE_NAME, Path::new("."))

@@ -538,12 +538,13 @@ fn apply(view: &mut View, requests: Requests, force: bool) {
         view.dirty = true;
     }
     if let Some(text) = requests.pipeline_text {
-        let name = s.pipeline_name.clone();
-        if s.use_text(&name, &text).is_ok() {
-            s.pipeline_origin = PipelineOrigin::Edited;
-            s.error = None;
-        } else if let Err(e) = s.use_text(&name, &text) {
-            s.error = Some(format!("{e:#}"));
+        let name = s.pipeline_name().to_owned();
+        match s.use_text(&name, &text) {
+            Ok(()) => {
+                s.pipeline_origin = PipelineOrigin::Edited;
+                s.error = None;
+            }
+            Err(e) => s.error = Some(format!("{e:#}")),
         }
         view.ui.variants.clear();
         view.dirty = true;
@@ -771,6 +772,19 @@ fn camera_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
         });
 }
 
+/// A menu of `field[0]` to `field[n - 1]` (n > 0) labelled `label`; `pick` is kept below n.
+fn pick_index(ui: &mut egui::Ui, label: &str, field: &str, n: usize, pick: &mut usize) -> usize {
+    *pick = (*pick).min(n - 1);
+    egui::ComboBox::from_label(label)
+        .selected_text(format!("{field}[{pick}]"))
+        .show_ui(ui, |ui| {
+            for i in 0..n {
+                ui.selectable_value(pick, i, format!("{field}[{i}]"));
+            }
+        });
+    *pick
+}
+
 fn lights_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
     let lights = view.session.renderer.scene().lights.clone();
     egui::CollapsingHeader::new(format!("Lights ({})", lights.len()))
@@ -780,16 +794,7 @@ fn lights_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
                 ui.label("the scene has no light");
                 return;
             }
-            let pick = &mut view.ui.light;
-            *pick = (*pick).min(lights.len() - 1);
-            egui::ComboBox::from_label("light")
-                .selected_text(format!("lights[{pick}]"))
-                .show_ui(ui, |ui| {
-                    for i in 0..lights.len() {
-                        ui.selectable_value(pick, i, format!("lights[{i}]"));
-                    }
-                });
-            let index = *pick;
+            let index = pick_index(ui, "light", "lights", lights.len(), &mut view.ui.light);
             let l = &lights[index];
             if let Some(d) = session::light_direction(l) {
                 let d = d.normalize_or(glam::Vec3::NEG_Y);
@@ -881,16 +886,7 @@ fn transfer_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
                 ui.label("the scene has no volume");
                 return;
             }
-            let pick = &mut view.ui.volume;
-            *pick = (*pick).min(volumes - 1);
-            egui::ComboBox::from_label("volume")
-                .selected_text(format!("volumes[{pick}]"))
-                .show_ui(ui, |ui| {
-                    for i in 0..volumes {
-                        ui.selectable_value(pick, i, format!("volumes[{i}]"));
-                    }
-                });
-            let index = *pick;
+            let index = pick_index(ui, "volume", "volumes", volumes, &mut view.ui.volume);
             let mut tf = view.session.renderer.scene().volumes[index]
                 .transfer
                 .clone();
@@ -1005,7 +1001,7 @@ fn pipeline_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
         .default_open(true)
         .show(ui, |ui| {
             let s = &view.session;
-            ui.label(&s.pipeline_name);
+            ui.label(s.pipeline_name());
             let current = match &s.pipeline_origin {
                 PipelineOrigin::Embedded(n) => n.clone(),
                 PipelineOrigin::File(p) => p.display().to_string(),
@@ -1029,7 +1025,7 @@ fn pipeline_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
                 }
             });
             let file = s.pipeline();
-            let text = s.pipeline_text.clone();
+            let text = s.pipeline_text().to_owned();
             let hash = text_hash(&text);
             let all = params::params(&file.spec, &text);
             let mut node = String::new();
@@ -1075,7 +1071,7 @@ fn pipeline_panel(ui: &mut egui::Ui, view: &mut View, requests: &mut Requests) {
                                 .or_insert_with(|| {
                                     params::variants(&text, p, |t| {
                                         let f = lightprop_renderer::PipelineFile::parse(
-                                            &s.pipeline_name,
+                                            s.pipeline_name(),
                                             t,
                                         );
                                         match f {

@@ -87,10 +87,8 @@ pub struct Session {
     /// The scene as loaded (the file's camera, lights and transfer functions).
     pub scene_file: Scene,
     pub pipeline_origin: PipelineOrigin,
-    /// The pipeline at rest: its file name and text.
-    pub pipeline_name: String,
-    pub pipeline_text: String,
-    /// The pipeline at rest, parsed, and its coarse twin for moving views.
+    /// The pipeline at rest, parsed (its file name and text are [`Session::pipeline_name`]
+    /// and [`Session::pipeline_text`]), and its coarse twin for moving views.
     rest: PipelineFile,
     coarse: PipelineFile,
     pub orbit: Orbit,
@@ -109,7 +107,7 @@ pub struct Session {
 impl std::fmt::Debug for Session {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Session")
-            .field("pipeline", &self.pipeline_name)
+            .field("pipeline", &self.pipeline_name())
             .field("size", &self.size)
             .finish()
     }
@@ -176,46 +174,6 @@ pub fn rss_kib() -> u64 {
         .ok()
         .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
         .map_or(0, |pages| pages * 4)
-}
-
-/// A scene whose relative paths are made absolute against `base`, so its text renders the
-/// same from any folder.
-fn absolute_paths(mut scene: Scene) -> Scene {
-    let base = scene.base_dir.clone();
-    let abs = |p: &Path| -> PathBuf {
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            let j = base.join(p);
-            j.canonicalize().unwrap_or(j)
-        }
-    };
-    for v in &mut scene.volumes {
-        match &mut v.data {
-            lightprop_scene::VolumeData::File { path, .. }
-            | lightprop_scene::VolumeData::Raw { path, .. } => *path = abs(path),
-            _ => {}
-        }
-    }
-    for m in &mut scene.meshes {
-        match &mut m.source {
-            lightprop_scene::MeshSource::Obj(p)
-            | lightprop_scene::MeshSource::Ply(p)
-            | lightprop_scene::MeshSource::Gltf(p) => {
-                *p = abs(Path::new(p.as_str())).display().to_string()
-            }
-            _ => {}
-        }
-    }
-    for l in &mut scene.lights {
-        if let Light::Spot {
-            texture: Some(t), ..
-        } = l
-        {
-            *t = abs(Path::new(t.as_str())).display().to_string();
-        }
-    }
-    scene
 }
 
 /// `light` with its direction, position and power changed as asked.
@@ -318,8 +276,6 @@ impl Session {
             scene_path,
             scene_file: scene,
             pipeline_origin: origin,
-            pipeline_name: pipeline.source.file.clone(),
-            pipeline_text: pipeline.source.text.clone(),
             rest: pipeline,
             coarse,
             size,
@@ -334,6 +290,16 @@ impl Session {
     /// The rest pipeline, parsed.
     pub fn pipeline(&self) -> &PipelineFile {
         &self.rest
+    }
+
+    /// The rest pipeline's file name (`<embedded pipelines/...>` for an embedded one).
+    pub fn pipeline_name(&self) -> &str {
+        &self.rest.source.file
+    }
+
+    /// The rest pipeline's text.
+    pub fn pipeline_text(&self) -> &str {
+        &self.rest.source.text
     }
 
     /// Whether the view changed within [`SETTLE`].
@@ -413,7 +379,7 @@ impl Session {
                 index,
                 value,
             } => {
-                let all = params::params(&self.rest.spec, &self.pipeline_text);
+                let all = params::params(&self.rest.spec, self.pipeline_text());
                 let p = all
                     .iter()
                     .filter(|p| p.node == *node && p.label == *label)
@@ -443,8 +409,9 @@ impl Session {
                         payload: *payload,
                     },
                 };
-                let text = params::edit(&self.pipeline_text, p, &v);
-                self.use_text(&self.pipeline_name.clone(), &text)?;
+                let text = params::edit(self.pipeline_text(), p, &v);
+                let name = self.pipeline_name().to_owned();
+                self.use_text(&name, &text)?;
                 self.pipeline_origin = PipelineOrigin::Edited;
                 Ok(())
             }
@@ -473,8 +440,6 @@ impl Session {
         let coarse = coarse_twin(file, coarse_size(self.size))
             .map_err(|e| e.context("the coarse pipeline made from it for moving views"))?;
         self.renderer.set_pipeline_at(&self.gpu, file, self.size)?;
-        self.pipeline_name = file.source.file.clone();
-        self.pipeline_text = file.source.text.clone();
         self.rest = PipelineFile::parse(&file.source.file, &file.source.text)?;
         self.coarse = coarse;
         Ok(())
@@ -538,7 +503,7 @@ impl Session {
 
     /// The scene as shown now (camera, lights, transfer functions), paths made absolute.
     pub fn state_scene(&self) -> Scene {
-        absolute_paths(self.renderer.scene().clone())
+        self.renderer.scene().with_absolute_paths()
     }
 
     /// Writes the state shown now beside `image`: `<image>.scene.ron` and
@@ -554,7 +519,7 @@ impl Session {
         );
         lightprop_io::write_atomic(&scene_path, force, |w| w.write_all(scene_text.as_bytes()))?;
         lightprop_io::write_atomic(&pipeline_path, force, |w| {
-            w.write_all(self.pipeline_text.as_bytes())
+            w.write_all(self.pipeline_text().as_bytes())
         })?;
         Ok((scene_path, pipeline_path))
     }
