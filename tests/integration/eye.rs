@@ -8,15 +8,19 @@ use lightprop_reference::{Mode, ReferenceCache, RenderSettings};
 /// An embedded pipeline with its buffer classes replaced: the light buffer at a fixed size
 /// (so it does not follow the image) and the eye class at `eye_scale`.
 fn pipeline_with(file: &str, eye_scale: f32, spacing: &str) -> PipelineFile {
+    let text = pipeline_text(file, eye_scale, spacing);
+    PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The text of [`pipeline_with`].
+fn pipeline_text(file: &str, eye_scale: f32, spacing: &str) -> String {
     let text = std::fs::read_to_string(root().join("pipelines").join(file)).expect("pipeline");
     let start = text.find("buffers: {").expect("a buffers map");
     let end = start + text[start..].find("},").expect("its end") + 2;
     let buffers = format!(
         "buffers: {{\"light\": (size: (128, 128), format: Rgba32Float), \"eye\": (scale: {eye_scale}, format: Rgba32Float)}},"
     );
-    let text = format!("{}{buffers}{}", &text[..start], &text[end..])
-        .replace("VoxelSpacing(1.0)", spacing);
-    PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"))
+    format!("{}{buffers}{}", &text[..start], &text[end..]).replace("VoxelSpacing(1.0)", spacing)
 }
 
 /// `img` area-filtered to `w` x `h`: each output pixel the mean of the input over its footprint,
@@ -279,5 +283,182 @@ fn in_slab_attenuation_lights_a_surface_inside_a_slab() {
         errors[1].abs() < 0.005,
         "in-slab attenuation is off the analytic answer by {:+.4}",
         errors[1]
+    );
+}
+
+/// A dense cloud in a general position: an oblique camera and a tilted light from the
+/// camera's side (slices front to back), or from behind with `behind`. Black background, so
+/// a pixel's radiance is what its eye buffer holds; phase g 0.
+fn dense_cloud(behind: bool) -> String {
+    let z = if behind { 0.5 } else { -0.5 };
+    format!(
+        "Scene(
+    camera: Perspective(eye: (1.3, 1.4, 3.4), target: (0.0, 0.35, 0.0), fov_y_deg: 42.0),
+    lights: [Directional(direction: (-0.35, -0.8, {z}), irradiance: (4.0, 4.0, 4.0))],
+    volumes: [Volume(bounds: (min: (-1.0, -0.2, -0.8), max: (1.0, 0.9, 0.8)),
+        data: Procedural((kind: Clouds(seed: 11, ellipsoids: 7, octaves: 3, disturbance: 0.5), resolution: (40, 24, 32))),
+        transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 30.0))],
+    phase_g: 0.0,
+    ambient: (0.05, 0.05, 0.05),
+    background: (0.0, 0.0, 0.0))"
+    )
+}
+
+/// Renders `scene` under `file` with `EyeComposite(stop)` (an RON value) and an f32 eye
+/// buffer; returns the frame and the eye buffer's texels (premultiplied radiance and opacity).
+fn render_stop(
+    scene_text: &str,
+    file: &str,
+    stop: &str,
+    size: u32,
+) -> (lightprop::RenderOutput, Vec<f32>) {
+    let gpu = gpu().expect("checked by the caller");
+    let text = pipeline_text(file, 1.0, "Count(64)")
+        .replace("EyeComposite()", &format!("EyeComposite(stop: {stop})"));
+    assert!(
+        text.contains("stop:"),
+        "{file} has no EyeComposite() to set"
+    );
+    let pipeline = PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = lightprop::Renderer::new(
+        gpu,
+        scene(scene_text),
+        &pipeline,
+        lightprop::RenderOptions {
+            size: (size, size),
+            strict: false,
+            keep_alive: vec!["eye_buffer".into()],
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let out = r.render(gpu).unwrap_or_else(|e| panic!("{e}"));
+    let eye = r.read("eye_buffer", gpu).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(eye.len(), (4 * size * size) as usize);
+    (out, eye)
+}
+
+/// Early ray termination (`EyeComposite(stop)`), front to back, holds exactly to what it
+/// promises, on a dense cloud and on a mixed scene in general positions:
+/// - a pixel whose full composite stays below the threshold opacity is never marked, so it is
+///   bit for bit the render without termination;
+/// - a pixel that differs was stopped at an opacity of at least the threshold, and lost only
+///   what lay behind: its opacity grows by at most the transmittance left at the stop, and
+///   its radiance by at most that opacity times the brightest premultiplied radiance per
+///   unit opacity the scene's samples can carry (albedo times (irradiance times the phase
+///   peak 1/(4 pi), or 1/pi for a Lambertian surface) plus ambient);
+/// - with a low threshold the stop must act: most opaque pixels lose light.
+#[test]
+fn early_termination_loses_only_the_light_behind_opaque_pixels() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let size = 64u32;
+    let mixed = MIXED.replace(
+        "background: (0.1, 0.12, 0.15)",
+        "background: (0.0, 0.0, 0.0)",
+    );
+    // (scene, pipeline, brightest radiance per unit opacity, whether opaque pixels have
+    // medium behind their stop: the mixed scene's are mostly its floor, with nothing behind)
+    let pi = std::f32::consts::PI;
+    let cases = [
+        (
+            dense_cloud(false),
+            "volume_hard.ron",
+            0.9 * (4.0 / (4.0 * pi) + 0.05),
+            true,
+        ),
+        (
+            mixed,
+            "mixed_hard.ron",
+            (0.9 * (4.0 / (4.0 * pi) + 0.03)).max(0.8 * (4.0 / pi + 0.03)),
+            false,
+        ),
+    ];
+    for (text, file, per_alpha, acts) in &cases {
+        let (full, full_eye) = render_stop(text, file, "None", size);
+        assert_eq!(
+            full.plan.order,
+            lightprop::slicing::SliceOrder::FrontToBack,
+            "{file}: the case needs front-to-back slices"
+        );
+        for (alpha, every) in [(0.9f32, 3u32), (0.5, 1)] {
+            let stop = format!("(alpha: {alpha}, every: {every})");
+            let (_, cut_eye) = render_stop(text, file, &stop, size);
+            let (mut opaque, mut lost, mut unmarked) = (0, 0, 0);
+            for i in 0..(size * size) as usize {
+                let (f, c) = (&full_eye[4 * i..4 * i + 4], &cut_eye[4 * i..4 * i + 4]);
+                let same = f == c;
+                if f[3] >= 0.99 {
+                    opaque += 1;
+                    lost += usize::from(!same);
+                }
+                if f[3] < alpha {
+                    unmarked += 1;
+                    assert!(
+                        same,
+                        "{file} {stop}: pixel {i} below the threshold changed: {f:?} -> {c:?}"
+                    );
+                    continue;
+                }
+                if same {
+                    continue;
+                }
+                let left = 1.0 - c[3];
+                assert!(
+                    c[3] >= alpha - 1e-6,
+                    "{file} {stop}: pixel {i} stopped at opacity {} < {alpha}",
+                    c[3]
+                );
+                let grown = f[3] - c[3];
+                assert!(
+                    (-1e-6..=left + 1e-6).contains(&grown),
+                    "{file} {stop}: pixel {i}'s opacity behind the stop is {grown}, not in [0, {left}]"
+                );
+                for ch in 0..3 {
+                    let behind = f[ch] - c[ch];
+                    let most = grown * per_alpha * 1.001 + 1e-6;
+                    assert!(
+                        (-1e-6..=most).contains(&behind),
+                        "{file} {stop}: pixel {i} channel {ch} lost {behind}, outside [0, {most}]"
+                    );
+                }
+            }
+            println!(
+                "{file} {stop}: {opaque} pixels of opacity >= 0.99, {lost} of them lose light; {unmarked} below the threshold unchanged"
+            );
+            assert!(
+                opaque > 200,
+                "{file}: the case needs opaque pixels ({opaque})"
+            );
+            if alpha == 0.5 && *acts {
+                assert!(
+                    lost * 2 > opaque,
+                    "{file} {stop}: only {lost} of {opaque} opaque pixels lost light: the stop does not act"
+                );
+            }
+        }
+    }
+}
+
+/// Back to front, early termination cannot apply (what is composited last lies in front):
+/// the image is bit for bit the one without it.
+#[test]
+fn early_termination_leaves_back_to_front_slices_alone() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let text = dense_cloud(true);
+    let (full, full_eye) = render_stop(&text, "volume_hard.ron", "None", 48);
+    assert_eq!(
+        full.plan.order,
+        lightprop::slicing::SliceOrder::BackToFront,
+        "the case needs back-to-front slices"
+    );
+    let (_, cut_eye) = render_stop(&text, "volume_hard.ron", "(alpha: 0.5, every: 1)", 48);
+    assert!(
+        full_eye == cut_eye,
+        "back to front, a stop changed the image"
     );
 }

@@ -34,17 +34,87 @@ pub struct EyeCompositeParams {
     /// light attenuation (about 25% where a slab's optical depth is 0.5).
     #[serde(default = "in_slab_default")]
     pub in_slab: bool,
+    /// Early ray termination, for the front-to-back slice order (the back-to-front order
+    /// composites every slice): every `every` slices the pixels whose eye-buffer opacity
+    /// reached `alpha` are marked in the pass's stencil, and later slices' medium and polygon
+    /// draws skip them before their shaders run. A marked pixel loses at most `1 - alpha` of
+    /// the light behind it. `None` composites every slice at every pixel.
+    #[serde(default = "stop_default")]
+    pub stop: Option<OpaqueStop>,
+}
+
+/// When `EyeComposite` stops compositing a pixel ([`EyeCompositeParams::stop`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpaqueStop {
+    /// The eye-buffer opacity at which a pixel stops, in [0.5, 1].
+    #[serde(default = "stop_alpha_default")]
+    pub alpha: f32,
+    /// Slices between two markings, in [1, 4096]. Each marking is a pass over the slice's
+    /// rectangle reading one texel per pixel.
+    #[serde(default = "stop_every_default")]
+    pub every: u32,
 }
 
 fn in_slab_default() -> bool {
     true
 }
 
+fn stop_alpha_default() -> f32 {
+    0.998
+}
+
+fn stop_every_default() -> u32 {
+    8
+}
+
+fn stop_default() -> Option<OpaqueStop> {
+    Some(OpaqueStop::default())
+}
+
+impl Default for OpaqueStop {
+    fn default() -> Self {
+        OpaqueStop {
+            alpha: stop_alpha_default(),
+            every: stop_every_default(),
+        }
+    }
+}
+
 impl Default for EyeCompositeParams {
     fn default() -> Self {
         EyeCompositeParams {
             in_slab: in_slab_default(),
+            stop: stop_default(),
         }
+    }
+}
+
+impl EyeCompositeParams {
+    /// Check ranges.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if let Some(stop) = &self.stop {
+            if !(0.5..=1.0).contains(&stop.alpha) {
+                return Err(ParamError::new(
+                    "stop.alpha",
+                    format!(
+                        "{} is outside [0.5, 1] (the eye-buffer opacity at which a pixel stops; \
+                         write `stop: None` to composite every slice)",
+                        stop.alpha
+                    ),
+                ));
+            }
+            if !(1..=4096).contains(&stop.every) {
+                return Err(ParamError::new(
+                    "stop.every",
+                    format!(
+                        "{} is outside [1, 4096] (the slices between two markings)",
+                        stop.every
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -53,6 +123,7 @@ pub struct EyeComposite {
     formats: Formats,
     surfaces: bool,
     in_slab: bool,
+    stop: Option<OpaqueStop>,
     /// The scattered and back channels' read slots, with a `Scattering` node.
     scattered: Option<[Slot; 2]>,
     /// The blocker channel's read slot, with a `SoftShadows` node and polygons.
@@ -83,9 +154,14 @@ struct EyeGpu {
     /// Opaque surfaces of the slice's interval (mixed scenes only), over its rectangle: after
     /// `slab` front to back, before it back to front, which blends to one draw's result.
     surface: Option<Ordered>,
-    /// Mixed scenes: the surface window's depth-stencil view and the pipeline that writes its
-    /// depth at the frame's first slice.
-    window: Option<(wgpu::TextureView, wgpu::RenderPipeline)>,
+    /// The window's depth-stencil view: mixed scenes' surface window (bit 0 of the stencil)
+    /// and early termination's marks (`kit::STOP_BIT`).
+    window: Option<wgpu::TextureView>,
+    /// Mixed scenes: the pipeline that writes the surface window's depth at the frame's first
+    /// slice.
+    setup: Option<wgpu::RenderPipeline>,
+    /// Early termination: the marking pass.
+    stop: Option<StopGpu>,
     /// Semi-transparent polygons (mixed scenes only).
     polygons: Option<Ordered>,
     layout: kit::GroupLayout,
@@ -101,10 +177,21 @@ struct EyeGpu {
 /// writes each pixel's surface s.x into a depth buffer (`fs_window_depth`: mapped into
 /// (0, 1) over the loop's surface range, 1 where no surface composites in the loop), and
 /// `fs_surface` draws at depth `hi` of its slice (slices run in increasing s.x) with depth
-/// test `>=` and stencil `!= 1`, setting the stencil to 1 where it passes: each pixel's
+/// test `>=` and stencil 0 (`kit::WindowTest::Test`), setting its bit 0 where it passes: each pixel's
 /// surface shades once, at the first slice whose interval ends at or beyond it, and early
 /// depth and stencil tests cull the rest before the shader runs.
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+
+/// Early termination's marking pass (shaders/compositor/eye_stop.wgsl): a draw over the
+/// slice's rectangle that sets `kit::STOP_BIT` where the eye buffer is opaque.
+struct StopGpu {
+    every: u32,
+    pipeline: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    /// The eye buffer's group, made at the first marking (the eye buffer is not carried, so
+    /// one group serves every slice and frame of the prepared graph).
+    group: std::sync::OnceLock<wgpu::BindGroup>,
+}
 
 fn blend(order: SliceOrder) -> wgpu::BlendState {
     let c = match order {
@@ -132,6 +219,7 @@ impl PassType for EyeComposite {
     type Params = EyeCompositeParams;
 
     fn new(params: EyeCompositeParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        params.validate()?;
         let surfaces = ctx.has_feature(features::POLYGONS);
         // Only surfaces read the blocker channel; volume samples read the blurred light buffer
         // as is.
@@ -151,6 +239,7 @@ impl PassType for EyeComposite {
             formats: Formats::new(ctx),
             surfaces,
             in_slab: params.in_slab,
+            stop: params.stop,
             scattered: ctx.has_feature(features::SCATTERING).then(|| {
                 [
                     scatter_slot(ctx, "scattered", "scatter_buffer"),
@@ -222,8 +311,9 @@ impl Pass for EyeComposite {
             constants.push(("IN_SLAB", 1.0));
         }
         let constants = &constants;
-        // Mixed scenes draw with the surface window (depth and stencil, see WINDOW_FORMAT).
-        let window = self.surfaces.then(|| {
+        // Mixed scenes draw with the surface window (depth and stencil, see WINDOW_FORMAT),
+        // and early termination marks its stencil.
+        let window = (self.surfaces || self.stop.is_some()).then(|| {
             kit::depth_target(
                 ctx.device(),
                 "eye surface window",
@@ -231,7 +321,12 @@ impl Pass for EyeComposite {
                 WINDOW_FORMAT,
             )
         });
-        let windowed = window.is_some();
+        let surfaces = self.surfaces;
+        let stop = self.stop.is_some();
+        // Which draws have the window: mixed scenes' all; volume-only scenes' front to back
+        // with early termination (back to front it cannot apply, so those draws stay as
+        // they are without it: no attachment, no test).
+        let windowed = move |order| surfaces || (stop && order == SliceOrder::FrontToBack);
         let pipeline = |entries, order, test: WindowTest| {
             render_pipeline(
                 ctx,
@@ -248,47 +343,85 @@ impl Pass for EyeComposite {
                             wgpu::ColorWrites::ALL
                         },
                     })],
-                    depth: windowed.then(|| window_state(WINDOW_FORMAT, test)),
+                    depth: windowed(order).then(|| window_state(WINDOW_FORMAT, test)),
                     constants,
                 },
             )
         };
         let ordered = |entries, test| -> Result<Ordered, PassError> {
+            // Back to front nothing is marked, so the stop test is left out there.
+            let back = if test == WindowTest::Stop {
+                WindowTest::Off
+            } else {
+                test
+            };
             Ok(Ordered {
                 front_to_back: pipeline(entries, SliceOrder::FrontToBack, test)?,
-                back_to_front: pipeline(entries, SliceOrder::BackToFront, test)?,
+                back_to_front: pipeline(entries, SliceOrder::BackToFront, back)?,
             })
         };
         // The medium over the slice's polygon in it (vs_eye_slab); mixed scenes' surfaces,
         // which lie anywhere in the slice's rectangle, in a draw of their own.
+        // With early termination the medium and the semi-transparent polygons skip marked
+        // pixels, and so do opaque surfaces (WindowTest::Test): a surface behind a stop must
+        // not show through the medium the stop left out.
+        let medium = if self.stop.is_some() {
+            WindowTest::Stop
+        } else {
+            WindowTest::Off
+        };
         let (slab, surface) = if self.surfaces {
             (
-                ordered(("vs_eye_slab", "fs_medium"), WindowTest::Off)?,
+                ordered(("vs_eye_slab", "fs_medium"), medium)?,
                 Some(ordered(("vs_window", "fs_surface"), WindowTest::Test)?),
             )
         } else {
-            (ordered(("vs_eye_slab", "fs"), WindowTest::Off)?, None)
+            (ordered(("vs_eye_slab", "fs"), medium)?, None)
         };
         let polygons = if self.surfaces {
-            Some(ordered(("vs_polygon", "fs_polygon"), WindowTest::Off)?)
+            Some(ordered(("vs_polygon", "fs_polygon"), medium)?)
         } else {
             None
         };
-        let window = match window {
-            Some(texture) => Some((
-                texture,
-                pipeline(
-                    ("vs", "fs_window_depth"),
-                    SliceOrder::FrontToBack,
-                    WindowTest::Setup,
-                )?,
-            )),
+        let setup = if self.surfaces {
+            Some(pipeline(
+                ("vs", "fs_window_depth"),
+                SliceOrder::FrontToBack,
+                WindowTest::Setup,
+            )?)
+        } else {
+            None
+        };
+        let stop = match self.stop {
+            Some(stop) => {
+                let shader = Shader::new(ctx, &library(), "compositor/eye_stop.wgsl")?;
+                let layout = texture_layout(ctx.device(), "eye stop", 1, false);
+                let pipeline = render_pipeline(
+                    ctx,
+                    &shader,
+                    &PipelineDesc {
+                        entries: ("vs_stop", "fs_stop"),
+                        layouts: &[Some(layout.get())],
+                        targets: &[],
+                        depth: Some(window_state(WINDOW_FORMAT, WindowTest::Mark)),
+                        constants: &[("STOP_ALPHA", stop.alpha as f64)],
+                    },
+                )?;
+                Some(StopGpu {
+                    every: stop.every,
+                    pipeline,
+                    layout,
+                    group: std::sync::OnceLock::new(),
+                })
+            }
             None => None,
         };
         Ok(Box::new(EyeGpu {
             slab,
             surface,
             window,
+            setup,
+            stop,
             polygons,
             layout,
             inputs,
@@ -313,16 +446,66 @@ impl PreparedPass for EyeGpu {
         let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
         let mut scene = gpu.scene.groups(ctx)?;
         scene.features = blocks.as_ref();
-        let view = ctx.view(gpu.eye)?;
         let rect = ctx
             .slice()
             .and_then(|s| draws.eye_rects.get(s.index as usize).copied());
-        let timestamps = ctx.timestamp_writes();
         let first = ctx.slice().is_none_or(|s| s.index == 0);
+        let empty = matches!(rect, Some([_, _, w, h]) if w == 0 || h == 0);
+        // Early termination marks opaque pixels every `every` slices, front to back only.
+        let marking = match (&gpu.stop, ctx.slice(), order) {
+            (Some(stop), Some(s), SliceOrder::FrontToBack) => {
+                !first && !empty && s.index % stop.every == 0
+            }
+            _ => false,
+        };
+        // A marking is a render pass of its own before the eye pass; the node's timestamps
+        // then span both.
+        let timestamps = ctx.timestamp_writes();
+        let (mark_timestamps, timestamps) = match timestamps {
+            Some(t) if marking => (
+                Some(wgpu::RenderPassTimestampWrites {
+                    query_set: t.query_set,
+                    beginning_of_pass_write_index: t.beginning_of_pass_write_index,
+                    end_of_pass_write_index: None,
+                }),
+                Some(wgpu::RenderPassTimestampWrites {
+                    query_set: t.query_set,
+                    beginning_of_pass_write_index: None,
+                    end_of_pass_write_index: t.end_of_pass_write_index,
+                }),
+            ),
+            t => (None, t),
+        };
+        if let (Some(stop), Some(window), true) = (&gpu.stop, &gpu.window, marking) {
+            let group = match stop.group.get() {
+                Some(g) => g.clone(),
+                None => {
+                    let g = texture_group(ctx, &stop.layout, &[gpu.eye], None)?;
+                    stop.group.get_or_init(|| g).clone()
+                }
+            };
+            let mut pass = begin_pass(
+                ctx.encoder(),
+                "eye stop",
+                &[],
+                Some(kit::window_attachment(window, false)),
+                mark_timestamps,
+            );
+            pass.set_pipeline(&stop.pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.set_stencil_reference(kit::STOP_BIT);
+            if let Some([x, y, w, h]) = rect {
+                pass.set_scissor_rect(x, y, w, h);
+            }
+            pass.draw(0..3, 0..1);
+        }
+        let view = ctx.view(gpu.eye)?;
+        let windowed = gpu.setup.is_some() || order == SliceOrder::FrontToBack;
         let depth = gpu
             .window
             .as_ref()
-            .map(|(view, _)| kit::window_attachment(view, first));
+            .filter(|_| windowed)
+            .map(|view| kit::window_attachment(view, first));
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",
@@ -333,14 +516,15 @@ impl PreparedPass for EyeGpu {
         scene.set(&mut pass);
         pass.set_bind_group(2, &inputs, &[]);
         // The frame's first slice writes the surface window over the whole image.
-        if let (Some((_, setup)), true) = (&gpu.window, first) {
+        if let (Some(setup), true) = (&gpu.setup, first) {
             pass.set_pipeline(setup);
             pass.draw(0..3, 0..1);
         }
-        pass.set_stencil_reference(1);
+        // The window's tests compare with 0 (kit::WindowTest).
+        pass.set_stencil_reference(0);
         // Only the pixels slice k's polygon covers can composite anything.
         if let Some([x, y, w, h]) = rect {
-            if w == 0 || h == 0 {
+            if empty {
                 return Ok(());
             }
             pass.set_scissor_rect(x, y, w, h);

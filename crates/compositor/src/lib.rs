@@ -44,6 +44,10 @@ pub const SHADERS: &[(&str, &str)] = &[
         include_str!("../../../shaders/compositor/light_seed.wgsl"),
     ),
     (
+        "compositor/eye_stop.wgsl",
+        include_str!("../../../shaders/compositor/eye_stop.wgsl"),
+    ),
+    (
         "compositor/eye_mixed.wgsl",
         include_str!("../../../shaders/compositor/eye_mixed.wgsl"),
     ),

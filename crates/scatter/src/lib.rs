@@ -230,20 +230,13 @@ impl Pass for LightBlur {
 impl PreparedPass for BlurGpu {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self;
-        let first = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("light blur horizontal"),
-            layout: &gpu.first,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(ctx.view(gpu.input)?),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: gpu.uniform.as_entire_binding(),
-                },
-            ],
-        });
+        let bindings = [
+            kit::Bind::View(ctx.view(gpu.input)?),
+            kit::Bind::Buffer(&gpu.uniform),
+        ];
+        let first = gpu
+            .first
+            .group(ctx.device(), "light blur horizontal", &bindings);
         let scene = gpu.scene.groups(ctx)?;
         let output = ctx.view(gpu.output)?;
         gpu.blur

@@ -225,24 +225,16 @@ impl PreparedPass for PropagateGpu {
         };
         let back = ctx.view(gpu.back_input)?;
         let group = |source: &wgpu::TextureView| {
-            let view = |binding, v| wgpu::BindGroupEntry {
-                binding,
-                resource: wgpu::BindingResource::TextureView(v),
-            };
-            ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("scatter propagate"),
-                layout: &gpu.layout,
-                entries: &[
-                    view(0, source),
-                    view(1, light),
-                    view(2, depth),
-                    view(3, back),
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: gpu.params.as_entire_binding(),
-                    },
-                ],
-            })
+            use kit::Bind::{Buffer, View};
+            let bindings = [
+                View(source),
+                View(light),
+                View(depth),
+                View(back),
+                Buffer(&gpu.params),
+            ];
+            gpu.layout
+                .group(ctx.device(), "scatter propagate", &bindings)
         };
         let first = group(ctx.view(gpu.input)?);
         let second = group(&gpu.blur.scratch()[0]);

@@ -25,12 +25,34 @@ pub struct Layout<'a> {
     pub entries: &'a [wgpu::BindGroupLayoutEntry],
 }
 
-/// A pass's own bind group layout (group 2) with its entries; derefs to the layout.
+/// A pass's own bind group layout (group 2) with its entries, and the bind groups made of it
+/// ([`GroupLayout::group`]); derefs to the layout.
 #[derive(Debug)]
 pub struct GroupLayout {
     pub layout: wgpu::BindGroupLayout,
     pub entries: Vec<wgpu::BindGroupLayoutEntry>,
+    /// The groups made so far, each with the resources it binds, oldest first.
+    groups: std::sync::Mutex<Vec<(Vec<Bound>, wgpu::BindGroup)>>,
 }
+
+/// One binding of a group made with [`GroupLayout::group`]: binding `i` is the `i`th.
+#[derive(Clone, Copy, Debug)]
+pub enum Bind<'a> {
+    View(&'a wgpu::TextureView),
+    Buffer(&'a wgpu::Buffer),
+}
+
+/// A resource a kept group binds (wgpu's handles compare by identity).
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum Bound {
+    View(wgpu::TextureView),
+    Buffer(wgpu::Buffer),
+}
+
+/// The most groups a [`GroupLayout`] keeps. A pass's bindings change only with the versions
+/// of the resources a slice loop carries (two each, swapped between slices), so a pass sees a
+/// handful of distinct sets per prepared graph; past this many the oldest is dropped.
+const KEPT_GROUPS: usize = 16;
 
 impl GroupLayout {
     /// Creates the layout of `entries`.
@@ -43,7 +65,60 @@ impl GroupLayout {
             label: Some(label),
             entries: &entries,
         });
-        GroupLayout { layout, entries }
+        GroupLayout {
+            layout,
+            entries,
+            groups: Default::default(),
+        }
+    }
+
+    /// The bind group of `bindings` (binding `i` is `bindings[i]`), made at its first use and
+    /// kept: later slices and frames that bind the same resources reuse it rather than create
+    /// a group per slice (a create is a validation and a descriptor-set write on the CPU, for
+    /// every pass of every slice).
+    pub fn group(
+        &self,
+        device: &wgpu::Device,
+        label: &str,
+        bindings: &[Bind<'_>],
+    ) -> wgpu::BindGroup {
+        let key: Vec<Bound> = bindings
+            .iter()
+            .map(|b| match *b {
+                Bind::View(v) => Bound::View(v.clone()),
+                Bind::Buffer(b) => Bound::Buffer(b.clone()),
+            })
+            .collect();
+        let mut groups = self.groups.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, group)) = groups.iter().find(|(k, _)| *k == key) {
+            return group.clone();
+        }
+        let entries: Vec<wgpu::BindGroupEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: match *b {
+                    Bind::View(v) => wgpu::BindingResource::TextureView(v),
+                    Bind::Buffer(b) => b.as_entire_binding(),
+                },
+            })
+            .collect();
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &self.layout,
+            entries: &entries,
+        });
+        if groups.len() == KEPT_GROUPS {
+            groups.remove(0);
+        }
+        groups.push((key, group.clone()));
+        group
+    }
+
+    /// How many groups it keeps now.
+    pub fn kept_groups(&self) -> usize {
+        self.groups.lock().map(|g| g.len()).unwrap_or(0)
     }
 
     /// The layout with its entries, for [`PipelineDesc::layouts`].
@@ -208,31 +283,19 @@ pub fn texture_layout(
 }
 
 /// A bind group of `layout` ([`texture_layout`]) holding the views of `textures` in order and
-/// an optional parameter buffer after them.
+/// an optional parameter buffer after them, kept by the layout ([`GroupLayout::group`]).
 pub fn texture_group(
     ctx: &RecordContext<'_>,
-    layout: &wgpu::BindGroupLayout,
+    layout: &GroupLayout,
     textures: &[TextureHandle],
     uniform: Option<&wgpu::Buffer>,
 ) -> Result<wgpu::BindGroup, PassError> {
-    let mut entries = Vec::with_capacity(textures.len() + 1);
-    for (i, &t) in textures.iter().enumerate() {
-        entries.push(wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: wgpu::BindingResource::TextureView(ctx.view(t)?),
-        });
+    let mut bindings = Vec::with_capacity(textures.len() + 1);
+    for &t in textures {
+        bindings.push(Bind::View(ctx.view(t)?));
     }
-    if let Some(b) = uniform {
-        entries.push(wgpu::BindGroupEntry {
-            binding: textures.len() as u32,
-            resource: b.as_entire_binding(),
-        });
-    }
-    Ok(ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(ctx.node()),
-        layout,
-        entries: &entries,
-    }))
+    bindings.extend(uniform.map(Bind::Buffer));
+    Ok(layout.group(ctx.device(), ctx.node(), &bindings))
 }
 
 /// What a render pipeline is built from, beyond its shader.
@@ -502,9 +565,21 @@ pub enum WindowTest {
     /// Writes the window's depth (at the frame's first slice).
     Setup,
     /// Passes where the fragment's depth is `>=` the window's and, with a stencil aspect,
-    /// where the stencil is not the reference yet, setting it to the reference there.
+    /// where neither bit 0 (this draw passed here before) nor [`STOP_BIT`] (the pixel is
+    /// marked opaque) is set, setting bit 0 there. The pass's stencil reference is 0.
     Test,
+    /// Passes where the stencil's [`STOP_BIT`] is clear: pixels not yet marked opaque (the
+    /// eye pass's early ray termination); the depth is neither tested nor written. The pass's
+    /// stencil reference is 0.
+    Stop,
+    /// Sets [`STOP_BIT`] in the stencil wherever the fragment survives (the pass's stencil
+    /// reference is `STOP_BIT`); the depth is neither tested nor written.
+    Mark,
 }
+
+/// The stencil bit that marks a pixel whose eye-buffer opacity reached the early-termination
+/// threshold ([`WindowTest::Mark`], [`WindowTest::Stop`]); bit 0 is the surface window's.
+pub const STOP_BIT: u32 = 2;
 
 /// The depth-stencil state of a draw into a window of `format` ([`WindowTest`]).
 pub fn window_state(format: wgpu::TextureFormat, test: WindowTest) -> wgpu::DepthStencilState {
@@ -515,24 +590,42 @@ pub fn window_state(format: wgpu::TextureFormat, test: WindowTest) -> wgpu::Dept
         pass_op,
     };
     let keep = face(wgpu::CompareFunction::Always, wgpu::StencilOperation::Keep);
-    let (write, compare, stencil) = match test {
-        WindowTest::Off => (false, wgpu::CompareFunction::Always, keep),
-        WindowTest::Setup => (true, wgpu::CompareFunction::Always, keep),
+    // (depth write, depth compare, stencil face, read mask, write mask)
+    let (write, compare, stencil, read_mask, write_mask) = match test {
+        WindowTest::Off => (false, wgpu::CompareFunction::Always, keep, 0, 0),
+        WindowTest::Setup => (true, wgpu::CompareFunction::Always, keep, 0, 0),
         WindowTest::Test => (
             false,
             wgpu::CompareFunction::GreaterEqual,
+            face(wgpu::CompareFunction::Equal, wgpu::StencilOperation::Invert),
+            1 | STOP_BIT,
+            1,
+        ),
+        // The pass's reference is 0: equal where the bit is clear.
+        WindowTest::Stop => (
+            false,
+            wgpu::CompareFunction::Always,
+            face(wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep),
+            STOP_BIT,
+            0,
+        ),
+        WindowTest::Mark => (
+            false,
+            wgpu::CompareFunction::Always,
             face(
-                wgpu::CompareFunction::NotEqual,
+                wgpu::CompareFunction::Always,
                 wgpu::StencilOperation::Replace,
             ),
+            0,
+            STOP_BIT,
         ),
     };
     let stencil = if format.has_stencil_aspect() {
         wgpu::StencilState {
             front: stencil,
             back: stencil,
-            read_mask: 0xff,
-            write_mask: 0xff,
+            read_mask,
+            write_mask,
         }
     } else {
         Default::default()

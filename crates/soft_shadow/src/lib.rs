@@ -453,19 +453,8 @@ impl PreparedPass for BlurGpu {
         let after = ctx.view(gpu.after)?;
         let aux_start = ctx.view(gpu.aux_in)?;
         let group = |light: &wgpu::TextureView, aux: &wgpu::TextureView| {
-            let entries: Vec<wgpu::BindGroupEntry> = [light, aux, before, after, aux_start]
-                .into_iter()
-                .enumerate()
-                .map(|(i, v)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: wgpu::BindingResource::TextureView(v),
-                })
-                .collect();
-            ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("soft shadow"),
-                layout: &gpu.layout,
-                entries: &entries,
-            })
+            let bindings = [light, aux, before, after, aux_start].map(kit::Bind::View);
+            gpu.layout.group(ctx.device(), "soft shadow", &bindings)
         };
         let first = group(after, aux_start);
         let scratch = gpu.blur.scratch();
