@@ -17,6 +17,8 @@ struct Pipelines {
     /// Group 2: textures, then a parameter buffer.
     textures: u32,
     buffer: bool,
+    /// Its textures are group 0 and it binds nothing else (EyeComposite's marking pass).
+    alone: bool,
 }
 
 const PIPELINES: &[Pipelines] = &[
@@ -27,6 +29,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: true,
         textures: 3,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "EyeComposite { surfaces }",
@@ -40,6 +43,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: true,
         textures: 9,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "LightSeed { occluders }",
@@ -48,6 +52,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: false,
         textures: 1,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "LightAttenuate",
@@ -56,6 +61,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: true,
         textures: 1,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "LightAttenuate { occluders }",
@@ -70,6 +76,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: true,
         textures: 2,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "LightAttenuate { occluders, soft }",
@@ -78,6 +85,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: true,
         textures: 3,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "SurfaceShade",
@@ -86,6 +94,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: false,
         textures: 9,
         buffer: false,
+        alone: false,
     },
     Pipelines {
         pass: "Resolve",
@@ -94,6 +103,16 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: false,
         textures: 1,
         buffer: true,
+        alone: false,
+    },
+    Pipelines {
+        pass: "EyeComposite { stop }",
+        shader: "compositor/eye_stop.wgsl",
+        entries: &[("vs_stop", "fs_stop")],
+        per_slice: true,
+        textures: 1,
+        buffer: false,
+        alone: true,
     },
 ];
 
@@ -114,12 +133,16 @@ fn compositor_pipelines_fit_their_layouts() {
         let lib = library().with(&modules);
         for p in PIPELINES {
             let own = texture_layout_entries(p.textures, p.buffer);
-            let layouts = [
-                Some(scene.as_slice()),
-                p.per_slice.then_some(slice.as_slice()),
-                Some(own.as_slice()),
-                Some(blocks.as_slice()),
-            ];
+            let layouts = if p.alone {
+                vec![Some(own.as_slice())]
+            } else {
+                vec![
+                    Some(scene.as_slice()),
+                    p.per_slice.then_some(slice.as_slice()),
+                    Some(own.as_slice()),
+                    Some(blocks.as_slice()),
+                ]
+            };
             for &entries in p.entries {
                 if let Err(e) = check_bindings(&lib, p.shader, entries, &layouts) {
                     errors.push(format!("{} ({variant}): {e}", p.pass));
