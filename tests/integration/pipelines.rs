@@ -26,7 +26,8 @@ fn every_pipeline_compiles() {
 
 #[test]
 fn every_scene_parses() {
-    for path in files("scenes") {
+    // The scenes, and the GPU script's own (benches/device/run.sh).
+    for path in files("scenes").into_iter().chain(files("benches/device")) {
         Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     }
 }
