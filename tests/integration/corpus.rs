@@ -43,6 +43,10 @@ struct Case {
     /// is not allowed).
     #[serde(default)]
     full_disk: bool,
+    /// With `full_disk`: bytes left free after filling (so a run can write part of its output
+    /// before the disk is full).
+    #[serde(default)]
+    free_bytes: u64,
     /// Environment variables set for the run.
     #[serde(default)]
     env: Vec<(String, String)>,
@@ -229,8 +233,9 @@ fn mount_tmpfs(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// Fills the file system of `dir` to its last byte.
-fn fill_disk(dir: &Path) {
+/// Fills the file system of `dir` to its last byte, then frees `free` bytes (whole pages on a
+/// tmpfs).
+fn fill_disk(dir: &Path, free: u64) {
     let mut f = std::fs::File::create(dir.join("filler")).unwrap();
     let block = vec![0u8; 4096];
     while f.write_all(&block).is_ok() {}
@@ -238,6 +243,11 @@ fn fill_disk(dir: &Path) {
     // Smaller writes take what the blocks left.
     while f.write_all(&block[..1]).is_ok() {}
     let _ = f.sync_all();
+    if free > 0 {
+        let len = f.metadata().unwrap().len();
+        f.set_len(len.saturating_sub(free)).unwrap();
+        let _ = f.sync_all();
+    }
 }
 
 fn unmount(dir: &Path) {
@@ -303,7 +313,7 @@ fn hostile_inputs_give_clean_errors() {
             write_content(&dir.join(name), content, &manifest.templates);
         }
         if case.full_disk {
-            fill_disk(&full);
+            fill_disk(&full, case.free_bytes);
         }
         let before = snapshot(&dir);
         let meta = base.join(format!("{}.rss", case.name));

@@ -338,9 +338,16 @@ fn affine_on_unit<V>(points: &[(f32, V)]) -> bool {
     points.len() <= 1 || (points.len() == 2 && points[0].0 <= 0.0 && points[1].0 >= 1.0)
 }
 
-/// Refuse a non-empty folder without `force`; with it, remove what an earlier export wrote
-/// there (only lightprop's own file names), so no stale mesh or grid is left behind.
-fn prepare_dir(dir: &Path, force: bool) -> Result<(), ExportError> {
+/// The files an export writes in each subfolder: (subfolder, name prefix, extension).
+const OWN_FILES: [(&str, &str, &str); 3] = [
+    ("meshes", "mesh_", "obj"),
+    ("volumes", "medium_", "vol"),
+    ("textures", "spot_", "png"),
+];
+
+/// Refuse a path that is not a folder, and a non-empty folder without `force`; touches
+/// nothing.
+fn check_dir(dir: &Path, force: bool) -> Result<(), ExportError> {
     if dir.exists() {
         if !dir.is_dir() {
             return Err(ExportError::NotAFolder {
@@ -348,35 +355,91 @@ fn prepare_dir(dir: &Path, force: bool) -> Result<(), ExportError> {
             });
         }
         let mut entries = std::fs::read_dir(dir).map_err(ExportError::io(dir))?;
-        if entries.next().is_some() {
-            if !force {
-                return Err(ExportError::NotEmpty {
-                    path: dir.to_path_buf(),
-                });
-            }
-            for (sub, prefix, ext) in [
-                ("meshes", "mesh_", "obj"),
-                ("volumes", "medium_", "vol"),
-                ("textures", "spot_", "png"),
-            ] {
-                let d = dir.join(sub);
-                let Ok(list) = std::fs::read_dir(&d) else {
-                    continue;
-                };
-                for e in list.flatten() {
-                    let p = e.path();
-                    let name = e.file_name().to_string_lossy().into_owned();
-                    if name.starts_with(prefix) && p.extension().is_some_and(|x| x == ext) {
-                        std::fs::remove_file(&p).map_err(ExportError::io(&p))?;
-                    }
+        if entries.next().is_some() && !force {
+            return Err(ExportError::NotEmpty {
+                path: dir.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A fresh, empty staging folder beside `dir` (same filesystem, so its files can be renamed
+/// into place), with the export's subfolders.
+fn staging_dir(dir: &Path) -> Result<PathBuf, ExportError> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(ExportError::io(&parent))?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "export".into());
+    for n in 0u32.. {
+        let staging = parent.join(format!(
+            ".{name}.lightprop-export-{}-{n}",
+            std::process::id()
+        ));
+        match std::fs::create_dir(&staging) {
+            Ok(()) => {
+                for (sub, _, _) in OWN_FILES {
+                    let d = staging.join(sub);
+                    std::fs::create_dir(&d).map_err(ExportError::io(&d))?;
                 }
+                return Ok(staging);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => continue,
+            Err(e) => return Err(ExportError::io(&staging)(e)),
+        }
+    }
+    unreachable!("the loop returns")
+}
+
+/// Moves a finished export from `staging` to `dir`. A missing or empty `dir` is replaced by
+/// the staging folder in one rename. A non-empty one (with `force`) loses the files an
+/// earlier export wrote there (only lightprop's own names, so no stale mesh or grid is left
+/// behind) and gets the new ones by rename, which needs no space; other files stay.
+fn install(staging: &Path, dir: &Path) -> Result<(), ExportError> {
+    let empty = match std::fs::read_dir(dir) {
+        Ok(mut entries) => entries.next().is_none(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return std::fs::rename(staging, dir).map_err(ExportError::io(dir));
+        }
+        Err(e) => return Err(ExportError::io(dir)(e)),
+    };
+    if empty {
+        std::fs::remove_dir(dir).map_err(ExportError::io(dir))?;
+        return std::fs::rename(staging, dir).map_err(ExportError::io(dir));
+    }
+    for (sub, prefix, ext) in OWN_FILES {
+        let d = dir.join(sub);
+        let Ok(list) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in list.flatten() {
+            let p = e.path();
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with(prefix) && p.extension().is_some_and(|x| x == ext) {
+                std::fs::remove_file(&p).map_err(ExportError::io(&p))?;
             }
         }
     }
     for sub in ["", "meshes", "volumes", "textures"] {
-        let d = dir.join(sub);
-        std::fs::create_dir_all(&d).map_err(ExportError::io(&d))?;
+        let from = staging.join(sub);
+        let to = dir.join(sub);
+        std::fs::create_dir_all(&to).map_err(ExportError::io(&to))?;
+        for e in std::fs::read_dir(&from)
+            .map_err(ExportError::io(&from))?
+            .flatten()
+        {
+            if e.file_type().is_ok_and(|t| t.is_file()) {
+                let target = to.join(e.file_name());
+                std::fs::rename(e.path(), &target).map_err(ExportError::io(&target))?;
+            }
+        }
     }
+    let _ = std::fs::remove_dir_all(staging);
     Ok(())
 }
 
@@ -467,10 +530,61 @@ pub fn export_mitsuba(
             _ => Ok(None),
         })
         .collect::<Result<_, _>>()?;
-    prepare_dir(dir, opts.force)?;
+    check_dir(dir, opts.force)?;
+    // Everything is written into a staging folder beside `dir` and moved there only when the
+    // whole export succeeded: a failure (a full disk, say) leaves `dir` as it was.
+    let staging = staging_dir(dir)?;
+    let written = write_export(scene, medium, &staging, dir, opts, &meshes, &textures);
+    let result = written.and_then(|r| {
+        install(&staging, dir)?;
+        Ok(r)
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&staging);
+    }
+    result.map_err(|e| unstaged(e, &staging, dir))
+}
 
+/// `e` with paths inside the (removed) staging folder named as they would have been in `dir`,
+/// the folder the user asked for.
+fn unstaged(e: ExportError, staging: &Path, dir: &Path) -> ExportError {
+    let rename = |p: PathBuf| match p.strip_prefix(staging) {
+        Ok(rest) => dir.join(rest),
+        Err(_) => p,
+    };
+    match e {
+        ExportError::Output(lightprop_io::WriteError::Io { path, what, source }) => {
+            ExportError::Output(lightprop_io::WriteError::Io {
+                path: rename(path),
+                what,
+                source,
+            })
+        }
+        ExportError::Io { path, source } => ExportError::Io {
+            path: rename(path),
+            source,
+        },
+        ExportError::Vol { path, message } => ExportError::Vol {
+            path: rename(path),
+            message,
+        },
+        other => other,
+    }
+}
+
+/// The export itself, into the empty folder `dir` (the staging folder); its report (and
+/// README.txt) names `target`, where it is moved.
+fn write_export(
+    scene: &Scene,
+    medium: &Medium,
+    dir: &Path,
+    target: &Path,
+    opts: &MitsubaOptions,
+    meshes: &[(TriMesh, lightprop_scene::Material)],
+    textures: &[Option<SpotTexture>],
+) -> Result<ExportReport, ExportError> {
     let mut r = ExportReport {
-        dir: dir.to_path_buf(),
+        dir: target.to_path_buf(),
         source: scene.source_name.clone(),
         ..ExportReport::default()
     };
@@ -702,7 +816,7 @@ pub fn export_mitsuba(
 
     // Lights.
     let mut smoothstep = false;
-    for (i, (light, texture)) in scene.lights.iter().zip(&textures).enumerate() {
+    for (i, (light, texture)) in scene.lights.iter().zip(textures).enumerate() {
         let section = format!("lights[{i}]");
         match light {
             Light::Directional {
