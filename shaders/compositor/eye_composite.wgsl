@@ -43,3 +43,25 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let shade = gradient_term(x, m.x, -light.dir, -ray.dir);
     return vec4f(colour + lit * shade * light.irradiance * (transmittance + scattered), alpha);
 }
+
+// Empty-space skipping (EyeComposite(skip_empty), compositor/eye_skip.wgsl): the slab drawn
+// at the depth of its plane in the loop's order, skip_depth(slice.z) plus half a slab, so a
+// depth test `>=` against the pixel's first occupied depth drops the pixels whose ray has not
+// yet reached an occupied brick. With jittered offsets (samples off the plane) at depth 1,
+// which every stored depth passes.
+@vertex
+fn vs_eye_slab_skip(@builtin(vertex_index) vi: u32) -> FullscreenOut {
+    let d = min(skip_depth(slice.z) + 0.5 / (frame.slices.y + 2.0), 1.0);
+    if (frame.cam_fwd.w > 0.5) {
+        var o = slab_whole_target(vi);
+        o.pos.z = o.pos.w;
+        return o;
+    }
+    let k = slab_fan_corner(vi);
+    if (k < 0) {
+        return slab_degenerate();
+    }
+    var c = eye_slab_clip(slice.polygon[k].xyz);
+    c.z = d * c.w;
+    return FullscreenOut(c);
+}

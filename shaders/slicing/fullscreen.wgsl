@@ -49,6 +49,13 @@ fn slab_fan_corner(vi: u32) -> i32 {
     return i32(select(0u, tri + corner, corner > 0u));
 }
 
+// The depth of plane offset q in the slice loop's order, for empty-space skipping: slice k
+// (q = slices.x + k D) at (k + 1) / (count + 2), increasing along the loop in either slice
+// order, so every plane the loop's slabs cover maps inside (0, 1).
+fn skip_depth(q: f32) -> f32 {
+    return ((q - frame.slices.x) / frame.axis.w + 1.0) / (frame.slices.y + 2.0);
+}
+
 // Clip position of world point x for the eye (the inverse of eye_ray) with z = w / 2: the
 // slab draws use no depth, and a corner behind the eye (w < 0) is clipped.
 fn eye_slab_clip(x: vec3f) -> vec4f {

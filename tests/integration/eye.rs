@@ -304,19 +304,29 @@ fn dense_cloud(behind: bool) -> String {
     )
 }
 
-/// Renders `scene` under `file` with `EyeComposite(stop)` (an RON value) and an f32 eye
-/// buffer; returns the frame and the eye buffer's texels (premultiplied radiance and opacity).
+/// [`render_eye`] with `EyeComposite(stop)` (an RON value).
 fn render_stop(
     scene_text: &str,
     file: &str,
     stop: &str,
     size: u32,
 ) -> (lightprop::RenderOutput, Vec<f32>) {
+    render_eye(scene_text, file, &format!("stop: {stop}"), size)
+}
+
+/// Renders `scene` under `file` with `EyeComposite(params)` and an f32 eye buffer; returns the
+/// frame and the eye buffer's texels (premultiplied radiance and opacity).
+fn render_eye(
+    scene_text: &str,
+    file: &str,
+    params: &str,
+    size: u32,
+) -> (lightprop::RenderOutput, Vec<f32>) {
     let gpu = gpu().expect("checked by the caller");
     let text = pipeline_text(file, 1.0, "Count(64)")
-        .replace("EyeComposite()", &format!("EyeComposite(stop: {stop})"));
+        .replace("EyeComposite()", &format!("EyeComposite({params})"));
     assert!(
-        text.contains("stop:"),
+        text.contains(&format!("EyeComposite({params})")),
         "{file} has no EyeComposite() to set"
     );
     let pipeline = PipelineFile::parse(file, &text).unwrap_or_else(|e| panic!("{e}"));
@@ -461,4 +471,97 @@ fn early_termination_leaves_back_to_front_slices_alone() {
         full_eye == cut_eye,
         "back to front, a stop changed the image"
     );
+}
+
+/// Empty-space skipping (`EyeComposite(skip_empty)`) is exact: whatever it drops held no
+/// medium. The eye buffer is bit for bit the one without it, front to back and back to front,
+/// with and without early termination, under single and multiple scattering, for a
+/// perspective camera in general position, an orthographic one, and a camera inside the
+/// medium's bounds (where the frame falls back to drawing every slab).
+#[test]
+fn empty_space_skipping_changes_nothing() {
+    if gpu().is_none() {
+        return;
+    }
+    let _g = gpu_lock();
+    let camera =
+        "camera: Perspective(eye: (1.3, 1.4, 3.4), target: (0.0, 0.35, 0.0), fov_y_deg: 42.0)";
+    let ortho = dense_cloud(false).replace(
+        camera,
+        "camera: Orthographic(eye: (1.3, 1.4, 3.4), target: (0.0, 0.35, 0.0), height: 2.6)",
+    );
+    let inside = dense_cloud(false).replace(
+        camera,
+        "camera: Perspective(eye: (0.2, 0.3, 0.5), target: (-0.5, 0.2, -0.6), fov_y_deg: 60.0)",
+    );
+    assert_ne!(ortho, dense_cloud(false), "the camera edit must apply");
+    assert_ne!(inside, dense_cloud(false), "the camera edit must apply");
+    // A wide, thin homogeneous slab on a coarse grid: few, large boxes, whose faces span much
+    // of the image (a face's depth must be right at every pixel, not only at its corners).
+    let slab = "Scene(
+    camera: Perspective(eye: (0.4, 2.2, 3.4), target: (0.0, 0.35, 0.0), fov_y_deg: 40.0),
+    lights: [Directional(direction: (0.5, -1.0, -0.25), irradiance: (3.0, 3.0, 3.0))],
+    volumes: [Volume(bounds: (min: (-1.5, 0.0, -1.5), max: (1.5, 0.12, 1.5)),
+        data: Procedural((kind: Homogeneous, resolution: (8, 8, 8))),
+        transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 6.0))],
+    ambient: (0.05, 0.05, 0.05),
+    background: (0.0, 0.0, 0.0))"
+        .to_string();
+    let cases = [
+        ("coarse slab", slab, "volume_hard.ron"),
+        ("front to back", dense_cloud(false), "volume_hard.ron"),
+        ("back to front", dense_cloud(true), "volume_hard.ron"),
+        ("orthographic", ortho, "volume_hard.ron"),
+        ("camera inside", inside, "volume_hard.ron"),
+        (
+            "multiple, front to back",
+            dense_cloud(false),
+            "volume_multiple.ron",
+        ),
+        (
+            "multiple, back to front",
+            dense_cloud(true),
+            "volume_multiple.ron",
+        ),
+    ];
+    for (what, text, file) in &cases {
+        for stop in ["None", "(alpha: 0.998, every: 8)"] {
+            let (_, off) = render_eye(text, file, &format!("stop: {stop}, skip_empty: false"), 64);
+            let (out, on) = render_eye(text, file, &format!("stop: {stop}, skip_empty: true"), 64);
+            let covered = off.chunks(4).filter(|p| p[3] > 0.0).count();
+            println!(
+                "{what} ({file}, stop {stop}): {:?}, {} slices, {covered} pixels see medium",
+                out.plan.order, out.plan.count
+            );
+            assert!(
+                covered > 200,
+                "{what}: the case needs medium in view ({covered})"
+            );
+            // The skipping ran, but for the camera inside the bounds (the classifier's test,
+            // SliceDraws::skippable, computed again here).
+            let s = scene(text);
+            let medium = lightprop::scene::Medium::from_scene(&s).expect("medium");
+            let boxes = lightprop::regions::occupied_boxes(&medium);
+            let (eye, forward) = (s.camera.eye(), s.camera.basis().2);
+            let p = &out.plan;
+            let ahead = boxes.iter().all(|b| {
+                b.corners().iter().all(|&c| {
+                    let q = c.dot(p.axis);
+                    (c - eye).dot(forward) > 1e-4
+                        && q >= p.z0 - 0.99 * p.spacing
+                        && q <= p.z0 + (p.count as f32 - 0.01) * p.spacing
+                })
+            });
+            assert_eq!(
+                ahead,
+                *what != "camera inside",
+                "{what}: whether the skipping runs"
+            );
+            let differ = off.iter().zip(&on).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                differ, 0,
+                "{what} ({file}, stop {stop}): skipping changed {differ} eye-buffer values"
+            );
+        }
+    }
 }

@@ -41,6 +41,18 @@ pub struct EyeCompositeParams {
     /// the light behind it. `None` composites every slice at every pixel.
     #[serde(default = "stop_default")]
     pub stop: Option<OpaqueStop>,
+    /// Empty-space skipping, for scenes of volumes alone (with polygons the pass's depth is
+    /// the surface window): at the frame's first slice the medium's occupied bricks are drawn
+    /// into a depth buffer, where each pixel keeps the first of them its ray meets in the
+    /// slice loop's order, and a slab's medium draw before that fails an early depth test.
+    /// Exact: every point of non-zero extinction lies in an occupied brick (widened by a voxel
+    /// for the trilinear reach). Off for a frame where a brick reaches the camera's plane.
+    #[serde(default = "skip_default")]
+    pub skip_empty: bool,
+}
+
+fn skip_default() -> bool {
+    true
 }
 
 /// When `EyeComposite` stops compositing a pixel ([`EyeCompositeParams::stop`]).
@@ -86,6 +98,7 @@ impl Default for EyeCompositeParams {
         EyeCompositeParams {
             in_slab: in_slab_default(),
             stop: stop_default(),
+            skip_empty: skip_default(),
         }
     }
 }
@@ -124,6 +137,8 @@ pub struct EyeComposite {
     surfaces: bool,
     in_slab: bool,
     stop: Option<OpaqueStop>,
+    /// Empty-space skipping (volumes alone).
+    skip: bool,
     /// The scattered and back channels' read slots, with a `Scattering` node.
     scattered: Option<[Slot; 2]>,
     /// The blocker channel's read slot, with a `SoftShadows` node and polygons.
@@ -162,6 +177,8 @@ struct EyeGpu {
     setup: Option<wgpu::RenderPipeline>,
     /// Early termination: the marking pass.
     stop: Option<StopGpu>,
+    /// Empty-space skipping: the occupied boxes' pass.
+    skip: Option<SkipGpu>,
     /// Semi-transparent polygons (mixed scenes only).
     polygons: Option<Ordered>,
     layout: kit::GroupLayout,
@@ -181,6 +198,58 @@ struct EyeGpu {
 /// surface shades once, at the first slice whose interval ends at or beyond it, and early
 /// depth and stencil tests cull the rest before the shader runs.
 const WINDOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+
+/// Empty-space skipping's pass (shaders/compositor/eye_skip.wgsl): the occupied boxes drawn
+/// into the window's depth at the frame's first slice.
+struct SkipGpu {
+    pipeline: wgpu::RenderPipeline,
+    layout: kit::GroupLayout,
+    /// The boxes uploaded, with their buffer's group (made again when the classifier's boxes
+    /// change).
+    boxes: std::sync::Mutex<Option<(std::sync::Arc<Vec<[f32; 8]>>, wgpu::BindGroup)>>,
+}
+
+impl SkipGpu {
+    /// The group of `boxes`, uploading them when they are not the ones uploaded.
+    fn group(
+        &self,
+        device: &wgpu::Device,
+        boxes: &std::sync::Arc<Vec<[f32; 8]>>,
+    ) -> wgpu::BindGroup {
+        use wgpu::util::DeviceExt;
+        let mut kept = self.boxes.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((b, g)) = kept.as_ref()
+            && std::sync::Arc::ptr_eq(b, boxes)
+        {
+            return g.clone();
+        }
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("eye skip boxes"),
+            contents: bytemuck::cast_slice(boxes.as_slice()),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let group = self
+            .layout
+            .group(device, "eye skip boxes", &[kit::Bind::Buffer(&buffer)]);
+        *kept = Some((boxes.clone(), group.clone()));
+        group
+    }
+}
+
+/// The layout of the boxes' pass's group 2: the occupied boxes, a read-only storage buffer
+/// the vertex stage reads.
+pub fn skip_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: wgpu::ShaderStages::VERTEX,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }]
+}
 
 /// Early termination's marking pass (shaders/compositor/eye_stop.wgsl): a draw over the
 /// slice's rectangle that sets `kit::STOP_BIT` where the eye buffer is opaque.
@@ -240,6 +309,7 @@ impl PassType for EyeComposite {
             surfaces,
             in_slab: params.in_slab,
             stop: params.stop,
+            skip: params.skip_empty && !surfaces,
             scattered: ctx.has_feature(features::SCATTERING).then(|| {
                 [
                     scatter_slot(ctx, "scattered", "scatter_buffer"),
@@ -313,7 +383,7 @@ impl Pass for EyeComposite {
         let constants = &constants;
         // Mixed scenes draw with the surface window (depth and stencil, see WINDOW_FORMAT),
         // and early termination marks its stencil.
-        let window = (self.surfaces || self.stop.is_some()).then(|| {
+        let window = (self.surfaces || self.stop.is_some() || self.skip).then(|| {
             kit::depth_target(
                 ctx.device(),
                 "eye surface window",
@@ -323,10 +393,11 @@ impl Pass for EyeComposite {
         });
         let surfaces = self.surfaces;
         let stop = self.stop.is_some();
+        let skip = self.skip;
         // Which draws have the window: mixed scenes' all; volume-only scenes' front to back
         // with early termination (back to front it cannot apply, so those draws stay as
         // they are without it: no attachment, no test).
-        let windowed = move |order| surfaces || (stop && order == SliceOrder::FrontToBack);
+        let windowed = move |order| surfaces || skip || (stop && order == SliceOrder::FrontToBack);
         let pipeline = |entries, order, test: WindowTest| {
             render_pipeline(
                 ctx,
@@ -350,10 +421,10 @@ impl Pass for EyeComposite {
         };
         let ordered = |entries, test| -> Result<Ordered, PassError> {
             // Back to front nothing is marked, so the stop test is left out there.
-            let back = if test == WindowTest::Stop {
-                WindowTest::Off
-            } else {
-                test
+            let back = match test {
+                WindowTest::Stop => WindowTest::Off,
+                WindowTest::PastStop => WindowTest::Past,
+                t => t,
             };
             Ok(Ordered {
                 front_to_back: pipeline(entries, SliceOrder::FrontToBack, test)?,
@@ -375,6 +446,13 @@ impl Pass for EyeComposite {
                 ordered(("vs_eye_slab", "fs_medium"), medium)?,
                 Some(ordered(("vs_window", "fs_surface"), WindowTest::Test)?),
             )
+        } else if self.skip {
+            let test = if stop {
+                WindowTest::PastStop
+            } else {
+                WindowTest::Past
+            };
+            (ordered(("vs_eye_slab_skip", "fs"), test)?, None)
         } else {
             (ordered(("vs_eye_slab", "fs"), medium)?, None)
         };
@@ -416,12 +494,38 @@ impl Pass for EyeComposite {
             }
             None => None,
         };
+        let skip = if self.skip {
+            let shader = Shader::new(ctx, &library(), "compositor/eye_skip.wgsl")?;
+            let layout =
+                kit::GroupLayout::new(ctx.device(), "eye skip boxes", skip_layout_entries());
+            let mut box_layouts = scene.layouts(ctx)?;
+            box_layouts.push(Some(layout.get()));
+            let pipeline = render_pipeline(
+                ctx,
+                &shader,
+                &PipelineDesc {
+                    entries: ("vs_box", "fs_box"),
+                    layouts: &box_layouts,
+                    targets: &[],
+                    depth: Some(window_state(WINDOW_FORMAT, WindowTest::Nearest)),
+                    constants: &[],
+                },
+            )?;
+            Some(SkipGpu {
+                pipeline,
+                layout,
+                boxes: Default::default(),
+            })
+        } else {
+            None
+        };
         Ok(Box::new(EyeGpu {
             slab,
             surface,
             window,
             setup,
             stop,
+            skip,
             polygons,
             layout,
             inputs,
@@ -458,11 +562,15 @@ impl PreparedPass for EyeGpu {
             }
             _ => false,
         };
-        // A marking is a render pass of its own before the eye pass; the node's timestamps
-        // then span both.
+        // Empty-space skipping draws the occupied boxes into the window at the frame's first
+        // slice; where the renderer cannot (a box reaches the camera's plane), the window's
+        // depth is cleared to 0 instead, which every slab passes.
+        let skipping = first && gpu.skip.is_some();
+        // A marking or the boxes is a render pass of its own before the eye pass; the node's
+        // timestamps then span both.
         let timestamps = ctx.timestamp_writes();
-        let (mark_timestamps, timestamps) = match timestamps {
-            Some(t) if marking => (
+        let (mut mark_timestamps, timestamps) = match timestamps {
+            Some(t) if marking || skipping => (
                 Some(wgpu::RenderPassTimestampWrites {
                     query_set: t.query_set,
                     beginning_of_pass_write_index: t.beginning_of_pass_write_index,
@@ -489,7 +597,7 @@ impl PreparedPass for EyeGpu {
                 "eye stop",
                 &[],
                 Some(kit::window_attachment(window, false)),
-                mark_timestamps,
+                mark_timestamps.take(),
             );
             pass.set_pipeline(&stop.pipeline);
             pass.set_bind_group(0, &group, &[]);
@@ -499,13 +607,43 @@ impl PreparedPass for EyeGpu {
             }
             pass.draw(0..3, 0..1);
         }
+        if let (Some(skip), Some(window), true) = (&gpu.skip, &gpu.window, skipping) {
+            let boxes = draws
+                .skippable
+                .then(|| skip.group(ctx.device(), &draws.occupied));
+            let mut pass = begin_pass(
+                ctx.encoder(),
+                "eye skip",
+                &[],
+                Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: window,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(if boxes.is_some() { 1.0 } else { 0.0 }),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                }),
+                mark_timestamps.take(),
+            );
+            if let Some(group) = boxes {
+                pass.set_pipeline(&skip.pipeline);
+                scene.set(&mut pass);
+                pass.set_bind_group(2, &group, &[]);
+                pass.draw(0..36, 0..draws.occupied.len() as u32);
+            }
+        }
         let view = ctx.view(gpu.eye)?;
-        let windowed = gpu.setup.is_some() || order == SliceOrder::FrontToBack;
+        let windowed =
+            gpu.setup.is_some() || gpu.skip.is_some() || order == SliceOrder::FrontToBack;
+        // The window is cleared at the frame's first slice, by the boxes' pass when it ran.
         let depth = gpu
             .window
             .as_ref()
             .filter(|_| windowed)
-            .map(|view| kit::window_attachment(view, first));
+            .map(|view| kit::window_attachment(view, first && !skipping));
         let mut pass = begin_pass(
             ctx.encoder(),
             "eye composite",

@@ -20,7 +20,7 @@ mod light;
 mod resolve;
 mod surface;
 
-pub use eye::{EyeComposite, EyeCompositeParams};
+pub use eye::{EyeComposite, EyeCompositeParams, OpaqueStop, skip_layout_entries};
 pub use light::{LightAttenuate, LightAttenuateParams, LightSeed, LightSeedParams};
 pub use resolve::{DisplayTransform, Resolve, ResolveParams};
 pub use surface::{SurfaceShade, SurfaceShadeParams};
@@ -42,6 +42,10 @@ pub const SHADERS: &[(&str, &str)] = &[
     (
         "compositor/light_seed.wgsl",
         include_str!("../../../shaders/compositor/light_seed.wgsl"),
+    ),
+    (
+        "compositor/eye_skip.wgsl",
+        include_str!("../../../shaders/compositor/eye_skip.wgsl"),
     ),
     (
         "compositor/eye_stop.wgsl",

@@ -19,17 +19,20 @@ struct Pipelines {
     buffer: bool,
     /// Its textures are group 0 and it binds nothing else (EyeComposite's marking pass).
     alone: bool,
+    /// Group 2 is the occupied boxes (`skip_layout_entries`), not textures.
+    boxes: bool,
 }
 
 const PIPELINES: &[Pipelines] = &[
     Pipelines {
         pass: "EyeComposite",
         shader: "compositor/eye_composite.wgsl",
-        entries: &[("vs_eye_slab", "fs")],
+        entries: &[("vs_eye_slab", "fs"), ("vs_eye_slab_skip", "fs")],
         per_slice: true,
         textures: 3,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "EyeComposite { surfaces }",
@@ -44,6 +47,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 9,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "LightSeed { occluders }",
@@ -53,6 +57,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 1,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "LightAttenuate",
@@ -62,6 +67,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 1,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "LightAttenuate { occluders }",
@@ -77,6 +83,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 2,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "LightAttenuate { occluders, soft }",
@@ -86,6 +93,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 3,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "SurfaceShade",
@@ -95,6 +103,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 9,
         buffer: false,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "Resolve",
@@ -104,6 +113,7 @@ const PIPELINES: &[Pipelines] = &[
         textures: 1,
         buffer: true,
         alone: false,
+        boxes: false,
     },
     Pipelines {
         pass: "EyeComposite { stop }",
@@ -113,6 +123,17 @@ const PIPELINES: &[Pipelines] = &[
         textures: 1,
         buffer: false,
         alone: true,
+        boxes: false,
+    },
+    Pipelines {
+        pass: "EyeComposite { skip_empty }",
+        shader: "compositor/eye_skip.wgsl",
+        entries: &[("vs_box", "fs_box")],
+        per_slice: true,
+        textures: 0,
+        buffer: false,
+        alone: false,
+        boxes: true,
     },
 ];
 
@@ -132,7 +153,11 @@ fn compositor_pipelines_fit_their_layouts() {
     {
         let lib = library().with(&modules);
         for p in PIPELINES {
-            let own = texture_layout_entries(p.textures, p.buffer);
+            let own = if p.boxes {
+                lightprop_compositor::skip_layout_entries()
+            } else {
+                texture_layout_entries(p.textures, p.buffer)
+            };
             let layouts = if p.alone {
                 vec![Some(own.as_slice())]
             } else {

@@ -64,6 +64,8 @@ impl Default for RegionClassifierParams {
 struct Static {
     meshes: ClusteredMeshes,
     occupied: Vec<Aabb>,
+    /// `occupied` as `SliceDraws::occupied` has it.
+    occupied_gpu: std::sync::Arc<Vec<[f32; 8]>>,
 }
 
 /// Classifies polygons and slices each frame.
@@ -122,9 +124,33 @@ impl PreparedPass for RegionClassifier {
         let plan = ctx.get::<SlicePlan>()?;
         let uploaded = ctx.get::<SceneMeshes>()?;
         let params = &self.params;
-        let built = self.built.get_or_insert_with(|| Static {
-            meshes: uploaded.0.rechunk(params.cluster_triangles),
-            occupied: occupied_boxes(&inputs.medium),
+        let built = self.built.get_or_insert_with(|| {
+            let occupied = occupied_boxes(&inputs.medium);
+            let occupied_gpu = occupied
+                .iter()
+                .map(|b| {
+                    [
+                        b.min.x, b.min.y, b.min.z, 0.0, b.max.x, b.max.y, b.max.z, 0.0,
+                    ]
+                })
+                .collect();
+            Static {
+                meshes: uploaded.0.rechunk(params.cluster_triangles),
+                occupied,
+                occupied_gpu: std::sync::Arc::new(occupied_gpu),
+            }
+        });
+        let camera = &inputs.scene.camera;
+        let (eye, forward) = (camera.eye(), camera.basis().2);
+        let (q_lo, q_hi) = (
+            plan.z0 - 0.99 * plan.spacing,
+            plan.z0 + (plan.count as f32 - 0.01) * plan.spacing,
+        );
+        let skippable = built.occupied.iter().all(|b| {
+            b.corners().iter().all(|&c| {
+                let q = c.dot(plan.axis);
+                (c - eye).dot(forward) > 1e-4 && (q_lo..=q_hi).contains(&q)
+            })
         });
         let regions = classify_frame(&RegionInputs {
             plan,
@@ -178,6 +204,8 @@ impl PreparedPass for RegionClassifier {
                 .map(|s| s.transparent.clone())
                 .collect(),
             surface_range: regions.surface_range(),
+            occupied: built.occupied_gpu.clone(),
+            skippable,
         };
         ctx.put(SliceCount(records.len() as u32))?;
         ctx.put(draws)?;

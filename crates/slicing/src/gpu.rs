@@ -883,6 +883,16 @@ pub struct SliceDraws {
     /// The s.x range the slices composite (surfaces at or before `.0` are region 1, after
     /// `.1` region 3); `None` when no slice runs.
     pub surface_range: Option<(f32, f32)>,
+    /// The medium's occupied bricks (widened by a voxel, as `lightprop_regions::occupied_boxes`)
+    /// as (min.xyz, 0, max.xyz, 0): every point of non-zero extinction lies in one. Shared,
+    /// so a pass can tell by pointer when they change.
+    pub occupied: std::sync::Arc<Vec<[f32; 8]>>,
+    /// What `EyeComposite(skip_empty)` needs of the occupied boxes this frame: every one lies
+    /// wholly in front of the camera's plane (so an eye ray meets the medium first where it
+    /// enters one of them) and within the slice loop's planes widened by one slab (so their
+    /// depths in the loop's order, `skip_depth` in shaders/slicing/fullscreen.wgsl, fall
+    /// inside (0, 1) unclamped).
+    pub skippable: bool,
 }
 
 impl lightprop_frame_graph::Datum for SliceDraws {

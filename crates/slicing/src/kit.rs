@@ -575,6 +575,14 @@ pub enum WindowTest {
     /// Sets [`STOP_BIT`] in the stencil wherever the fragment survives (the pass's stencil
     /// reference is `STOP_BIT`); the depth is neither tested nor written.
     Mark,
+    /// Writes the depth where it is `<` the window's (the occupied boxes of empty-space
+    /// skipping: each pixel keeps the nearest in the slice loop's order).
+    Nearest,
+    /// Passes where the fragment's depth is `>=` the window's (a slab at or past the pixel's
+    /// first occupied box), writing nothing.
+    Past,
+    /// `Past` and `Stop` together.
+    PastStop,
 }
 
 /// The stencil bit that marks a pixel whose eye-buffer opacity reached the early-termination
@@ -618,6 +626,15 @@ pub fn window_state(format: wgpu::TextureFormat, test: WindowTest) -> wgpu::Dept
             ),
             0,
             STOP_BIT,
+        ),
+        WindowTest::Nearest => (true, wgpu::CompareFunction::Less, keep, 0, 0),
+        WindowTest::Past => (false, wgpu::CompareFunction::GreaterEqual, keep, 0, 0),
+        WindowTest::PastStop => (
+            false,
+            wgpu::CompareFunction::GreaterEqual,
+            face(wgpu::CompareFunction::Equal, wgpu::StencilOperation::Keep),
+            STOP_BIT,
+            0,
         ),
     };
     let stencil = if format.has_stencil_aspect() {
