@@ -206,8 +206,11 @@ struct SkipGpu {
     layout: kit::GroupLayout,
     /// The boxes uploaded, with their buffer's group (made again when the classifier's boxes
     /// change).
-    boxes: std::sync::Mutex<Option<(std::sync::Arc<Vec<[f32; 8]>>, wgpu::BindGroup)>>,
+    boxes: std::sync::Mutex<Option<UploadedBoxes>>,
 }
+
+/// Occupied boxes as uploaded, with the group of their buffer.
+type UploadedBoxes = (std::sync::Arc<Vec<[f32; 8]>>, wgpu::BindGroup);
 
 impl SkipGpu {
     /// The group of `boxes`, uploading them when they are not the ones uploaded.
