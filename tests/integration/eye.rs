@@ -476,8 +476,9 @@ fn early_termination_leaves_back_to_front_slices_alone() {
 /// Empty-space skipping (`EyeComposite(skip_empty)`) is exact: whatever it drops held no
 /// medium. The eye buffer is bit for bit the one without it, front to back and back to front,
 /// with and without early termination, under single and multiple scattering, for a
-/// perspective camera in general position, an orthographic one, and a camera inside the
-/// medium's bounds (where the frame falls back to drawing every slab).
+/// perspective camera in general position, an orthographic one, a coarse grid of large
+/// boxes, and two cases where the frame falls back to drawing every slab: a camera inside the
+/// medium's bounds, and one volume with every brick occupied (nothing to skip).
 #[test]
 fn empty_space_skipping_changes_nothing() {
     if gpu().is_none() {
@@ -502,25 +503,41 @@ fn empty_space_skipping_changes_nothing() {
     camera: Perspective(eye: (0.4, 2.2, 3.4), target: (0.0, 0.35, 0.0), fov_y_deg: 40.0),
     lights: [Directional(direction: (0.5, -1.0, -0.25), irradiance: (3.0, 3.0, 3.0))],
     volumes: [Volume(bounds: (min: (-1.5, 0.0, -1.5), max: (1.5, 0.12, 1.5)),
-        data: Procedural((kind: Homogeneous, resolution: (8, 8, 8))),
+        data: Procedural((kind: Box(min: (0.0, 0.0, 0.0), max: (0.3, 1.0, 1.0)), resolution: (32, 8, 32))),
         transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 6.0))],
     ambient: (0.05, 0.05, 0.05),
     background: (0.0, 0.0, 0.0))"
         .to_string();
+    // Clouds whose thin parts carry no extinction, so that some bricks are empty.
+    let thresholded = |t: String| {
+        let e = "extinction: [(0.0, 0.0), (1.0, 1.0)]";
+        assert!(t.contains(e), "the transfer edit must apply");
+        t.replace(e, "extinction: [(0.0, 0.0), (0.3, 0.0), (1.0, 1.0)]")
+    };
+    let (ortho, inside) = (thresholded(ortho), thresholded(inside));
     let cases = [
         ("coarse slab", slab, "volume_hard.ron"),
-        ("front to back", dense_cloud(false), "volume_hard.ron"),
-        ("back to front", dense_cloud(true), "volume_hard.ron"),
+        ("full bricks", dense_cloud(false), "volume_hard.ron"),
+        (
+            "front to back",
+            thresholded(dense_cloud(false)),
+            "volume_hard.ron",
+        ),
+        (
+            "back to front",
+            thresholded(dense_cloud(true)),
+            "volume_hard.ron",
+        ),
         ("orthographic", ortho, "volume_hard.ron"),
         ("camera inside", inside, "volume_hard.ron"),
         (
             "multiple, front to back",
-            dense_cloud(false),
+            thresholded(dense_cloud(false)),
             "volume_multiple.ron",
         ),
         (
             "multiple, back to front",
-            dense_cloud(true),
+            thresholded(dense_cloud(true)),
             "volume_multiple.ron",
         ),
     ];
@@ -544,17 +561,21 @@ fn empty_space_skipping_changes_nothing() {
             let boxes = lightprop::regions::occupied_boxes(&medium);
             let (eye, forward) = (s.camera.eye(), s.camera.basis().2);
             let p = &out.plan;
-            let ahead = boxes.iter().all(|b| {
-                b.corners().iter().all(|&c| {
-                    let q = c.dot(p.axis);
-                    (c - eye).dot(forward) > 1e-4
-                        && q >= p.z0 - 0.99 * p.spacing
-                        && q <= p.z0 + (p.count as f32 - 0.01) * p.spacing
-                })
-            });
+            let bricks = medium.volumes[0].bricks.bricks;
+            let full =
+                medium.volumes.len() == 1 && boxes.len() as u32 == bricks.x * bricks.y * bricks.z;
+            let ahead = !full
+                && boxes.iter().all(|b| {
+                    b.corners().iter().all(|&c| {
+                        let q = c.dot(p.axis);
+                        (c - eye).dot(forward) > 1e-4
+                            && q >= p.z0 - 0.99 * p.spacing
+                            && q <= p.z0 + (p.count as f32 - 0.01) * p.spacing
+                    })
+                });
             assert_eq!(
                 ahead,
-                *what != "camera inside",
+                !matches!(*what, "camera inside" | "full bricks"),
                 "{what}: whether the skipping runs"
             );
             let differ = off.iter().zip(&on).filter(|(a, b)| a != b).count();

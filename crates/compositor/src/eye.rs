@@ -166,6 +166,9 @@ impl Ordered {
 struct EyeGpu {
     /// The medium, over the slice's polygon in it.
     slab: Ordered,
+    /// With empty-space skipping: the medium without the depth test, for frames the
+    /// classifier finds nothing to skip in (`SliceDraws::skippable`).
+    slab_unskipped: Option<Ordered>,
     /// Opaque surfaces of the slice's interval (mixed scenes only), over its rectangle: after
     /// `slab` front to back, before it back to front, which blends to one draw's result.
     surface: Option<Ordered>,
@@ -459,6 +462,11 @@ impl Pass for EyeComposite {
         } else {
             (ordered(("vs_eye_slab", "fs"), medium)?, None)
         };
+        let slab_unskipped = if self.skip {
+            Some(ordered(("vs_eye_slab", "fs"), medium)?)
+        } else {
+            None
+        };
         let polygons = if self.surfaces {
             Some(ordered(("vs_polygon", "fs_polygon"), medium)?)
         } else {
@@ -524,6 +532,7 @@ impl Pass for EyeComposite {
         };
         Ok(Box::new(EyeGpu {
             slab,
+            slab_unskipped,
             surface,
             window,
             setup,
@@ -675,7 +684,11 @@ impl PreparedPass for EyeGpu {
             pass.set_pipeline(surface);
             pass.draw(0..3, 0..1);
         }
-        pass.set_pipeline(gpu.slab.get(order));
+        let slab = match &gpu.slab_unskipped {
+            Some(plain) if !draws.skippable => plain,
+            _ => &gpu.slab,
+        };
+        pass.set_pipeline(slab.get(order));
         pass.draw(0..12, 0..1);
         if let (Some(surface), SliceOrder::FrontToBack) = (surface, order) {
             pass.set_pipeline(surface);

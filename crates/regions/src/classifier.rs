@@ -66,6 +66,9 @@ struct Static {
     occupied: Vec<Aabb>,
     /// `occupied` as `SliceDraws::occupied` has it.
     occupied_gpu: std::sync::Arc<Vec<[f32; 8]>>,
+    /// One volume with every brick occupied: the occupied boxes fill the non-empty bounds,
+    /// which the slab polygons already keep to, so skipping empty space would drop nothing.
+    fills_bounds: bool,
 }
 
 /// Classifies polygons and slices each frame.
@@ -134,10 +137,14 @@ impl PreparedPass for RegionClassifier {
                     ]
                 })
                 .collect();
+            let volumes = &inputs.medium.volumes;
+            let fills_bounds = volumes.len() == 1
+                && occupied.len() as u64 == volumes[0].bricks.bricks.as_u64vec3().element_product();
             Static {
                 meshes: uploaded.0.rechunk(params.cluster_triangles),
                 occupied,
                 occupied_gpu: std::sync::Arc::new(occupied_gpu),
+                fills_bounds,
             }
         });
         let camera = &inputs.scene.camera;
@@ -146,12 +153,13 @@ impl PreparedPass for RegionClassifier {
             plan.z0 - 0.99 * plan.spacing,
             plan.z0 + (plan.count as f32 - 0.01) * plan.spacing,
         );
-        let skippable = built.occupied.iter().all(|b| {
-            b.corners().iter().all(|&c| {
-                let q = c.dot(plan.axis);
-                (c - eye).dot(forward) > 1e-4 && (q_lo..=q_hi).contains(&q)
-            })
-        });
+        let skippable = !built.fills_bounds
+            && built.occupied.iter().all(|b| {
+                b.corners().iter().all(|&c| {
+                    let q = c.dot(plan.axis);
+                    (c - eye).dot(forward) > 1e-4 && (q_lo..=q_hi).contains(&q)
+                })
+            });
         let regions = classify_frame(&RegionInputs {
             plan,
             camera: &inputs.scene.camera,

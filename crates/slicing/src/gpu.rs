@@ -891,7 +891,8 @@ pub struct SliceDraws {
     /// wholly in front of the camera's plane (so an eye ray meets the medium first where it
     /// enters one of them) and within the slice loop's planes widened by one slab (so their
     /// depths in the loop's order, `skip_depth` in shaders/slicing/fullscreen.wgsl, fall
-    /// inside (0, 1) unclamped).
+    /// inside (0, 1) unclamped), and they leave some of the non-empty bounds empty (one
+    /// volume with every brick occupied fills them: nothing to skip).
     pub skippable: bool,
 }
 
