@@ -478,7 +478,7 @@ fn early_termination_leaves_back_to_front_slices_alone() {
 /// with and without early termination, under single and multiple scattering, for a
 /// perspective camera in general position, an orthographic one, a coarse grid of large
 /// boxes, and two cases where the frame falls back to drawing every slab: a camera inside the
-/// medium's bounds, and one volume with every brick occupied (nothing to skip).
+/// medium's bounds, and clouds with every brick occupied (too little to skip).
 #[test]
 fn empty_space_skipping_changes_nothing() {
     if gpu().is_none() {
@@ -561,9 +561,12 @@ fn empty_space_skipping_changes_nothing() {
             let boxes = lightprop::regions::occupied_boxes(&medium);
             let (eye, forward) = (s.camera.eye(), s.camera.basis().2);
             let p = &out.plan;
-            let bricks = medium.volumes[0].bricks.bricks;
-            let full =
-                medium.volumes.len() == 1 && boxes.len() as u32 == bricks.x * bricks.y * bricks.z;
+            let bricks: u32 = medium
+                .volumes
+                .iter()
+                .map(|v| v.bricks.bricks.element_product())
+                .sum();
+            let full = boxes.len() as u32 * 10 >= bricks * 9;
             let ahead = !full
                 && boxes.iter().all(|b| {
                     b.corners().iter().all(|&c| {

@@ -462,8 +462,33 @@ impl Pass for EyeComposite {
         } else {
             (ordered(("vs_eye_slab", "fs"), medium)?, None)
         };
+        // As without skipping: the window only front to back with early termination.
+        let plain = |entries, test| -> Result<Ordered, PassError> {
+            let windowed = |order| stop && order == SliceOrder::FrontToBack;
+            let one = |order, test: WindowTest| {
+                render_pipeline(
+                    ctx,
+                    &shader,
+                    &PipelineDesc {
+                        entries,
+                        layouts: &layouts,
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format,
+                            blend: Some(blend(order)),
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                        depth: windowed(order).then(|| window_state(WINDOW_FORMAT, test)),
+                        constants,
+                    },
+                )
+            };
+            Ok(Ordered {
+                front_to_back: one(SliceOrder::FrontToBack, test)?,
+                back_to_front: one(SliceOrder::BackToFront, WindowTest::Off)?,
+            })
+        };
         let slab_unskipped = if self.skip {
-            Some(ordered(("vs_eye_slab", "fs"), medium)?)
+            Some(plain(("vs_eye_slab", "fs"), medium)?)
         } else {
             None
         };
@@ -575,9 +600,10 @@ impl PreparedPass for EyeGpu {
             _ => false,
         };
         // Empty-space skipping draws the occupied boxes into the window at the frame's first
-        // slice; where the renderer cannot (a box reaches the camera's plane), the window's
-        // depth is cleared to 0 instead, which every slab passes.
-        let skipping = first && gpu.skip.is_some();
+        // slice.
+        // A frame the classifier finds nothing to skip in runs as without skipping.
+        let skip_frame = gpu.skip.is_some() && draws.skippable;
+        let skipping = first && skip_frame;
         // A marking or the boxes is a render pass of its own before the eye pass; the node's
         // timestamps then span both.
         let timestamps = ctx.timestamp_writes();
@@ -620,9 +646,7 @@ impl PreparedPass for EyeGpu {
             pass.draw(0..3, 0..1);
         }
         if let (Some(skip), Some(window), true) = (&gpu.skip, &gpu.window, skipping) {
-            let boxes = draws
-                .skippable
-                .then(|| skip.group(ctx.device(), &draws.occupied));
+            let boxes = skip.group(ctx.device(), &draws.occupied);
             let mut pass = begin_pass(
                 ctx.encoder(),
                 "eye skip",
@@ -630,7 +654,7 @@ impl PreparedPass for EyeGpu {
                 Some(wgpu::RenderPassDepthStencilAttachment {
                     view: window,
                     depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(if boxes.is_some() { 1.0 } else { 0.0 }),
+                        load: wgpu::LoadOp::Clear(1.0),
                         store: wgpu::StoreOp::Store,
                     }),
                     stencil_ops: Some(wgpu::Operations {
@@ -640,16 +664,15 @@ impl PreparedPass for EyeGpu {
                 }),
                 mark_timestamps.take(),
             );
-            if let Some(group) = boxes {
-                pass.set_pipeline(&skip.pipeline);
-                scene.set(&mut pass);
-                pass.set_bind_group(2, &group, &[]);
-                pass.draw(0..36, 0..draws.occupied.len() as u32);
-            }
+            pass.set_pipeline(&skip.pipeline);
+            scene.set(&mut pass);
+            pass.set_bind_group(2, &boxes, &[]);
+            pass.draw(0..36, 0..draws.occupied.len() as u32);
         }
         let view = ctx.view(gpu.eye)?;
-        let windowed =
-            gpu.setup.is_some() || gpu.skip.is_some() || order == SliceOrder::FrontToBack;
+        let windowed = gpu.setup.is_some()
+            || skip_frame
+            || (gpu.stop.is_some() && order == SliceOrder::FrontToBack);
         // The window is cleared at the frame's first slice, by the boxes' pass when it ran.
         let depth = gpu
             .window
@@ -685,7 +708,7 @@ impl PreparedPass for EyeGpu {
             pass.draw(0..3, 0..1);
         }
         let slab = match &gpu.slab_unskipped {
-            Some(plain) if !draws.skippable => plain,
+            Some(plain) if !skip_frame => plain,
             _ => &gpu.slab,
         };
         pass.set_pipeline(slab.get(order));

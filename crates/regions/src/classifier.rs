@@ -66,9 +66,10 @@ struct Static {
     occupied: Vec<Aabb>,
     /// `occupied` as `SliceDraws::occupied` has it.
     occupied_gpu: std::sync::Arc<Vec<[f32; 8]>>,
-    /// One volume with every brick occupied: the occupied boxes fill the non-empty bounds,
-    /// which the slab polygons already keep to, so skipping empty space would drop nothing.
-    fills_bounds: bool,
+    /// Nine in ten bricks or more are occupied: skipping empty space would drop too little to
+    /// pay for drawing the boxes and testing every slab fragment (with every brick occupied
+    /// it drops nothing: the slab polygons already keep to the non-empty bounds).
+    mostly_full: bool,
 }
 
 /// Classifies polygons and slices each frame.
@@ -137,14 +138,18 @@ impl PreparedPass for RegionClassifier {
                     ]
                 })
                 .collect();
-            let volumes = &inputs.medium.volumes;
-            let fills_bounds = volumes.len() == 1
-                && occupied.len() as u64 == volumes[0].bricks.bricks.as_u64vec3().element_product();
+            let bricks: u64 = inputs
+                .medium
+                .volumes
+                .iter()
+                .map(|v| v.bricks.bricks.as_u64vec3().element_product())
+                .sum();
+            let mostly_full = occupied.len() as u64 * 10 >= bricks * 9;
             Static {
                 meshes: uploaded.0.rechunk(params.cluster_triangles),
                 occupied,
                 occupied_gpu: std::sync::Arc::new(occupied_gpu),
-                fills_bounds,
+                mostly_full,
             }
         });
         let camera = &inputs.scene.camera;
@@ -153,7 +158,7 @@ impl PreparedPass for RegionClassifier {
             plan.z0 - 0.99 * plan.spacing,
             plan.z0 + (plan.count as f32 - 0.01) * plan.spacing,
         );
-        let skippable = !built.fills_bounds
+        let skippable = !built.mostly_full
             && built.occupied.iter().all(|b| {
                 b.corners().iter().all(|&c| {
                     let q = c.dot(plan.axis);

@@ -891,8 +891,8 @@ pub struct SliceDraws {
     /// wholly in front of the camera's plane (so an eye ray meets the medium first where it
     /// enters one of them) and within the slice loop's planes widened by one slab (so their
     /// depths in the loop's order, `skip_depth` in shaders/slicing/fullscreen.wgsl, fall
-    /// inside (0, 1) unclamped), and they leave some of the non-empty bounds empty (one
-    /// volume with every brick occupied fills them: nothing to skip).
+    /// inside (0, 1) unclamped), and fewer than nine in ten bricks are occupied (a
+    /// heuristic: with more, the skipping drops too little to pay for itself).
     pub skippable: bool,
 }
 
