@@ -404,7 +404,7 @@ impl Pass for EyeComposite {
         // with early termination (back to front it cannot apply, so those draws stay as
         // they are without it: no attachment, no test).
         let windowed = move |order| surfaces || skip || (stop && order == SliceOrder::FrontToBack);
-        let pipeline = |entries, order, test: WindowTest| {
+        let pipeline = |entries, order, test: WindowTest, windowed: bool| {
             render_pipeline(
                 ctx,
                 &shader,
@@ -420,7 +420,7 @@ impl Pass for EyeComposite {
                             wgpu::ColorWrites::ALL
                         },
                     })],
-                    depth: windowed(order).then(|| window_state(WINDOW_FORMAT, test)),
+                    depth: windowed.then(|| window_state(WINDOW_FORMAT, test)),
                     constants,
                 },
             )
@@ -433,8 +433,18 @@ impl Pass for EyeComposite {
                 t => t,
             };
             Ok(Ordered {
-                front_to_back: pipeline(entries, SliceOrder::FrontToBack, test)?,
-                back_to_front: pipeline(entries, SliceOrder::BackToFront, back)?,
+                front_to_back: pipeline(
+                    entries,
+                    SliceOrder::FrontToBack,
+                    test,
+                    windowed(SliceOrder::FrontToBack),
+                )?,
+                back_to_front: pipeline(
+                    entries,
+                    SliceOrder::BackToFront,
+                    back,
+                    windowed(SliceOrder::BackToFront),
+                )?,
             })
         };
         // The medium over the slice's polygon in it (vs_eye_slab); mixed scenes' surfaces,
@@ -463,32 +473,12 @@ impl Pass for EyeComposite {
             (ordered(("vs_eye_slab", "fs"), medium)?, None)
         };
         // As without skipping: the window only front to back with early termination.
-        let plain = |entries, test| -> Result<Ordered, PassError> {
-            let windowed = |order| stop && order == SliceOrder::FrontToBack;
-            let one = |order, test: WindowTest| {
-                render_pipeline(
-                    ctx,
-                    &shader,
-                    &PipelineDesc {
-                        entries,
-                        layouts: &layouts,
-                        targets: &[Some(wgpu::ColorTargetState {
-                            format,
-                            blend: Some(blend(order)),
-                            write_mask: wgpu::ColorWrites::ALL,
-                        })],
-                        depth: windowed(order).then(|| window_state(WINDOW_FORMAT, test)),
-                        constants,
-                    },
-                )
-            };
-            Ok(Ordered {
-                front_to_back: one(SliceOrder::FrontToBack, test)?,
-                back_to_front: one(SliceOrder::BackToFront, WindowTest::Off)?,
-            })
-        };
         let slab_unskipped = if self.skip {
-            Some(plain(("vs_eye_slab", "fs"), medium)?)
+            let entries = ("vs_eye_slab", "fs");
+            Some(Ordered {
+                front_to_back: pipeline(entries, SliceOrder::FrontToBack, medium, stop)?,
+                back_to_front: pipeline(entries, SliceOrder::BackToFront, WindowTest::Off, false)?,
+            })
         } else {
             None
         };
@@ -502,6 +492,7 @@ impl Pass for EyeComposite {
                 ("vs", "fs_window_depth"),
                 SliceOrder::FrontToBack,
                 WindowTest::Setup,
+                true,
             )?)
         } else {
             None
