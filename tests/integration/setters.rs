@@ -101,3 +101,40 @@ fn a_setter_that_fails_leaves_the_renderer_as_it_was() {
     assert!(e.to_string().contains("volumes[9]"), "{e}");
     same(&r.render(g).unwrap(), &first, "after refused changes");
 }
+
+/// A transfer-function edit that fills bricks the old one left empty renders what a new
+/// renderer of the new state renders: the classifier makes its occupied boxes again, so
+/// neither slice skipping nor the eye pass's empty-space skipping drops the medium that is
+/// now there.
+#[test]
+fn a_transfer_edit_that_fills_empty_bricks_is_rendered() {
+    let Some(g) = gpu() else { return };
+    let _lock = gpu_lock();
+    let text = "Scene(
+        camera: Perspective(eye: (1.3, 1.4, 3.4), target: (0.0, 0.35, 0.0), fov_y_deg: 42.0),
+        lights: [Directional(direction: (-0.35, -0.8, -0.5), irradiance: (4.0, 4.0, 4.0))],
+        volumes: [Volume(bounds: (min: (-1.0, -0.2, -0.8), max: (1.0, 0.9, 0.8)),
+            data: Procedural((kind: Clouds(seed: 11, ellipsoids: 7, octaves: 3, disturbance: 0.5), resolution: (40, 24, 32))),
+            transfer: (extinction: [(0.0, 0.0), (0.6, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 30.0))],
+        background: (0.0, 0.0, 0.0))";
+    let mut s = scene(text);
+    let hard = pipeline("volume_hard.ron", "Count(40)");
+    let (mut r, first) = render(g, s.clone(), &hard, (48, 40));
+    let tf = TransferFunction {
+        extinction: vec![(0.0, 0.0), (1.0, 1.0)],
+        albedo: vec![(0.0, glam::Vec3::new(0.9, 0.9, 0.9))],
+        density_scale: 30.0,
+    };
+    r.set_transfer(g, 0, tf.clone()).unwrap();
+    s.volumes[0].transfer = tf;
+    let after = r.render(g).unwrap();
+    assert!(
+        after.hdr.data != first.hdr.data,
+        "the edit must change the image"
+    );
+    same(
+        &after,
+        &fresh(&s, &hard, (48, 40)),
+        "set_transfer filling bricks",
+    );
+}

@@ -66,6 +66,9 @@ struct Static {
     occupied: Vec<Aabb>,
     /// `occupied` as `SliceDraws::occupied` has it.
     occupied_gpu: std::sync::Arc<Vec<[f32; 8]>>,
+    /// The medium the boxes were made from: a new one (a transfer-function edit, which can
+    /// fill or empty bricks) makes them again.
+    medium: std::sync::Arc<lightprop_scene::Medium>,
     /// Nine in ten bricks or more are occupied: skipping empty space would drop too little to
     /// pay for drawing the boxes and testing every slab fragment (with every brick occupied
     /// it drops nothing: the slab polygons already keep to the non-empty bounds).
@@ -128,6 +131,13 @@ impl PreparedPass for RegionClassifier {
         let plan = ctx.get::<SlicePlan>()?;
         let uploaded = ctx.get::<SceneMeshes>()?;
         let params = &self.params;
+        if self
+            .built
+            .as_ref()
+            .is_some_and(|b| !std::sync::Arc::ptr_eq(&b.medium, &inputs.medium))
+        {
+            self.built = None;
+        }
         let built = self.built.get_or_insert_with(|| {
             let occupied = occupied_boxes(&inputs.medium);
             let occupied_gpu = occupied
@@ -150,6 +160,7 @@ impl PreparedPass for RegionClassifier {
                 occupied,
                 occupied_gpu: std::sync::Arc::new(occupied_gpu),
                 mostly_full,
+                medium: inputs.medium.clone(),
             }
         });
         let camera = &inputs.scene.camera;
