@@ -262,10 +262,8 @@ pub fn skip_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
 struct StopGpu {
     every: u32,
     pipeline: wgpu::RenderPipeline,
+    /// The eye buffer's layout, which keeps its group (`kit::GroupLayout::group`).
     layout: kit::GroupLayout,
-    /// The eye buffer's group, made at the first marking (the eye buffer is not carried, so
-    /// one group serves every slice and frame of the prepared graph).
-    group: std::sync::OnceLock<wgpu::BindGroup>,
 }
 
 fn blend(order: SliceOrder) -> wgpu::BlendState {
@@ -516,7 +514,6 @@ impl Pass for EyeComposite {
                     every: stop.every,
                     pipeline,
                     layout,
-                    group: std::sync::OnceLock::new(),
                 })
             }
             None => None,
@@ -614,13 +611,7 @@ impl PreparedPass for EyeGpu {
             t => (None, t),
         };
         if let (Some(stop), Some(window), true) = (&gpu.stop, &gpu.window, marking) {
-            let group = match stop.group.get() {
-                Some(g) => g.clone(),
-                None => {
-                    let g = texture_group(ctx, &stop.layout, &[gpu.eye], None)?;
-                    stop.group.get_or_init(|| g).clone()
-                }
-            };
+            let group = texture_group(ctx, &stop.layout, &[gpu.eye], None)?;
             let mut pass = begin_pass(
                 ctx.encoder(),
                 "eye stop",
