@@ -52,3 +52,39 @@ fn fs_exit(in: FaceOut) -> @location(0) vec4f {
     }
     return vec4f(dot(frame.axis.xyz, in.world), 0.0, 0.0, 1.0);
 }
+
+// The albedo map (kept with a SurfaceBounce node): beside the first hit's s.x, its albedo
+// times |cos| between its shading normal and the light ray, what the surface reflects of the
+// light reaching it per unit area across the ray (crates/scatter's surface bounce).
+struct ShadedOut {
+    @builtin(position) clip: vec4f,
+    @location(0) world: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) @interpolate(flat) material: u32,
+}
+
+@vertex
+fn vs_albedo(@builtin(vertex_index) vi: u32) -> ShadedOut {
+    let v = mesh_vertices[vi];
+    let clip = light_clip(v.position.xyz, polygons.depth_rect, polygons.depth_range.x, polygons.depth_range.y);
+    return ShadedOut(clip, v.position.xyz, v.normal.xyz, u32(v.position.w));
+}
+
+struct FirstHit {
+    @location(0) depth: vec4f,
+    @location(1) albedo: vec4f,
+}
+
+@fragment
+fn fs_albedo(in: ShadedOut) -> FirstHit {
+    var l = frame.light_dir.xyz;
+    if (!is_directional()) {
+        l = in.world - frame.light_pos.xyz;
+    }
+    var cos_n = 0.0;
+    if (dot(in.normal, in.normal) > 1e-12 && dot(l, l) > 1e-12) {
+        cos_n = abs(dot(normalize(in.normal), normalize(l)));
+    }
+    let m = mesh_materials[in.material];
+    return FirstHit(vec4f(dot(frame.axis.xyz, in.world), 0.0, 0.0, 1.0), vec4f(m.rgb * cos_n, 1.0));
+}

@@ -26,7 +26,8 @@
 struct Propagate {
     fractions: vec4f, // x = forward-cone share f_A, y = back-cone share f_B, z = tan^2(cone), w = longest free path
     params: vec4f,    // x = back window W (steps, 1: none), y = kernel (0 Gaussian, 1 box), z = most taps per side, w = 1 with occluders
-    back: vec4f,      // x = window depth along the light (world units), y = 1 for the two energy-keeping streams
+    back: vec4f,      // x = window depth along the light (world units), y = 1 for the two energy-keeping streams, z, w = the streams' mean cosines mu_F, mu_B
+    bounce: vec4f,    // x = 1 with light bounced off surfaces (a SurfaceBounce node), y = medium samples from the window's end to the surface
 }
 
 @group(2) @binding(0) var scatter_src: texture_2d<f32>;
@@ -35,8 +36,11 @@ struct Propagate {
 @group(2) @binding(2) var light_depth: texture_2d<f32>;
 // The back channel B reaching this slab.
 @group(2) @binding(3) var back_in: texture_2d<f32>;
+// With a SurfaceBounce node: the prepass's light-albedo map, the first opaque hit's albedo
+// times its cosine to the light (else the light buffer, not read).
+@group(2) @binding(4) var light_albedo: texture_2d<f32>;
 // Read-only storage, not uniform, like every parameter buffer (see slicing/frame.wgsl).
-@group(2) @binding(4) var<storage, read> model: Propagate;
+@group(2) @binding(5) var<storage, read> model: Propagate;
 
 struct Propagated {
     @location(0) scattered: vec4f,
@@ -120,17 +124,55 @@ fn over_step(k: vec3f, l: f32) -> vec3f {
 //     sqrt(sigma_a (sigma_a + 2 sigma_s f_B)), Kubelka-Munk's rate);
 //   - what each step sends back returns through the steps before it, decaying at a_B.
 // `t` and `s` are the direct light and S reaching the next slab.
+//
+// With a SurfaceBounce node the window ends at the light ray's first opaque hit, and when
+// that lies beyond the window, `model.bounce.y` more steps reach it. The hit reflects the
+// direct light and S reaching it (Lambertian, albedo rho, cosine cos_n to the light): its
+// exitance is M = rho cos_n (T + S) per unit area across the ray. The returning stream is
+// given the diffuse field's fluence there, 2 M, so B = 2 mu_B M (the eye shades fluence
+// B / mu_B), and decays at a_B on its way back like the medium's own back-scattered light.
 fn streams_returned(uv: vec2f, t: vec3f, s: vec3f, step: f32, cos_l: f32, window: u32) -> vec3f {
     let f_f = model.fractions.x;
     let f_b = model.fractions.y;
     let mu_f = model.back.z;
     let mu_b = model.back.w;
+    let z0 = slice.z + frame.axis.w * 0.5;
+    let reach = f32(window - 1u) * step;
+    var steps = window - 1u;
+    // Distance along the ray from the next slab to the surface (-1: none) and its rho cos_n.
+    var surface = -1.0;
+    var reflectance = vec3f(0.0);
+    var tail = step;
+    if (model.bounce.x > 0.5) {
+        let hit = first_hit(uv);
+        let d = (hit.w - z0) / cos_l;
+        if (hit.w < 1e37 && d > 0.0) {
+            surface = d;
+            reflectance = hit.rgb;
+            if (d > reach) {
+                tail = (d - reach) / model.bounce.y;
+                steps += u32(model.bounce.y);
+            }
+        }
+    }
     var tj = t;
     var sj = s;
     var up = vec3f(1.0);
     var returned = vec3f(0.0);
-    for (var j = 1u; j < window; j++) {
-        let z = slice.z + frame.axis.w * 0.5 + (f32(j) - 0.5) * step * cos_l;
+    for (var j = 0u; j < steps; j++) {
+        var a = f32(j) * step;
+        var l = step;
+        if (j >= window - 1u) {
+            a = reach + f32(j - (window - 1u)) * tail;
+            l = tail;
+        }
+        if (surface >= 0.0) {
+            l = min(l, surface - a);
+            if (l <= 0.0) {
+                break;
+            }
+        }
+        let z = z0 + (a + 0.5 * l) * cos_l;
         let m = sample_medium(light_ray_at(uv, z));
         let sigma_t = m.x;
         let sigma_s = sigma_t * m.yzw;
@@ -141,13 +183,29 @@ fn streams_returned(uv: vec2f, t: vec3f, s: vec3f, step: f32, cos_l: f32, window
         let b_b = sigma_s * f_b / mu_b;
         let d = a_b - a_s;
         let k = 0.5 * (sqrt(max(d * d + 4.0 * (a_s * a_b - b_s * b_b), vec3f(0.0))) - d);
-        returned += up * (sigma_s * f_b * tj * over_step(vec3f(sigma_t) + a_b, step) + b_s * sj * over_step(k + a_b, step));
-        let tau = exp(-sigma_t * step);
-        sj = sj * exp(-k * step) + tj * (1.0 - tau) * m.yzw * f_f;
+        returned += up * (sigma_s * f_b * tj * over_step(vec3f(sigma_t) + a_b, l) + b_s * sj * over_step(k + a_b, l));
+        let tau = exp(-sigma_t * l);
+        sj = sj * exp(-k * l) + tj * (1.0 - tau) * m.yzw * f_f;
         tj = tj * tau;
-        up *= exp(-a_b * step);
+        up *= exp(-a_b * l);
+    }
+    // The steps end at the surface where there is one.
+    if (surface >= 0.0) {
+        returned += up * (2.0 * mu_b) * reflectance * (tj + sj);
     }
     return returned;
+}
+
+// The light ray of uv's first opaque hit (the light-depth map's nearest texel): rgb = its
+// albedo times its cosine to the light, w = its s.x (3.0e38 where none).
+fn first_hit(uv: vec2f) -> vec4f {
+    let d = depth_uv_of_light_uv(uv);
+    if (any(d < vec2f(0.0)) || any(d > vec2f(1.0))) {
+        return vec4f(0.0, 0.0, 0.0, 3.0e38);
+    }
+    let size = vec2i(textureDimensions(light_depth));
+    let texel = clamp(vec2i(d * vec2f(size)), vec2i(0), size - vec2i(1));
+    return vec4f(textureLoad(light_albedo, texel, 0).rgb, textureLoad(light_depth, texel, 0).x);
 }
 
 @fragment

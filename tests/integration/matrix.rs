@@ -85,7 +85,7 @@ fn every_shipped_pipeline_renders_every_light_kind() {
         .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 11, "{names:?}");
+    assert_eq!(names.len(), 12, "{names:?}");
     let size = (40, 40);
     let mut images = std::collections::BTreeMap::new();
     let mut problems = Vec::new();

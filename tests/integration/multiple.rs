@@ -597,3 +597,116 @@ fn multiple_scattering_keeps_the_energy_of_full_transport() {
     targets::all_held("multiple.keeps_energy.", &held);
     targets::all_held("multiple.rmse.", &held);
 }
+
+/// The directional light of [`fog_over_floor`], tilted 35 degrees from the vertical.
+const TILTED: &str = "Directional(direction: (0.45, -1.0, -0.5), irradiance: (4.0, 4.0, 4.0))";
+
+/// A fog slab over a floor of albedo `floor` under `light`, in general position: the camera
+/// oblique, nothing else in the scene (black background, no ambient), so that all of the
+/// slab's light from below is the floor's bounce.
+fn fog_over_floor(floor: f32, light: &str) -> String {
+    format!(
+        r#"Scene(
+    camera: Perspective(eye: (2.3, 1.9, 2.7), target: (0.0, 0.45, 0.0), up: (0.0, 1.0, 0.0), fov_y_deg: 40.0),
+    lights: [{light}],
+    volumes: [Volume(
+        bounds: (min: (-0.9, 0.45, -0.9), max: (0.9, 0.95, 0.9)),
+        data: Procedural((kind: Homogeneous, resolution: (8, 8, 8))),
+        transfer: (extinction: [(0.0, 2.0), (1.0, 2.0)], albedo: [(0.0, (0.85, 0.85, 0.85))], density_scale: 1.0),
+    )],
+    meshes: [Mesh(source: Plane(size: (5.0, 5.0)), material: (albedo: ({floor}, {floor}, {floor})))],
+    phase_g: 0.2,
+    ambient: (0.0, 0.0, 0.0),
+    background: (0.0, 0.0, 0.0),
+)"#
+    )
+}
+
+/// The light bounced once off opaque surfaces (`SurfaceBounce`, in mixed_multiple.ron)
+/// against full transport: it must add light and bring mixed_multiple closer to the truth
+/// than it is without the node (mixed_multiple_no_bounce.ron) on scenes with a bright floor
+/// under the medium (the target: mean radiance within 5% of the truth's), and change nothing
+/// where the surfaces are black.
+#[test]
+fn surface_bounce_returns_the_light_surfaces_reflect() {
+    let Some(gpu) = gpu() else { return };
+    let point = "Point(position: (0.8, 2.6, -0.9), intensity: (14.0, 14.0, 14.0))";
+    let cases = [
+        ("fog over a white floor", fog_over_floor(0.9, TILTED)),
+        ("fog over a grey floor", fog_over_floor(0.5, TILTED)),
+        (
+            "fog over a white floor, point light",
+            fog_over_floor(0.9, point),
+        ),
+        ("cloud over meshes", MIXED.to_owned()),
+    ];
+    let without = pipeline("mixed_multiple_no_bounce", "VoxelSpacing(1.0)");
+    let with = pipeline("mixed_multiple", "VoxelSpacing(1.0)");
+    {
+        // A black floor reflects nothing: the bounce must leave the image as it was (the
+        // window's steps are the same; only their float arithmetic differs).
+        let scene = scene(&fog_over_floor(0.0, TILTED));
+        let _g = gpu_lock();
+        let (_, a) = render(gpu, scene.clone(), &without, REF_SIZE);
+        let (_, b) = render(gpu, scene, &with, REF_SIZE);
+        let worst = a
+            .hdr
+            .data
+            .iter()
+            .zip(&b.hdr.data)
+            .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs()))
+            .fold(0.0f32, f32::max);
+        let mean = mean_radiance(&a.hdr) as f32;
+        assert!(
+            worst <= 1e-4 * mean,
+            "over a black floor the bounce changed a pixel by {worst} (mean radiance {mean})"
+        );
+    }
+    let mut rows = Vec::new();
+    for (name, text) in cases {
+        let scene = scene(&text);
+        let truth = reference(&scene, name, 1);
+        let _g = gpu_lock();
+        let measure = |p: &PipelineFile| {
+            let (_, out) = render(gpu, scene.clone(), p, REF_SIZE);
+            let report = compare(&out.hdr, &truth, Tonemap::Aces, 0.0).unwrap();
+            (
+                mean_radiance(&out.hdr) / mean_radiance(&truth),
+                report.flip_mean,
+            )
+        };
+        let hard = measure(&pipeline("mixed_hard", "VoxelSpacing(1.0)"));
+        rows.push((name, hard, measure(&without), measure(&with)));
+    }
+    println!(
+        "mean radiance over full transport's, and FLIP against it ({REF_SPP} spp, {}x{}):",
+        REF_SIZE.0, REF_SIZE.1
+    );
+    for (name, h, m, b) in &rows {
+        println!(
+            "  {name:<36} mixed_hard {:.3} (FLIP {:.4}), without the bounce {:.3} ({:.4}), mixed_multiple {:.3} ({:.4})",
+            h.0, h.1, m.0, m.1, b.0, b.1
+        );
+    }
+    let mut held = std::collections::BTreeSet::new();
+    for (name, _, m, b) in &rows {
+        assert!(
+            b.0 > m.0 && b.1 < m.1,
+            "{name}: with the bounce mean radiance {:.3} of the truth's and FLIP {:.4}, without \
+             {:.3} and {:.4}: the bounce must add light and come closer to full transport",
+            b.0,
+            b.1,
+            m.0,
+            m.1
+        );
+        let id = format!("bounce.keeps_energy.{name}");
+        targets::hold(
+            &id,
+            (b.0 - 1.0).abs() <= 0.05,
+            b.0,
+            "mixed_multiple's mean radiance within 5% of full transport's",
+        );
+        held.insert(id);
+    }
+    targets::all_held("bounce.keeps_energy.", &held);
+}

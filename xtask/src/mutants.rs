@@ -88,6 +88,14 @@ pub const MUTANTS: &[Mutant] = &[
         tests: &[INTEGRATION],
     },
     Mutant {
+        name: "bounce-reflection-25pct",
+        what: "light bounced off surfaces 25% too bright (the surface bounce's reflection)",
+        file: "shaders/scatter/scatter_propagate.wgsl",
+        find: "        returned += up * (2.0 * mu_b) * reflectance * (tj + sj);",
+        replace: "        returned += 1.25 * up * (2.0 * mu_b) * reflectance * (tj + sj); // MUTANT",
+        tests: &[INTEGRATION],
+    },
+    Mutant {
         name: "reference-nee-from-second-event",
         what: "the reference's direct light counted from the second scattering event on (its \
                event count off by one)",

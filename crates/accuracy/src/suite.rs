@@ -20,13 +20,17 @@ pub enum Feature {
     Soft,
     Multiple,
     SoftMultiple,
+    /// Multiple scattering without the light bounced off surfaces (mixed_multiple without
+    /// its `SurfaceBounce` node); mixed scenes only.
+    MultipleNoBounce,
 }
 
-pub const FEATURES: [Feature; 4] = [
+pub const FEATURES: [Feature; 5] = [
     Feature::Hard,
     Feature::Soft,
     Feature::Multiple,
     Feature::SoftMultiple,
+    Feature::MultipleNoBounce,
 ];
 
 impl Feature {
@@ -36,11 +40,15 @@ impl Feature {
             Feature::Soft => "soft",
             Feature::Multiple => "multiple",
             Feature::SoftMultiple => "soft_multiple",
+            Feature::MultipleNoBounce => "multiple_no_bounce",
         }
     }
     /// Whether the family models multiple scattering (then its truth is full transport).
     pub fn multiple(self) -> bool {
-        matches!(self, Feature::Multiple | Feature::SoftMultiple)
+        matches!(
+            self,
+            Feature::Multiple | Feature::SoftMultiple | Feature::MultipleNoBounce
+        )
     }
     /// Whether the family models area lights.
     pub fn soft(self) -> bool {
@@ -591,6 +599,12 @@ pub fn claims(s: &SceneResult) -> Vec<Claim> {
             "soft_multiple_no_worse_than_soft",
             Feature::SoftMultiple,
             Feature::Soft,
+            Truth::Full,
+        ),
+        (
+            "bounce_no_worse_than_none",
+            Feature::Multiple,
+            Feature::MultipleNoBounce,
             Truth::Full,
         ),
     ];

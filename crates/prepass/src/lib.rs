@@ -14,7 +14,7 @@ use lightprop_frame_graph::{
     RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_scene::Camera;
-use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
+use lightprop_slicing::gpu::{GBUFFER, LIGHT_ALBEDO, LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
 };
@@ -74,6 +74,11 @@ pub struct PolygonPrepassParams {
     /// exactly when the pipeline has a `SoftShadows` node.
     #[serde(skip)]
     pub exits: bool,
+    /// Also keep the first opaque hit's albedo times its cosine to the light per light ray
+    /// (`light_albedo`), what it reflects: the surface bounce reads it. Not written in files:
+    /// on exactly when the pipeline has a `SurfaceBounce` node.
+    #[serde(skip)]
+    pub albedo: bool,
     /// Shadow-map depth bias and normal offset, in light-depth texels.
     #[serde(default = "default_bias")]
     pub depth_bias: f32,
@@ -100,6 +105,7 @@ impl Default for PolygonPrepassParams {
             light_depth_size: default_depth_size(),
             shadows: true,
             exits: false,
+            albedo: false,
             depth_bias: default_bias(),
             normal_offset: default_offset(),
         }
@@ -179,6 +185,8 @@ struct PrepassGpu {
     light_depth: wgpu::TextureView,
     targets: Vec<TextureHandle>,
     light_target: TextureHandle,
+    /// With `albedo`: the light-albedo map, written by the light pass beside the depth.
+    albedo_target: Option<TextureHandle>,
     /// With `exits`: the nearest-back-face pipeline, its depth view and target.
     exit: Option<(wgpu::RenderPipeline, wgpu::TextureView, TextureHandle)>,
     scene: SceneHandles,
@@ -199,6 +207,7 @@ impl PassType for PolygonPrepass {
     fn new(mut params: PolygonPrepassParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
         params.validate()?;
         params.exits = ctx.has_feature(features::SOFT_SHADOWS);
+        params.albedo = ctx.has_feature(features::SURFACE_BOUNCE);
         Ok(PolygonPrepass {
             params,
             gbuffer: GBUFFER.map(|(name, f)| ctx.renderable(name, f)),
@@ -293,6 +302,16 @@ impl Pass for PolygonPrepass {
         if self.params.exits {
             slots.push(Slot::write(LIGHT_EXIT.0, depth_map));
         }
+        if self.params.albedo {
+            let albedo_map = ResourceDesc::Texture2d {
+                format: LIGHT_ALBEDO.1,
+                size: SizeRule::Fixed {
+                    width: self.params.light_depth_size,
+                    height: self.params.light_depth_size,
+                },
+            };
+            slots.push(Slot::write(LIGHT_ALBEDO.0, albedo_map));
+        }
         slots
     }
 
@@ -315,14 +334,28 @@ impl Pass for PolygonPrepass {
         let less = wgpu::CompareFunction::Less;
         let main = ("vs", "fs");
         let gbuffer = pipeline(ctx, "prepass/gbuffer.wgsl", main, layout, &formats, less)?;
-        let light = pipeline(
-            ctx,
-            "prepass/light_depth.wgsl",
-            main,
-            layout,
-            &[kit::target(self.depth_format)],
-            less,
-        )?;
+        let light = if self.params.albedo {
+            let targets = [kit::target(self.depth_format), kit::target(LIGHT_ALBEDO.1)];
+            let entries = ("vs_albedo", "fs_albedo");
+            pipeline(
+                ctx,
+                "prepass/light_depth.wgsl",
+                entries,
+                layout,
+                &targets,
+                less,
+            )?
+        } else {
+            let targets = [kit::target(self.depth_format)];
+            pipeline(
+                ctx,
+                "prepass/light_depth.wgsl",
+                main,
+                layout,
+                &targets,
+                less,
+            )?
+        };
         let size = |slot| {
             ctx.size(slot)
                 .ok_or_else(|| PassError::new(format!("slot `{slot}` has no size")))
@@ -355,6 +388,11 @@ impl Pass for PolygonPrepass {
             light_depth,
             targets,
             light_target: ctx.texture(LIGHT_DEPTH.0)?,
+            albedo_target: if self.params.albedo {
+                Some(ctx.texture(LIGHT_ALBEDO.0)?)
+            } else {
+                None
+            },
             exit,
             scene,
             block: ctx.buffer(features::POLYGONS_BLOCK.resource)?,
@@ -409,6 +447,10 @@ impl PreparedPass for PrepassGpu {
             .map(|&t| ctx.view(t))
             .collect::<Result<Vec<_>, _>>()?;
         let light_view = ctx.view(gpu.light_target)?;
+        let albedo_view = match gpu.albedo_target {
+            Some(target) => Some(ctx.view(target)?),
+            None => None,
+        };
         let exit_view = match &gpu.exit {
             Some((_, _, target)) => Some(ctx.view(*target)?),
             None => None,
@@ -435,7 +477,7 @@ impl PreparedPass for PrepassGpu {
         light_map_pass(
             encoder,
             "prepass light depth",
-            light_view,
+            (light_view, albedo_view),
             &gpu.light_depth,
             draws.then_some(&gpu.light),
             &scene,
@@ -445,7 +487,7 @@ impl PreparedPass for PrepassGpu {
             light_map_pass(
                 encoder,
                 "prepass light exit",
-                exit_view,
+                (exit_view, None),
                 depth,
                 draws.then_some(pipeline),
                 &scene,
@@ -457,11 +499,12 @@ impl PreparedPass for PrepassGpu {
 }
 
 /// One light-space map (first hits or exits): cleared to NO_HIT, then the opaque triangles
-/// drawn with `pipeline` (none: left empty, the unshadowed baseline or no meshes).
+/// drawn with `pipeline` (none: left empty, the unshadowed baseline or no meshes). The
+/// target's second view, where there is one, is the light-albedo map, cleared to 0.
 fn light_map_pass(
     encoder: &mut wgpu::CommandEncoder,
     label: &str,
-    target: &wgpu::TextureView,
+    (target, albedo): (&wgpu::TextureView, Option<&wgpu::TextureView>),
     depth: &wgpu::TextureView,
     pipeline: Option<&wgpu::RenderPipeline>,
     scene: &kit::SceneGroups<'_>,
@@ -473,10 +516,12 @@ fn light_map_pass(
         b: 0.0,
         a: 1.0,
     });
+    let mut targets = vec![(target, no_hit)];
+    targets.extend(albedo.map(|v| (v, wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT))));
     let mut pass = begin_pass(
         encoder,
         label,
-        &[(target, no_hit)],
+        &targets,
         Some(depth_attachment(depth)),
         None,
     );

@@ -28,14 +28,11 @@ fn check(lib: &lightprop_gpu::ShaderLibrary) {
         check_bindings(lib, name, ("vs", "fs"), &layouts).unwrap_or_else(|e| panic!("{e}"));
     }
     assert_eq!(shaders, 2, "gbuffer.wgsl and light_depth.wgsl");
-    // The exit map's pipeline (`exits: true`).
-    check_bindings(
-        lib,
-        "prepass/light_depth.wgsl",
-        ("vs_faces", "fs_exit"),
-        &layouts,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    // The exit map's pipeline (`exits: true`) and the albedo map's (`albedo: true`).
+    for entries in [("vs_faces", "fs_exit"), ("vs_albedo", "fs_albedo")] {
+        check_bindings(lib, "prepass/light_depth.wgsl", entries, &layouts)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
 }
 
 #[test]

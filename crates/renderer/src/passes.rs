@@ -50,6 +50,10 @@ pub const EMBEDDED_PIPELINES: &[(&str, &str)] = &[
         include_str!("../../../pipelines/mixed_multiple.ron"),
     ),
     (
+        "mixed_multiple_no_bounce.ron",
+        include_str!("../../../pipelines/mixed_multiple_no_bounce.ron"),
+    ),
+    (
         "volume_soft.ron",
         include_str!("../../../pipelines/volume_soft.ron"),
     ),

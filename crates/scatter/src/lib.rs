@@ -7,12 +7,16 @@
 //!   feature, with which the eye and surface passes shade with the model.
 //! - [`ScatterPropagate`] (per slice, cone model) carries that channel one slab on: lateral
 //!   spread by variance, forward-cone scattering, the back-scattering window, attenuation.
+//! - [`SurfaceBounce`] (frame) returns light bounced once off opaque surfaces to the medium
+//!   through the back stream (the prepass's light-albedo map, read by `ScatterPropagate`).
 //! - [`LightBlur`] is a separable Gaussian blur of chosen light-buffer channels by a fixed
 //!   world-space radius per slice.
 
+mod bounce;
 mod model;
 mod propagate;
 
+pub use bounce::{MAX_TAIL, SurfaceBounce, SurfaceBounceModel, SurfaceBounceParams};
 pub use model::{
     ConeConstants, ConeParams, DEFAULT_BACK_CONE, Kernel, Model, OctaveParams, SCATTER_FORMAT,
     ScatterModel, ScatteredPhase, Scattering, ScatteringParams, default_cone, hg_cone_mass,
@@ -58,6 +62,7 @@ pub fn register(registry: &mut PassRegistry) {
         .add::<LightBlur>()
         .add::<Scattering>()
         .add::<ScatterPropagate>()
+        .add::<SurfaceBounce>()
         .feature_shader(lightprop_slicing::features::SCATTERING, FEATURE_SHADER);
 }
 

@@ -1,11 +1,12 @@
 //! `ScatterPropagate`: the cone model's per-slice step (shaders/scatter/scatter_propagate.wgsl).
 
+use crate::bounce::SurfaceBounceModel;
 use crate::model::{Kernel, SCATTER_FORMAT, ScatterModel, scatter_desc};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::gpu::LIGHT_DEPTH;
+use lightprop_slicing::gpu::{LIGHT_ALBEDO, LIGHT_DEPTH};
 use lightprop_slicing::kit::{
     self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
 };
@@ -17,7 +18,8 @@ pub const MAX_SPREAD_TAPS: u32 = 32;
 
 /// Parameters of `ScatterPropagate`: none. With polygon shadows (a `PolygonPrepass` with
 /// `shadows: true`), opaque polygons (the prepass's light-depth map) stop scattered light at
-/// the slice whose interval holds their first hit.
+/// the slice whose interval holds their first hit; with a `SurfaceBounce` node the back
+/// window goes on to that hit and returns what it reflects (the light-albedo map).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScatterPropagateParams {}
@@ -28,6 +30,7 @@ struct PropagateUniform {
     fractions: [f32; 4],
     params: [f32; 4],
     back: [f32; 4],
+    bounce: [f32; 4],
 }
 
 /// Per slice: blurs the scattered channel by the spread the last slab owed, then adds this
@@ -36,6 +39,8 @@ struct PropagateUniform {
 /// attenuation.
 pub struct ScatterPropagate {
     occluders: bool,
+    /// Light bounced off surfaces (a `SurfaceBounce` node).
+    bounce: bool,
     /// The polygons' uniform block, in mixed scenes.
     features: kit::FeatureGroup,
     light_format: wgpu::TextureFormat,
@@ -45,6 +50,7 @@ pub struct ScatterPropagate {
 
 struct PropagateGpu {
     occluders: bool,
+    bounce: bool,
     features: Option<kit::PreparedFeatures>,
     /// The x blur and the update (which blurs in y); the scratch is the update's input.
     blur: kit::SeparableBlur,
@@ -55,6 +61,7 @@ struct PropagateGpu {
     back_output: TextureHandle,
     light: TextureHandle,
     depth: Option<TextureHandle>,
+    albedo: Option<TextureHandle>,
     output: TextureHandle,
     scene: SceneHandles,
 }
@@ -74,6 +81,7 @@ impl PassType for ScatterPropagate {
         Ok(ScatterPropagate {
             features: kit::FeatureGroup::of(ctx, &[features::POLYGONS_BLOCK]),
             occluders: ctx.has_feature(features::POLYGON_SHADOWS),
+            bounce: ctx.has_feature(features::SURFACE_BOUNCE),
             light_format: ctx.format(LIGHT_BUFFER, wgpu::TextureFormat::Rgba16Float),
             format: ctx.format(SCATTER_BUFFER, SCATTER_FORMAT),
             depth_format: ctx.renderable(LIGHT_DEPTH.0, LIGHT_DEPTH.1),
@@ -103,6 +111,12 @@ impl Pass for ScatterPropagate {
         if self.occluders {
             slots.push(Slot::read(LIGHT_DEPTH.0, as_written(self.depth_format)));
         }
+        if self.bounce {
+            slots.extend([
+                Slot::consume::<SurfaceBounceModel>("surface_bounce"),
+                Slot::read(LIGHT_ALBEDO.0, as_written(LIGHT_ALBEDO.1)),
+            ]);
+        }
         slots.extend(self.features.slots());
         slots
     }
@@ -110,7 +124,7 @@ impl Pass for ScatterPropagate {
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
-        let layout = texture_layout(device, "scatter propagate inputs", 4, true);
+        let layout = texture_layout(device, "scatter propagate inputs", 5, true);
         let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
@@ -154,10 +168,12 @@ impl Pass for ScatterPropagate {
                 fractions: [0.0; 4],
                 params: [1.0, 0.0, MAX_SPREAD_TAPS as f32, 0.0],
                 back: [0.0; 4],
+                bounce: [0.0; 4],
             }),
         );
         Ok(Box::new(PropagateGpu {
             occluders: self.occluders,
+            bounce: self.bounce,
             features,
             blur,
             layout,
@@ -168,6 +184,11 @@ impl Pass for ScatterPropagate {
             light: ctx.texture("light")?,
             depth: if self.occluders {
                 Some(ctx.texture(LIGHT_DEPTH.0)?)
+            } else {
+                None
+            },
+            albedo: if self.bounce {
+                Some(ctx.texture(LIGHT_ALBEDO.0)?)
             } else {
                 None
             },
@@ -192,6 +213,11 @@ impl PreparedPass for PropagateGpu {
                 ),
             ));
         };
+        let tail = if self.bounce {
+            ctx.get::<SurfaceBounceModel>()?.tail
+        } else {
+            0
+        };
         let tan = c.cone.tan();
         let values = PropagateUniform {
             fractions: [c.forward, c.back, tan * tan, c.max_free_path],
@@ -210,6 +236,7 @@ impl PreparedPass for PropagateGpu {
                 c.forward_cos,
                 c.back_cos,
             ],
+            bounce: [if self.bounce { 1.0 } else { 0.0 }, tail as f32, 0.0, 0.0],
         };
         ctx.queue()
             .write_buffer(&gpu.params, 0, bytemuck::bytes_of(&values));
@@ -224,6 +251,10 @@ impl PreparedPass for PropagateGpu {
             None => light,
         };
         let back = ctx.view(gpu.back_input)?;
+        let albedo = match gpu.albedo {
+            Some(a) => ctx.view(a)?,
+            None => light,
+        };
         let group = |source: &wgpu::TextureView| {
             use kit::Bind::{Buffer, View};
             let bindings = [
@@ -231,6 +262,7 @@ impl PreparedPass for PropagateGpu {
                 View(light),
                 View(depth),
                 View(back),
+                View(albedo),
                 Buffer(&gpu.params),
             ];
             gpu.layout
@@ -259,7 +291,7 @@ mod tests {
         let [on, _] = kit::feature_shader_variants();
         let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
-        let own = kit::texture_layout_entries(4, true);
+        let own = kit::texture_layout_entries(5, true);
         // Group 3: the polygons' block, in mixed scenes.
         let blocks = kit::feature_layout_entries(&[features::POLYGONS_BLOCK]);
         for fs in ["fs_blur_x", "fs_update"] {
@@ -278,7 +310,8 @@ mod tests {
             PropagateUniform {
                 fractions,
                 params,
-                back
+                back,
+                bounce
             }
         );
     }

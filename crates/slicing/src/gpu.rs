@@ -73,6 +73,12 @@ pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
 /// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
 pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) = ("light_exit", wgpu::TextureFormat::R32Float);
 
+/// The polygon prepass's light-albedo map (kept with a `SurfaceBounce` node), beside the
+/// light-depth map (same size): per light ray, the first opaque hit's albedo times the cosine
+/// between its shading normal and the light (rgb), 0 where none.
+pub const LIGHT_ALBEDO: (&str, wgpu::TextureFormat) =
+    ("light_albedo", wgpu::TextureFormat::Rgba16Float);
+
 /// One volume's box and transfer function.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]

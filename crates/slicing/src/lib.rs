@@ -30,6 +30,10 @@ pub mod features {
     /// channel, polygon shadows are percentage-closer over the light's shape, and the
     /// prepass keeps each light ray's exit from the first closed mesh.
     pub const SOFT_SHADOWS: &str = "soft_shadows";
+    /// Light bounced off opaque surfaces (a `SurfaceBounce` node): the prepass keeps each
+    /// light ray's first opaque hit's reflectance (`light_albedo`), and the scattering
+    /// propagation returns the light those surfaces reflect into the back stream.
+    pub const SURFACE_BOUNCE: &str = "surface_bounce";
 
     /// The polygon feature's uniform block (crates/prepass's `PolygonUniforms`), read by every
     /// pass that draws or shades meshes or their shadows.
