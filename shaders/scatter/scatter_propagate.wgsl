@@ -39,8 +39,11 @@ struct Propagate {
 // With a SurfaceBounce node: the prepass's light-albedo map, the first opaque hit's albedo
 // times its cosine to the light (else the light buffer, not read).
 @group(2) @binding(4) var light_albedo: texture_2d<f32>;
+// With a SurfaceBounce node: the summed-area table of the first hits' exitance under the
+// direct light (scatter/surface_bounce.wgsl; else the light buffer, not read).
+@group(2) @binding(5) var bounce_exitance: texture_2d<f32>;
 // Read-only storage, not uniform, like every parameter buffer (see slicing/frame.wgsl).
-@group(2) @binding(5) var<storage, read> model: Propagate;
+@group(2) @binding(6) var<storage, read> model: Propagate;
 
 struct Propagated {
     @location(0) scattered: vec4f,
@@ -131,6 +134,9 @@ fn over_step(k: vec3f, l: f32) -> vec3f {
 // exitance is M = rho cos_n (T + S) per unit area across the ray. The returning stream is
 // given the diffuse field's fluence there, 2 M, so B = 2 mu_B M (the eye shades fluence
 // B / mu_B), and decays at a_B on its way back like the medium's own back-scattered light.
+// The direct light's part, rho cos_n T, is the exitance table's mean over a box of half-width
+// 1.5 times the hit's distance: a point at height h over a diffuse floor gathers half its
+// fluence from within sqrt(3) h, so the lit floor around a shadow lights what is above it.
 fn streams_returned(uv: vec2f, t: vec3f, s: vec3f, step: f32, cos_l: f32, window: u32) -> vec3f {
     let f_f = model.fractions.x;
     let f_b = model.fractions.y;
@@ -191,9 +197,52 @@ fn streams_returned(uv: vec2f, t: vec3f, s: vec3f, step: f32, cos_l: f32, window
     }
     // The steps end at the surface where there is one.
     if (surface >= 0.0) {
-        returned += up * (2.0 * mu_b) * reflectance * (tj + sj);
+        let hit_z = z0 + surface * cos_l;
+        // The table holds exitance under the light's irradiance at each hit; the channels
+        // hold light in units of the irradiance where the eye shades them.
+        let e = light_at(light_ray_at(uv, z0)).irradiance;
+        let mean = box_exitance(depth_uv_of_light_uv(uv), 1.5 * surface / table_texel_world(hit_z));
+        let direct = select(vec3f(0.0), mean / max(e, vec3f(1e-30)), e > vec3f(1e-20));
+        returned += up * (2.0 * mu_b) * (direct + reflectance * sj);
     }
     return returned;
+}
+
+// The exitance table's mean over the box of half-width r texels around uv (light-depth map
+// coordinates, at least the texel itself); texels outside the table count as no surface.
+fn box_exitance(uv: vec2f, r: f32) -> vec3f {
+    let size = vec2i(textureDimensions(bounce_exitance));
+    let c = uv * vec2f(size) - 0.5;
+    let half = max(r, 0.5);
+    let lo = vec2i(floor(c - half));
+    let hi = vec2i(floor(c + half));
+    let area = f32((hi.x - lo.x) * (hi.y - lo.y));
+    let a = clamp(lo, vec2i(-1), size - vec2i(1));
+    let b = clamp(hi, vec2i(-1), size - vec2i(1));
+    let sum = table_at(b) - table_at(vec2i(a.x, b.y)) - table_at(vec2i(b.x, a.y)) + table_at(a);
+    return max(sum, vec3f(0.0)) / max(area, 1.0);
+}
+
+// The table's sum over [0, p.x] x [0, p.y]; 0 left of or above the table.
+fn table_at(p: vec2i) -> vec3f {
+    if (p.x < 0 || p.y < 0) {
+        return vec3f(0.0);
+    }
+    return textureLoad(bounce_exitance, p, 0).rgb;
+}
+
+// World size of one exitance-table texel on the plane at s.x = z (the table spans the
+// light-depth map's rectangle, which widens with depth for a point light): the mean of the
+// two axes.
+fn table_texel_world(z: f32) -> f32 {
+    let size = vec2f(textureDimensions(bounce_exitance));
+    var scale = 1.0;
+    if (light_kind() > 0.5) {
+        let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
+        scale = abs((z - sp) / (frame.slices.w - sp));
+    }
+    let t = scale / (polygons.depth_rect.zw * size);
+    return max(0.5 * (t.x + t.y), 1e-12);
 }
 
 // The light ray of uv's first opaque hit (the light-depth map's nearest texel): rgb = its

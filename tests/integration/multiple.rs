@@ -631,9 +631,15 @@ fn fog_over_floor(floor: f32, light: &str) -> String {
 fn surface_bounce_returns_the_light_surfaces_reflect() {
     let Some(gpu) = gpu() else { return };
     let point = "Point(position: (0.8, 2.6, -0.9), intensity: (14.0, 14.0, 14.0))";
+    // A spot whose cone lights the slab and only part of the floor around its shadow.
+    let spot = "Spot(position: (-1.1, 2.7, 0.9), direction: (0.45, -1.0, -0.35), intensity: (16.0, 16.0, 16.0), outer_deg: 32.0, inner_deg: 22.0)";
     let cases = [
         ("fog over a white floor", fog_over_floor(0.9, TILTED)),
         ("fog over a grey floor", fog_over_floor(0.5, TILTED)),
+        (
+            "fog over a white floor, spot light",
+            fog_over_floor(0.9, spot),
+        ),
         (
             "fog over a white floor, point light",
             fog_over_floor(0.9, point),

@@ -91,8 +91,8 @@ pub const MUTANTS: &[Mutant] = &[
         name: "bounce-reflection-25pct",
         what: "light bounced off surfaces 25% too bright (the surface bounce's reflection)",
         file: "shaders/scatter/scatter_propagate.wgsl",
-        find: "        returned += up * (2.0 * mu_b) * reflectance * (tj + sj);",
-        replace: "        returned += 1.25 * up * (2.0 * mu_b) * reflectance * (tj + sj); // MUTANT",
+        find: "        returned += up * (2.0 * mu_b) * (direct + reflectance * sj);",
+        replace: "        returned += 1.25 * up * (2.0 * mu_b) * (direct + reflectance * sj); // MUTANT",
         tests: &[INTEGRATION],
     },
     Mutant {

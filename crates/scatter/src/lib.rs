@@ -16,7 +16,9 @@ mod bounce;
 mod model;
 mod propagate;
 
-pub use bounce::{MAX_TAIL, SurfaceBounce, SurfaceBounceModel, SurfaceBounceParams};
+pub use bounce::{
+    EXITANCE, MARCH_STEPS, MAX_TAIL, SurfaceBounce, SurfaceBounceModel, SurfaceBounceParams,
+};
 pub use model::{
     ConeConstants, ConeParams, DEFAULT_BACK_CONE, Kernel, Model, OctaveParams, SCATTER_FORMAT,
     ScatterModel, ScatteredPhase, Scattering, ScatteringParams, default_cone, hg_cone_mass,
@@ -43,6 +45,10 @@ pub const SHADERS: &[(&str, &str)] = &[
     (
         "scatter/scatter_propagate.wgsl",
         include_str!("../../../shaders/scatter/scatter_propagate.wgsl"),
+    ),
+    (
+        "scatter/surface_bounce.wgsl",
+        include_str!("../../../shaders/scatter/surface_bounce.wgsl"),
     ),
 ];
 

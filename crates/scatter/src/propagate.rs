@@ -1,6 +1,6 @@
 //! `ScatterPropagate`: the cone model's per-slice step (shaders/scatter/scatter_propagate.wgsl).
 
-use crate::bounce::SurfaceBounceModel;
+use crate::bounce::{EXITANCE, SurfaceBounceModel, exitance_desc};
 use crate::model::{Kernel, SCATTER_FORMAT, ScatterModel, scatter_desc};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
@@ -61,7 +61,8 @@ struct PropagateGpu {
     back_output: TextureHandle,
     light: TextureHandle,
     depth: Option<TextureHandle>,
-    albedo: Option<TextureHandle>,
+    /// With the bounce: the light-albedo map and the exitance table.
+    albedo: Option<(TextureHandle, TextureHandle)>,
     output: TextureHandle,
     scene: SceneHandles,
 }
@@ -115,6 +116,7 @@ impl Pass for ScatterPropagate {
             slots.extend([
                 Slot::consume::<SurfaceBounceModel>("surface_bounce"),
                 Slot::read(LIGHT_ALBEDO.0, as_written(LIGHT_ALBEDO.1)),
+                Slot::read(EXITANCE.0, exitance_desc(SizeRule::AsWritten)),
             ]);
         }
         slots.extend(self.features.slots());
@@ -124,7 +126,7 @@ impl Pass for ScatterPropagate {
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
-        let layout = texture_layout(device, "scatter propagate inputs", 5, true);
+        let layout = texture_layout(device, "scatter propagate inputs", 6, true);
         let features = self.features.prepare(ctx)?;
         let mut layouts = scene.layouts(ctx)?;
         layouts.push(Some(layout.get()));
@@ -188,7 +190,7 @@ impl Pass for ScatterPropagate {
                 None
             },
             albedo: if self.bounce {
-                Some(ctx.texture(LIGHT_ALBEDO.0)?)
+                Some((ctx.texture(LIGHT_ALBEDO.0)?, ctx.texture(EXITANCE.0)?))
             } else {
                 None
             },
@@ -251,9 +253,9 @@ impl PreparedPass for PropagateGpu {
             None => light,
         };
         let back = ctx.view(gpu.back_input)?;
-        let albedo = match gpu.albedo {
-            Some(a) => ctx.view(a)?,
-            None => light,
+        let (albedo, exitance) = match gpu.albedo {
+            Some((a, e)) => (ctx.view(a)?, ctx.view(e)?),
+            None => (light, light),
         };
         let group = |source: &wgpu::TextureView| {
             use kit::Bind::{Buffer, View};
@@ -263,6 +265,7 @@ impl PreparedPass for PropagateGpu {
                 View(depth),
                 View(back),
                 View(albedo),
+                View(exitance),
                 Buffer(&gpu.params),
             ];
             gpu.layout
@@ -291,7 +294,7 @@ mod tests {
         let [on, _] = kit::feature_shader_variants();
         let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
-        let own = kit::texture_layout_entries(5, true);
+        let own = kit::texture_layout_entries(6, true);
         // Group 3: the polygons' block, in mixed scenes.
         let blocks = kit::feature_layout_entries(&[features::POLYGONS_BLOCK]);
         for fs in ["fs_blur_x", "fs_update"] {
