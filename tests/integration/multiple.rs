@@ -364,12 +364,19 @@ const REF_SIZE: (u32, u32) = (96, 96);
 const REF_SPP: u32 = 512;
 
 fn reference(scene: &Scene, name: &str, seed: u64) -> HdrImage {
+    reference_with(scene, name, seed, None)
+}
+
+/// Full transport, or with `Some(0)` surface bounces, the medium's multiple scattering with
+/// surfaces lit by direct light only.
+fn reference_with(scene: &Scene, name: &str, seed: u64, surface_bounces: Option<u32>) -> HdrImage {
     let settings = RenderSettings {
         width: REF_SIZE.0,
         height: REF_SIZE.1,
         mode: Mode::Multiple,
         spp: REF_SPP,
         seed,
+        surface_bounces,
         ..RenderSettings::default()
     };
     let cache = ReferenceCache::new(root().join("target/lightprop-cache/reference"));
@@ -715,4 +722,41 @@ fn surface_bounce_returns_the_light_surfaces_reflect() {
         held.insert(id);
     }
     targets::all_held("bounce.keeps_energy.", &held);
+
+    // The light the bounce adds against the light surfaces add in the truth, where the eye
+    // sees only the medium: the fog slab from its side, the floor under it out of view. There
+    // full transport less `--surface-bounces 0` is the medium lit by the floor (and the few
+    // paths that meet the floor twice), what the node models.
+    let side = fog_over_floor(0.9, TILTED).replace(
+        "eye: (2.3, 1.9, 2.7), target: (0.0, 0.45, 0.0), up: (0.0, 1.0, 0.0), fov_y_deg: 40.0",
+        "eye: (0.0, 0.5, 3.5), target: (0.0, 0.75, 0.0), up: (0.0, 1.0, 0.0), fov_y_deg: 14.0",
+    );
+    let scene = scene(&side);
+    let full = reference(&scene, "fog seen from its side", 1);
+    let direct = reference_with(&scene, "fog seen from its side", 1, Some(0));
+    let _g = gpu_lock();
+    let (_, a) = render(gpu, scene.clone(), &without, REF_SIZE);
+    let (_, b) = render(gpu, scene, &with, REF_SIZE);
+    let added = mean_radiance(&b.hdr) - mean_radiance(&a.hdr);
+    let truth = mean_radiance(&full) - mean_radiance(&direct);
+    let ratio = added / truth;
+    println!(
+        "fog seen from its side: the bounce adds {added:.5} of mean radiance, surfaces add \
+         {truth:.5} in the truth (ratio {ratio:.3}); without the bounce {:.3} of full \
+         transport's mean, with it {:.3}",
+        mean_radiance(&a.hdr) / mean_radiance(&full),
+        mean_radiance(&b.hdr) / mean_radiance(&full)
+    );
+    assert!(
+        truth > 0.05 * mean_radiance(&full),
+        "the side view's surface light ({truth:.5}) is too small a share of full transport's \
+         mean radiance ({:.5}) to measure the bounce by",
+        mean_radiance(&full)
+    );
+    targets::hold(
+        "bounce.adds_what_surfaces_add.fog seen from its side",
+        (ratio - 1.0).abs() <= 0.1,
+        ratio,
+        "the light the bounce adds within 10% of what surfaces add in full transport",
+    );
 }

@@ -2,8 +2,10 @@
 //! [`hold`]: a target that is met passes; one that is not fails, unless the registry lists it
 //! as a known shortfall with the value measured when it was entered. A listed shortfall that
 //! is met now fails too, until its entry is removed, so the registry never hides a target that
-//! was reached. Every shortfall a run meets is printed and written to
-//! `target/shortfalls/<id>.txt`, which `.ci/run` lists after the tests.
+//! was reached; and so does one whose value moved more than [`DRIFT`] from the registered
+//! measurement, so an entry cannot hide a regression (or a deliberate error) either. Every
+//! shortfall a run meets is printed and written to `target/shortfalls/<id>.txt`, which
+//! `.ci/run` lists after the tests.
 
 use super::harness::root;
 use serde::Deserialize;
@@ -25,6 +27,10 @@ pub struct Shortfall {
     /// Why it is short, and what is planned.
     pub why: String,
 }
+
+/// How far (relative) a shortfall's value may move from its registered measurement before the
+/// test fails: past it the entry must be measured again and updated, with the reason.
+pub const DRIFT: f64 = 0.1;
 
 /// The registry, read once.
 pub fn registry() -> &'static [Shortfall] {
@@ -57,6 +63,15 @@ pub fn hold(id: &str, met: bool, value: f64, target: &str) {
              tests/targets.ron"
         ),
         (false, Some(s)) => {
+            let moved = (value - s.measured).abs();
+            assert!(
+                moved <= DRIFT * s.measured.abs().max(1e-9),
+                "target {id} missed, and its value moved from the registered {:.4} to \
+                 {value:.4} (more than {:.0}%): a regression, or a change to measure again and \
+                 record in tests/targets.ron with its reason",
+                s.measured,
+                DRIFT * 100.0
+            );
             let line = format!(
                 "SHORTFALL {id}: {value:.4} against {target} (registered {:.4} on {}; {})",
                 s.measured, s.on, s.why
