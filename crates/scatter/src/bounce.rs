@@ -20,7 +20,7 @@ use lightprop_frame_graph::{
     UpdateContext,
 };
 use lightprop_slicing::gpu::{LIGHT_ALBEDO, LIGHT_DEPTH};
-use lightprop_slicing::kit::{self, PipelineDesc, SceneHandles, Shader, render_pipeline};
+use lightprop_slicing::kit::{self, SceneHandles};
 use lightprop_slicing::{LIGHT_BUFFER, features};
 use serde::Deserialize;
 
@@ -175,34 +175,19 @@ impl Pass for SurfaceBounce {
         let scene = SceneHandles::new(ctx, false)?;
         let layout = kit::texture_layout(device, "surface bounce inputs", 4, true);
         let features = self.features.prepare(ctx)?;
-        let [exitance, rows, cols] = {
-            let mut layouts = scene.layouts(ctx)?;
-            layouts.push(Some(layout.get()));
-            layouts.extend(features.as_ref().map(|f| Some(f.layout())));
-            let shader = Shader::new(
-                ctx,
-                &lightprop_slicing::shader_library(crate::SHADERS),
-                "scatter/surface_bounce.wgsl",
-            )?;
-            let pipeline = |fs| {
-                render_pipeline(
-                    ctx,
-                    &shader,
-                    &PipelineDesc {
-                        entries: ("vs", fs),
-                        layouts: &layouts,
-                        targets: &[kit::target(EXITANCE.1)],
-                        depth: None,
-                        constants: &[],
-                    },
-                )
-            };
+        let target = [kit::target(EXITANCE.1)];
+        let [exitance, rows, cols] = crate::fullscreen_pipelines(
+            ctx,
+            &scene,
+            &layout,
+            features.as_ref(),
+            "scatter/surface_bounce.wgsl",
             [
-                pipeline("fs_exitance")?,
-                pipeline("fs_rows")?,
-                pipeline("fs_cols")?,
-            ]
-        };
+                ("fs_exitance", &target),
+                ("fs_rows", &target),
+                ("fs_cols", &target),
+            ],
+        )?;
         let size = ctx.size(EXITANCE.0).ok_or_else(|| {
             PassError::of(
                 PassErrorKind::Binding,
@@ -305,5 +290,30 @@ impl PreparedPass for BounceGpu {
         }
         gpu.sums.record(ctx, &scene, [&rows, &cols], &[table]);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lightprop_slicing::gpu::scene_layout_entries;
+
+    #[test]
+    fn bounce_pipelines_fit_their_layouts() {
+        let [on, _] = kit::feature_shader_variants();
+        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
+        let scene = scene_layout_entries();
+        let own = kit::texture_layout_entries(4, true);
+        // Group 3: the polygons' block (the light-depth map's rectangle).
+        let blocks = kit::feature_layout_entries(&[features::POLYGONS_BLOCK]);
+        for fs in ["fs_exitance", "fs_rows", "fs_cols"] {
+            kit::check_bindings(
+                &lib,
+                "scatter/surface_bounce.wgsl",
+                ("vs", fs),
+                &[Some(&scene), None, Some(&own), Some(&blocks)],
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        }
     }
 }

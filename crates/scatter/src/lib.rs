@@ -62,6 +62,40 @@ pub const FEATURE_SHADER: lightprop_frame_graph::FeatureShader =
         off: include_str!("../../../shaders/scatter/feature_scattering_off.wgsl"),
     };
 
+/// The fullscreen pipelines (vertex entry `vs`) of one of this crate's passes in `shader`, one
+/// per (fragment entry, colour targets), over the scene's groups (0, and 1 per slice), the
+/// pass's own group 2 and, where it reads any, the feature blocks at group 3.
+pub(crate) fn fullscreen_pipelines<const N: usize>(
+    ctx: &PrepareContext<'_>,
+    scene: &SceneHandles,
+    own: &kit::GroupLayout,
+    features: Option<&kit::PreparedFeatures>,
+    shader: &str,
+    entries: [(&str, &[Option<wgpu::ColorTargetState>]); N],
+) -> Result<[wgpu::RenderPipeline; N], PassError> {
+    let mut layouts = scene.layouts(ctx)?;
+    layouts.push(Some(own.get()));
+    layouts.extend(features.map(|f| Some(f.layout())));
+    let shader = Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?;
+    let mut built = Vec::with_capacity(N);
+    for (fs, targets) in entries {
+        built.push(render_pipeline(
+            ctx,
+            &shader,
+            &PipelineDesc {
+                entries: ("vs", fs),
+                layouts: &layouts,
+                targets,
+                depth: None,
+                constants: &[],
+            },
+        )?);
+    }
+    Ok(built
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("one pipeline per entry")))
+}
+
 /// Adds this crate's passes to `registry`.
 pub fn register(registry: &mut PassRegistry) {
     registry

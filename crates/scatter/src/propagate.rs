@@ -7,9 +7,7 @@ use lightprop_frame_graph::{
     PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
 use lightprop_slicing::gpu::{LIGHT_ALBEDO, LIGHT_DEPTH};
-use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
-};
+use lightprop_slicing::kit::{self, SceneHandles, texture_layout};
 use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER, features};
 use serde::Deserialize;
 
@@ -128,30 +126,18 @@ impl Pass for ScatterPropagate {
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "scatter propagate inputs", 6, true);
         let features = self.features.prepare(ctx)?;
-        let mut layouts = scene.layouts(ctx)?;
-        layouts.push(Some(layout.get()));
-        layouts.extend(features.as_ref().map(|f| Some(f.layout())));
-        let shader = Shader::new(
-            ctx,
-            &lightprop_slicing::shader_library(crate::SHADERS),
-            "scatter/scatter_propagate.wgsl",
-        )?;
         let format = ctx.format("scattered_out").unwrap_or(self.format);
-        let pipeline = |fs, targets: &[Option<wgpu::ColorTargetState>]| {
-            render_pipeline(
-                ctx,
-                &shader,
-                &PipelineDesc {
-                    entries: ("vs", fs),
-                    layouts: &layouts,
-                    targets,
-                    depth: None,
-                    constants: &[],
-                },
-            )
-        };
-        let blur_x = pipeline("fs_blur_x", &[kit::target(format)])?;
-        let update = pipeline("fs_update", &[kit::target(format), kit::target(format)])?;
+        let [blur_x, update] = crate::fullscreen_pipelines(
+            ctx,
+            &scene,
+            &layout,
+            features.as_ref(),
+            "scatter/scatter_propagate.wgsl",
+            [
+                ("fs_blur_x", &[kit::target(format)]),
+                ("fs_update", &[kit::target(format), kit::target(format)]),
+            ],
+        )?;
         let size = ctx.size("scattered_out").ok_or_else(|| {
             PassError::of(PassErrorKind::Binding, "slot `scattered_out` has no size")
         })?;
