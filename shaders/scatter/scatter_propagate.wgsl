@@ -53,12 +53,7 @@ struct Propagated {
 // World size of one scatter texel along x and y on this slice's plane.
 fn texel_world() -> vec2f {
     let size = vec2f(textureDimensions(scatter_src));
-    var scale = 1.0;
-    if (light_kind() > 0.5) {
-        let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
-        scale = abs((slice.z - sp) / (frame.slices.w - sp));
-    }
-    return max(scale / (frame.light_rect.zw * size), vec2f(1e-12));
+    return max(light_spread_at(slice.z) / (frame.light_rect.zw * size), vec2f(1e-12));
 }
 
 // S at texel blurred along `step` by the variance it owes (its alpha, world units squared);
@@ -236,12 +231,7 @@ fn table_at(p: vec2i) -> vec3f {
 // two axes.
 fn table_texel_world(z: f32) -> f32 {
     let size = vec2f(textureDimensions(bounce_exitance));
-    var scale = 1.0;
-    if (light_kind() > 0.5) {
-        let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
-        scale = abs((z - sp) / (frame.slices.w - sp));
-    }
-    let t = scale / (polygons.depth_rect.zw * size);
+    let t = light_spread_at(z) / (polygons.depth_rect.zw * size);
     return max(0.5 * (t.x + t.y), 1e-12);
 }
 
@@ -252,8 +242,7 @@ fn first_hit(uv: vec2f) -> vec4f {
     if (any(d < vec2f(0.0)) || any(d > vec2f(1.0))) {
         return vec4f(0.0, 0.0, 0.0, 3.0e38);
     }
-    let size = vec2i(textureDimensions(light_depth));
-    let texel = clamp(vec2i(d * vec2f(size)), vec2i(0), size - vec2i(1));
+    let texel = depth_texel(light_depth, d);
     return vec4f(textureLoad(light_albedo, texel, 0).rgb, textureLoad(light_depth, texel, 0).x);
 }
 

@@ -30,8 +30,7 @@ fn fs_exitance(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     // The light-buffer coordinate of the same light ray.
     let q = polygons.depth_rect.xy + d / polygons.depth_rect.zw;
     let uv = (q - frame.light_rect.xy) * frame.light_rect.zw;
-    let size = vec2i(textureDimensions(light_depth));
-    let texel = clamp(vec2i(d * vec2f(size)), vec2i(0), size - vec2i(1));
+    let texel = depth_texel(light_depth, d);
     let hit = textureLoad(light_depth, texel, 0).x;
     if (hit >= 1e37) {
         return vec4f(0.0);

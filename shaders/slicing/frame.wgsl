@@ -190,6 +190,15 @@ fn light_spread(x: vec3f) -> f32 {
     return max(dot(s, x - p), 1e-6) / max(frame.slices.w - dot(s, p), 1e-6);
 }
 
+// The same for the plane at s.x = z.
+fn light_spread_at(z: f32) -> f32 {
+    if (is_directional()) {
+        return 1.0;
+    }
+    let sp = dot(frame.axis.xyz, frame.light_pos.xyz);
+    return max(z - sp, 1e-6) / max(frame.slices.w - sp, 1e-6);
+}
+
 // Unoccluded irradiance of the key light at x, and its propagation direction there.
 struct LightAt {
     irradiance: vec3f,

@@ -176,6 +176,13 @@ fn eye_t(ray: Ray, x: vec3f) -> f32 {
 
 // Fraction of the light ray through light-buffer coordinate uv whose first opaque hit lies
 // in (lo, hi]: 2x2 bilinear coverage of the light-depth map.
+// The texel of a light-space map (the light-depth map's size) nearest light-depth
+// coordinate d, clamped to the map.
+fn depth_texel(depth: texture_2d<f32>, d: vec2f) -> vec2i {
+    let size = vec2i(textureDimensions(depth));
+    return clamp(vec2i(d * vec2f(size)), vec2i(0), size - vec2i(1));
+}
+
 fn occluded_between(depth: texture_2d<f32>, uv: vec2f, lo: f32, hi: f32) -> f32 {
     if (polygons.depth_params.w < 0.5) {
         return 0.0;

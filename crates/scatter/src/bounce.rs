@@ -264,11 +264,10 @@ impl PreparedPass for BounceGpu {
             ];
             gpu.layout.group(ctx.device(), "surface bounce", &bindings)
         };
-        let row_sums = &gpu.sums.scratch()[0];
-        // The exitance pass reads `source` only for its size.
-        let first = group(row_sums);
+        // The column sums read the row sums; the exitance pass reads `source` only for its
+        // size, so it takes the same group.
+        let cols = group(&gpu.sums.scratch()[0]);
         let rows = group(&gpu.own);
-        let cols = group(row_sums);
         let blocks = gpu.features.as_ref().map(|f| f.group(ctx)).transpose()?;
         let mut scene = gpu.scene.groups(ctx)?;
         scene.features = blocks.as_ref();
@@ -285,7 +284,7 @@ impl PreparedPass for BounceGpu {
             );
             pass.set_pipeline(&gpu.exitance);
             scene.set(&mut pass);
-            pass.set_bind_group(2, &first, &[]);
+            pass.set_bind_group(2, &cols, &[]);
             pass.draw(0..3, 0..1);
         }
         gpu.sums.record(ctx, &scene, [&rows, &cols], &[table]);

@@ -31,9 +31,7 @@ use lightprop_frame_graph::{
     PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
 };
 use lightprop_slicing::LIGHT_BUFFER;
-use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, render_pipeline, texture_layout,
-};
+use lightprop_slicing::kit::{self, SceneHandles, Shader, texture_layout};
 use serde::Deserialize;
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -62,9 +60,9 @@ pub const FEATURE_SHADER: lightprop_frame_graph::FeatureShader =
         off: include_str!("../../../shaders/scatter/feature_scattering_off.wgsl"),
     };
 
-/// The fullscreen pipelines (vertex entry `vs`) of one of this crate's passes in `shader`, one
-/// per (fragment entry, colour targets), over the scene's groups (0, and 1 per slice), the
-/// pass's own group 2 and, where it reads any, the feature blocks at group 3.
+/// The fullscreen pipelines of one of this crate's passes in `shader`
+/// ([`kit::fullscreen_pipelines`]) over the scene's groups (0, and 1 per slice), the pass's
+/// own group 2 and, where it reads any, the feature blocks at group 3.
 pub(crate) fn fullscreen_pipelines<const N: usize>(
     ctx: &PrepareContext<'_>,
     scene: &SceneHandles,
@@ -77,23 +75,7 @@ pub(crate) fn fullscreen_pipelines<const N: usize>(
     layouts.push(Some(own.get()));
     layouts.extend(features.map(|f| Some(f.layout())));
     let shader = Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?;
-    let mut built = Vec::with_capacity(N);
-    for (fs, targets) in entries {
-        built.push(render_pipeline(
-            ctx,
-            &shader,
-            &PipelineDesc {
-                entries: ("vs", fs),
-                layouts: &layouts,
-                targets,
-                depth: None,
-                constants: &[],
-            },
-        )?);
-    }
-    Ok(built
-        .try_into()
-        .unwrap_or_else(|_| unreachable!("one pipeline per entry")))
+    kit::fullscreen_pipelines(ctx, &shader, &layouts, entries)
 }
 
 /// Adds this crate's passes to `registry`.
@@ -210,33 +192,22 @@ impl Pass for LightBlur {
         let device = ctx.device();
         let scene = SceneHandles::new(ctx, true)?;
         let layout = texture_layout(device, "light blur inputs", 1, true);
-        let mut layouts = scene.layouts(ctx)?;
-        layouts.push(Some(layout.get()));
-        let shader = Shader::new(
+        let target = [kit::target(self.format)];
+        let [h, v] = fullscreen_pipelines(
             ctx,
-            &lightprop_slicing::shader_library(SHADERS),
+            &scene,
+            &layout,
+            None,
             "scatter/light_blur.wgsl",
+            [("fs_h", &target), ("fs_v", &target)],
         )?;
-        let pass = |fs| {
-            render_pipeline(
-                ctx,
-                &shader,
-                &PipelineDesc {
-                    entries: ("vs", fs),
-                    layouts: &layouts,
-                    targets: &[kit::target(self.format)],
-                    depth: None,
-                    constants: &[],
-                },
-            )
-        };
         let size = ctx
             .size("light")
             .ok_or_else(|| PassError::new("slot `light` has no size"))?;
         let blur = kit::SeparableBlur::new(
             device,
             "light blur",
-            (pass("fs_h")?, pass("fs_v")?),
+            (h, v),
             size,
             &[("light blur scratch", self.format)],
             wgpu::Color::WHITE,

@@ -48,7 +48,6 @@ pub struct ScatterPropagate {
 
 struct PropagateGpu {
     occluders: bool,
-    bounce: bool,
     features: Option<kit::PreparedFeatures>,
     /// The x blur and the update (which blurs in y); the scratch is the update's input.
     blur: kit::SeparableBlur,
@@ -161,7 +160,6 @@ impl Pass for ScatterPropagate {
         );
         Ok(Box::new(PropagateGpu {
             occluders: self.occluders,
-            bounce: self.bounce,
             features,
             blur,
             layout,
@@ -201,7 +199,8 @@ impl PreparedPass for PropagateGpu {
                 ),
             ));
         };
-        let tail = if self.bounce {
+        let bounce = self.albedo.is_some();
+        let tail = if bounce {
             ctx.get::<SurfaceBounceModel>()?.tail
         } else {
             0
@@ -224,7 +223,7 @@ impl PreparedPass for PropagateGpu {
                 c.forward_cos,
                 c.back_cos,
             ],
-            bounce: [if self.bounce { 1.0 } else { 0.0 }, tail as f32, 0.0, 0.0],
+            bounce: [if bounce { 1.0 } else { 0.0 }, tail as f32, 0.0, 0.0],
         };
         ctx.queue()
             .write_buffer(&gpu.params, 0, bytemuck::bytes_of(&values));

@@ -460,17 +460,35 @@ pub fn fullscreen_pipeline(
     layouts: &[Option<Layout<'_>>],
     targets: &[Option<wgpu::ColorTargetState>],
 ) -> Result<wgpu::RenderPipeline, PassError> {
-    render_pipeline(
-        ctx,
-        shader,
-        &PipelineDesc {
-            entries: ("vs", "fs"),
-            layouts,
-            targets,
-            depth: None,
-            constants: &[],
-        },
-    )
+    let [pipeline] = fullscreen_pipelines(ctx, shader, layouts, [("fs", targets)])?;
+    Ok(pipeline)
+}
+
+/// Fullscreen pipelines of one shader (vertex entry `vs`, no depth), one per fragment entry
+/// and its colour targets: a pass's passes, e.g. a separable blur's two halves.
+pub fn fullscreen_pipelines<const N: usize>(
+    ctx: &PrepareContext<'_>,
+    shader: &Shader,
+    layouts: &[Option<Layout<'_>>],
+    entries: [(&str, &[Option<wgpu::ColorTargetState>]); N],
+) -> Result<[wgpu::RenderPipeline; N], PassError> {
+    let mut built = Vec::with_capacity(N);
+    for (fs, targets) in entries {
+        built.push(render_pipeline(
+            ctx,
+            shader,
+            &PipelineDesc {
+                entries: ("vs", fs),
+                layouts,
+                targets,
+                depth: None,
+                constants: &[],
+            },
+        )?);
+    }
+    Ok(built
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("one pipeline per entry")))
 }
 
 /// An unblended colour target writing every channel of `format`.

@@ -26,9 +26,7 @@ use lightprop_frame_graph::{
     UpdateContext,
 };
 use lightprop_slicing::gpu::SOFT_BUFFER;
-use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline, texture_layout,
-};
+use lightprop_slicing::kit::{self, SceneHandles, Shader, begin_pass, texture_layout};
 use lightprop_slicing::{LIGHT_BUFFER, SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 
@@ -400,26 +398,20 @@ impl Pass for SoftShadow {
         let light_format = ctx.format("light").unwrap_or(self.light_format);
         let format = ctx.format("soft_out").unwrap_or(self.format);
         let targets = [kit::target(light_format), kit::target(format)];
-        let pipeline = |fs| {
-            render_pipeline(
-                ctx,
-                &shader,
-                &PipelineDesc {
-                    entries: ("vs", fs),
-                    layouts: &layouts,
-                    targets: &targets,
-                    depth: None,
-                    constants: &[],
-                },
-            )
-        };
+        let [x, y] = kit::fullscreen_pipelines(
+            ctx,
+            &shader,
+            &layouts,
+            [("fs_x", &targets), ("fs_y", &targets)],
+        )?;
+
         let size = ctx
             .size("soft_out")
             .ok_or_else(|| PassError::new("slot `soft_out` has no size"))?;
         let blur = kit::SeparableBlur::new(
             device,
             "soft shadow",
-            (pipeline("fs_x")?, pipeline("fs_y")?),
+            (x, y),
             size,
             &[
                 ("soft shadow light scratch", light_format),
