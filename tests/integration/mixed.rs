@@ -510,3 +510,165 @@ fn a_box_on_the_ground_casts_its_shadow_from_its_foot_to_its_length() {
         "beyond the shadow the ground is lit: {err_lit}"
     );
 }
+
+/// A one-sided sheet a small gap in front of a surface shadows it: the contact resolution
+/// docs/mixed.md states. A receiver point is lit when its light depth (along the slicing
+/// axis), less the normal offset and the depth bias, lies before the first hit the map holds
+/// for its light ray. So a sheet parallel to the light plane shadows a surface behind it once
+/// the gap along the axis exceeds `depth_bias + normal_offset` light-depth texels (1 + 1.5 =
+/// 2.5 by default), and nearer sheets leak (the price of no shadow acne). Under a tilted
+/// light seen obliquely, a gap of 3 texels of a coarse 32-texel map: a bias one texel larger
+/// than stated lights the whole shadow.
+#[test]
+fn a_sheet_three_light_texels_in_front_of_a_surface_shadows_it() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let l = Vec3::new(0.35, -1.0, 0.25).normalize();
+    // The view 75 degrees from the light, so the shadow shows beside the sheet.
+    let view = glam::Quat::from_axis_angle(l.cross(Vec3::Z).normalize(), 75f32.to_radians()) * l;
+    let eye = -view * 3.6;
+    // The slicing axis for a medium-free scene centred at the origin (SlicePlan::new).
+    let axis = if view.dot(l) >= 0.0 {
+        view + l
+    } else {
+        l - view
+    }
+    .normalize();
+    let q = glam::Quat::from_rotation_arc(Vec3::Y, -axis);
+    let (a, b, c) = q.to_euler(glam::EulerRot::XYZ);
+    let rotate = Vec3::new(a.to_degrees(), b.to_degrees(), c.to_degrees());
+    let frame = lightprop::scene::Transform {
+        rotate_deg: rotate,
+        ..Default::default()
+    }
+    .matrix();
+    let n = frame.transform_vector3(Vec3::Y).normalize();
+    assert!(n.dot(-axis) > 0.99999, "the sheets face the light plane");
+    let (tu, tw) = (
+        frame.transform_vector3(Vec3::X).normalize(),
+        frame.transform_vector3(Vec3::Z).normalize(),
+    );
+    let (half_recv, half_occ) = (1.2f32, 0.6f32);
+    let side = 32u32;
+    let shipped = std::fs::read_to_string(root().join("pipelines/mixed_hard.ron")).unwrap();
+    let coarse = shipped.replace(
+        "light_depth_size: 2048",
+        &format!("light_depth_size: {side}"),
+    );
+    assert_ne!(coarse, shipped, "the edit must find the prepass");
+    let p =
+        lightprop::PipelineFile::parse("mixed_hard.ron (32-texel light depth)", &coarse).unwrap();
+    let text = |gap: f32| {
+        format!(
+            "Scene(
+                camera: Perspective(eye: {}, target: (0.0, 0.0, 0.0), fov_y_deg: 45.0),
+                lights: [Directional(direction: {}, irradiance: (2.0, 2.0, 2.0))],
+                meshes: [
+                    Mesh(source: Plane(size: ({s}, {s})), transform: (rotate_deg: {r}),
+                         material: (albedo: (0.8, 0.8, 0.8))),
+                    Mesh(source: Plane(size: ({o}, {o})), transform: (rotate_deg: {r}, translate: {t}),
+                         material: (albedo: (0.5, 0.5, 0.5))),
+                ],
+            )",
+            v(eye),
+            v(l),
+            s = 2.0 * half_recv,
+            o = 2.0 * half_occ,
+            r = v(rotate),
+            t = v(n * gap),
+        )
+    };
+    // The texel: the light-depth map covers the meshes' box on the light plane, which the
+    // gap hardly changes; measured on the scene itself.
+    let texel_of = |out: &lightprop::RenderOutput| {
+        assert!(
+            out.plan.axis.dot(axis) > 0.99999,
+            "slicing axis {} against {axis}",
+            out.plan.axis
+        );
+        lightprop::regions::light_depth_frame(&out.plan, &out.plan.extent).texel_size((side, side))
+    };
+    let (_, out) = render(gpu, scene(&text(0.1)), &p, (16, 16));
+    let texel = texel_of(&out);
+    let gap = 3.0 * texel;
+    let s = scene(&text(gap));
+    let size = (128, 128);
+    let (_, out) = render(gpu, s.clone(), &p, size);
+    let texel_now = texel_of(&out);
+    assert!(
+        (texel_now - texel).abs() < 0.01 * texel,
+        "texel {texel_now} against {texel} probed"
+    );
+    let lit = 0.8 * INV_PI * 2.0 * l.dot(axis);
+    // The 2x2 filter reads texels up to one away: 1.5 texels from an edge the answer is full.
+    // The normal offset (1.5 texels toward the light) moves the lookup across the light by
+    // 1.5 tan(light, axis) texels: the shadow's edges by as much.
+    let margin = 1.5 * texel;
+    let tan = l.angle_between(axis).tan();
+    let edge = (1.5 + 1.5 * tan) * texel;
+    let (mut dark, mut n_dark, mut worst_lit, mut n_lit) = (0.0f32, 0, 0.0f32, 0);
+    // Where the ray through pixel point (px, py) meets the receiver: 0 in full shadow, 1
+    // fully lit, None hidden by the sheet, off the receiver or near an edge.
+    let class = |px: f32, py: f32| {
+        let ray = s.camera.ray_pixel(px, py, size.0, size.1);
+        let hit = |c: Vec3| {
+            let t = n.dot(c - ray.origin) / n.dot(ray.dir);
+            (t, ray.origin + ray.dir * t - c)
+        };
+        let radius = |d: Vec3| d.dot(tu).abs().max(d.dot(tw).abs());
+        let (t_occ, d_occ) = hit(n * gap);
+        let (t_recv, d_recv) = hit(Vec3::ZERO);
+        // The receiver point's light ray meets the sheet's plane this far from its centre.
+        let shade = radius(d_recv - l * (gap / l.dot(axis)));
+        if t_recv <= 0.0
+            || radius(d_recv) > half_recv - margin
+            || (t_occ < t_recv && radius(d_occ) < half_occ)
+        {
+            None
+        } else if shade < half_occ - edge {
+            Some(0)
+        } else if shade > half_occ + edge {
+            Some(1)
+        } else {
+            None
+        }
+    };
+    for y in 0..size.1 {
+        for x in 0..size.0 {
+            // The whole pixel in one class (antialiasing blends a pixel's area).
+            let (fx, fy) = (x as f32, y as f32);
+            let c = class(fx + 0.5, fy + 0.5);
+            if [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                .iter()
+                .any(|&(a, b)| class(fx + a, fy + b) != c)
+            {
+                continue;
+            }
+            let got = out.hdr.get(x, y)[0];
+            match c {
+                Some(0) => {
+                    dark = dark.max(got);
+                    n_dark += 1;
+                }
+                Some(_) => {
+                    worst_lit = worst_lit.max((got - lit).abs() / lit);
+                    n_lit += 1;
+                }
+                None => {}
+            }
+        }
+    }
+    println!(
+        "texel {texel:.4}, gap {gap:.4}: shadow {n_dark} px, max radiance {dark:.5} (lit {lit:.4}); \
+         lit {n_lit} px, max rel err {worst_lit:.4}"
+    );
+    assert!(
+        n_dark > 100 && n_lit > 500,
+        "{n_dark} shadow, {n_lit} lit pixels"
+    );
+    assert!(
+        dark < 0.01 * lit,
+        "a sheet 3 texels in front shadows the surface: radiance {dark} against {lit} lit"
+    );
+    assert!(worst_lit < 0.01, "no acne on the lit surface: {worst_lit}");
+}
