@@ -92,6 +92,13 @@ enum Content {
     Link(String),
     /// A copy of a repository file.
     Copy(String),
+    /// A copy of a repository file with `bytes` (as in `Bytes`) written over it from byte
+    /// `at` on: one damaged field in a real file.
+    Damaged {
+        from: String,
+        at: usize,
+        bytes: String,
+    },
 }
 
 fn fill(text: &str, dir: &Path) -> String {
@@ -173,6 +180,16 @@ fn write_content(path: &Path, content: &Content, templates: &BTreeMap<String, St
             return;
         }
         Content::Copy(p) => std::fs::read(super::harness::root().join(p)).unwrap(),
+        Content::Damaged { from, at, bytes } => {
+            let mut out = std::fs::read(super::harness::root().join(from)).unwrap();
+            let patch = bytes_of(bytes);
+            assert!(
+                *at + patch.len() <= out.len(),
+                "{from}: damage past its end"
+            );
+            out[*at..*at + patch.len()].copy_from_slice(&patch);
+            out
+        }
     };
     std::fs::write(path, bytes).unwrap();
 }

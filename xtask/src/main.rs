@@ -329,6 +329,7 @@ const FUZZ_TARGETS: &[&str] = &[
     "raw",
     "obj",
     "nifti",
+    "vdb",
 ];
 
 /// `cargo xtask fuzz TARGET MINUTES`: `cargo +nightly fuzz run TARGET` in `fuzz/` for that

@@ -135,8 +135,7 @@ fn files_it_cannot_read_say_why() {
     std::fs::create_dir_all(&dir).unwrap();
     let good = std::fs::read(data("cloud.vdb")).unwrap();
     // Not a VDB file at all, an empty one, and the real file cut at many lengths: errors,
-    // never a panic. (A byte changed inside the tree can make vdb-rs allocate what a damaged
-    // size field claims and abort; docs/volume-files.md lists this gap.)
+    // never a panic. (Damaged size fields: damaged_size_fields_give_errors_not_aborts.)
     let mut cases: Vec<(String, Vec<u8>)> = vec![
         ("text.vdb".into(), b"Scene(camera: ...)".to_vec()),
         ("empty.vdb".into(), Vec::new()),
@@ -205,5 +204,54 @@ fn the_scene_picks_a_grid_by_name() {
     assert!(
         e.contains("volumes[0].data.grid") && e.contains("not an OpenVDB file"),
         "{e}"
+    );
+}
+
+/// Every field of cloud.vdb that reads as a plausible size (an i64 byte count of a block, a
+/// u32 length of a name, string or metadata value) set to a huge value: an error that names
+/// the file, never an abort (vdb-rs 0.6 allocated what such a field claimed; the patched copy
+/// in crates/vdb-rs checks it against the bytes left).
+#[test]
+fn damaged_size_fields_give_errors_not_aborts() {
+    let good = std::fs::read(data("cloud.vdb")).unwrap();
+    let len = good.len() as i64;
+    let dir = std::env::temp_dir().join(format!("lightprop-vdb-sizes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("v.vdb");
+    let (mut tried, mut refused, mut damaged) = (0, 0, 0);
+    let mut damage = |at: usize, bytes: &[u8]| {
+        let mut b = good.clone();
+        b[at..at + bytes.len()].copy_from_slice(bytes);
+        std::fs::write(&p, &b).unwrap();
+        tried += 1;
+        if let Err(e) = read_volume_file(&p, None) {
+            let e = e.to_string();
+            assert!(e.contains(&p.display().to_string()), "byte {at}: {e}");
+            assert!(
+                !(e.contains("damaged") && e.contains("re-save")),
+                "byte {at}: damage is not an unsupported feature: {e}"
+            );
+            refused += 1;
+            damaged += usize::from(e.contains("the file is damaged"));
+        }
+    };
+    for at in 0..good.len() - 8 {
+        let v = i64::from_le_bytes(good[at..at + 8].try_into().unwrap());
+        if (16..len).contains(&v) || (-len..-16).contains(&v) {
+            let huge: i64 = if v > 0 { 1 << 40 } else { -(1 << 40) };
+            damage(at, &huge.to_le_bytes());
+            damage(at, &i64::MIN.to_le_bytes());
+        }
+        let w = u32::from_le_bytes(good[at..at + 4].try_into().unwrap());
+        if (1..64).contains(&w) {
+            damage(at, &0xffff_fff0u32.to_le_bytes());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    println!("{tried} damaged size fields, {refused} refused, {damaged} as damage");
+    assert!(tried > 50, "only {tried} candidate fields found");
+    assert!(
+        damaged > 50,
+        "only {damaged} refusals say the file is damaged"
     );
 }

@@ -80,9 +80,27 @@ pub(crate) fn read(
             ),
         )
     };
+    // A size field that claims more than the file holds (crates/vdb-rs's checks) is damage,
+    // not an unsupported feature: no advice to re-save it with a newer OpenVDB.
+    let parse_error = |what: &str, e: vdb_rs::ParseError| match e {
+        vdb_rs::ParseError::SizeBeyondFile { .. } | vdb_rs::ParseError::SizeMismatch { .. } => err(
+            path,
+            "path",
+            format!("{what}: {e}; it may be cut short or corrupted: write or copy it again"),
+        ),
+        vdb_rs::ParseError::IoError(io) => err(
+            path,
+            "path",
+            format!(
+                "{what}: its structure runs past the file's end or breaks off ({io}); it may be \
+                 cut short or corrupted: write or copy it again"
+            ),
+        ),
+        e => unsupported(what, e.to_string()),
+    };
     let mut reader = guarded(|| vdb_rs::VdbReader::new(Cursor::new(bytes.as_slice())))
         .map_err(|m| unsupported("not a readable OpenVDB file", m))?
-        .map_err(|e| unsupported("not a readable OpenVDB file", e.to_string()))?;
+        .map_err(|e| parse_error("not a readable OpenVDB file", e))?;
     let mut floats: Vec<(String, String)> = reader
         .grid_descriptors
         .values()
@@ -154,7 +172,7 @@ pub(crate) fn read(
     }
     let grid = guarded(|| reader.read_grid::<f32>(&name))
         .map_err(|m| unsupported(&format!("grid `{name}`"), m))?
-        .map_err(|e| unsupported(&format!("grid `{name}`"), e.to_string()))?;
+        .map_err(|e| parse_error(&format!("grid `{name}`"), e))?;
     // Leaf voxels and tiles, with the size of each in voxels.
     let cells: Vec<(IVec3, i32, f32)> = guarded(|| {
         grid.iter()
