@@ -1,7 +1,7 @@
 //! OpenVDB files: a float grid of leaf voxels and a constant tile, read dense over its active
 //! box, must hold exactly the values and world box OpenVDB itself reports (the dense copy and
-//! origin `tests/data/vdb/make_vdb.py` wrote with OpenVDB 10); half floats are refused with the
-//! way to re-save them; every file that cannot be read says why, names the file and never panics.
+//! origin `tests/data/vdb/make_vdb.py` wrote with OpenVDB 10); half floats read as the same
+//! grid to half precision; every file that cannot be read says why, names the file and never panics.
 use glam::{UVec3, Vec3};
 use lightprop_scene::{
     GridData, Normalize, RawLayout, ScalarType, read_raw_volume, read_volume_file,
@@ -87,17 +87,30 @@ fn a_vdb_grid_reads_as_the_dense_values_openvdb_gives() {
     );
 }
 
-/// Half-float grids are not read yet (vdb-rs misreads their nodes): the error says so and
-/// how to re-save the file. The target is to read them within half precision.
+/// A grid saved as half floats (`saveFloatAsHalf`, Houdini's 16-bit VDB output) reads as
+/// the same grid saved as 32-bit floats, to half precision: each value within its half
+/// rounding (2^-11 relative, 2^-25 absolute below half's normal range), on the same dims and
+/// world box.
 #[test]
-fn a_half_float_grid_is_refused_with_the_way_to_resave_it() {
-    let e = read_volume_file(&data("half.vdb"), None)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("half floats") && e.contains("saveFloatAsHalf"),
-        "{e}"
+fn a_half_float_grid_reads_as_the_float_grid_to_half_precision() {
+    let full = read_volume_file(&data("cloud.vdb"), Some(Normalize::TypeRange)).unwrap();
+    let half = read_volume_file(&data("half.vdb"), Some(Normalize::TypeRange)).unwrap();
+    assert_eq!(half.grid.dims, full.grid.dims);
+    assert!((half.origin - full.origin).abs().max_element() < 1e-6);
+    assert!((half.spacing - full.spacing).abs().max_element() < 1e-7);
+    let (f, h) = (floats(&full.grid.data), floats(&half.grid.data));
+    let mut worst = 0.0f32;
+    for (a, b) in f.iter().zip(h) {
+        let bound = a.abs() * 2f32.powi(-11) + 2f32.powi(-25);
+        assert!((a - b).abs() <= bound, "{b} read where {a} was saved");
+        worst = worst.max((a - b).abs() / a.abs().max(1e-6));
+    }
+    assert_eq!(
+        h.iter().filter(|x| **x == 0.5).count(),
+        512,
+        "the constant tile"
     );
+    println!("{} values, worst relative difference {worst:.2e}", f.len());
 }
 
 #[test]

@@ -432,7 +432,13 @@ impl<R: Read + Seek> VdbReader<R> {
         let data = if gd.meta_data.is_half_float()
             && std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>()
         {
-            let data = Self::read_compressed_data::<f16>(reader, archive, gd, count)?;
+            // lightprop patch: OpenVDB's half writer writes nothing at all for zero values (not
+            // even a block size), so there is nothing to read.
+            let data = if count == 0 {
+                Vec::new()
+            } else {
+                Self::read_compressed_data::<f16>(reader, archive, gd, count)?
+            };
             bytemuck::cast_vec(data.into_iter().map(f16::to_f32).collect::<Vec<f32>>())
         } else if !gd.meta_data.is_half_float()
             && std::any::TypeId::of::<T>() == std::any::TypeId::of::<f16>()

@@ -158,18 +158,6 @@ pub(crate) fn read(
             ));
         }
     };
-    if floats
-        .iter()
-        .any(|(n, t)| *n == name && t.ends_with("_HalfFloat"))
-    {
-        return Err(err(
-            path,
-            "path",
-            format!(
-                "grid `{name}` is saved as half floats, which lightprop does not read yet;                  save it as 32-bit floats (OpenVDB: `grid.saveFloatAsHalf = False`; Houdini:                  turn off 16-bit float on the VDB output)"
-            ),
-        ));
-    }
     let grid = guarded(|| reader.read_grid::<f32>(&name))
         .map_err(|m| unsupported(&format!("grid `{name}`"), m))?
         .map_err(|e| parse_error(&format!("grid `{name}`"), e))?;
