@@ -224,7 +224,8 @@ fn volume_over_the_3d_texture_limit_is_an_error() {
 }
 
 /// An OpenVDB cloud shadows a floor mesh, and renders exactly as the same grid read from
-/// NRRD (tests/data/vdb: cloud.vdb, and OpenVDB's own dense copy of it behind cloud.nhdr).
+/// NRRD (tests/data/vdb: cloud.vdb, and OpenVDB's own dense copy of it behind cloud.nhdr),
+/// and to half precision as the grid saved as half floats (half.vdb).
 #[test]
 fn an_openvdb_cloud_shadows_a_mesh_as_its_nrrd_copy_does() {
     let Some(g) = gpu() else { return };
@@ -266,6 +267,25 @@ fn an_openvdb_cloud_shadows_a_mesh_as_its_nrrd_copy_does() {
         .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
         .fold(0.0f32, f32::max);
     assert!(diff < 1e-5, "the VDB and its NRRD copy differ by {diff}");
+    // The same grid saved as half floats: densities within 2^-11 relative, so each pixel
+    // within 0.1% of the brightest (optical depths off by at most 5e-4 of themselves).
+    let half = scene(
+        "Volume(data: File(path: \"half.vdb\", normalize: TypeRange), transfer: (density_scale: 40.0))",
+    );
+    let (_, h) = render(g, half, &p, (64, 48));
+    let peak = b.hdr.data.iter().map(|x| x[1]).fold(0.0f32, f32::max);
+    let half_diff = h
+        .hdr
+        .data
+        .iter()
+        .zip(&b.hdr.data)
+        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
+    println!("half floats: max difference {half_diff:.2e} (peak {peak:.3})");
+    assert!(
+        half_diff < 1e-3 * peak,
+        "the half-float VDB differs from its float copy by {half_diff} (peak {peak})"
+    );
     // The cloud darkens the floor it shadows: pixels darker with shadows than without.
     let darker = a
         .hdr
