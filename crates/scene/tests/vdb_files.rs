@@ -113,6 +113,35 @@ fn a_half_float_grid_reads_as_the_float_grid_to_half_precision() {
     println!("{} values, worst relative difference {worst:.2e}", f.len());
 }
 
+/// A grid whose background is 0.25: the voxels of its active box that no leaf stores as
+/// active hold the background, as OpenVDB's own dense copy (background.raw,
+/// make_background_vdb.py) does, and the note says so.
+#[test]
+fn inactive_voxels_hold_the_grid_background() {
+    let v = read_volume_file(&data("background.vdb"), Some(Normalize::TypeRange)).unwrap();
+    let dims = UVec3::splat(12);
+    let dense = read_raw_volume(
+        &data("background.raw"),
+        &RawLayout {
+            dims,
+            scalar: ScalarType::F32,
+            endian: lightprop_scene::Endian::Little,
+            spacing: Vec3::splat(0.1),
+            origin: Vec3::new(-0.2, 0.1, 0.4),
+            header_bytes: 0,
+        },
+        Some(Normalize::TypeRange),
+    )
+    .unwrap();
+    assert_eq!(v.grid.dims, dims);
+    assert_eq!(floats(&v.grid.data), floats(&dense.grid.data));
+    let inactive = floats(&v.grid.data).iter().filter(|x| **x == 0.25).count();
+    assert!(inactive > 100, "{inactive} voxels hold the background");
+    assert!((v.origin - Vec3::new(-0.2, 0.1, 0.4)).abs().max_element() < 1e-6);
+    let note = v.note.unwrap();
+    assert!(note.contains("background 0.25"), "{note}");
+}
+
 #[test]
 fn float_data_normalizes_to_its_own_range_by_default() {
     let v = read_volume_file(&data("cloud.vdb"), None).unwrap();

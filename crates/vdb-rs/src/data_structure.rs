@@ -330,6 +330,9 @@ impl<ValueTy> Node for Node5<ValueTy> {
 #[derive(Debug)]
 pub struct Tree<ValueTy> {
     pub root_nodes: Vec<Node5<ValueTy>>,
+    /// lightprop patch: the root's background value, what every voxel outside the stored
+    /// tiles and leaves holds (and the inactive voxels that the file does not store).
+    pub background: ValueTy,
 }
 
 #[derive(Clone, Copy, Debug, Eq, PartialEq)]

@@ -540,7 +540,9 @@ impl<R: Read + Seek> VdbReader<R> {
         let buffer_count = reader.read_u32::<LittleEndian>()?;
         assert_eq!(buffer_count, 1, "Multi-buffer trees are not supported");
 
-        let _root_node_background_value = reader.read_u32::<LittleEndian>()?;
+        // lightprop patch: the background is kept (it was read as a u32 and dropped).
+        let mut background = ValueTy::zeroed();
+        reader.read_exact(bytes_of_mut(&mut background))?;
         let number_of_tiles = reader.read_u32::<LittleEndian>()?;
         let number_of_root_nodes = reader.read_u32::<LittleEndian>()?;
 
@@ -607,7 +609,10 @@ impl<R: Read + Seek> VdbReader<R> {
             root_nodes.push(root);
         }
 
-        Ok(Tree { root_nodes })
+        Ok(Tree {
+            root_nodes,
+            background,
+        })
     }
 
     fn read_tree_data<ValueTy: Pod>(

@@ -202,7 +202,9 @@ pub(crate) fn read(
         return Err(err(path, "path", format!("{what} is too large")));
     }
     let dims = UVec3::new(extent.x as u32, extent.y as u32, extent.z as u32);
-    let mut dense = vec![0.0f32; voxels as usize];
+    // Voxels no leaf or tile stores (and inactive ones) hold the grid's background value.
+    let background = grid.tree.background;
+    let mut dense = vec![background; voxels as usize];
     let index = |p: IVec3| {
         let q = (p - lo).as_uvec3();
         (q.x as usize) + dims.x as usize * (q.y as usize + dims.y as usize * q.z as usize)
@@ -266,7 +268,12 @@ pub(crate) fn read(
     }
     header.check_declared()?;
     let mut volume = finish::<f32>(&header, Data::Bytes(bytes), normalize)?;
-    let note = format!("OpenVDB grid `{name}`, {count} leaf voxels and tiles");
+    let mut note = format!("OpenVDB grid `{name}`, {count} leaf voxels and tiles");
+    if background != 0.0 {
+        note.push_str(&format!(
+            ", background {background} (its inactive voxels hold it)"
+        ));
+    }
     volume.note = Some(match volume.note {
         Some(n) => format!("{note}; {n}"),
         None => note,

@@ -1,0 +1,37 @@
+#!/usr/bin/python3
+"""Writes background.vdb and background.raw beside this script (Debian's python3-openvdb,
+OpenVDB 10): a float grid `density` whose background value is 0.25, with a ball of active
+voxels (values 1 - r, in (0, 1]) set one by one, so the voxels of its bounding box outside the
+ball are inactive and hold the background. background.raw is OpenVDB's own dense copy over the
+active bounding box (float32, x fastest; dims and first voxel in the test), which the reader
+must match: inactive voxels read as the background, not 0. Kept apart from make_vdb.py so
+that the files it wrote stay byte for byte as committed."""
+import numpy as np
+import pyopenvdb as vdb
+import os
+
+here = os.path.dirname(os.path.abspath(__file__))
+g = vdb.FloatGrid(0.25)
+g.name = "density"
+acc = g.getAccessor()
+n = 12
+c = (n - 1) / 2.0
+for k in range(n):
+    for j in range(n):
+        for i in range(n):
+            r = np.sqrt((i - c) ** 2 + (j - c) ** 2 + (k - c) ** 2) / (n / 2.0)
+            if r < 1.0:
+                acc.setValueOn((i - 2, j + 1, k + 4), float(1.0 - r))
+g.transform = vdb.createLinearTransform(voxelSize=0.1)
+vdb.write(os.path.join(here, "background.vdb"), grids=[g])
+
+lo, hi = g.evalActiveVoxelBoundingBox()
+dims = [hi[i] - lo[i] + 1 for i in range(3)]
+dense = np.zeros((dims[2], dims[1], dims[0]), dtype=np.float32)
+ca = g.getConstAccessor()
+for k in range(dims[2]):
+    for j in range(dims[1]):
+        for i in range(dims[0]):
+            dense[k, j, i] = ca.getValue((lo[0] + i, lo[1] + j, lo[2] + k))
+dense.astype("<f4").tofile(os.path.join(here, "background.raw"))
+print(f"dims {dims} first voxel {lo} background {g.background}")
