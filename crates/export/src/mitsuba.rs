@@ -815,7 +815,6 @@ fn write_export(
     );
 
     // Lights.
-    let mut smoothstep = false;
     for (i, (light, texture)) in scene.lights.iter().zip(textures).enumerate() {
         let section = format!("lights[{i}]");
         match light {
@@ -874,14 +873,72 @@ fn write_export(
                 x.close();
                 x.leaf("rgb", &[("name", "intensity"), ("value", &v3(*intensity))]);
                 x.prop("float", "cutoff_angle", &outer_deg.to_string());
-                x.prop("float", "beam_width", &inner_deg.to_string());
+                // lightprop fades with a smoothstep in the cosine, Mitsuba linearly in the
+                // angle: where the cone fades, the fade is baked into the texture and
+                // Mitsuba's own is made a step at the cutoff (a transition 1e-4 of it wide).
+                let bake = inner_deg < outer_deg;
+                let beam = if bake {
+                    outer_deg * (1.0 - 1e-4)
+                } else {
+                    *inner_deg
+                };
+                x.prop("float", "beam_width", &beam.to_string());
                 r.param(&section, "type", "spot");
                 r.param(&section, "position", v3(*position));
                 r.param(&section, "direction", v3(*direction));
                 r.param(&section, "intensity", v3(*intensity));
                 r.param(&section, "cutoff_angle", format!("{outer_deg} degrees"));
-                r.param(&section, "beam_width", format!("{inner_deg} degrees"));
-                if let Some(t) = texture {
+                r.param(&section, "beam_width", format!("{beam} degrees"));
+                if bake {
+                    let file = format!("textures/spot_{i}.exr");
+                    let n = texture
+                        .as_ref()
+                        .map_or(0, |t| t.width.max(t.height))
+                        .clamp(256, 2048);
+                    let mut img = lightprop_metrics::HdrImage::new(n, n);
+                    for y in 0..n {
+                        for xi in 0..n {
+                            let (u, v) =
+                                ((xi as f32 + 0.5) / n as f32, (y as f32 + 0.5) / n as f32);
+                            let cone =
+                                lightprop_scene::spot_cone_at_uv(u, v, *inner_deg, *outer_deg);
+                            let gobo = texture.as_ref().map_or(Vec3::ONE, |t| t.sample(u, v));
+                            img.data[(y * n + xi) as usize] = (gobo * cone).to_array();
+                        }
+                    }
+                    let path = dir.join(&file);
+                    let bytes = img.encode_exr().map_err(|e| ExportError::Invalid {
+                        field: format!("{section}.texture"),
+                        message: format!("cannot encode the spot's cone texture: {e}"),
+                    })?;
+                    lightprop_io::write_file(&path, &bytes, true).map_err(|e| {
+                        ExportError::Invalid {
+                            field: path.display().to_string(),
+                            message: format!("cannot write the spot's cone texture: {e}"),
+                        }
+                    })?;
+                    r.files.push(file.clone().into());
+                    x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
+                    x.prop("string", "filename", &file);
+                    x.prop("boolean", "raw", "true");
+                    x.prop("string", "filter_type", "bilinear");
+                    x.prop("string", "wrap_mode", "clamp");
+                    x.close();
+                    r.param(
+                        &section,
+                        "texture",
+                        format!(
+                            "{file} ({n}x{n}, linear): lightprop's cone fade from {inner_deg} to \
+                             {outer_deg} degrees (a smoothstep in the cosine){}, baked, since \
+                             Mitsuba's spot fades linearly in the angle",
+                            if texture.is_some() {
+                                " times the spot's texture"
+                            } else {
+                                ""
+                            }
+                        ),
+                    );
+                } else if let Some(t) = texture {
                     let file = format!("textures/spot_{i}.png");
                     let rgb: Vec<u8> = t
                         .rgba
@@ -921,9 +978,6 @@ fn write_export(
                     );
                 }
                 x.close();
-                if inner_deg < outer_deg {
-                    smoothstep = true;
-                }
                 if !falloff {
                     r.unsupported.push(format!(
                         "{section}: `falloff: false` (no inverse-square law) has no Mitsuba \
@@ -962,13 +1016,6 @@ fn write_export(
                 r.param(&section, "to_world", matrix(m));
             }
         }
-    }
-    if smoothstep {
-        r.approximate.push(
-            "Spot cones: lightprop fades from inner_deg to outer_deg with a smoothstep in the \
-             cosine; Mitsuba's spot ramps linearly in the angle from beam_width to cutoff_angle."
-                .to_owned(),
-        );
     }
     if scene
         .lights

@@ -581,7 +581,9 @@ fn area_spot_point_orthographic_and_union_round_trip() {
         Vec3::splat(4.0)
     );
 
-    // Spot: pose, cone angles, intensity and the texture written as linear RGB.
+    // Spot: pose, cone angles, intensity, and the texture written as linear RGB with the
+    // cone's fade (lightprop's smoothstep in the cosine) baked in, Mitsuba's own fade a step
+    // at the cutoff.
     let spot = xml.of_type("emitter", "spot");
     assert_eq!(spot.len(), 1);
     let m = to_world(spot[0]);
@@ -593,15 +595,35 @@ fn area_spot_point_orthographic_and_union_round_trip() {
     ));
     assert_eq!(m, spot_to_world(Vec3::splat(2.0), Vec3::splat(-1.0)));
     assert_eq!(spot[0].prop("cutoff_angle"), "30");
-    assert_eq!(spot[0].prop("beam_width"), "10");
+    let beam: f32 = spot[0].prop("beam_width").parse().unwrap();
+    assert!(
+        (beam - 30.0).abs() < 0.01 && beam < 30.0,
+        "beam_width {beam}"
+    );
     assert_eq!(vec3(spot[0].prop("intensity")), Vec3::splat(20.0));
     let tex = spot[0].child("texture");
     assert_eq!(tex.prop("raw"), "true");
     let img = image::open(e.dir.join(tex.prop("filename")))
         .unwrap()
-        .to_rgb8();
-    assert_eq!(img.dimensions(), (4, 2));
-    assert_eq!(img.get_pixel(3, 1).0, [180, 200, 7]);
+        .to_rgb32f();
+    assert_eq!(img.dimensions(), (256, 256));
+    let gobo = lightprop_scene::SpotTexture::load(&assets.join("spot.png")).unwrap();
+    // The middle (no fade), the gobo's (3, 1) texel inside the fade, and beyond the cone.
+    for (x, y) in [(128u32, 128u32), (224, 192), (10, 10)] {
+        let (u, v) = ((x as f32 + 0.5) / 256.0, (y as f32 + 0.5) / 256.0);
+        let want = gobo.sample(u, v) * lightprop_scene::spot_cone_at_uv(u, v, 10.0, 30.0);
+        let got = Vec3::from_array(img.get_pixel(x, y).0);
+        assert!(
+            close(got, want, 1e-6),
+            "texel ({x}, {y}): {got} against {want}"
+        );
+    }
+    let fade = lightprop_scene::spot_cone_at_uv(224.5 / 256.0, 192.5 / 256.0, 10.0, 30.0);
+    assert!(
+        fade > 0.05 && fade < 0.95,
+        "the texel lies in the fade: {fade}"
+    );
+    assert_eq!(img.get_pixel(10, 10).0, [0.0; 3], "beyond the cutoff");
 
     // Point light, and the falloff it cannot drop.
     let point = xml.of_type("emitter", "point");

@@ -29,7 +29,7 @@ pub use camera::{Camera, CameraRay};
 pub use error::SceneError;
 pub use gltf_scene::GltfImport;
 pub use grid::{BRICK_SIZE, BrickGrid, DensityGrid, GridData};
-pub use light::{Light, LightSample, SpotTexture, spot_frame};
+pub use light::{Light, LightSample, SpotTexture, spot_cone_at_uv, spot_frame};
 pub use medium::{MAX_VOLUMES, Medium, MediumSample, VolumeInstance};
 pub use mesh::{Material, MeshSource, MeshSpec, Transform, TriMesh};
 pub use obj::parse_obj;

@@ -371,6 +371,16 @@ pub fn spot_frame(axis: Vec3) -> (Vec3, Vec3) {
     (right, right.cross(axis))
 }
 
+/// The cone factor (`spot_cone`) of the direction whose projective texture coordinates
+/// (`spot_uv`) are (u, v): what a texture over the cone must hold to carry the spot's fade
+/// (the Mitsuba export bakes it, since Mitsuba fades linearly in the angle).
+pub fn spot_cone_at_uv(u: f32, v: f32, inner_deg: f32, outer_deg: f32) -> f32 {
+    let t = outer_deg.to_radians().tan();
+    let (a, b) = ((2.0 * u - 1.0) * t, (1.0 - 2.0 * v) * t);
+    let w = Vec3::new(a, b, 1.0).normalize();
+    spot_cone(Vec3::Z, w, inner_deg, outer_deg)
+}
+
 /// Projective texture coordinates of direction `w` inside a spot cone: the cone's
 /// outer angle maps to the texture's inscribed circle.
 pub(crate) fn spot_uv(axis: Vec3, w: Vec3, outer_deg: f32) -> (f32, f32) {
@@ -397,6 +407,22 @@ mod tests {
         let s = l.sample_at(Vec3::new(0.0, -2.0, 0.0), None);
         assert!((s.irradiance.x - 1.0).abs() < 1e-6);
         assert!((s.propagation - Vec3::NEG_Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn the_cone_at_a_texture_point_is_the_cone_of_its_direction() {
+        let axis = Vec3::new(0.3, -1.0, 0.2).normalize();
+        let (right, up) = spot_frame(axis);
+        for (a, b) in [(0.0, 0.0), (0.2, -0.1), (-0.35, 0.3), (0.5, 0.5)] {
+            let w = (axis + right * a + up * b).normalize();
+            let (u, v) = spot_uv(axis, w, 40.0);
+            let want = spot_cone(axis, w, 12.0, 40.0);
+            let got = spot_cone_at_uv(u, v, 12.0, 40.0);
+            assert!(
+                (got - want).abs() < 1e-5,
+                "({a}, {b}): {got} against {want}"
+            );
+        }
     }
 
     #[test]
