@@ -142,6 +142,18 @@ fn inactive_voxels_hold_the_grid_background() {
     assert!(note.contains("background 0.25"), "{note}");
 }
 
+/// An active root-level tile (a constant 4096^3 block) counts in the grid's extent: the
+/// dense grid it needs is refused against the memory budget, naming the extent, where
+/// vdb-rs 0.6 read past such tiles and the grid read as its one leaf voxel.
+#[test]
+fn an_active_root_tile_counts_in_the_grid() {
+    let e = error(&data("roottile.vdb"));
+    assert!(
+        e.contains("5001 x 4096 x 4096") && e.contains("memory budget"),
+        "{e}"
+    );
+}
+
 #[test]
 fn float_data_normalizes_to_its_own_range_by_default() {
     let v = read_volume_file(&data("cloud.vdb"), None).unwrap();

@@ -333,6 +333,9 @@ pub struct Tree<ValueTy> {
     /// lightprop patch: the root's background value, what every voxel outside the stored
     /// tiles and leaves holds (and the inactive voxels that the file does not store).
     pub background: ValueTy,
+    /// lightprop patch: the root's tiles, (origin, value, active), each a constant block of
+    /// 4096^3 voxels (the published code read past them).
+    pub root_tiles: Vec<(glam::IVec3, ValueTy, bool)>,
 }
 
 #[derive(Clone, Copy, Debug, Eq, PartialEq)]

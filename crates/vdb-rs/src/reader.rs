@@ -11,7 +11,7 @@ use bytemuck::{bytes_of_mut, cast_slice_mut, Pod, Zeroable};
 use byteorder::{LittleEndian, ReadBytesExt};
 
 use half::f16;
-use log::{trace, warn};
+use log::trace;
 use std::collections::HashMap;
 use std::io::{Read, Seek, SeekFrom};
 
@@ -513,7 +513,9 @@ impl<R: Read + Seek> VdbReader<R> {
                         let mut data = vec![0u8; len as usize];
                         reader.read_exact(&mut data)?;
 
-                        warn!("Unknown metadata value {}", name);
+                        // lightprop patch: trace, not warn (OpenVDB writes metadata
+                        // types this reader skips, such as __delayedload, in every file).
+                        trace!("Unknown metadata value {}", name);
 
                         MetadataValue::Unknown {
                             name: name.to_owned(),
@@ -548,10 +550,14 @@ impl<R: Read + Seek> VdbReader<R> {
 
         let mut root_nodes = vec![];
 
+        let mut root_tiles = vec![];
         for _tile_idx in 0..number_of_tiles {
-            let _vec = read_i_vec3(reader)?;
-            let _value = reader.read_u32::<LittleEndian>()?;
-            let _active = reader.read_u8()?;
+            // lightprop patch: root tiles are kept, their value read as the grid's type.
+            let origin = read_i_vec3(reader)?;
+            let mut value = ValueTy::zeroed();
+            reader.read_exact(bytes_of_mut(&mut value))?;
+            let active = reader.read_u8()? != 0;
+            root_tiles.push((origin, value, active));
         }
 
         for _root_idx in 0..number_of_root_nodes {
@@ -612,6 +618,7 @@ impl<R: Read + Seek> VdbReader<R> {
         Ok(Tree {
             root_nodes,
             background,
+            root_tiles,
         })
     }
 

@@ -4,8 +4,10 @@ OpenVDB 10): a float grid `density` whose background value is 0.25, with a ball 
 voxels (values 1 - r, in (0, 1]) set one by one, so the voxels of its bounding box outside the
 ball are inactive and hold the background. background.raw is OpenVDB's own dense copy over the
 active bounding box (float32, x fastest; dims and first voxel in the test), which the reader
-must match: inactive voxels read as the background, not 0. Kept apart from make_vdb.py so
-that the files it wrote stay byte for byte as committed."""
+must match: inactive voxels read as the background, not 0. Also roottile.vdb: an active
+root-level tile (a constant 4096^3 block, OpenVDB's coarsest) beside one voxel, which must
+count in the grid's extent rather than vanish. Kept apart from make_vdb.py so that the files
+it wrote stay byte for byte as committed."""
 import numpy as np
 import pyopenvdb as vdb
 import os
@@ -35,3 +37,9 @@ for k in range(dims[2]):
             dense[k, j, i] = ca.getValue((lo[0] + i, lo[1] + j, lo[2] + k))
 dense.astype("<f4").tofile(os.path.join(here, "background.raw"))
 print(f"dims {dims} first voxel {lo} background {g.background}")
+
+t = vdb.FloatGrid(0.0)
+t.name = "density"
+t.fill((0, 0, 0), (4095, 4095, 4095), 0.5, active=True)
+t.getAccessor().setValueOn((5000, 0, 0), 1.0)
+vdb.write(os.path.join(here, "roottile.vdb"), grids=[t])

@@ -175,6 +175,16 @@ pub(crate) fn read(
             .collect()
     })
     .map_err(|m| unsupported(&format!("grid `{name}`"), m))?;
+    // Active root tiles are blocks of 4096^3 voxels: they count in the grid's extent (and
+    // so meet the memory budget) rather than being left out of the image.
+    let mut cells = cells;
+    cells.extend(
+        grid.tree
+            .root_tiles
+            .iter()
+            .filter(|t| t.2)
+            .map(|&(o, v, _)| (IVec3::new(o.x, o.y, o.z), 4096, v)),
+    );
     let count = cells.len();
     if cells.is_empty() {
         return Err(err(
