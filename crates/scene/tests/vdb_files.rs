@@ -154,6 +154,35 @@ fn an_active_root_tile_counts_in_the_grid() {
     );
 }
 
+/// cloud.vdb with five bytes changed (an input the fuzzer found): a blosc block whose header
+/// claims more compressed bytes than the block holds, which made blosc read past the block
+/// (AddressSanitizer: a heap over-read). The block is refused as damaged instead.
+#[test]
+fn a_blosc_header_that_overstates_its_block_is_refused() {
+    let mut bytes = std::fs::read(data("cloud.vdb")).unwrap();
+    // (offset, byte): `cmp -l` of cloud.vdb and the fuzzer's input, offsets from 0.
+    for (at, b) in [
+        (8986, 0o62),
+        (21700, 0o63),
+        (21831, 0o51),
+        (24616, 0o263),
+        (31695, 0o57),
+    ] {
+        bytes[at] = b;
+    }
+    let dir = std::env::temp_dir().join(format!("lightprop-vdb-blosc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("v.vdb");
+    std::fs::write(&p, &bytes).unwrap();
+    let e = read_volume_file(&p, None)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(e.contains(&p.display().to_string()), "{e}");
+    assert!(e.contains("Blosc") && !e.contains("re-save"), "{e}");
+}
+
 #[test]
 fn float_data_normalizes_to_its_own_range_by_default() {
     let v = read_volume_file(&data("cloud.vdb"), None).unwrap();

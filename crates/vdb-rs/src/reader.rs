@@ -6,7 +6,10 @@ use crate::data_structure::{
 use crate::transform::Map;
 
 use bitvec::prelude::*;
-use blosc_src::blosc_cbuffer_sizes;
+use blosc_src::blosc_cbuffer_validate;
+
+/// c-blosc's BLOSC_MIN_HEADER_LENGTH: a block's header.
+const BLOSC_MIN_HEADER_LENGTH: usize = 16;
 use bytemuck::{bytes_of_mut, cast_slice_mut, Pod, Zeroable};
 use byteorder::{LittleEndian, ReadBytesExt};
 
@@ -311,16 +314,20 @@ impl<R: Read + Seek> VdbReader<R> {
                 reader.read_exact(&mut blosc_data)?;
                 if count > 0 {
                     let mut nbytes: usize = 0;
-                    let mut cbytes: usize = 0;
-                    let mut blocksize: usize = 0;
-                    unsafe {
-                        blosc_cbuffer_sizes(
-                            blosc_data.as_ptr().cast(),
-                            &mut nbytes,
-                            &mut cbytes,
-                            &mut blocksize,
-                        )
-                    };
+                    // lightprop patch: the block's own header must give the length read (and
+                    // be whole): blosc decompresses by its header's sizes, so a damaged one
+                    // made it read past the block (found by fuzzing under ASan).
+                    if blosc_data.len() < BLOSC_MIN_HEADER_LENGTH
+                        || unsafe {
+                            blosc_cbuffer_validate(
+                                blosc_data.as_ptr().cast(),
+                                blosc_data.len(),
+                                &mut nbytes,
+                            )
+                        } < 0
+                    {
+                        return Err(ParseError::InvalidBloscData);
+                    }
                     if nbytes == 0 {
                         return Err(ParseError::UnsupportedBloscFormat);
                     }

@@ -83,7 +83,9 @@ pub(crate) fn read(
     // A size field that claims more than the file holds (crates/vdb-rs's checks) is damage,
     // not an unsupported feature: no advice to re-save it with a newer OpenVDB.
     let parse_error = |what: &str, e: vdb_rs::ParseError| match e {
-        vdb_rs::ParseError::SizeBeyondFile { .. } | vdb_rs::ParseError::SizeMismatch { .. } => err(
+        vdb_rs::ParseError::SizeBeyondFile { .. }
+        | vdb_rs::ParseError::SizeMismatch { .. }
+        | vdb_rs::ParseError::InvalidBloscData => err(
             path,
             "path",
             format!("{what}: {e}; it may be cut short or corrupted: write or copy it again"),
