@@ -10,8 +10,10 @@
 # `lightprop reference --mode multiple`, and compared: mean luminance ratio, 8x8 block error
 # and FLIP, each beside Mitsuba's own seed-to-seed value (benches/peers/crosscheck.py).
 # Writes OUT/crosscheck.csv and OUT/crosscheck.md; exits 1 when a scene differs by more than
-# twice Mitsuba's noise (plus 1% for the mean). Mitsuba 3 and numpy go into a venv (default
-# target/peers/mitsuba-venv) with pip. docs/peers.md has the committed run.
+# twice Mitsuba's noise (plus 1% for the mean). The noise is one pair of seeds, so at low spp
+# (under a few hundred) it can be understated and a scene differ by chance: use 1024.
+# Mitsuba 3 and numpy go into a venv (default target/peers/mitsuba-venv) with pip.
+# docs/peers.md has the committed run.
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -25,18 +27,14 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --venv) venv=${2:?--venv needs a folder}; shift 2 ;;
     --lightprop) bin=${2:?--lightprop needs a path}; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) args+=("$1"); shift ;;
   esac
 done
 
-py="$venv/bin/python"
-if ! "$py" -c "import mitsuba, numpy" 2>/dev/null; then
-  echo "installing Mitsuba 3 into $venv (pip install mitsuba numpy)" >&2
-  python3 -m venv "$venv" || die "python3 -m venv $venv failed"
-  "$venv/bin/pip" install --quiet mitsuba numpy \
-    || die "pip could not install mitsuba into $venv (is the package index reachable?)"
-fi
+# Mitsuba 3 in a venv.
+. "$root/benches/peers/mitsuba_venv.sh"
+mitsuba_venv "$venv"
 if [ ! -x "$bin" ]; then
   echo "building $bin" >&2
   (cd "$root" && cargo build --release --locked --bin lightprop) || die "cargo build failed"

@@ -62,13 +62,8 @@ if [ -e "$csv" ] && [ "$force" != 1 ]; then
 fi
 
 # Mitsuba 3 in a venv.
-py="$venv/bin/python"
-if ! "$py" -c "import mitsuba, numpy" 2>/dev/null; then
-  echo "installing Mitsuba 3 into $venv (pip install mitsuba numpy)" >&2
-  python3 -m venv "$venv" || die "python3 -m venv $venv failed"
-  "$venv/bin/pip" install --quiet mitsuba numpy \
-    || die "pip could not install mitsuba into $venv (is the package index reachable?)"
-fi
+. "$root/benches/peers/mitsuba_venv.sh"
+mitsuba_venv "$venv"
 "$py" -c "import mitsuba as mi; mi.set_variant('$variant')" \
   || die "Mitsuba has no variant $variant (see: $py -c 'import mitsuba; print(mitsuba.variants())')"
 mitsuba_version=$("$py" -c "import mitsuba; print(mitsuba.__version__)")
