@@ -259,13 +259,15 @@ fn an_openvdb_cloud_shadows_a_mesh_as_its_nrrd_copy_does() {
     let (_, a) = render(g, vdb, &p, (64, 48));
     let (_, b) = render(g, nrrd, &p, (64, 48));
     let (_, f) = render(g, floor, &p, (64, 48));
-    let diff = a
-        .hdr
-        .data
-        .iter()
-        .zip(&b.hdr.data)
-        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
-        .fold(0.0f32, f32::max);
+    // The largest difference of any channel of any pixel.
+    let max_diff = |p: &lightprop::metrics::HdrImage, q: &lightprop::metrics::HdrImage| {
+        p.data
+            .iter()
+            .zip(&q.data)
+            .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
+            .fold(0.0f32, f32::max)
+    };
+    let diff = max_diff(&a.hdr, &b.hdr);
     assert!(diff < 1e-5, "the VDB and its NRRD copy differ by {diff}");
     // The same grid saved as half floats: densities within 2^-11 relative, so each pixel
     // within 0.1% of the brightest (optical depths off by at most 5e-4 of themselves).
@@ -274,13 +276,7 @@ fn an_openvdb_cloud_shadows_a_mesh_as_its_nrrd_copy_does() {
     );
     let (_, h) = render(g, half, &p, (64, 48));
     let peak = b.hdr.data.iter().map(|x| x[1]).fold(0.0f32, f32::max);
-    let half_diff = h
-        .hdr
-        .data
-        .iter()
-        .zip(&b.hdr.data)
-        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0f32, f32::max))
-        .fold(0.0f32, f32::max);
+    let half_diff = max_diff(&h.hdr, &b.hdr);
     println!("half floats: max difference {half_diff:.2e} (peak {peak:.3})");
     assert!(
         half_diff < 1e-3 * peak,

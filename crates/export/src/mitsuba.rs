@@ -153,6 +153,18 @@ impl fmt::Display for ExportReport {
     }
 }
 
+/// A spot's projected texture, written as `file` (linear values, bilinear, clamped at the
+/// edges, as lightprop samples it), into the emitter open in `x`, and listed in the report.
+fn spot_texture_xml(x: &mut Xml, r: &mut ExportReport, file: &str) {
+    r.files.push(file.into());
+    x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
+    x.prop("string", "filename", file);
+    x.prop("boolean", "raw", "true");
+    x.prop("string", "filter_type", "bilinear");
+    x.prop("string", "wrap_mode", "clamp");
+    x.close();
+}
+
 /// "x, y, z" as Mitsuba's vector and colour attributes take it (shortest round-trip floats).
 fn v3(v: Vec3) -> String {
     format!("{}, {}, {}", v.x, v.y, v.z)
@@ -917,13 +929,7 @@ fn write_export(
                             message: format!("cannot write the spot's cone texture: {e}"),
                         }
                     })?;
-                    r.files.push(file.clone().into());
-                    x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
-                    x.prop("string", "filename", &file);
-                    x.prop("boolean", "raw", "true");
-                    x.prop("string", "filter_type", "bilinear");
-                    x.prop("string", "wrap_mode", "clamp");
-                    x.close();
+                    spot_texture_xml(&mut x, &mut r, &file);
                     r.param(
                         &section,
                         "texture",
@@ -959,13 +965,7 @@ fn write_export(
                             message: format!("cannot write the spot texture: {e}"),
                         }
                     })?;
-                    r.files.push(file.clone().into());
-                    x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
-                    x.prop("string", "filename", &file);
-                    x.prop("boolean", "raw", "true");
-                    x.prop("string", "filter_type", "bilinear");
-                    x.prop("string", "wrap_mode", "clamp");
-                    x.close();
+                    spot_texture_xml(&mut x, &mut r, &file);
                     r.param(
                         &section,
                         "texture",

@@ -183,6 +183,22 @@ fn a_blosc_header_that_overstates_its_block_is_refused() {
     assert!(e.contains("Blosc") && !e.contains("re-save"), "{e}");
 }
 
+/// An input the fuzzer wrote (tests/data/vdb/fuzz_blosc_remainder.vdb): a blosc block whose
+/// header gives a decompressed size that is not a whole number of values. blosc wrote that
+/// many bytes into a buffer of the whole values, here none (a write to address 4: SIGSEGV).
+/// The block is refused as damaged.
+#[test]
+fn a_blosc_block_of_partial_values_is_refused() {
+    let p = data("fuzz_blosc_remainder.vdb");
+    let e = read_volume_file(&p, None)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&p.display().to_string()), "{e}");
+    assert!(e.contains("damaged"), "{e}");
+    println!("{e}");
+}
+
 #[test]
 fn float_data_normalizes_to_its_own_range_by_default() {
     let v = read_volume_file(&data("cloud.vdb"), None).unwrap();

@@ -332,8 +332,10 @@ impl<R: Read + Seek> VdbReader<R> {
                         return Err(ParseError::UnsupportedBloscFormat);
                     }
                     // lightprop patch: a block decompresses to the node's values, no more.
+                    // ... and to whole values: blosc writes nbytes into `dest`, which holds
+                    // nbytes / size_of::<T>() of them (a remainder wrote past it; fuzzing).
                     let most = count * std::mem::size_of::<T>();
-                    if nbytes > most {
+                    if nbytes > most || nbytes % std::mem::size_of::<T>() != 0 {
                         return Err(ParseError::SizeMismatch {
                             what: "a blosc block's decompressed size",
                             claimed: nbytes as u64,
@@ -346,7 +348,7 @@ impl<R: Read + Seek> VdbReader<R> {
                         blosc_src::blosc_decompress_ctx(
                             blosc_data.as_ptr().cast(),
                             dest.as_mut_ptr().cast(),
-                            nbytes,
+                            dest.len() * std::mem::size_of::<T>(),
                             1,
                         )
                     };
