@@ -9,7 +9,7 @@
 
 use super::{Data, Encoding, Endian, Field, Header, Normalize, ScalarType, finish};
 use crate::error::SceneError;
-use glam::{DVec3, IVec3, UVec3};
+use glam::{DVec3, I64Vec3, IVec3, UVec3};
 use std::cell::Cell;
 use std::io::Cursor;
 use std::path::Path;
@@ -195,11 +195,14 @@ pub(crate) fn read(
             format!("grid `{name}` has no active voxel: there is nothing to render"),
         ));
     }
-    let lo = cells.iter().fold(IVec3::MAX, |m, c| m.min(c.0));
-    let hi = cells
+    // In i64: a damaged node origin near i32's ends must not wrap the box.
+    let lo = cells
         .iter()
-        .fold(IVec3::MIN, |m, c| m.max(c.0 + IVec3::splat(c.1 - 1)));
-    let extent = (hi - lo).as_i64vec3() + 1;
+        .fold(I64Vec3::MAX, |m, c| m.min(c.0.as_i64vec3()));
+    let hi = cells.iter().fold(I64Vec3::MIN, |m, c| {
+        m.max(c.0.as_i64vec3() + I64Vec3::splat(i64::from(c.1) - 1))
+    });
+    let extent = hi - lo + 1;
     let voxels = (extent.x as u64)
         .saturating_mul(extent.y as u64)
         .saturating_mul(extent.z as u64);
@@ -217,18 +220,19 @@ pub(crate) fn read(
     // Voxels no leaf or tile stores (and inactive ones) hold the grid's background value.
     let background = grid.tree.background;
     let mut dense = vec![background; voxels as usize];
-    let index = |p: IVec3| {
-        let q = (p - lo).as_uvec3();
+    let index = |p: I64Vec3| {
+        let q = p - lo;
         (q.x as usize) + dims.x as usize * (q.y as usize + dims.y as usize * q.z as usize)
     };
     for (p, size, v) in cells {
+        let p = p.as_i64vec3();
         if size == 1 {
             dense[index(p)] = v;
             continue;
         }
-        for z in 0..size {
-            for y in 0..size {
-                let row = index(p + IVec3::new(0, y, z));
+        for z in 0..i64::from(size) {
+            for y in 0..i64::from(size) {
+                let row = index(p + I64Vec3::new(0, y, z));
                 dense[row..row + size as usize].fill(v);
             }
         }
