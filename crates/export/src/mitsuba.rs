@@ -153,9 +153,26 @@ impl fmt::Display for ExportReport {
     }
 }
 
-/// A spot's projected texture, written as `file` (linear values, bilinear, clamped at the
-/// edges, as lightprop samples it), into the emitter open in `x`, and listed in the report.
-fn spot_texture_xml(x: &mut Xml, r: &mut ExportReport, file: &str) {
+/// A spot's projected texture: the `encoded` image written to `file` under `dir`, and named
+/// in the emitter open in `x` (linear values, bilinear, clamped at the edges, as lightprop
+/// samples it) and in the report.
+fn spot_texture(
+    x: &mut Xml,
+    r: &mut ExportReport,
+    dir: &Path,
+    section: &str,
+    file: &str,
+    encoded: Result<Vec<u8>, lightprop_metrics::MetricsError>,
+) -> Result<(), ExportError> {
+    let bytes = encoded.map_err(|e| ExportError::Invalid {
+        field: format!("{section}.texture"),
+        message: format!("cannot encode the spot texture: {e}"),
+    })?;
+    let path = dir.join(file);
+    lightprop_io::write_file(&path, &bytes, true).map_err(|e| ExportError::Invalid {
+        field: path.display().to_string(),
+        message: format!("cannot write the spot texture: {e}"),
+    })?;
     r.files.push(file.into());
     x.open("texture", &[("type", "bitmap"), ("name", "texture")]);
     x.prop("string", "filename", file);
@@ -163,6 +180,7 @@ fn spot_texture_xml(x: &mut Xml, r: &mut ExportReport, file: &str) {
     x.prop("string", "filter_type", "bilinear");
     x.prop("string", "wrap_mode", "clamp");
     x.close();
+    Ok(())
 }
 
 /// "x, y, z" as Mitsuba's vector and colour attributes take it (shortest round-trip floats).
@@ -918,18 +936,7 @@ fn write_export(
                             img.data[(y * n + xi) as usize] = (gobo * cone).to_array();
                         }
                     }
-                    let path = dir.join(&file);
-                    let bytes = img.encode_exr().map_err(|e| ExportError::Invalid {
-                        field: format!("{section}.texture"),
-                        message: format!("cannot encode the spot's cone texture: {e}"),
-                    })?;
-                    lightprop_io::write_file(&path, &bytes, true).map_err(|e| {
-                        ExportError::Invalid {
-                            field: path.display().to_string(),
-                            message: format!("cannot write the spot's cone texture: {e}"),
-                        }
-                    })?;
-                    spot_texture_xml(&mut x, &mut r, &file);
+                    spot_texture(&mut x, &mut r, dir, &section, &file, img.encode_exr())?;
                     r.param(
                         &section,
                         "texture",
@@ -951,7 +958,6 @@ fn write_export(
                         .chunks_exact(4)
                         .flat_map(|p| [p[0], p[1], p[2]])
                         .collect();
-                    let path = dir.join(&file);
                     let img =
                         image::RgbImage::from_raw(t.width, t.height, rgb).ok_or_else(|| {
                             ExportError::Invalid {
@@ -959,13 +965,8 @@ fn write_export(
                                 message: "the decoded image has the wrong size".into(),
                             }
                         })?;
-                    lightprop_metrics::save_png(&img, &path, true).map_err(|e| {
-                        ExportError::Invalid {
-                            field: path.display().to_string(),
-                            message: format!("cannot write the spot texture: {e}"),
-                        }
-                    })?;
-                    spot_texture_xml(&mut x, &mut r, &file);
+                    let png = lightprop_metrics::encode_png(&img);
+                    spot_texture(&mut x, &mut r, dir, &section, &file, png)?;
                     r.param(
                         &section,
                         "texture",

@@ -164,7 +164,7 @@ pub(crate) fn read(
         .map_err(|m| unsupported(&format!("grid `{name}`"), m))?
         .map_err(|e| parse_error(&format!("grid `{name}`"), e))?;
     // Leaf voxels and tiles, with the size of each in voxels.
-    let cells: Vec<(IVec3, i32, f32)> = guarded(|| {
+    let mut cells: Vec<(IVec3, i32, f32)> = guarded(|| {
         grid.iter()
             .map(|(p, v, level)| {
                 let p = p.round();
@@ -179,7 +179,6 @@ pub(crate) fn read(
     .map_err(|m| unsupported(&format!("grid `{name}`"), m))?;
     // Active root tiles are blocks of 4096^3 voxels: they count in the grid's extent (and
     // so meet the memory budget) rather than being left out of the image.
-    let mut cells = cells;
     cells.extend(
         grid.tree
             .root_tiles
