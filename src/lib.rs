@@ -5,7 +5,7 @@
 //! `lightprop-renderer`), the planner, the stability and accuracy suites and the pass crates.
 
 pub use lightprop_renderer::{
-    EMBEDDED_PIPELINES, GpuBackend, PipelineFile, RenderOptions, RenderOutput, Renderer,
+    Bricking, EMBEDDED_PIPELINES, GpuBackend, PipelineFile, RenderOptions, RenderOutput, Renderer,
     RendererError, check_graph, check_supported, compile_pipeline, registry, unrenderable_formats,
 };
 

@@ -4,6 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use lightprop::gpu::{AdapterChoice, GpuContext};
 use lightprop::scene::Scene;
+use lightprop::slicing::bricks::Bricking;
 use lightprop::{PipelineFile, RenderOptions, Renderer};
 use std::path::{Path, PathBuf};
 
@@ -65,6 +66,11 @@ enum Command {
         /// With --auto: the most frame ms (on the adapter the planner's model was measured on).
         #[arg(long, requires = "auto", value_name = "MS", allow_hyphen_values = true, value_parser = parse_time_budget)]
         time_budget: Option<f64>,
+        /// Store every volume in bricks of N voxels a side (a sparse atlas: bricks that hold
+        /// one value are not stored). Without it only volumes past the adapter's 3D texture
+        /// limit are bricked, in bricks of 32. docs/volumes.md.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(2..=1024))]
+        volume_bricks: Option<u32>,
     },
     /// Open the interactive viewer on a scene (the embedded default scene when none is
     /// given): orbit, move the lights, edit the transfer function and the pipeline's
@@ -549,6 +555,7 @@ struct RenderRun {
     strict: bool,
     frames: u32,
     auto: Option<(Option<f64>, Option<f64>)>,
+    bricks: Option<u32>,
 }
 
 fn render(
@@ -564,6 +571,7 @@ fn render(
         strict,
         frames,
         auto,
+        bricks,
     } = run;
     let ext = output
         .extension()
@@ -607,6 +615,7 @@ fn render(
             size,
             strict,
             keep_alive: Vec::new(),
+            volume_bricks: bricks.map_or(Bricking::Auto, Bricking::Always),
         },
     )?;
     let mut out = renderer.render(&gpu)?;
@@ -720,10 +729,25 @@ fn render(
         .flatten()
         .map(|c| format!(" ({c})"))
         .collect();
+        let mib = |b: u64| b as f64 / (1 << 20) as f64;
+        let bricks = u.bricked.as_ref().map_or(String::new(), |b| {
+            format!(
+                ", in bricks of {}{}: {} of {} stored, against {:.1} MiB dense",
+                b.brick,
+                if b.past_limit {
+                    " (past the adapter's 3D texture limit)"
+                } else {
+                    ""
+                },
+                b.stored,
+                b.total,
+                mib(b.dense_bytes)
+            )
+        });
         println!(
-            "  volume {i}  {:?}, {:.1} MiB{note}",
+            "  volume {i}  {:?}, {:.1} MiB{bricks}{note}",
             u.format,
-            u.bytes as f64 / (1 << 20) as f64
+            mib(u.bytes)
         );
     }
     match &median_report {
@@ -1304,6 +1328,7 @@ fn main() {
             auto,
             error_budget,
             time_budget,
+            volume_bricks,
         } => {
             let (output, force) = output_or_default(output, "lightprop.png", *force);
             render(
@@ -1317,6 +1342,7 @@ fn main() {
                     strict: *strict,
                     frames: *frames,
                     auto: auto.then_some((*error_budget, *time_budget)),
+                    bricks: *volume_bricks,
                 },
             )
         }

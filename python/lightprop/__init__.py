@@ -309,15 +309,17 @@ class Renderer:
 
     ``pipeline`` is an embedded pipeline's name (:func:`pipelines`), a pipeline file, or
     ``None`` for the default (``mixed_hard`` with meshes, else ``volume_hard``);
-    ``pipeline_text`` is a pipeline given as RON text."""
+    ``pipeline_text`` is a pipeline given as RON text. ``volume_bricks=N`` stores every
+    volume in bricks of N voxels a side, a sparse atlas (as ``render --volume-bricks``); by
+    default only volumes past the adapter's 3D texture limit are."""
 
     def __init__(self, scene, pipeline=None, *, pipeline_text=None, size=512, adapter="auto",
-                 strict=False):
+                 strict=False, volume_bricks=None):
         self._scene = _scene(scene)
         if pipeline is not None:
             pipeline = _os.fspath(pipeline)
         self._inner = _lightprop.Renderer(self._scene._inner, pipeline, pipeline_text,
-                                          _size(size), adapter, strict)
+                                          _size(size), adapter, strict, volume_bricks)
 
     def render(self):
         """One frame: (float32 linear radiance (H, W, 3), report dict: per-node ms,

@@ -6,6 +6,7 @@
 
 use lightprop_gpu::{AdapterChoice, GpuContext};
 use lightprop_metrics::{HdrImage, Tonemap};
+use lightprop_renderer::Bricking;
 use lightprop_renderer::{EMBEDDED_PIPELINES, PipelineFile, RenderOptions, Renderer};
 use lightprop_scene::{Camera, Light, Scene};
 use pyo3::create_exception;
@@ -353,8 +354,11 @@ fn report_json(
 #[pymethods]
 impl PyRenderer {
     /// Opens the adapter, loads the scene and compiles the pipeline for `size` (W, H).
+    /// `volume_bricks=N` stores every volume in bricks of N voxels (as `render
+    /// --volume-bricks`); by default only volumes past the adapter's 3D texture limit are.
     #[new]
-    #[pyo3(signature = (scene, pipeline = None, pipeline_text = None, size = (512, 512), adapter = "auto", strict = false))]
+    #[pyo3(signature = (scene, pipeline = None, pipeline_text = None, size = (512, 512), adapter = "auto", strict = false, volume_bricks = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         scene: &PyScene,
@@ -363,7 +367,14 @@ impl PyRenderer {
         size: (u32, u32),
         adapter: &str,
         strict: bool,
+        volume_bricks: Option<u32>,
     ) -> PyResult<Self> {
+        if volume_bricks.is_some_and(|n| !(2..=1024).contains(&n)) {
+            return Err(fail_msg(format!(
+                "volume_bricks={}: a brick side must be in 2..=1024",
+                volume_bricks.unwrap_or_default()
+            )));
+        }
         if size.0 == 0 || size.1 == 0 || size.0 > 16384 || size.1 > 16384 {
             return Err(fail_msg(format!(
                 "size ({}, {}): each side must be in 1..=16384",
@@ -383,6 +394,7 @@ impl PyRenderer {
                     size,
                     strict,
                     keep_alive: Vec::new(),
+                    volume_bricks: volume_bricks.map_or(Bricking::Auto, Bricking::Always),
                 },
             )
             .map_err(|e| error_text(&e))?;

@@ -125,6 +125,17 @@ def test_moving_the_camera_and_back_gives_the_first_image():
         r.camera = {"Perspective": {"eye": [0, 0, 4], "target": [0, 0, 0], "fov_y_deg": 0.0}}
 
 
+def test_bricked_volumes_render_as_the_dense_grid():
+    dense, _ = lp.Renderer(array_scene(), "volume_hard", size=40).render()
+    bricked, report = lp.Renderer(array_scene(), "volume_hard", size=40, volume_bricks=5).render()
+    # The same voxels through a table and an atlas with a one-voxel apron: equal up to the
+    # sampler's rounding (tests/integration/bricks.rs holds the same bound).
+    assert dense.max() > 0.05
+    assert np.abs(bricked - dense).max() <= 2e-3 * dense.max()
+    with pytest.raises(lp.LightpropError, match="volume_bricks=1"):
+        lp.Renderer(array_scene(), "volume_hard", size=40, volume_bricks=1)
+
+
 def test_moving_the_light_changes_the_image_and_back_restores_it():
     r = lp.Renderer(array_scene(), "volume_hard", size=40)
     first, _ = r.render()

@@ -28,11 +28,19 @@ struct VolumeParams {
     box_max: vec4f,
     table: vec4f,        // tf_table row: density at entry 0, 1 / density span (0: one value), extinction of r = 1
     shading: vec4f,      // gradient shading: diffuse, specular, shininess, gain (0: off)
+    grid: vec4u,         // voxels per axis; w = 1 when stored in bricks (0: one dense texture)
+    brick: vec4u,        // voxels a brick has per axis; w = the first of its entries in brick_table
+    bricks: vec4u,       // bricks per axis
+    atlas: vec4u,        // atlas slots per axis
 }
 
 struct MediumParams {
     count: vec4u,        // x = volumes, y = volumes with gradient shading
     volumes: array<VolumeParams, 4>,
+    // Bricked volumes' tables (crates/slicing/src/bricks.rs), one entry per brick, x fastest:
+    // its atlas slot (x | y << 16, z), or (0xffffffff, the bits of the value every voxel of
+    // the brick holds).
+    brick_table: array<vec2u>,
 }
 
 struct Slice {
@@ -87,6 +95,8 @@ override GRADIENT: bool = true;
 override SPOT_TEXTURE: bool = true;
 override LIGHT_KIND: i32 = -1;
 override ORTHOGRAPHIC: i32 = -1;
+// BRICKED: any volume is stored in bricks (a sparse atlas and its table, sample_bricked).
+override BRICKED: bool = true;
 
 // The key light's kind: 0 directional, 1 point, 2 spot, 3 area (as its centre).
 fn light_kind() -> f32 {
@@ -293,13 +303,41 @@ fn slab_lit(alpha: f32, sigma_t: f32, ds: f32, cos_l: f32) -> f32 {
     return a * exp(-b) * one_minus_exp_over(a - b);
 }
 
-fn sample_volume(i: u32, uvw: vec3f) -> f32 {
+// Volume i's texture (its grid, or its brick atlas) at texture coordinate uvw, filtered.
+fn texture_value(i: u32, uvw: vec3f) -> f32 {
     switch i {
         case 0u: { return textureSampleLevel(volume0, linear_clamp, uvw, 0.0).r; }
         case 1u: { return textureSampleLevel(volume1, linear_clamp, uvw, 0.0).r; }
         case 2u: { return textureSampleLevel(volume2, linear_clamp, uvw, 0.0).r; }
         default: { return textureSampleLevel(volume3, linear_clamp, uvw, 0.0).r; }
     }
+}
+
+// Volume i's value at texture coordinate uvw of its grid, trilinear with clamped edges.
+fn sample_volume(i: u32, uvw: vec3f) -> f32 {
+    if (BRICKED && medium.volumes[i].grid.w != 0u) {
+        return sample_bricked(i, uvw);
+    }
+    return texture_value(i, uvw);
+}
+
+// A bricked grid's sample, as lightprop_slicing::bricks::sample: the voxel-space position
+// (clamped as the dense texture's sampler clamps), its brick's table entry, then the filter
+// inside the brick's atlas slot, whose upper apron holds the next brick's first voxels.
+fn sample_bricked(i: u32, uvw: vec3f) -> f32 {
+    let v = medium.volumes[i];
+    let dims = vec3f(v.grid.xyz);
+    let size = vec3f(v.brick.xyz);
+    let q = clamp(uvw * dims - 0.5, vec3f(0.0), dims - 1.0);
+    let cell = min(vec3u(q / size), v.bricks.xyz - 1u);
+    let entry = medium.brick_table[v.brick.w + cell.x + v.bricks.x * (cell.y + v.bricks.y * cell.z)];
+    if (entry.x == 0xffffffffu) {
+        return bitcast<f32>(entry.y);
+    }
+    let slot = vec3f(vec3u(entry.x & 0xffffu, entry.x >> 16u, entry.y));
+    let span = size + 1.0;
+    let p = slot * span + (q - vec3f(cell) * size) + 0.5;
+    return texture_value(i, p / (vec3f(v.atlas.xyz) * span));
 }
 
 // Volume v's transfer function at density rho: extinction (x, density scale applied) and
@@ -357,13 +395,9 @@ fn sample_medium(x: vec3f) -> vec4f {
     return vec4f(sum.x, sum.yzw / sum.x);
 }
 
+// Volume i's voxels per axis.
 fn volume_dims(i: u32) -> vec3f {
-    switch i {
-        case 0u: { return vec3f(textureDimensions(volume0)); }
-        case 1u: { return vec3f(textureDimensions(volume1)); }
-        case 2u: { return vec3f(textureDimensions(volume2)); }
-        default: { return vec3f(textureDimensions(volume3)); }
-    }
+    return vec3f(medium.volumes[i].grid.xyz);
 }
 
 // Gradient shading of the volumes that enable it, as lightprop_scene::Shading::Gradient:

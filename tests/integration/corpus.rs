@@ -52,6 +52,10 @@ struct Case {
     env: Vec<(String, String)>,
     #[serde(default = "default_rss")]
     max_rss_mib: u64,
+    /// The address-space cap in MiB (`prlimit --as`; default 16 GiB): a lower one makes the
+    /// device's allocations fail (an out-of-memory injected). Skipped without prlimit.
+    #[serde(default)]
+    address_mib: Option<u64>,
     #[serde(default = "default_seconds")]
     max_seconds: u64,
 }
@@ -304,6 +308,11 @@ fn hostile_inputs_give_clean_errors() {
             skipped += 1;
             continue;
         }
+        if case.address_mib.is_some() && !prlimit {
+            eprintln!("corpus: {}: skipped, prlimit is not installed", case.name);
+            skipped += 1;
+            continue;
+        }
         let dir = base.join(&case.name);
         std::fs::create_dir_all(&dir).unwrap();
         let full = dir.join("full");
@@ -343,7 +352,8 @@ fn hostile_inputs_give_clean_errors() {
         }
         if prlimit {
             // The address space, not resident memory: lavapipe maps a lot it never touches.
-            cmd.args(["prlimit", "--as=17179869184", "--"]);
+            let bytes = case.address_mib.unwrap_or(16384) << 20;
+            cmd.arg("prlimit").arg(format!("--as={bytes}")).arg("--");
         }
         cmd.arg(env!("CARGO_BIN_EXE_lightprop"));
         cmd.args(case.args.iter().map(|a| fill(a, &dir)));

@@ -338,6 +338,7 @@ fn render_eye(
             size: (size, size),
             strict: false,
             keep_alive: vec!["eye_buffer".into()],
+            volume_bricks: Default::default(),
         },
     )
     .unwrap_or_else(|e| panic!("{e}"));

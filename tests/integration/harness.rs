@@ -84,6 +84,7 @@ pub fn render(
             size,
             strict: false,
             keep_alive: vec!["light_next".into()],
+            volume_bricks: Default::default(),
         },
     )
     .unwrap_or_else(|e| panic!("{e}"));

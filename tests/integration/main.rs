@@ -3,6 +3,7 @@
 //! LIGHTPROP_SKIP_GPU_TESTS=1 asks to skip them.
 
 mod accuracy;
+mod bricks;
 mod cli;
 mod convergence;
 mod corpus;

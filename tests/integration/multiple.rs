@@ -53,6 +53,7 @@ fn render(
                 "scatter_next".into(),
                 "back_next".into(),
             ],
+            volume_bricks: Default::default(),
         },
     )
     .unwrap_or_else(|e| panic!("{}: {e}", p.spec.name));

@@ -1,9 +1,9 @@
 //! File volumes on the GPU: the MRI head renders without NaN, gradient shading changes it only
-//! when asked for, native types upload in their own formats, and a grid over the adapter's 3D
-//! texture limit is a clear error.
+//! when asked for, and native types upload in their own formats. A grid over the adapter's 3D
+//! texture limit is rendered in bricks (bricks.rs).
 use crate::harness::{gpu, gpu_lock, pipeline, render, root};
 use lightprop::scene::Scene;
-use lightprop::{RenderOptions, Renderer, RendererError};
+use lightprop::{RenderOptions, Renderer};
 use std::path::{Path, PathBuf};
 
 fn mri_scene(shading: Option<&str>) -> Scene {
@@ -21,7 +21,7 @@ fn mri_scene(shading: Option<&str>) -> Scene {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn temp_dir(name: &str) -> PathBuf {
+pub(crate) fn temp_dir(name: &str) -> PathBuf {
     let dir =
         std::env::temp_dir().join(format!("lightprop-it-volume-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -30,7 +30,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// A scene with one raw volume of `dims` and `type` read from `file` in `dir`.
-fn raw_scene(dir: &Path, file: &str, dims: (u32, u32, u32), ty: &str) -> Scene {
+pub(crate) fn raw_scene(dir: &Path, file: &str, dims: (u32, u32, u32), ty: &str) -> Scene {
     Scene::parse(
         &format!(
             "Scene(camera: Perspective(eye: (0.5, 0.5, 4.0), target: (0.5, 0.5, 0.5), fov_y_deg: 30),
@@ -194,33 +194,6 @@ fn native_types_upload_in_their_own_formats() {
             None => assert!(loaded.is_none(), "{ty}: note {loaded:?}"),
         }
     }
-}
-
-#[test]
-fn volume_over_the_3d_texture_limit_is_an_error() {
-    let Some(gpu) = gpu() else { return };
-    let _g = gpu_lock();
-    let limit = gpu.device.limits().max_texture_dimension_3d;
-    let dir = temp_dir("limit");
-    // One byte per voxel keeps the over-limit grid tiny: (limit + 1) x 1 x 1.
-    std::fs::write(dir.join("long.raw"), vec![128u8; limit as usize + 1]).unwrap();
-    let scene = raw_scene(&dir, "long.raw", (limit + 1, 1, 1), "U8");
-    let err = Renderer::new(
-        gpu,
-        scene,
-        &pipeline("volume_hard.ron", "VoxelSpacing(1.0)"),
-        RenderOptions::default(),
-    )
-    .expect_err("over the 3D texture limit");
-    assert!(
-        matches!(err, RendererError::VolumeTooLarge { index: 0, limit: l, dims, .. } if l == limit && dims.0 == limit + 1),
-        "{err}"
-    );
-    let m = err.to_string();
-    assert!(
-        m.contains("raw.ron") && m.contains(&format!("limit of {limit}")),
-        "{m}"
-    );
 }
 
 /// An OpenVDB cloud shadows a floor mesh, and renders exactly as the same grid read from

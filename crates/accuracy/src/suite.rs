@@ -387,6 +387,7 @@ fn render_pipeline(
             size,
             strict: false,
             keep_alive: Vec::new(),
+            volume_bricks: Default::default(),
         },
     )?;
     let mut times = Vec::new();

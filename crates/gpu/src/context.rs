@@ -66,6 +66,8 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// Why the device was lost, once it is (set by wgpu's device-lost callback).
     lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// The first device error no error scope caught, until [`GpuContext::take_uncaptured`].
+    uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl fmt::Debug for GpuContext {
@@ -181,6 +183,18 @@ impl GpuContext {
                 *l = Some(format!("{reason:?}: {message}"));
             }
         });
+        // wgpu's default handler panics on an error no scope caught (an allocation that
+        // fails outside one, say). Kept instead, for the render to report
+        // (`take_uncaptured`): lightprop's device work runs in error scopes, so one here is
+        // a gap to close, not a crash.
+        let uncaptured = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let keep = uncaptured.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            log::error!("device error outside an error scope: {e}");
+            if let Ok(mut u) = keep.lock() {
+                u.get_or_insert_with(|| e.to_string());
+            }
+        }));
         Ok(GpuContext {
             instance,
             adapter,
@@ -188,7 +202,13 @@ impl GpuContext {
             queue,
             info,
             lost,
+            uncaptured,
         })
+    }
+
+    /// The first device error that no error scope caught since the last call, if any.
+    pub fn take_uncaptured(&self) -> Option<String> {
+        self.uncaptured.lock().ok().and_then(|mut u| u.take())
     }
 
     /// Why the device was lost (driver reset, destroyed, out of memory), if it was.
@@ -208,4 +228,38 @@ impl GpuContext {
     pub fn has(&self, f: wgpu::Features) -> bool {
         self.device.features().contains(f)
     }
+}
+
+/// Out-of-memory and validation error scopes pushed on a device, popped by
+/// [`DeviceScopes::pop`].
+pub struct DeviceScopes {
+    out_of_memory: wgpu::ErrorScopeGuard,
+    validation: wgpu::ErrorScopeGuard,
+}
+
+impl DeviceScopes {
+    pub fn push(device: &wgpu::Device) -> Self {
+        let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        DeviceScopes {
+            out_of_memory,
+            validation,
+        }
+    }
+
+    /// The first error the device reported since the push: out of memory first, since a
+    /// failed allocation leaves an invalid resource whose later use is a validation error.
+    pub fn pop(self) -> Option<wgpu::Error> {
+        let validation = pollster::block_on(self.validation.pop());
+        let out_of_memory = pollster::block_on(self.out_of_memory.pop());
+        out_of_memory.or(validation)
+    }
+}
+
+/// Runs `work` inside [`DeviceScopes`] on `device`: its value, and the first error the device
+/// reported for it.
+pub fn scoped<T>(device: &wgpu::Device, work: impl FnOnce() -> T) -> (T, Option<wgpu::Error>) {
+    let scopes = DeviceScopes::push(device);
+    let value = work();
+    (value, scopes.pop())
 }

@@ -9,7 +9,7 @@ pub mod reflect;
 mod shader;
 mod texture;
 
-pub use context::{AdapterChoice, GpuContext, GpuError};
+pub use context::{AdapterChoice, DeviceScopes, GpuContext, GpuError, scoped};
 pub use readback::{ReadbackError, read_texture_f32};
 pub use shader::{
     Composed, Location, ShaderError, ShaderLibrary, Validated, compose, has_entry_point,

@@ -21,7 +21,8 @@ pub enum VolumeTexel<'a> {
 }
 
 impl VolumeTexel<'_> {
-    fn format(&self) -> wgpu::TextureFormat {
+    /// The texture format these texels upload as.
+    pub fn format(&self) -> wgpu::TextureFormat {
         match self {
             VolumeTexel::R8(_) => wgpu::TextureFormat::R8Unorm,
             VolumeTexel::R16Unorm(_) => wgpu::TextureFormat::R16Unorm,

@@ -7,6 +7,7 @@ use lightprop_gpu::GpuContext;
 use lightprop_metrics::HdrImage;
 use lightprop_regions::{ClusteredMeshes, RegionPlan, SceneMeshes};
 use lightprop_scene::{Medium, Scene, SceneError};
+use lightprop_slicing::bricks::Bricking;
 use lightprop_slicing::gpu::{MeshData, SceneGpu};
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use std::sync::Arc;
@@ -22,6 +23,9 @@ pub struct RenderOptions {
     /// Graph resources kept alive to the frame's end so [`Renderer::read`] can read their
     /// final value (the allocator would otherwise let later resources reuse their texture).
     pub keep_alive: Vec<String>,
+    /// Which volumes are stored in bricks: by default those past the adapter's 3D texture
+    /// limit (`lightprop_slicing::bricks`).
+    pub volume_bricks: Bricking,
 }
 
 impl Default for RenderOptions {
@@ -30,6 +34,7 @@ impl Default for RenderOptions {
             size: (512, 512),
             strict: false,
             keep_alive: Vec::new(),
+            volume_bricks: Bricking::Auto,
         }
     }
 }
@@ -51,14 +56,19 @@ pub enum RendererError {
         pipeline: String,
         what: String,
     },
-    #[error(
-        "{scene}: volume {index} is {dims:?} voxels, over the adapter's 3D texture limit of {limit}; downsample it"
-    )]
-    VolumeTooLarge {
+    #[error("{scene}: {source}")]
+    SceneStorage {
         scene: String,
-        index: usize,
-        dims: (u32, u32, u32),
-        limit: u32,
+        source: lightprop_slicing::gpu::SceneStorageError,
+    },
+    #[error(
+        "pipeline `{pipeline}` on {adapter}: the device reported an error outside any node \
+         ({message}); the frame is not trusted"
+    )]
+    Uncaptured {
+        adapter: String,
+        pipeline: String,
+        message: String,
     },
     #[error(
         "the renderer's shaders were specialised for its scene's lights at construction ({was}), \
@@ -446,18 +456,6 @@ impl Renderer {
         let started = Instant::now();
         let medium = Arc::new(Medium::from_scene(&scene)?);
         let medium_seconds = started.elapsed().as_secs_f64();
-        let limit = gpu.device.limits().max_texture_dimension_3d;
-        for (index, v) in medium.volumes.iter().enumerate() {
-            let d = v.grid.dims;
-            if d.max_element() > limit {
-                return Err(RendererError::VolumeTooLarge {
-                    scene: scene.source_name.clone(),
-                    index,
-                    dims: (d.x, d.y, d.z),
-                    limit,
-                });
-            }
-        }
         let world = scene.meshes_world()?;
         // One cluster per mesh, in the order of the vertex buffer; the region classifier
         // re-cuts it into its own cluster size (`ClusteredMeshes::rechunk`).
@@ -475,7 +473,12 @@ impl Renderer {
                 vertices: &meshes.vertices,
                 materials: &meshes.materials,
             },
-        );
+            options.volume_bricks,
+        )
+        .map_err(|source| RendererError::SceneStorage {
+            scene: scene.source_name.clone(),
+            source,
+        })?;
         let mut layouts = ExternalLayouts::new();
         layouts
             .insert("scene", scene_gpu.scene_layout.clone())
@@ -492,7 +495,8 @@ impl Renderer {
                 "GRADIENT",
                 f64::from(u8::from(medium.volumes.iter().any(|v| v.shading.is_some()))),
             )
-            .constant("SPOT_TEXTURE", f64::from(u8::from(projects_texture)));
+            .constant("SPOT_TEXTURE", f64::from(u8::from(projects_texture)))
+            .constant("BRICKED", f64::from(u8::from(scene_gpu.bricked())));
         if let Some(k) = lights.kind {
             layouts.constant("LIGHT_KIND", f64::from(k));
         }
@@ -601,14 +605,19 @@ impl Renderer {
     /// one), and a failure on a lost device says so ([`RendererError::DeviceLost`]).
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
         let out = self.render_frame(gpu);
-        match (out, gpu.lost()) {
-            (Err(e), Some(reason)) => Err(RendererError::DeviceLost {
+        match (out, gpu.lost(), gpu.take_uncaptured()) {
+            (Err(e), Some(reason), _) => Err(RendererError::DeviceLost {
                 adapter: gpu.describe(),
                 pipeline: self.pipeline.clone(),
                 reason,
                 during: e.to_string(),
             }),
-            (out, _) => out,
+            (Ok(_), _, Some(message)) => Err(RendererError::Uncaptured {
+                adapter: gpu.describe(),
+                pipeline: self.pipeline.clone(),
+                message,
+            }),
+            (out, _, _) => out,
         }
     }
 

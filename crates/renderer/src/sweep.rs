@@ -81,6 +81,7 @@ impl Backend for GpuBackend<'_> {
                 size,
                 strict: false,
                 keep_alive: Vec::new(),
+                volume_bricks: Default::default(),
             },
         )
         .map_err(|e| e.to_string())?;

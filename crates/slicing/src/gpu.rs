@@ -1,5 +1,6 @@
 //! GPU form of the frame: uniforms and bind groups every pass shares. Keep in sync with
 //! `shaders/slicing/frame.wgsl`.
+use crate::bricks::{self, BrickError, BrickLayout, Bricking};
 use crate::plan::{SliceOrder, SlicePlan};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
@@ -92,9 +93,18 @@ pub struct VolumeUniform {
     pub table: [f32; 4],
     /// Gradient shading: diffuse, specular, shininess, gain (all zero: off).
     pub shading: [f32; 4],
+    /// Voxels per axis; w = 1 for a bricked grid (0: one dense texture).
+    pub grid: [u32; 4],
+    /// Voxels a brick has per axis; w = the volume's first entry in the brick table.
+    pub brick: [u32; 4],
+    /// Bricks per axis.
+    pub bricks: [u32; 4],
+    /// Slots of the brick atlas per axis.
+    pub atlas: [u32; 4],
 }
 
-/// All volumes of the medium.
+/// All volumes of the medium. In the buffer the bricked volumes' tables follow it
+/// (`brick_table` in frame.wgsl, [`MediumUniforms::brick_table`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct MediumUniforms {
@@ -309,8 +319,40 @@ impl MediumUniforms {
                 slot.shading = s.params();
                 m.count[1] += 1;
             }
+            let d = v.grid.dims;
+            slot.grid = [d.x, d.y, d.z, 0];
         }
         m
+    }
+
+    /// Marks the volumes `layouts` bricks (by slot) as bricked, their tables placed one after
+    /// another as [`MediumUniforms::brick_table`] lays them out.
+    pub fn with_bricks(mut self, layouts: &[Option<BrickLayout>]) -> Self {
+        let mut first = 0u32;
+        for (slot, layout) in self.volumes.iter_mut().zip(layouts) {
+            if let Some(l) = layout {
+                slot.grid[3] = 1;
+                slot.brick = [l.brick[0], l.brick[1], l.brick[2], first];
+                slot.bricks = [l.bricks[0], l.bricks[1], l.bricks[2], 0];
+                slot.atlas = [l.slots[0], l.slots[1], l.slots[2], 0];
+                first += l.count() as u32;
+            }
+        }
+        self
+    }
+
+    /// The bricked volumes' tables, in slot order, as the buffer holds them after the
+    /// uniforms; one zeroed entry when no volume is bricked (a storage array is never empty).
+    pub fn brick_table(layouts: &[Option<BrickLayout>]) -> Vec<[u32; 2]> {
+        let mut table: Vec<[u32; 2]> = layouts
+            .iter()
+            .flatten()
+            .flat_map(|l| l.table.iter().copied())
+            .collect();
+        if table.is_empty() {
+            table.push([0, 0]);
+        }
+        table
     }
 }
 
@@ -405,9 +447,100 @@ pub struct MeshData<'a> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct VolumeUpload {
     pub format: wgpu::TextureFormat,
+    /// The texture's bytes (the atlas's, for a bricked grid).
     pub bytes: u64,
     /// Set when the grid's native type could not be kept (e.g. f32 without FLOAT32_FILTERABLE).
     pub converted: Option<String>,
+    /// Set when the grid is stored in bricks ([`crate::bricks`]).
+    pub bricked: Option<BrickedUpload>,
+}
+
+/// How a bricked grid was stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BrickedUpload {
+    /// Voxels a brick has per side.
+    pub brick: u32,
+    /// Bricks stored in the atlas, and bricks in all.
+    pub stored: u32,
+    pub total: usize,
+    /// Bytes the grid would take as one dense texture.
+    pub dense_bytes: u64,
+    /// Why it is bricked: past the adapter's 3D texture limit, or asked for.
+    pub past_limit: bool,
+}
+
+/// A scene the device could not store.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneStorageError {
+    #[error("volume {index} ({}x{}x{} voxels) cannot be stored in bricks: {source}", dims[0], dims[1], dims[2])]
+    Bricks {
+        index: usize,
+        dims: [u32; 3],
+        source: BrickError,
+    },
+    #[error(
+        "volume {index} ({}x{}x{} voxels, {:.1} MiB as {format:?}): the device could not store \
+         it ({message}); downsample the grid, or, where much of it is empty, store it in bricks \
+         (`render --volume-bricks 16`)", dims[0], dims[1], dims[2], *bytes as f64 / (1u64 << 20) as f64
+    )]
+    Volume {
+        index: usize,
+        dims: [u32; 3],
+        bytes: u64,
+        format: wgpu::TextureFormat,
+        message: String,
+    },
+    #[error(
+        "the scene's meshes, constants and light texture: the device could not store them \
+         ({message}); use smaller meshes or a smaller spot texture"
+    )]
+    Scene { message: String },
+}
+
+/// A brick atlas's texels, in the grid's texture format.
+enum Atlas {
+    U8(Vec<u8>),
+    U16(Vec<u16>),
+    F16(Vec<half::f16>),
+    F32(Vec<f32>),
+}
+
+impl Atlas {
+    /// Bricks `texel` (a grid of `dims` voxels) with bricks of `side` voxels within `limit`.
+    fn new(
+        texel: &VolumeTexel<'_>,
+        dims: [u32; 3],
+        side: u32,
+        limit: u32,
+    ) -> Result<(BrickLayout, Atlas), BrickError> {
+        Ok(match texel {
+            VolumeTexel::R8(v) => {
+                let (l, a) = bricks::brick(v, dims, side, limit, |x| f32::from(x) / 255.0)?;
+                (l, Atlas::U8(a))
+            }
+            VolumeTexel::R16Unorm(v) => {
+                let (l, a) = bricks::brick(v, dims, side, limit, |x| f32::from(x) / 65535.0)?;
+                (l, Atlas::U16(a))
+            }
+            VolumeTexel::R16Float(v) => {
+                let (l, a) = bricks::brick(v, dims, side, limit, half::f16::to_f32)?;
+                (l, Atlas::F16(a))
+            }
+            VolumeTexel::R32Float(v) => {
+                let (l, a) = bricks::brick(v, dims, side, limit, |x| x)?;
+                (l, Atlas::F32(a))
+            }
+        })
+    }
+
+    fn texel(&self) -> VolumeTexel<'_> {
+        match self {
+            Atlas::U8(v) => VolumeTexel::R8(v),
+            Atlas::U16(v) => VolumeTexel::R16Unorm(v),
+            Atlas::F16(v) => VolumeTexel::R16Float(v.clone()),
+            Atlas::F32(v) => VolumeTexel::R32Float(v),
+        }
+    }
 }
 
 /// GPU resources of a scene: uniforms, volume textures, sampler, projected-light texture,
@@ -423,6 +556,8 @@ pub struct SceneGpu {
     pub scene_group: wgpu::BindGroup,
     pub slice_group: wgpu::BindGroup,
     pub uploads: Vec<VolumeUpload>,
+    /// Each volume's bricks, where it is bricked.
+    bricks: Vec<Option<BrickLayout>>,
     /// The [`tf_table`] texture, rewritten in place by [`SceneGpu::write_transfer`].
     tf_table: wgpu::Texture,
     _textures: Vec<wgpu::Texture>,
@@ -625,39 +760,91 @@ fn write_tf_table(queue: &wgpu::Queue, tex: &wgpu::Texture, medium: &Medium) {
 
 impl SceneGpu {
     /// Upload a scene's medium, projected-light texture and meshes, with room for the records
-    /// of `MAX_SLICES` slices.
+    /// of `MAX_SLICES` slices. A grid past the device's 3D texture limit, or every grid if
+    /// `bricking` asks, is stored in bricks ([`crate::bricks`]).
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         medium: &Medium,
         spot_texture: Option<(u32, u32, &[u8])>,
         meshes: MeshData<'_>,
-    ) -> SceneGpu {
+        bricking: Bricking,
+    ) -> Result<SceneGpu, SceneStorageError> {
         let features = device.features();
+        let limit = device.limits().max_texture_dimension_3d;
         let mut textures = Vec::new();
         let mut uploads = Vec::new();
+        let mut layouts = Vec::new();
         for (i, v) in medium.volumes.iter().enumerate() {
             let mut tmp = Vec::new();
             let (texel, converted) = volume_texel(&v.grid.data, features, &mut tmp);
             let d = v.grid.dims;
-            let tex = upload_3d(
-                device,
-                queue,
-                &format!("volume{i}"),
-                [d.x, d.y, d.z],
-                &texel,
-            );
-            let bytes = d.x as u64
-                * d.y as u64
-                * d.z as u64
-                * lightprop_gpu::bytes_per_texel(tex.format()).unwrap_or(4) as u64;
+            let dims = [d.x, d.y, d.z];
+            let past_limit = d.max_element() > limit;
+            let bytes_per = lightprop_gpu::bytes_per_texel(texel.format()).unwrap_or(4) as u64;
+            let dense_bytes = dims.iter().map(|&n| n as u64).product::<u64>() * bytes_per;
+            let side = match bricking {
+                Bricking::Always(side) => Some(side),
+                Bricking::Auto if past_limit => Some(bricks::DEFAULT_BRICK),
+                Bricking::Auto => None,
+            };
+            // Each texture is made and written in error scopes: an allocation the device
+            // refuses is this volume's error, not a panic in wgpu's default handler.
+            let stored = |dims: [u32; 3], texel: &VolumeTexel<'_>, label: &str| {
+                let (tex, error) =
+                    lightprop_gpu::scoped(device, || upload_3d(device, queue, label, dims, texel));
+                match error {
+                    None => Ok(tex),
+                    Some(e) => Err(SceneStorageError::Volume {
+                        index: i,
+                        dims,
+                        bytes: dims.iter().map(|&n| n as u64).product::<u64>() * bytes_per,
+                        format: texel.format(),
+                        message: e.to_string(),
+                    }),
+                }
+            };
+            let (tex, layout) = match side {
+                None => (stored(dims, &texel, &format!("volume{i}"))?, None),
+                Some(side) => {
+                    let (layout, atlas) =
+                        Atlas::new(&texel, dims, side, limit).map_err(|source| {
+                            SceneStorageError::Bricks {
+                                index: i,
+                                dims,
+                                source,
+                            }
+                        })?;
+                    drop(texel);
+                    let tex = stored(
+                        layout.atlas_dims(),
+                        &atlas.texel(),
+                        &format!("volume{i} bricks"),
+                    )?;
+                    (tex, Some(layout))
+                }
+            };
+            let bytes = tex.width() as u64
+                * tex.height() as u64
+                * tex.depth_or_array_layers() as u64
+                * bytes_per;
             uploads.push(VolumeUpload {
                 format: tex.format(),
                 bytes,
                 converted,
+                bricked: layout.as_ref().map(|l| BrickedUpload {
+                    brick: side.unwrap_or_default(),
+                    stored: l.stored,
+                    total: l.count(),
+                    dense_bytes,
+                    past_limit,
+                }),
             });
+            layouts.push(layout);
             textures.push(tex);
         }
+        // The rest of the scene's storage, in one pair of error scopes.
+        let scopes = lightprop_gpu::DeviceScopes::push(device);
         let dummy3 = upload_3d(
             device,
             queue,
@@ -677,12 +864,20 @@ impl SceneGpu {
         };
         let uni = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let frame_buffer = buffer("frame", std::mem::size_of::<FrameUniforms>() as u64, uni);
-        let medium_buffer = buffer("medium", std::mem::size_of::<MediumUniforms>() as u64, uni);
+        let brick_table = MediumUniforms::brick_table(&layouts);
+        let head = std::mem::size_of::<MediumUniforms>() as u64;
+        let medium_buffer = buffer(
+            "medium",
+            // The struct's size rounds to its 16-byte alignment, its runtime array included.
+            (head + std::mem::size_of_val(brick_table.as_slice()) as u64).next_multiple_of(16),
+            uni,
+        );
         queue.write_buffer(
             &medium_buffer,
             0,
-            bytemuck::bytes_of(&MediumUniforms::new(medium)),
+            bytemuck::bytes_of(&MediumUniforms::new(medium).with_bricks(&layouts)),
         );
+        queue.write_buffer(&medium_buffer, head, bytemuck::cast_slice(&brick_table));
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("linear clamp"),
             address_mode_u: wgpu::AddressMode::ClampToEdge,
@@ -771,7 +966,12 @@ impl SceneGpu {
         // Room for the most slices a plan may have, so the bind group never changes.
         let (slice_buffer, slice_group) =
             Self::slice_resources(device, &slice_layout, align, crate::MAX_SLICES);
-        SceneGpu {
+        if let Some(e) = scopes.pop() {
+            return Err(SceneStorageError::Scene {
+                message: e.to_string(),
+            });
+        }
+        Ok(SceneGpu {
             frame_buffer,
             medium_buffer,
             slice_buffer,
@@ -781,10 +981,16 @@ impl SceneGpu {
             scene_group,
             slice_group,
             uploads,
+            bricks: layouts,
             tf_table: table,
             _textures: textures,
             _buffers: vec![vertex_buffer, material_buffer],
-        }
+        })
+    }
+
+    /// Whether any volume is stored in bricks (the shaders' `BRICKED` constant).
+    pub fn bricked(&self) -> bool {
+        self.bricks.iter().any(Option::is_some)
     }
 
     fn slice_resources(
@@ -821,7 +1027,7 @@ impl SceneGpu {
         queue.write_buffer(
             &self.medium_buffer,
             0,
-            bytemuck::bytes_of(&MediumUniforms::new(medium)),
+            bytemuck::bytes_of(&MediumUniforms::new(medium).with_bricks(&self.bricks)),
         );
         write_tf_table(queue, &self.tf_table, medium);
     }

@@ -5,6 +5,7 @@
 //! Pass crates read its [`SlicePlan`] from the frame data and include its WGSL
 //! (`shaders/slicing/frame.wgsl`, which mirrors [`gpu::FrameUniforms`]).
 
+pub mod bricks;
 pub mod gpu;
 pub mod kit;
 mod plan;

@@ -68,14 +68,29 @@ fn frame_structs_match_their_rust_types() {
                 box_min,
                 box_max,
                 table,
-                shading
+                shading,
+                grid,
+                brick,
+                bricks,
+                atlas
             }),
         ),
+        // The bricked volumes' tables follow the uniforms in the buffer: the runtime array
+        // `brick_table` of [u32; 2] entries (`MediumUniforms::brick_table`), whose struct size
+        // naga gives with one entry, rounded to 16 bytes.
         compare_struct(
             &layout("MediumParams"),
             "MediumUniforms",
-            size_of::<MediumUniforms>(),
-            &repr_c_fields!(MediumUniforms { count, volumes }),
+            (size_of::<MediumUniforms>() + size_of::<[u32; 2]>()).next_multiple_of(16),
+            &{
+                let mut fields = repr_c_fields!(MediumUniforms { count, volumes }).to_vec();
+                fields.push(lightprop_gpu::reflect::RustField {
+                    name: "brick_table",
+                    offset: size_of::<MediumUniforms>(),
+                    size: size_of::<[u32; 2]>(),
+                });
+                fields
+            },
         ),
         compare_struct(
             &layout("Slice"),

@@ -500,6 +500,7 @@ impl Ctx<'_> {
                 size,
                 strict: false,
                 keep_alive: Vec::new(),
+                volume_bricks: Default::default(),
             },
         )?)
     }
