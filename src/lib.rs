@@ -13,6 +13,7 @@ pub use lightprop_ablation as ablation;
 pub use lightprop_accuracy as accuracy;
 pub use lightprop_frame_graph as frame_graph;
 pub use lightprop_gpu as gpu;
+pub use lightprop_kit as kit;
 pub use lightprop_metrics as metrics;
 pub use lightprop_planner as planner;
 pub use lightprop_prepass as prepass;

@@ -2,9 +2,9 @@
 //! image comparison.
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use lightprop::Bricking;
 use lightprop::gpu::{AdapterChoice, GpuContext};
 use lightprop::scene::Scene;
-use lightprop::slicing::bricks::Bricking;
 use lightprop::{PipelineFile, RenderOptions, Renderer};
 use std::path::{Path, PathBuf};
 

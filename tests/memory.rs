@@ -3,7 +3,7 @@
 //!
 //! Mesa 22.3's lavapipe leaked a specialised shader per eye-composite draw (about 2 MB per
 //! slice per frame) while the frame constants were uniform buffers; they are read-only
-//! storage buffers now (`lightprop_slicing::gpu::CONSTANTS`).
+//! storage buffers now (`lightprop_kit::gpu::CONSTANTS`).
 use lightprop::gpu::{AdapterChoice, GpuContext};
 use lightprop::scene::Scene;
 use lightprop::{PipelineFile, RenderOptions, Renderer};

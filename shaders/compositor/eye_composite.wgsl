@@ -2,8 +2,8 @@
 // alpha = 1 - exp(-sigma_t D / |d.s|); colour = albedo * alpha * (p * E * T_light + ambient),
 // premultiplied (with a scattering model, p * T becomes light_phase_sum: octaves and the
 // scattered channel); the blend state gives front-to-back or back-to-front "over".
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 // The scattering model's scattered light (read only when frame.scatter.x is 1).

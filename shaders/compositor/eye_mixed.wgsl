@@ -8,9 +8,9 @@
 // Light at a point: medium and semi-transparent transmittance from the light buffer (rgb);
 // opaque polygons from the light buffer's polygon channel (a) for medium samples and from
 // the shadow z-buffer for surfaces.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 @group(2) @binding(1) var gbuffer_position: texture_2d<f32>;

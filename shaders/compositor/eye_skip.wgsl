@@ -5,8 +5,8 @@
 // first meets an occupied box, in the order the slices reach it; a slab drawn before that
 // (vs_eye_slab_skip) fails the depth test early and its shader never runs. The renderer draws
 // them only when every box lies in front of the camera's plane, so no ray starts inside one.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
 
 struct OccupiedBox {
     lo: vec4f,

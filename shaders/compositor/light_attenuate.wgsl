@@ -4,9 +4,9 @@
 // not blocked by an opaque polygon up to this slice's interval end (hard_open, drawn by the
 // occluder window's fs_occluder_window); vs_polygon/fs_polygon then multiply in the
 // semi-transparent polygons the interval holds (blend: dst * src).
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 @group(2) @binding(1) var light_depth: texture_2d<f32>;
@@ -99,7 +99,7 @@ fn vs_light_slab(@builtin(vertex_index) vi: u32) -> FullscreenOut {
 }
 
 // Soft pipelines (fs_soft, with a SoftShadows node): the polygon channel is the
-// percentage-closer soft shadow of the opaque polygons (slicing/surface.wgsl) where the ray
+// percentage-closer soft shadow of the opaque polygons (kit/surface.wgsl) where the ray
 // meets the next slice's plane, where the eye next reads it: blocker search and filter over
 // the light's shape in the light-depth and exit maps, so a closed mesh shadows as a solid and
 // region-1 polygons are included.

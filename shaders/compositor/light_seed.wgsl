@@ -1,9 +1,9 @@
 // Frame, before the first slice: the light buffer starts at full transmittance through the
 // medium (rgb), and its opaque-polygon channel (a) is cut where a region-1 polygon (first hit
 // at or before the first slice's interval) blocks the light ray.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 @group(2) @binding(0) var light_depth: texture_2d<f32>;
 

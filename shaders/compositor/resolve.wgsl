@@ -2,8 +2,8 @@
 // buffer (the eye class's scale, `eye_per_pixel` of its texels per image pixel) is box-filtered
 // down first: each texel weighs what of its area the pixel covers.
 // Keep the tonemaps in sync with lightprop_metrics::tonemap_pixel.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
 
 struct ResolveParams {
     exposure_scale: f32,
@@ -15,7 +15,7 @@ struct ResolveParams {
 override SUPERSAMPLED: bool = false;
 
 @group(2) @binding(0) var eye_in: texture_2d<f32>;
-// Storage, not uniform: see the note on `frame` in slicing/frame.wgsl (lavapipe).
+// Storage, not uniform: see the note on `frame` in kit/frame.wgsl (lavapipe).
 @group(2) @binding(1) var<storage, read> params: ResolveParams;
 
 struct ResolveOut {

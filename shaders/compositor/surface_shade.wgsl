@@ -7,9 +7,9 @@
 // resolution, and its bilinear lookup would let a surface's own region-2 part darken its
 // region-3 part next to the boundary, so opaque occluders come from the z-buffer alone.
 // Each surface goes in front of or behind the slices' result by the slice order.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 @group(2) @binding(0) var light_final: texture_2d<f32>;
 @group(2) @binding(1) var gbuffer_position: texture_2d<f32>;

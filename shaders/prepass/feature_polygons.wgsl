@@ -1,9 +1,9 @@
 // The polygon feature (crates/prepass; the paper's section 4.1) as the passes that draw or
-// shade meshes see it: `#include "feature/polygons.wgsl"` (slicing/frame.wgsl does) resolves
+// shade meshes see it: `#include "feature/polygons.wgsl"` (kit/frame.wgsl does) resolves
 // to this module where a PolygonPrepass node is in the pipeline, and to
 // feature_polygons_off.wgsl, the same uniforms as constants of a scene without meshes, where
 // none is. The prepass writes them into its own buffer (`polygons_uniforms`), which the
-// reading passes bind at group 3, binding 2 (`lightprop_slicing::kit::FeatureGroup`).
+// reading passes bind at group 3, binding 2 (`lightprop_kit::FeatureGroup`).
 
 // The PolygonPrepass node's uniforms (crates/prepass's PolygonUniforms).
 struct PolygonUniforms {

@@ -1,8 +1,8 @@
 // Polygon prepass, eye view: rasterize opaque meshes into the G-buffer (world position with
 // coverage in w, shading normal, albedo). The surfaces are lit later, once the light that
 // reaches them is known (region 1 and 3 in one step, region 2 slice by slice).
-#include "slicing/frame.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/surface.wgsl"
 
 struct VertexOut {
     @builtin(position) clip: vec4f,

@@ -1,8 +1,8 @@
 // Polygon prepass, light view: rasterize opaque meshes along the light rays of the
 // light-depth map and keep the first hit's s.x (exact, from the interpolated world position;
 // the depth attachment only picks the nearest fragment).
-#include "slicing/frame.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/surface.wgsl"
 
 struct VertexOut {
     @builtin(position) clip: vec4f,

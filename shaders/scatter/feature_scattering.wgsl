@@ -1,9 +1,9 @@
 // The multiple-scattering feature (crates/scatter; the paper's section 3) as the eye and
-// surface passes see it: `#include "feature/scattering.wgsl"` (slicing/frame.wgsl does)
+// surface passes see it: `#include "feature/scattering.wgsl"` (kit/frame.wgsl does)
 // resolves to this module where a Scattering node is in the pipeline, and to
 // feature_scattering_off.wgsl, single scattering, where none is. The Scattering node writes
 // the uniforms into its own buffer (`scattering_uniforms`), which the reading passes bind at
-// group 3, binding 1 (`lightprop_slicing::kit::FeatureGroup`).
+// group 3, binding 1 (`lightprop_kit::FeatureGroup`).
 
 // The Scattering node's uniforms (crates/scatter's ScatterUniforms).
 struct ScatterUniforms {

@@ -2,8 +2,8 @@
 // light buffer's x into the scratch texture, fs_v along y into the next light buffer. The
 // standard deviation is `blur.params.x` world units on this slice's plane: the light plane's
 // texel size scaled by the slice's distance from a point-like light over the plane's.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
 
 struct Blur {
     mask: vec4f,   // 1 for the channels blurred, 0 for those copied
@@ -11,7 +11,7 @@ struct Blur {
 }
 
 @group(2) @binding(0) var source: texture_2d<f32>;
-// Read-only storage, not uniform, like every parameter buffer (see slicing/frame.wgsl).
+// Read-only storage, not uniform, like every parameter buffer (see kit/frame.wgsl).
 @group(2) @binding(1) var<storage, read> blur: Blur;
 
 // Sigma in texels along x and y at this slice.

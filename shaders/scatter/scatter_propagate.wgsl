@@ -19,9 +19,9 @@
 // toward the light, and at that slab its own back-cone share turns forward again and joins S.
 // What is not seen or turned leaves the model, so forward + back + out of model is exactly
 // what was scattered. The window is world-sized, so it does not shrink with finer slices.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 struct Propagate {
     fractions: vec4f, // x = forward-cone share f_A, y = back-cone share f_B, z = tan^2(cone), w = longest free path
@@ -42,7 +42,7 @@ struct Propagate {
 // With a SurfaceBounce node: the summed-area table of the first hits' exitance under the
 // direct light (scatter/surface_bounce.wgsl; else the light buffer, not read).
 @group(2) @binding(5) var bounce_exitance: texture_2d<f32>;
-// Read-only storage, not uniform, like every parameter buffer (see slicing/frame.wgsl).
+// Read-only storage, not uniform, like every parameter buffer (see kit/frame.wgsl).
 @group(2) @binding(6) var<storage, read> model: Propagate;
 
 struct Propagated {

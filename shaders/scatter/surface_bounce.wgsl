@@ -9,9 +9,9 @@
 // along the light ray from the first slab to the hit.
 // fs_rows and fs_cols then sum it along x and along y: texel (x, y) of the table holds the
 // sum over [0, x] x [0, y].
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 struct Bounce {
     params: vec4f, // x = medium samples per ray of the exitance march

@@ -1,9 +1,9 @@
 // The soft-shadow feature (crates/soft_shadow; the paper's section 5) as the passes that read
-// it see it: `#include "feature/soft_shadows.wgsl"` (slicing/surface.wgsl does) resolves to
+// it see it: `#include "feature/soft_shadows.wgsl"` (kit/surface.wgsl does) resolves to
 // this module where a SoftShadows node is in the pipeline, and to feature_soft_shadows_off.wgsl,
 // the same functions without soft shadows, where none is. The SoftShadows node writes the
 // uniforms into its own buffer (`soft_shadows_uniforms`), which the reading passes bind at
-// group 3, binding 0 (`lightprop_slicing::kit::FeatureGroup`).
+// group 3, binding 0 (`lightprop_kit::FeatureGroup`).
 //
 // The virtual light is the area light projected along the slice axis s onto the plane through
 // its centre p parallel to the slices. Distances are taken from that plane along s,

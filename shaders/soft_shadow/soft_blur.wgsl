@@ -18,9 +18,9 @@
 // both outputs. The
 // blocker channel itself is blurred wider, by how far the widest shadow (from the nearest
 // possible blocker) has grown, which its w records.
-#include "slicing/frame.wgsl"
-#include "slicing/fullscreen.wgsl"
-#include "slicing/surface.wgsl"
+#include "kit/frame.wgsl"
+#include "kit/fullscreen.wgsl"
+#include "kit/surface.wgsl"
 
 // fs_x: the attenuated light (light_next~0) and the blocker channel at this slice's start;
 // fs_y: the two scratch textures fs_x wrote.

@@ -1,13 +1,13 @@
-//! Volumes stored in bricks (crates/slicing/src/bricks.rs): the same image as the dense
+//! Volumes stored in bricks (crates/kit/src/bricks.rs): the same image as the dense
 //! texture through every pass that reads the medium, in general positions; a grid past the
 //! adapter's 3D texture limit renders, where it was refused; and a brick that cannot fit is a
 //! clear error.
 use crate::harness::{gpu, gpu_lock, pipeline, scene};
 use crate::volume_files::temp_dir;
+use lightprop::Bricking;
 use lightprop::gpu::GpuContext;
 use lightprop::metrics::{HdrImage, Tonemap, compare};
 use lightprop::scene::Scene;
-use lightprop::slicing::bricks::Bricking;
 use lightprop::{PipelineFile, RenderOptions, Renderer, RendererError};
 
 fn render_with(

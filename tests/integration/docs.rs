@@ -222,7 +222,7 @@ fn the_check_catches_what_is_missing() {
         assert!(check(&root, &index, missing).is_some(), "{missing} passed");
     }
     for present in [
-        "crates/slicing/src/kit.rs",
+        "crates/kit/src/pass.rs",
         "SeparableBlur",
         "kit::render_pipeline",
         "lightprop-bench",

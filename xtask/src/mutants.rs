@@ -34,7 +34,7 @@ pub const MUTANTS: &[Mutant] = &[
     Mutant {
         name: "phase-4pct-bright",
         what: "the Henyey-Greenstein phase function 4% too bright (every slicer pass)",
-        file: "shaders/slicing/frame.wgsl",
+        file: "shaders/kit/frame.wgsl",
         find: "    return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));",
         replace: "    return 1.04 * (1.0 - g2) / (4.0 * PI * denom * sqrt(denom)); // MUTANT",
         tests: &[INTEGRATION],
@@ -82,7 +82,7 @@ pub const MUTANTS: &[Mutant] = &[
     Mutant {
         name: "shadow-bias-doubled",
         what: "the shadow-map depth bias doubled",
-        file: "shaders/slicing/surface.wgsl",
+        file: "shaders/kit/surface.wgsl",
         find: "    let zs = dot(frame.axis.xyz, xo) - texel * polygons.depth_params.y;",
         replace: "    let zs = dot(frame.axis.xyz, xo) - 2.0 * texel * polygons.depth_params.y; // MUTANT",
         tests: &[INTEGRATION],

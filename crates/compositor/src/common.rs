@@ -1,11 +1,12 @@
 //! Slots and handles the compositor's passes share: the light and eye buffers and the polygon
-//! prepass's outputs. Everything generic comes from `lightprop_slicing::kit`.
+//! prepass's outputs. Everything generic comes from `lightprop_kit`.
 
 use lightprop_frame_graph::{
     BuildContext, PassError, PrepareContext, RecordContext, ResourceDesc, SizeRule, Slot,
     TextureHandle,
 };
-use lightprop_slicing::gpu::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SOFT_BUFFER, SliceDraws};
+use lightprop_kit::gpu::SliceDraws;
+use lightprop_slicing::features::{GBUFFER, LIGHT_DEPTH, LIGHT_EXIT, SOFT_BUFFER};
 use lightprop_slicing::{EYE_BUFFER, LIGHT_BUFFER, SCATTER_BUFFER, eye_texture};
 
 /// The light and eye buffer formats of a pipeline (`buffers: {"light": (format: ...)}`);
@@ -84,7 +85,7 @@ pub(crate) fn soft_slot(
 
 /// The shader library the compositor's passes compile from.
 pub(crate) fn library() -> lightprop_gpu::ShaderLibrary {
-    lightprop_slicing::shader_library(crate::SHADERS)
+    lightprop_kit::shader_library(crate::SHADERS)
 }
 
 /// Read slots of the prepass outputs (G-buffer, then light-depth map: the shaders' binding

@@ -6,11 +6,12 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
     RecordContext, Slot, TextureHandle,
 };
-use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
-use lightprop_slicing::kit::{
-    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
+use lightprop_kit::gpu::SliceDraws;
+use lightprop_kit::{
+    self as kit, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
     begin_pass, draw_polygons, render_pipeline, texture_group, texture_layout, window_state,
 };
+use lightprop_slicing::features::{LIGHT_DEPTH, LIGHT_EXIT};
 use lightprop_slicing::{SliceOrder, SlicePlan, features};
 use serde::{Deserialize, Serialize};
 
@@ -27,7 +28,7 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct EyeCompositeParams {
     /// Light each slab's in-scattering with the light's attenuation inside the slab (exact for
-    /// a medium constant over the slab: `slab_lit` in slicing/frame.wgsl), and the polygons a
+    /// a medium constant over the slab: `slab_lit` in kit/frame.wgsl), and the polygons a
     /// slab holds with the light's attenuation from its light-near face to them
     /// (`surface_in_slab` in compositor/eye_mixed.wgsl). Off, the slab is lit throughout by the
     /// light at its face, the paper's point sample, which is too bright by up to half a slab's

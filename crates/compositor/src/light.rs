@@ -3,13 +3,14 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::features;
-use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
-use lightprop_slicing::kit::{
-    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
+use lightprop_kit::gpu::SliceDraws;
+use lightprop_kit::{
+    self as kit, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, WindowTest,
     begin_pass, blendable, draw_polygons, draw_slice, fullscreen_pipeline, render_pipeline,
     texture_group, texture_layout, window_state,
 };
+use lightprop_slicing::features;
+use lightprop_slicing::features::{LIGHT_DEPTH, LIGHT_EXIT};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `LightSeed`: none. With polygon shadows (a `PolygonPrepass` with

@@ -4,10 +4,8 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
     RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
+use lightprop_kit::{self as kit, SceneHandles, Shader, begin_pass, texture_group, texture_layout};
 use lightprop_metrics::Tonemap;
-use lightprop_slicing::kit::{
-    self, SceneHandles, Shader, begin_pass, texture_group, texture_layout,
-};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `Resolve`.
@@ -207,7 +205,7 @@ mod tests {
 
     #[test]
     fn resolve_params_match_the_wgsl_struct() {
-        let [_, off] = lightprop_slicing::kit::feature_shader_variants();
+        let [_, off] = lightprop_kit::feature_shader_variants();
         lightprop_gpu::assert_mirrors!(
             library().with(&off),
             "compositor/resolve.wgsl",

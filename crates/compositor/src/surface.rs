@@ -5,12 +5,12 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
     RecordContext, Slot, TextureHandle,
 };
-use lightprop_slicing::features;
-use lightprop_slicing::gpu::{LIGHT_DEPTH, LIGHT_EXIT};
-use lightprop_slicing::kit::{
-    self, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, begin_pass,
+use lightprop_kit::{
+    self as kit, FeatureGroup, PipelineDesc, PreparedFeatures, SceneHandles, Shader, begin_pass,
     render_pipeline, texture_group, texture_layout,
 };
+use lightprop_slicing::features;
+use lightprop_slicing::features::{LIGHT_DEPTH, LIGHT_EXIT};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of `SurfaceShade`: none. With a `Scattering` node, region-3 surfaces also

@@ -1,8 +1,8 @@
 //! Every pipeline of the compositor's passes: the bindings its entry points use against the
 //! layouts the pass builds (groups 0 and 1 shared, group 2 its own textures and parameters),
 //! as data, without a GPU.
-use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
-use lightprop_slicing::kit::{
+use lightprop_kit::gpu::{scene_layout_entries, slice_layout_entries};
+use lightprop_kit::{
     check_bindings, feature_layout_entries, feature_shader_variants, texture_layout_entries,
 };
 use std::collections::BTreeSet;
@@ -138,7 +138,7 @@ const PIPELINES: &[Pipelines] = &[
 ];
 
 fn library() -> lightprop_gpu::ShaderLibrary {
-    lightprop_slicing::shader_library(lightprop_compositor::SHADERS)
+    lightprop_kit::shader_library(lightprop_compositor::SHADERS)
 }
 
 #[test]

@@ -13,11 +13,10 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
     RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
+use lightprop_kit::gpu::SliceDraws;
+use lightprop_kit::{self as kit, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline};
 use lightprop_scene::Camera;
-use lightprop_slicing::gpu::{GBUFFER, LIGHT_ALBEDO, LIGHT_DEPTH, LIGHT_EXIT, SliceDraws};
-use lightprop_slicing::kit::{
-    self, PipelineDesc, SceneHandles, Shader, begin_pass, render_pipeline,
-};
+use lightprop_slicing::features::{GBUFFER, LIGHT_ALBEDO, LIGHT_DEPTH, LIGHT_EXIT};
 use lightprop_slicing::{SceneInputs, SlicePlan, features};
 use serde::{Deserialize, Serialize};
 
@@ -238,7 +237,7 @@ fn pipeline(
 ) -> Result<wgpu::RenderPipeline, PassError> {
     render_pipeline(
         ctx,
-        &Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?,
+        &Shader::new(ctx, &lightprop_kit::shader_library(SHADERS), shader)?,
         &PipelineDesc {
             entries,
             layouts,

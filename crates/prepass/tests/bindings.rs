@@ -1,23 +1,22 @@
 //! The prepass's pipelines (group 0, the scene, and group 3, its own uniform block) against
 //! their layouts, as data.
-use lightprop_slicing::gpu::scene_layout_entries;
-use lightprop_slicing::kit::check_bindings;
+use lightprop_kit::check_bindings;
+use lightprop_kit::gpu::scene_layout_entries;
 
 #[test]
 fn prepass_pipelines_fit_the_scene_layout() {
     // With every feature on (its own always is where it runs), and with the modules' off
     // versions, which read no block.
-    for modules in lightprop_slicing::kit::feature_shader_variants() {
-        check(&lightprop_slicing::shader_library(lightprop_prepass::SHADERS).with(&modules));
+    for modules in lightprop_kit::feature_shader_variants() {
+        check(&lightprop_kit::shader_library(lightprop_prepass::SHADERS).with(&modules));
     }
 }
 
 fn check(lib: &lightprop_gpu::ShaderLibrary) {
     let scene = scene_layout_entries();
     // Group 3: the prepass's own block, which its shaders read (with the feature on).
-    let blocks = lightprop_slicing::kit::feature_layout_entries(&[
-        lightprop_slicing::features::POLYGONS_BLOCK,
-    ]);
+    let blocks =
+        lightprop_kit::feature_layout_entries(&[lightprop_slicing::features::POLYGONS_BLOCK]);
     let layouts = [Some(scene.as_slice()), None, None, Some(blocks.as_slice())];
     let mut shaders = 0;
     for (name, text) in lightprop_prepass::SHADERS {
@@ -38,8 +37,8 @@ fn check(lib: &lightprop_gpu::ShaderLibrary) {
 #[test]
 fn polygon_uniforms_match_the_feature_module_on_and_off() {
     use lightprop_prepass::PolygonUniforms;
-    for modules in lightprop_slicing::kit::feature_shader_variants() {
-        let lib = lightprop_slicing::shader_library(lightprop_prepass::SHADERS).with(&modules);
+    for modules in lightprop_kit::feature_shader_variants() {
+        let lib = lightprop_kit::shader_library(lightprop_prepass::SHADERS).with(&modules);
         lightprop_gpu::assert_mirrors!(
             lib,
             "prepass/gbuffer.wgsl",
@@ -53,10 +52,7 @@ fn polygon_uniforms_match_the_feature_module_on_and_off() {
             }
         );
     }
-    assert!(
-        std::mem::size_of::<PolygonUniforms>() as u64
-            <= lightprop_slicing::kit::FEATURE_BLOCK_BYTES
-    );
+    assert!(std::mem::size_of::<PolygonUniforms>() as u64 <= lightprop_kit::FEATURE_BLOCK_BYTES);
 }
 
 #[test]

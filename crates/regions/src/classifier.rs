@@ -6,8 +6,8 @@ use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, SliceCount, Slot, UpdateContext,
 };
+use lightprop_kit::gpu::{GpuFrame, SliceDraws, SliceUniforms};
 use lightprop_scene::Aabb;
-use lightprop_slicing::gpu::{GpuFrame, SliceDraws, SliceUniforms};
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use serde::Deserialize;
 use std::sync::Arc;

@@ -1,8 +1,8 @@
 //! Triangle clusters: each mesh's triangles, spatially sorted and cut into groups whose
 //! bounding boxes the classifier projects onto the slice axis every frame.
 use glam::Vec3;
+use lightprop_kit::gpu::MeshVertex;
 use lightprop_scene::{Aabb, Material, TriMesh};
-use lightprop_slicing::gpu::MeshVertex;
 
 /// A run of consecutive triangles of one mesh in [`ClusteredMeshes::vertices`].
 #[derive(Clone, Debug, PartialEq)]

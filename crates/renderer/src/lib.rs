@@ -6,7 +6,7 @@ mod passes;
 mod renderer;
 mod sweep;
 
-pub use lightprop_slicing::bricks::Bricking;
+pub use lightprop_kit::bricks::Bricking;
 pub use passes::{EMBEDDED_PIPELINES, PipelineFile, registry};
 pub use renderer::{
     RenderOptions, RenderOutput, Renderer, RendererError, check_graph, check_supported,

@@ -4,11 +4,11 @@ use lightprop_frame_graph::{
     GraphError, PreparedGraph, compile_keeping,
 };
 use lightprop_gpu::GpuContext;
+use lightprop_kit::bricks::Bricking;
+use lightprop_kit::gpu::{MeshData, SceneGpu};
 use lightprop_metrics::HdrImage;
 use lightprop_regions::{ClusteredMeshes, RegionPlan, SceneMeshes};
 use lightprop_scene::{Medium, Scene, SceneError};
-use lightprop_slicing::bricks::Bricking;
-use lightprop_slicing::gpu::{MeshData, SceneGpu};
 use lightprop_slicing::{SceneInputs, SlicePlan};
 use std::sync::Arc;
 use std::time::Instant;
@@ -24,7 +24,7 @@ pub struct RenderOptions {
     /// final value (the allocator would otherwise let later resources reuse their texture).
     pub keep_alive: Vec<String>,
     /// Which volumes are stored in bricks: by default those past the adapter's 3D texture
-    /// limit (`lightprop_slicing::bricks`).
+    /// limit (`lightprop_kit::bricks`).
     pub volume_bricks: Bricking,
 }
 
@@ -59,7 +59,7 @@ pub enum RendererError {
     #[error("{scene}: {source}")]
     SceneStorage {
         scene: String,
-        source: lightprop_slicing::gpu::SceneStorageError,
+        source: lightprop_kit::gpu::SceneStorageError,
     },
     #[error(
         "pipeline `{pipeline}` on {adapter}: the device reported an error outside any node \
@@ -187,10 +187,7 @@ struct LightSpecialisation {
 
 impl LightSpecialisation {
     fn of(lights: &[lightprop_scene::Light]) -> Self {
-        let kinds: Vec<u32> = lights
-            .iter()
-            .map(lightprop_slicing::gpu::light_kind)
-            .collect();
+        let kinds: Vec<u32> = lights.iter().map(lightprop_kit::gpu::light_kind).collect();
         LightSpecialisation {
             kind: kinds
                 .first()
@@ -1061,7 +1058,7 @@ impl Renderer {
     }
 
     /// How each volume was stored on the GPU.
-    pub fn uploads(&self) -> &[lightprop_slicing::gpu::VolumeUpload] {
+    pub fn uploads(&self) -> &[lightprop_kit::gpu::VolumeUpload] {
         &self.scene_gpu.uploads
     }
 }

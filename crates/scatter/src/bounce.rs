@@ -19,8 +19,8 @@ use lightprop_frame_graph::{
     PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
     UpdateContext,
 };
-use lightprop_slicing::gpu::{LIGHT_ALBEDO, LIGHT_DEPTH};
-use lightprop_slicing::kit::{self, SceneHandles};
+use lightprop_kit::{self as kit, SceneHandles};
+use lightprop_slicing::features::{LIGHT_ALBEDO, LIGHT_DEPTH};
 use lightprop_slicing::{LIGHT_BUFFER, features};
 use serde::Deserialize;
 
@@ -295,12 +295,12 @@ impl PreparedPass for BounceGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_slicing::gpu::scene_layout_entries;
+    use lightprop_kit::gpu::scene_layout_entries;
 
     #[test]
     fn bounce_pipelines_fit_their_layouts() {
         let [on, _] = kit::feature_shader_variants();
-        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
+        let lib = lightprop_kit::shader_library(crate::SHADERS).with(&on);
         let scene = scene_layout_entries();
         let own = kit::texture_layout_entries(4, true);
         // Group 3: the polygons' block (the light-depth map's rectangle).

@@ -30,8 +30,8 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
 };
+use lightprop_kit::{self as kit, SceneHandles, Shader, texture_layout};
 use lightprop_slicing::LIGHT_BUFFER;
-use lightprop_slicing::kit::{self, SceneHandles, Shader, texture_layout};
 use serde::Deserialize;
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -74,7 +74,7 @@ pub(crate) fn fullscreen_pipelines<const N: usize>(
     let mut layouts = scene.layouts(ctx)?;
     layouts.push(Some(own.get()));
     layouts.extend(features.map(|f| Some(f.layout())));
-    let shader = Shader::new(ctx, &lightprop_slicing::shader_library(SHADERS), shader)?;
+    let shader = Shader::new(ctx, &lightprop_kit::shader_library(SHADERS), shader)?;
     kit::fullscreen_pipelines(ctx, &shader, &layouts, entries)
 }
 
@@ -264,12 +264,12 @@ impl PreparedPass for BlurGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+    use lightprop_kit::gpu::{scene_layout_entries, slice_layout_entries};
 
     #[test]
     fn light_blur_pipelines_fit_their_layouts_and_params() {
         let [on, _] = kit::feature_shader_variants();
-        let lib = lightprop_slicing::shader_library(SHADERS).with(&on);
+        let lib = lightprop_kit::shader_library(SHADERS).with(&on);
         // As `prepare` builds them: scene, slice, the source texture and the params buffer.
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
         let own = kit::texture_layout_entries(1, true);

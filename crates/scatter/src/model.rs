@@ -8,8 +8,8 @@ use lightprop_frame_graph::{
     PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
     UpdateContext,
 };
+use lightprop_kit::{self as kit, begin_pass};
 use lightprop_slicing::SCATTER_BUFFER;
-use lightprop_slicing::kit::{self, begin_pass};
 use lightprop_slicing::{SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 use std::f32::consts::FRAC_PI_2;
@@ -631,7 +631,7 @@ mod tests {
     #[test]
     fn scatter_uniforms_match_the_feature_module() {
         let [on, _] = kit::feature_shader_variants();
-        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
+        let lib = lightprop_kit::shader_library(crate::SHADERS).with(&on);
         lightprop_gpu::assert_mirrors!(
             lib,
             "scatter/scatter_propagate.wgsl",

@@ -6,8 +6,8 @@ use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType, PrepareContext,
     PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
 };
-use lightprop_slicing::gpu::{LIGHT_ALBEDO, LIGHT_DEPTH};
-use lightprop_slicing::kit::{self, SceneHandles, texture_layout};
+use lightprop_kit::{self as kit, SceneHandles, texture_layout};
+use lightprop_slicing::features::{LIGHT_ALBEDO, LIGHT_DEPTH};
 use lightprop_slicing::{LIGHT_BUFFER, SCATTER_BUFFER, features};
 use serde::Deserialize;
 
@@ -272,12 +272,12 @@ impl PreparedPass for PropagateGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+    use lightprop_kit::gpu::{scene_layout_entries, slice_layout_entries};
 
     #[test]
     fn propagate_pipelines_fit_their_layouts_and_params() {
         let [on, _] = kit::feature_shader_variants();
-        let lib = lightprop_slicing::shader_library(crate::SHADERS).with(&on);
+        let lib = lightprop_kit::shader_library(crate::SHADERS).with(&on);
         let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
         let own = kit::texture_layout_entries(6, true);
         // Group 3: the polygons' block, in mixed scenes.

@@ -1,15 +1,16 @@
-//! Half-angle slicing geometry (Kniss et al., as used by the paper), the GPU-side frame
-//! constants every lightprop pass shares, the `SlicePlanner` node that plans each frame, and
-//! the pass kit ([`kit`]) every pass crate builds on.
+//! Half-angle slicing geometry (Kniss et al., as used by the paper): the slice axis, order,
+//! planes and light-buffer frame ([`SlicePlan`]), the `SlicePlanner` node that plans each
+//! frame and packs it into the frame constants ([`frame_uniforms`]), and the names of the
+//! features a pipeline's nodes provide ([`features`]).
 //!
-//! Pass crates read its [`SlicePlan`] from the frame data and include its WGSL
-//! (`shaders/slicing/frame.wgsl`, which mirrors [`gpu::FrameUniforms`]).
+//! Pass crates read its [`SlicePlan`] from the frame data. The GPU side every pass shares (the
+//! scene upload, the frame constants' layout, the pass kit, shaders/kit/) is lightprop-kit.
 
-pub mod bricks;
-pub mod gpu;
-pub mod kit;
+mod frame;
 mod plan;
 mod planner;
+
+pub use frame::frame_uniforms;
 
 /// The features a pipeline's nodes provide to the passes that consume them
 /// (`PassType::provides`, `BuildContext::has_feature`). A consuming pass (the eye, light and
@@ -38,19 +39,52 @@ pub mod features {
 
     /// The polygon feature's uniform block (crates/prepass's `PolygonUniforms`), read by every
     /// pass that draws or shades meshes or their shadows.
-    pub const POLYGONS_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+    pub const POLYGONS_BLOCK: lightprop_kit::FeatureBlock = lightprop_kit::FeatureBlock {
         feature: POLYGONS,
         resource: "polygons_uniforms",
         binding: 2,
     };
 
+    /// The polygon prepass's G-buffer attachments, in attachment order, as every pass that reads
+    /// them names them: world position (w = coverage), shading normal (w = opacity), albedo; with
+    /// their preferred formats (`BuildContext::renderable` gives the one used on an adapter).
+    pub const GBUFFER: [(&str, wgpu::TextureFormat); 3] = [
+        ("gbuffer_position", wgpu::TextureFormat::Rgba32Float),
+        ("gbuffer_normal", wgpu::TextureFormat::Rgba16Float),
+        ("gbuffer_albedo", wgpu::TextureFormat::Rgba8Unorm),
+    ];
+
+    /// The polygon prepass's light-depth map (the s.x of the first opaque hit per light ray) and
+    /// its preferred format.
+    pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) =
+        ("light_depth", wgpu::TextureFormat::R32Float);
+
+    /// The soft-shadow blocker channel beside the light buffer (same size), carried by the slice
+    /// loop (`soft_buffer` -> `soft_next`): per light ray W (luminance lost), M (W times the
+    /// inverse distance where it was lost), P (W times the variance its shadow has been blurred
+    /// by); see shaders/soft_shadow/feature_soft_shadows.wgsl.
+    pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
+        ("soft_buffer", wgpu::TextureFormat::Rgba32Float);
+
+    /// The polygon prepass's light-exit map (kept with a `SoftShadows` node): the s.x of the
+    /// nearest back-facing opaque hit per light ray (where it leaves the first closed mesh it
+    /// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
+    pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) =
+        ("light_exit", wgpu::TextureFormat::R32Float);
+
+    /// The polygon prepass's light-albedo map (kept with a `SurfaceBounce` node), beside the
+    /// light-depth map (same size): per light ray, the first opaque hit's albedo times the cosine
+    /// between its shading normal and the light (rgb), 0 where none.
+    pub const LIGHT_ALBEDO: (&str, wgpu::TextureFormat) =
+        ("light_albedo", wgpu::TextureFormat::Rgba16Float);
+
     /// Every feature's block, by binding.
-    pub const BLOCKS: &[crate::kit::FeatureBlock] =
+    pub const BLOCKS: &[lightprop_kit::FeatureBlock] =
         &[SOFT_SHADOWS_BLOCK, SCATTERING_BLOCK, POLYGONS_BLOCK];
 
     /// The scattering feature's uniform block (crates/scatter's `ScatterUniforms`), read by
     /// the eye and surface passes.
-    pub const SCATTERING_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+    pub const SCATTERING_BLOCK: lightprop_kit::FeatureBlock = lightprop_kit::FeatureBlock {
         feature: SCATTERING,
         resource: "scattering_uniforms",
         binding: 1,
@@ -58,7 +92,7 @@ pub mod features {
 
     /// The soft-shadow feature's uniform block (crates/soft_shadow's `SoftUniforms`), read by
     /// the passes that filter shadows over the light's shape.
-    pub const SOFT_SHADOWS_BLOCK: crate::kit::FeatureBlock = crate::kit::FeatureBlock {
+    pub const SOFT_SHADOWS_BLOCK: lightprop_kit::FeatureBlock = lightprop_kit::FeatureBlock {
         feature: SOFT_SHADOWS,
         resource: "soft_shadows_uniforms",
         binding: 0,
@@ -75,28 +109,8 @@ pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
     registry.add::<SlicePlanner>().add::<FlipBlend>();
 }
 
-/// The shader library of a pass crate: this crate's shared WGSL and the crate's own files.
-pub fn shader_library(own: &[(&'static str, &'static str)]) -> lightprop_gpu::ShaderLibrary {
-    lightprop_gpu::ShaderLibrary::new(&[SHADERS, own])
-}
-
+pub use lightprop_kit::MAX_SLICES;
 pub use plan::{
-    LightBufferFrame, MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SlicePlanError, SliceSpacing,
+    LightBufferFrame, PlanInputs, SliceOrder, SlicePlan, SlicePlanError, SliceSpacing,
     SliceWarning, flip_blend_weight,
 };
-
-/// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
-pub const SHADERS: &[(&str, &str)] = &[
-    (
-        "slicing/frame.wgsl",
-        include_str!("../../../shaders/slicing/frame.wgsl"),
-    ),
-    (
-        "slicing/surface.wgsl",
-        include_str!("../../../shaders/slicing/surface.wgsl"),
-    ),
-    (
-        "slicing/fullscreen.wgsl",
-        include_str!("../../../shaders/slicing/fullscreen.wgsl"),
-    ),
-];

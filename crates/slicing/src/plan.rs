@@ -2,7 +2,7 @@ use glam::{Vec2, Vec3};
 use lightprop_scene::{Aabb, Camera, Light};
 
 /// Most slices one frame may use.
-pub const MAX_SLICES: u32 = 8192;
+pub use lightprop_kit::MAX_SLICES;
 
 /// How far apart slices are.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]

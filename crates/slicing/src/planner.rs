@@ -9,8 +9,8 @@ use lightprop_frame_graph::{
 use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
 
-use crate::gpu::{FrameUniforms, GpuFrame};
 use crate::plan::{MAX_SLICES, PlanInputs, SliceOrder, SlicePlan, SliceSpacing, flip_blend_weight};
+use lightprop_kit::gpu::GpuFrame;
 
 /// The buffer class of the light buffer (`buffers: {"light": (...)}` in pipeline files).
 pub const LIGHT_BUFFER: &str = "light";
@@ -207,7 +207,7 @@ impl PreparedPass for SlicePlanner {
             plan.strict()
                 .map_err(|e| PassError::of(PassErrorKind::Input, e.to_string()))?;
         }
-        let mut frame = FrameUniforms::new(&inputs.scene, &plan, image, light_size);
+        let mut frame = crate::frame_uniforms(&inputs.scene, &plan, image, light_size);
         frame.cam_fwd[3] = if self.params.jitter { 1.0 } else { 0.0 };
         let buffers = ctx.get::<GpuFrame>()?;
         ctx.queue()

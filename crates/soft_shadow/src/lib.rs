@@ -4,7 +4,7 @@
 //!   the plane through its centre parallel to the slices (the virtual light), writes
 //!   [`SoftUniforms`] and clears the blocker channel `soft_buffer`. With [`SoftUniforms`]
 //!   written, every surface's shadow test (`shadow_visibility` in
-//!   shaders/slicing/surface.wgsl) becomes a percentage-closer soft shadow of the opaque
+//!   shaders/kit/surface.wgsl) becomes a percentage-closer soft shadow of the opaque
 //!   polygons over the light's shape, and `LightAttenuate` gives the medium the same (it
 //!   provides the `soft_shadows` feature, which those passes and the prepass build in).
 //! - `SoftShadow` (per slice, after `LightAttenuate`): blurs the light buffer's transmittance
@@ -25,8 +25,8 @@ use lightprop_frame_graph::{
     PrepareContext, PreparedPass, RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
     UpdateContext,
 };
-use lightprop_slicing::gpu::SOFT_BUFFER;
-use lightprop_slicing::kit::{self, SceneHandles, Shader, begin_pass, texture_layout};
+use lightprop_kit::{self as kit, SceneHandles, Shader, begin_pass, texture_layout};
+use lightprop_slicing::features::SOFT_BUFFER;
 use lightprop_slicing::{LIGHT_BUFFER, SceneInputs, SlicePlan, features};
 use serde::Deserialize;
 
@@ -99,7 +99,7 @@ pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
 }
 
 fn library() -> lightprop_gpu::ShaderLibrary {
-    lightprop_slicing::shader_library(SHADERS)
+    lightprop_kit::shader_library(SHADERS)
 }
 
 /// Shape of the per-slice kernel.
@@ -465,7 +465,7 @@ impl PreparedPass for BlurGpu {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lightprop_slicing::gpu::{scene_layout_entries, slice_layout_entries};
+    use lightprop_kit::gpu::{scene_layout_entries, slice_layout_entries};
 
     #[test]
     fn blur_pipelines_fit_their_layouts() {

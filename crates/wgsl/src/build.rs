@@ -7,7 +7,7 @@ use crate::{Composed, ShaderError, compose, has_entry_point, validate_wgsl};
 
 /// The file every shader of the workspace is written against: files without an entry point
 /// (included by others) are validated after it.
-pub const PRELUDE: &str = "slicing/frame.wgsl";
+pub const PRELUDE: &str = "kit/frame.wgsl";
 
 /// Every `shaders/<crate>/<file>.wgsl` under `root`, by name (`crate/file.wgsl`).
 pub fn read_shaders(root: &Path) -> std::io::Result<BTreeMap<String, String>> {

@@ -378,7 +378,7 @@ impl Shader {
 }
 
 /// A render pipeline from `shader`, without vertex buffers (the fullscreen triangle of
-/// `slicing/fullscreen.wgsl`, or mesh triangles pulled from the `scene` group's storage
+/// `kit/fullscreen.wgsl`, or mesh triangles pulled from the `scene` group's storage
 /// buffer), culling nothing. The shader's bindings are checked against the layouts' entries
 /// first ([`check_bindings`]).
 pub fn render_pipeline(
@@ -430,7 +430,7 @@ pub fn render_pipeline(
 
 /// The pass's own constants, then the caller's scene constants
 /// ([`PrepareContext::constants`]: `VOLUMES`, `GRADIENT`, `SPOT_TEXTURE` of
-/// shaders/slicing/frame.wgsl) that the shader declares as overrides and the pass left unset.
+/// shaders/kit/frame.wgsl) that the shader declares as overrides and the pass left unset.
 fn pipeline_constants<'x>(
     ctx: &'x PrepareContext<'_>,
     shader: &Shader,

@@ -2,7 +2,7 @@
 // of world points, the shadow-map visibility test, and Lambertian surface shading (the
 // reference renderer's surface model). The soft-shadow feature's module
 // (`feature/soft_shadows.wgsl`) supplies soft_on and soft_visibility.
-#include "slicing/frame.wgsl"
+#include "kit/frame.wgsl"
 #include "feature/soft_shadows.wgsl"
 
 // Clip position of world point x for the eye (the inverse of eye_ray): depth 0 at the

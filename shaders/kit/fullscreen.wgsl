@@ -3,7 +3,7 @@
 // the image, as a fan of up to 4 triangles (12 vertices; those past slice.corners
 // degenerate). lavapipe runs every fragment of a draw through all of its shader, so the medium
 // passes draw only where a pixel's ray can meet medium on the slice's plane.
-#include "slicing/frame.wgsl"
+#include "kit/frame.wgsl"
 
 @vertex
 fn vs(@builtin(vertex_index) vi: u32) -> FullscreenOut {

@@ -1,11 +1,10 @@
 //! GPU form of the frame: uniforms and bind groups every pass shares. Keep in sync with
-//! `shaders/slicing/frame.wgsl`.
+//! `shaders/kit/frame.wgsl`.
 use crate::bricks::{self, BrickError, BrickLayout, Bricking};
-use crate::plan::{SliceOrder, SlicePlan};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use lightprop_gpu::{VolumeTexel, upload_2d_rgba8, upload_3d};
-use lightprop_scene::{Camera, GridData, Light, MAX_VOLUMES, Medium, Scene, TransferFunction};
+use lightprop_scene::{GridData, Light, MAX_VOLUMES, Medium, TransferFunction};
 
 /// Entries per volume of the transfer-function table ([`tf_table`]).
 pub const TF_TABLE_WIDTH: u32 = 4096;
@@ -48,37 +47,6 @@ pub struct FrameUniforms {
     /// Ambient radiance; w = Henyey-Greenstein g.
     pub ambient: [f32; 4],
 }
-
-/// The polygon prepass's G-buffer attachments, in attachment order, as every pass that reads
-/// them names them: world position (w = coverage), shading normal (w = opacity), albedo; with
-/// their preferred formats (`BuildContext::renderable` gives the one used on an adapter).
-pub const GBUFFER: [(&str, wgpu::TextureFormat); 3] = [
-    ("gbuffer_position", wgpu::TextureFormat::Rgba32Float),
-    ("gbuffer_normal", wgpu::TextureFormat::Rgba16Float),
-    ("gbuffer_albedo", wgpu::TextureFormat::Rgba8Unorm),
-];
-
-/// The polygon prepass's light-depth map (the s.x of the first opaque hit per light ray) and
-/// its preferred format.
-pub const LIGHT_DEPTH: (&str, wgpu::TextureFormat) = ("light_depth", wgpu::TextureFormat::R32Float);
-
-/// The soft-shadow blocker channel beside the light buffer (same size), carried by the slice
-/// loop (`soft_buffer` -> `soft_next`): per light ray W (luminance lost), M (W times the
-/// inverse distance where it was lost), P (W times the variance its shadow has been blurred
-/// by); see shaders/soft_shadow/feature_soft_shadows.wgsl.
-pub const SOFT_BUFFER: (&str, wgpu::TextureFormat) =
-    ("soft_buffer", wgpu::TextureFormat::Rgba32Float);
-
-/// The polygon prepass's light-exit map (kept with a `SoftShadows` node): the s.x of the
-/// nearest back-facing opaque hit per light ray (where it leaves the first closed mesh it
-/// meets), 3.0e38 where none; soft shadows take it as a second occluder layer.
-pub const LIGHT_EXIT: (&str, wgpu::TextureFormat) = ("light_exit", wgpu::TextureFormat::R32Float);
-
-/// The polygon prepass's light-albedo map (kept with a `SurfaceBounce` node), beside the
-/// light-depth map (same size): per light ray, the first opaque hit's albedo times the cosine
-/// between its shading normal and the light (rgb), 0 where none.
-pub const LIGHT_ALBEDO: (&str, wgpu::TextureFormat) =
-    ("light_albedo", wgpu::TextureFormat::Rgba16Float);
 
 /// One volume's box and transfer function.
 #[repr(C)]
@@ -133,7 +101,7 @@ pub struct SliceUniforms {
     pub _pad: [f32; 2],
     /// The slice plane's polygon inside the medium's non-empty bounds (padded by 1%), corners
     /// in order around it (xyz; w unused): where the eye and light passes can meet medium,
-    /// which they draw as a triangle fan (`slab_fan_corner` in shaders/slicing/fullscreen.wgsl).
+    /// which they draw as a triangle fan (`slab_fan_corner` in shaders/kit/fullscreen.wgsl).
     pub polygon: [[f32; 4]; 6],
 }
 
@@ -181,126 +149,9 @@ pub fn order_around(corners: &[Vec3], axis: Vec3) -> Vec<Vec3> {
     if out.len() < 3 { Vec::new() } else { out }
 }
 
-fn v4(v: Vec3, w: f32) -> [f32; 4] {
+/// `v` and `w` as a WGSL `vec4f`.
+pub fn v4(v: Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
-}
-
-impl FrameUniforms {
-    /// Pack the frame.
-    pub fn new(scene: &Scene, plan: &SlicePlan, image: (u32, u32), light_size: (u32, u32)) -> Self {
-        let cam = &scene.camera;
-        let aspect = image.0 as f32 / image.1 as f32;
-        let (r, u, f) = cam.basis();
-        let (hx, hy) = cam.half_extent(aspect);
-        let light = scene.key_light();
-        let (pos, dir, color, falloff) = match light {
-            // The plan's direction: the propagation the slicing was planned for.
-            Light::Directional { irradiance, .. } => (Vec3::ZERO, plan.light_dir, *irradiance, 0.0),
-            Light::Point {
-                position,
-                intensity,
-                falloff,
-            } => (
-                *position,
-                Vec3::ZERO,
-                *intensity,
-                if *falloff { 1.0 } else { 0.0 },
-            ),
-            Light::Spot {
-                position,
-                direction,
-                intensity,
-                falloff,
-                ..
-            } => (
-                *position,
-                direction.normalize(),
-                *intensity,
-                if *falloff { 1.0 } else { 0.0 },
-            ),
-            Light::RectArea {
-                center,
-                direction,
-                radiance,
-                ..
-            }
-            | Light::DiskArea {
-                center,
-                direction,
-                radiance,
-                ..
-            } => (
-                *center,
-                direction.normalize(),
-                *radiance * light.area(),
-                1.0,
-            ),
-        };
-        let mut spot = [0.0; 4];
-        let (mut sr, mut su) = (Vec3::ZERO, Vec3::ZERO);
-        if let Light::Spot {
-            direction,
-            outer_deg,
-            inner_deg,
-            texture,
-            ..
-        } = light
-        {
-            let axis = direction.normalize();
-            (sr, su) = lightprop_scene::spot_frame(axis);
-            spot = [
-                outer_deg.to_radians().cos(),
-                inner_deg.to_radians().cos(),
-                outer_deg.to_radians().tan(),
-                if texture.is_some() { 1.0 } else { 0.0 },
-            ];
-        }
-        let lf = &plan.light_frame;
-        let ext = lf.uv_max - lf.uv_min;
-        let order = if plan.order == SliceOrder::FrontToBack {
-            1.0
-        } else {
-            -1.0
-        };
-        FrameUniforms {
-            cam_pos: v4(
-                cam.eye(),
-                if matches!(cam, Camera::Orthographic { .. }) {
-                    1.0
-                } else {
-                    0.0
-                },
-            ),
-            cam_right: v4(r * hx, 0.0),
-            cam_up: v4(u * hy, 0.0),
-            cam_fwd: v4(f, 0.0),
-            axis: v4(plan.axis, plan.spacing),
-            slices: [plan.z0, plan.count as f32, order, lf.z_ref],
-            light_pos: v4(pos, light_kind(light) as f32),
-            light_dir: v4(dir, falloff),
-            light_color: v4(color, light.area()),
-            spot,
-            spot_right: v4(sr, 0.0),
-            spot_up: v4(su, 0.0),
-            light_e1: v4(lf.e1, 0.0),
-            light_e2: v4(lf.e2, 0.0),
-            light_rect: [lf.uv_min.x, lf.uv_min.y, 1.0 / ext.x, 1.0 / ext.y],
-            light_size: [
-                light_size.0 as f32,
-                light_size.1 as f32,
-                1.0 / light_size.0 as f32,
-                1.0 / light_size.1 as f32,
-            ],
-            image: [
-                image.0 as f32,
-                image.1 as f32,
-                1.0 / image.0 as f32,
-                1.0 / image.1 as f32,
-            ],
-            background: v4(scene.background, 0.0),
-            ambient: v4(scene.ambient, scene.phase_g),
-        }
-    }
 }
 
 impl MediumUniforms {
@@ -391,7 +242,7 @@ fn tf_domain(tf: &TransferFunction) -> (f32, f32) {
 }
 
 /// The medium's transfer functions tabulated for the shaders (`tf_table` in
-/// shaders/slicing/frame.wgsl): one row of [`TF_TABLE_WIDTH`] RGBA entries per volume, entry
+/// shaders/kit/frame.wgsl): one row of [`TF_TABLE_WIDTH`] RGBA entries per volume, entry
 /// i at density `lo + i / (W - 1) (hi - lo)` over [`tf_domain`], holding the extinction over
 /// the row's largest (r; so the f16 table keeps its relative precision at any scale) and
 /// the albedo (gba). Read with linear filtering, a row reproduces the piecewise-linear
@@ -1102,7 +953,7 @@ pub struct SliceDraws {
     /// What `EyeComposite(skip_empty)` needs of the occupied boxes this frame: every one lies
     /// wholly in front of the camera's plane (so an eye ray meets the medium first where it
     /// enters one of them) and within the slice loop's planes widened by one slab (so their
-    /// depths in the loop's order, `skip_depth` in shaders/slicing/fullscreen.wgsl, fall
+    /// depths in the loop's order, `skip_depth` in shaders/kit/fullscreen.wgsl, fall
     /// inside (0, 1) unclamped), and fewer than nine in ten bricks are occupied (a
     /// heuristic: with more, the skipping drops too little to pay for itself).
     pub skippable: bool,

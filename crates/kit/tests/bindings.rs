@@ -1,13 +1,13 @@
-//! The frame constants of shaders/slicing/frame.wgsl against their Rust `#[repr(C)]` mirrors
+//! The frame constants of shaders/kit/frame.wgsl against their Rust `#[repr(C)]` mirrors
 //! (naga's layouter: size, member order, offsets, sizes), the shared bindings against the
 //! `scene`/`slice` layout entries, and a deliberate mismatch reported with file:line.
 use lightprop_gpu::reflect::{BindingKind, compare_struct};
 use lightprop_gpu::repr_c_fields;
-use lightprop_slicing::gpu::{
+use lightprop_kit::gpu::{
     FrameUniforms, MediumUniforms, MeshVertex, SliceUniforms, VolumeUniform, scene_layout_entries,
     slice_layout_entries,
 };
-use lightprop_slicing::kit::{self, texture_layout_entries};
+use lightprop_kit::{self as kit, texture_layout_entries};
 use std::mem::size_of;
 
 /// The 1-based line of the first line of `text` containing `needle`.
@@ -16,9 +16,9 @@ fn line_of(text: &str, needle: &str) -> usize {
 }
 
 fn frame_text() -> &'static str {
-    lightprop_slicing::SHADERS
+    lightprop_kit::SHADERS
         .iter()
-        .find(|(n, _)| *n == "slicing/frame.wgsl")
+        .find(|(n, _)| *n == "kit/frame.wgsl")
         .unwrap()
         .1
 }
@@ -26,8 +26,8 @@ fn frame_text() -> &'static str {
 #[test]
 fn frame_structs_match_their_rust_types() {
     let [_, off] = kit::feature_shader_variants();
-    let lib = lightprop_slicing::shader_library(&[]).with(&off);
-    let v = lib.validated("slicing/frame.wgsl").unwrap();
+    let lib = lightprop_kit::shader_library(&[]).with(&off);
+    let v = lib.validated("kit/frame.wgsl").unwrap();
     let r = v.reflect();
     let layout = |name| {
         r.struct_layout(name)
@@ -120,8 +120,8 @@ fn frame_structs_match_their_rust_types() {
 #[test]
 fn a_struct_that_drifts_is_reported_with_file_and_line() {
     let [_, off] = kit::feature_shader_variants();
-    let lib = lightprop_slicing::shader_library(&[]).with(&off);
-    let v = lib.validated("slicing/frame.wgsl").unwrap();
+    let lib = lightprop_kit::shader_library(&[]).with(&off);
+    let v = lib.validated("kit/frame.wgsl").unwrap();
     let slice = v.reflect().struct_layout("Slice").unwrap();
     // Rust side with `index` and `lo` swapped: same size, other names at those offsets.
     let mut fields = repr_c_fields!(SliceUniforms {
@@ -135,7 +135,7 @@ fn a_struct_that_drifts_is_reported_with_file_and_line() {
     let err =
         compare_struct(&slice, "SliceUniforms", size_of::<SliceUniforms>(), &fields).unwrap_err();
     let at = format!(
-        "slicing/frame.wgsl:{}:",
+        "kit/frame.wgsl:{}:",
         line_of(frame_text(), "struct Slice {")
     );
     assert!(err.starts_with(&at), "{err}");
@@ -143,7 +143,7 @@ fn a_struct_that_drifts_is_reported_with_file_and_line() {
 }
 
 /// A shader using every shared binding of groups 0 and 1 and a pass's own group 2.
-const PROBE: &str = "#include \"slicing/frame.wgsl\"
+const PROBE: &str = "#include \"kit/frame.wgsl\"
 @group(2) @binding(0) var light_in: texture_2d<f32>;
 @group(2) @binding(1) var<storage, read> params: vec4f;
 
@@ -165,7 +165,7 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
 #[test]
 fn shared_bindings_fit_the_scene_and_slice_layouts() {
     let [_, off] = kit::feature_shader_variants();
-    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
+    let lib = lightprop_kit::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
     let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
     let own = texture_layout_entries(1, true);
     kit::check_bindings(
@@ -192,7 +192,7 @@ fn shared_bindings_fit_the_scene_and_slice_layouts() {
 #[test]
 fn a_wrong_binding_kind_is_an_error_naming_file_and_line() {
     let [_, off] = kit::feature_shader_variants();
-    let lib = lightprop_slicing::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
+    let lib = lightprop_kit::shader_library(&[("test/probe.wgsl", PROBE)]).with(&off);
     let (scene, slice) = (scene_layout_entries(), slice_layout_entries());
     // Group 2 with a texture where the shader reads a storage buffer.
     let own = texture_layout_entries(2, false);
@@ -230,7 +230,7 @@ fn a_wrong_binding_kind_is_an_error_naming_file_and_line() {
     assert_eq!(
         (volume0.at.file.as_str(), volume0.at.line),
         (
-            "slicing/frame.wgsl",
+            "kit/frame.wgsl",
             line_of(frame_text(), "var volume0: texture_3d<f32>")
         )
     );

@@ -4,7 +4,7 @@
 //! one-voxel apron on its upper sides (the first voxel of the next brick), all hold one value
 //! is not stored: its table entry holds the value. Every other brick is copied, apron
 //! included, into a slot of one 3D texture, the atlas, laid out so that no side passes the
-//! limit. `sample_bricked` in shaders/slicing/frame.wgsl finds a sample's brick in the table
+//! limit. `sample_bricked` in shaders/kit/frame.wgsl finds a sample's brick in the table
 //! and filters inside its slot; the apron makes the trilinear filter across a brick face
 //! read the same voxels as the dense texture's, so the two agree up to the sampler's
 //! rounding (`tests/integration/bricks.rs`).

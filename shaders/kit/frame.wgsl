@@ -1,5 +1,5 @@
 // Frame constants shared by every lightprop pass. Keep in sync with
-// crates/slicing/src/gpu.rs (FrameUniforms, MediumUniforms, SliceUniforms).
+// crates/kit/src/gpu.rs (FrameUniforms, MediumUniforms, SliceUniforms).
 
 struct Frame {
     cam_pos: vec4f,      // w = 1 orthographic
@@ -37,7 +37,7 @@ struct VolumeParams {
 struct MediumParams {
     count: vec4u,        // x = volumes, y = volumes with gradient shading
     volumes: array<VolumeParams, 4>,
-    // Bricked volumes' tables (crates/slicing/src/bricks.rs), one entry per brick, x fastest:
+    // Bricked volumes' tables (crates/kit/src/bricks.rs), one entry per brick, x fastest:
     // its atlas slot (x | y << 16, z), or (0xffffffff, the bits of the value every voxel of
     // the brick holds).
     brick_table: array<vec2u>,
@@ -74,7 +74,7 @@ struct MeshVertex {
 @group(0) @binding(7) var spot_texture: texture_2d<f32>;
 @group(0) @binding(8) var<storage, read> mesh_vertices: array<MeshVertex>;
 @group(0) @binding(9) var<storage, read> mesh_materials: array<vec4f>; // albedo rgb, opacity
-// The volumes' transfer functions, one row each (crates/slicing/src/gpu.rs, tf_table):
+// The volumes' transfer functions, one row each (crates/kit/src/gpu.rs, tf_table):
 // r = extinction / the row's largest, gba = albedo, over the row's density span.
 @group(0) @binding(10) var tf_table: texture_2d<f32>;
 @group(1) @binding(0) var<storage, read> slice: Slice;
@@ -82,7 +82,7 @@ struct MeshVertex {
 const PI: f32 = 3.14159265358979;
 
 // What the scene holds, fixed for a renderer's life and given to every pipeline by the pass
-// kit (crates/slicing/src/kit.rs, the renderer's pipeline constants), so the code for what a
+// kit (crates/kit/src/pass.rs, the renderer's pipeline constants), so the code for what a
 // scene lacks is compiled out: lavapipe runs both sides of a branch and every case of a switch
 // on a value it cannot prove uniform, so each volume slot's texture was sampled and each
 // light's spot texture read at every fragment. The defaults (everything on) are correct for

@@ -1,7 +1,7 @@
 //! `kit::GroupLayout::group` keeps the bind groups it makes: the same resources give the same
 //! group, other resources another, and no more than its bound are kept.
 use lightprop_gpu::{AdapterChoice, GpuContext};
-use lightprop_slicing::kit::{Bind, texture_layout};
+use lightprop_kit::{Bind, texture_layout};
 
 fn texture(device: &wgpu::Device) -> wgpu::TextureView {
     device
