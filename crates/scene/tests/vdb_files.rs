@@ -87,6 +87,23 @@ fn a_vdb_grid_reads_as_the_dense_values_openvdb_gives() {
     );
 }
 
+/// The same grid written with zip (zlib) and with no compression (recompress_vdb.py rewrites
+/// cloud.vdb's blosc blocks; OpenVDB 10 reads both back as the same grid): both read as the
+/// blosc file does, value for value, on the same dims and world box. The zip file holds
+/// blocks zlib shrank and blocks stored raw (a negative byte count), as OpenVDB writes them.
+#[test]
+fn zip_and_uncompressed_grids_read_as_the_blosc_grid() {
+    let blosc = read_volume_file(&data("cloud.vdb"), Some(Normalize::TypeRange)).unwrap();
+    for file in ["cloud_zip.vdb", "cloud_none.vdb"] {
+        let v = read_volume_file(&data(file), Some(Normalize::TypeRange))
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(v.grid.dims, blosc.grid.dims, "{file}");
+        assert_eq!(v.origin, blosc.origin, "{file}");
+        assert_eq!(v.spacing, blosc.spacing, "{file}");
+        assert_eq!(floats(&v.grid.data), floats(&blosc.grid.data), "{file}");
+    }
+}
+
 /// A grid saved as half floats (`saveFloatAsHalf`, Houdini's 16-bit VDB output) reads as
 /// the same grid saved as 32-bit floats, to half precision: each value within its half
 /// rounding (2^-11 relative, 2^-25 absolute below half's normal range), on the same dims and
@@ -312,7 +329,15 @@ fn the_scene_picks_a_grid_by_name() {
 /// in crates/vdb-rs checks it against the bytes left).
 #[test]
 fn damaged_size_fields_give_errors_not_aborts() {
-    let good = std::fs::read(data("cloud.vdb")).unwrap();
+    for file in ["cloud.vdb", "cloud_zip.vdb", "cloud_none.vdb"] {
+        damaged_size_fields_of(file);
+    }
+}
+
+/// Every size-like field of `file` (an i64 that could be a byte count, a u32 that could be a
+/// string length or count) damaged in turn: each read ends in a value or a clear error.
+fn damaged_size_fields_of(file: &str) {
+    let good = std::fs::read(data(file)).unwrap();
     let len = good.len() as i64;
     let dir = std::env::temp_dir().join(format!("lightprop-vdb-sizes-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -329,6 +354,11 @@ fn damaged_size_fields_give_errors_not_aborts() {
             assert!(
                 !(e.contains("damaged") && e.contains("re-save")),
                 "byte {at}: damage is not an unsupported feature: {e}"
+            );
+            // Nothing the reader asserted or panicked on reaches the message.
+            assert!(
+                !e.contains("assertion") && !e.contains("panicked"),
+                "{file}, byte {at}: {e}"
             );
             refused += 1;
             damaged += usize::from(e.contains("the file is damaged"));
@@ -347,10 +377,10 @@ fn damaged_size_fields_give_errors_not_aborts() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
-    println!("{tried} damaged size fields, {refused} refused, {damaged} as damage");
-    assert!(tried > 50, "only {tried} candidate fields found");
+    println!("{file}: {tried} damaged size fields, {refused} refused, {damaged} as damage");
+    assert!(tried > 50, "{file}: only {tried} candidate fields found");
     assert!(
         damaged > 50,
-        "only {damaged} refusals say the file is damaged"
+        "{file}: only {damaged} refusals say the file is damaged"
     );
 }

@@ -67,6 +67,11 @@ pub enum ParseError {
         claimed: u64,
         expected: u64,
     },
+    // lightprop patch: what the published code panicked on is an error.
+    #[error("a tree of {0} buffers (only single-buffer trees are read)")]
+    MultiBufferTree(u32),
+    #[error("the transform `{0}` (only linear scale and translate maps are read)")]
+    UnsupportedTransform(String),
 }
 
 /// lightprop patch: `Ok` when `bytes` more can still be read from `reader` (a size field read
@@ -255,7 +260,8 @@ impl<R: Read + Seek> VdbReader<R> {
                 inv_scale_sqr: read_d_vec3(reader)?,
                 inv_twice_scale: read_d_vec3(reader)?,
             },
-            v => panic!("Not supported {}", v),
+            // lightprop patch: an error, not a panic.
+            v => return Err(ParseError::UnsupportedTransform(v.escape_debug().to_string())),
         })
     }
 
@@ -549,7 +555,10 @@ impl<R: Read + Seek> VdbReader<R> {
         reader: &mut R,
     ) -> Result<Tree<ValueTy>, ParseError> {
         let buffer_count = reader.read_u32::<LittleEndian>()?;
-        assert_eq!(buffer_count, 1, "Multi-buffer trees are not supported");
+        // lightprop patch: an error, not an assertion.
+        if buffer_count != 1 {
+            return Err(ParseError::MultiBufferTree(buffer_count));
+        }
 
         // lightprop patch: the background is kept (it was read as a u32 and dropped).
         let mut background = ValueTy::zeroed();

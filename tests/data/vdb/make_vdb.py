@@ -9,6 +9,8 @@
 - half.vdb: the same grid saved as half floats;
 - two_grids.vdb: two float grids, neither named `density`;
 - vector.vdb: a Vec3 grid only.
+cloud_zip.vdb and cloud_none.vdb are cloud.vdb rewritten with zip and with no compression by
+recompress_vdb.py (python3-openvdb writes blosc only).
 Run it again only to change the files; the tests read the committed copies."""
 import numpy as np
 import pyopenvdb as vdb

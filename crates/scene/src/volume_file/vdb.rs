@@ -90,6 +90,15 @@ pub(crate) fn read(
             "path",
             format!("{what}: {e}; it may be cut short or corrupted: write or copy it again"),
         ),
+        // OpenVDB writes a node's metadata byte as 0 to 6 in every version that has one.
+        vdb_rs::ParseError::InvalidNodeMetadata(v) => err(
+            path,
+            "path",
+            format!(
+                "{what}: a node's metadata byte is {v}, where OpenVDB writes 0 to 6: the file is \
+                 damaged; it may be cut short or corrupted: write or copy it again"
+            ),
+        ),
         vdb_rs::ParseError::IoError(io) => err(
             path,
             "path",
