@@ -2,7 +2,7 @@
 //! texture through every pass that reads the medium, in general positions; a grid past the
 //! adapter's 3D texture limit renders, where it was refused; and a brick that cannot fit is a
 //! clear error.
-use crate::harness::{gpu, gpu_lock, pipeline, scene};
+use crate::harness::{gpu, gpu_lock, pipeline, render_options, scene};
 use crate::volume_files::temp_dir;
 use lightprop::Bricking;
 use lightprop::gpu::GpuContext;
@@ -17,18 +17,12 @@ fn render_with(
     size: (u32, u32),
     bricks: Bricking,
 ) -> (Renderer, HdrImage) {
-    let mut r = Renderer::new(
-        gpu,
-        scene,
-        pipeline,
-        RenderOptions {
-            size,
-            volume_bricks: bricks,
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let out = r.render(gpu).unwrap_or_else(|e| panic!("{e}"));
+    let options = RenderOptions {
+        size,
+        volume_bricks: bricks,
+        ..Default::default()
+    };
+    let (r, out) = render_options(gpu, scene, pipeline, options);
     (r, out.hdr)
 }
 

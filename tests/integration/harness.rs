@@ -76,18 +76,26 @@ pub fn render(
     pipeline: &PipelineFile,
     size: (u32, u32),
 ) -> (Renderer, RenderOutput) {
-    let mut r = Renderer::new(
+    render_options(
         gpu,
         scene,
         pipeline,
         RenderOptions {
             size,
-            strict: false,
             keep_alive: vec!["light_next".into()],
-            volume_bricks: Default::default(),
+            ..Default::default()
         },
     )
-    .unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// [`render`] with the renderer's options given.
+pub fn render_options(
+    gpu: &GpuContext,
+    scene: Scene,
+    pipeline: &PipelineFile,
+    options: RenderOptions,
+) -> (Renderer, RenderOutput) {
+    let mut r = Renderer::new(gpu, scene, pipeline, options).unwrap_or_else(|e| panic!("{e}"));
     let out = r.render(gpu).unwrap_or_else(|e| panic!("{e}"));
     (r, out)
 }

@@ -18,31 +18,18 @@ pub(crate) enum GpuResource {
     Buffer(wgpu::Buffer),
 }
 
-/// Validation and out-of-memory error scopes around a piece of device work.
-pub(crate) struct ErrorScopes {
-    out_of_memory: wgpu::ErrorScopeGuard,
-    validation: wgpu::ErrorScopeGuard,
-}
+/// Validation and out-of-memory error scopes around a piece of device work
+/// (`lightprop_gpu::DeviceScopes`), reported per node.
+pub(crate) struct ErrorScopes(lightprop_gpu::DeviceScopes);
 
 impl ErrorScopes {
     pub fn push(device: &wgpu::Device) -> Self {
-        let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        ErrorScopes {
-            out_of_memory,
-            validation,
-        }
+        ErrorScopes(lightprop_gpu::DeviceScopes::push(device))
     }
 
     /// Pops both scopes; an error names `context` at `location`.
     pub fn pop(self, location: &Location, context: &str) -> Result<(), GraphError> {
-        let ErrorScopes {
-            out_of_memory,
-            validation,
-        } = self;
-        let validation = pollster::block_on(validation.pop());
-        let out_of_memory = pollster::block_on(out_of_memory.pop());
-        match validation.or(out_of_memory) {
+        match self.0.pop() {
             None => Ok(()),
             Some(error) => Err(GraphError::Device {
                 location: location.clone(),

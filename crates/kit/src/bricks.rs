@@ -225,6 +225,12 @@ pub fn sample(layout: &BrickLayout, atlas_at: impl Fn([u32; 3]) -> f32, uvw: [f3
     let p: [f32; 3] = std::array::from_fn(|a| {
         (slot[a] * (layout.brick[a] + 1)) as f32 + q[a] - cell[a] as f32 * b[a]
     });
+    trilinear(p, atlas_at)
+}
+
+/// The trilinear filter at voxel-space position `p` (voxel centres at integers), reading
+/// voxels with `at`; corners of zero weight are not read.
+fn trilinear(p: [f32; 3], at: impl Fn([u32; 3]) -> f32) -> f32 {
     let i0 = p.map(|v| v.floor() as u32);
     let f: [f32; 3] = std::array::from_fn(|a| p[a] - i0[a] as f32);
     let mut sum = 0.0;
@@ -234,7 +240,7 @@ pub fn sample(layout: &BrickLayout, atlas_at: impl Fn([u32; 3]) -> f32, uvw: [f3
             .map(|a| if o[a] == 1 { f[a] } else { 1.0 - f[a] })
             .product();
         if w > 0.0 {
-            sum += w * atlas_at(std::array::from_fn(|a| i0[a] + o[a]));
+            sum += w * at(std::array::from_fn(|a| i0[a] + o[a]));
         }
     }
     sum
@@ -250,18 +256,10 @@ mod tests {
         let q: [f32; 3] = std::array::from_fn(|a| {
             (uvw[a] * dims[a] as f32 - 0.5).clamp(0.0, (dims[a] - 1) as f32)
         });
-        let i0 = q.map(|v| v.floor() as u32);
-        let f: [f32; 3] = std::array::from_fn(|a| q[a] - i0[a] as f32);
-        let mut sum = 0.0;
-        for corner in 0..8u32 {
-            let o = [corner & 1, corner >> 1 & 1, corner >> 2 & 1];
-            let w: f32 = (0..3)
-                .map(|a| if o[a] == 1 { f[a] } else { 1.0 - f[a] })
-                .product();
-            let i: [usize; 3] = std::array::from_fn(|a| (i0[a] + o[a]).min(dims[a] - 1) as usize);
-            sum += w * data[i[0] + dims[0] as usize * (i[1] + dims[1] as usize * i[2])];
-        }
-        sum
+        trilinear(q, |i| {
+            let i: [usize; 3] = std::array::from_fn(|a| i[a].min(dims[a] - 1) as usize);
+            data[i[0] + dims[0] as usize * (i[1] + dims[1] as usize * i[2])]
+        })
     }
 
     /// A grid with empty space, a uniform block and varying voxels, sizes not a multiple of
