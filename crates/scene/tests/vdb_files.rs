@@ -162,6 +162,41 @@ fn inactive_voxels_hold_the_grid_background() {
 /// An active root-level tile (a constant 4096^3 block) counts in the grid's extent: the
 /// dense grid it needs is refused against the memory budget, naming the extent, where
 /// vdb-rs 0.6 read past such tiles and the grid read as its one leaf voxel.
+/// Inactive values other than the background inside the active box (inactive leaf voxels of
+/// 0.3, an inactive 8^3 tile of 0.6; make_inactive_vdb.py) read as OpenVDB's own dense copy
+/// gives them (getValue), not as the background.
+#[test]
+fn inactive_values_read_as_openvdb_gives_them() {
+    let v = read_volume_file(&data("inactive.vdb"), Some(Normalize::TypeRange)).unwrap();
+    let dims = UVec3::splat(20);
+    let dense = read_raw_volume(
+        &data("inactive.raw"),
+        &RawLayout {
+            dims,
+            scalar: ScalarType::F32,
+            endian: lightprop_scene::Endian::Little,
+            spacing: Vec3::splat(0.1),
+            origin: Vec3::ZERO,
+            header_bytes: 0,
+        },
+        Some(Normalize::TypeRange),
+    )
+    .unwrap();
+    assert_eq!(v.grid.dims, dims);
+    let values = floats(&v.grid.data);
+    assert_eq!(values, floats(&dense.grid.data));
+    assert_eq!(
+        values.iter().filter(|x| **x == 0.3).count(),
+        530,
+        "inactive voxels"
+    );
+    assert_eq!(
+        values.iter().filter(|x| **x == 0.6).count(),
+        64,
+        "the inactive tile's part"
+    );
+}
+
 #[test]
 fn an_active_root_tile_counts_in_the_grid() {
     let e = error(&data("roottile.vdb"));

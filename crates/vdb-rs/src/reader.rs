@@ -121,6 +121,19 @@ fn raw_count<R: Read + Seek, T>(
     Ok(count as usize)
 }
 
+/// `math::negative` of OpenVDB for the float values of a grid (f32, f16 and their vectors):
+/// each component's sign flipped.
+fn negative<T: Pod>(v: T) -> T {
+    let mut v = v;
+    let bytes = bytes_of_mut(&mut v);
+    match std::mem::size_of::<T>() % 4 {
+        0 => bytes.chunks_exact_mut(4).for_each(|c| c[3] ^= 0x80),
+        2 => bytes.chunks_exact_mut(2).for_each(|c| c[1] ^= 0x80),
+        _ => {}
+    }
+    v
+}
+
 fn read_string<R: Read + Seek>(reader: &mut R, len: usize) -> Result<String, ParseError> {
     fits(reader, "a string", len as u64)?;
     let mut string = String::with_capacity(len);
@@ -270,6 +283,7 @@ impl<R: Read + Seek> VdbReader<R> {
         log_2_dim: u32,
         header: &ArchiveHeader,
         gd: &GridDescriptor,
+        background: ValueTy,
     ) -> Result<NodeHeader<ValueTy>, ParseError> {
         let linear_dim = (1 << (3 * log_2_dim)) as usize;
 
@@ -284,7 +298,14 @@ impl<R: Read + Seek> VdbReader<R> {
             (1 << (3 * log_2_dim)) as usize
         };
 
-        let data = Self::read_compressed(reader, header, gd, linear_dim, value_mask.as_bitslice())?;
+        let data = Self::read_compressed(
+            reader,
+            header,
+            gd,
+            linear_dim,
+            value_mask.as_bitslice(),
+            background,
+        )?;
 
         Ok(NodeHeader {
             child_mask,
@@ -404,15 +425,22 @@ impl<R: Read + Seek> VdbReader<R> {
         gd: &GridDescriptor,
         num_values: usize,
         value_mask: &BitSlice<u64, Lsb0>,
+        background: T,
     ) -> Result<Vec<T>, ParseError> {
         let mut meta_data: NodeMetaData = NodeMetaData::NoMaskAndAllVals;
         if archive.file_version >= OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION {
             meta_data = reader.read_u8()?.try_into()?;
         }
 
-        // jb-todo: proper background value support
-        let mut inactive_val0 = T::zeroed();
-        let mut inactive_val1 = T::zeroed();
+        // lightprop patch: the inactive values a block does not store are OpenVDB's defaults
+        // (readCompressedValues): the background, or its negative where the metadata says
+        // so (the published code used zero for both).
+        let mut inactive_val1 = background;
+        let mut inactive_val0 = if meta_data == NodeMetaData::NoMaskOrInactiveVals {
+            background
+        } else {
+            negative(background)
+        };
         if meta_data == NodeMetaData::NoMaskAndOneInactiveVal
             || meta_data == NodeMetaData::MaskAndOneInactiveVal
             || meta_data == NodeMetaData::MaskAndTwoInactiveVals
@@ -582,7 +610,7 @@ impl<R: Read + Seek> VdbReader<R> {
             let origin = read_i_vec3(reader)?;
 
             let node_5 =
-                Self::read_node_header::<ValueTy>(reader, 5 /* 32 * 32 * 32 */, header, gd)?;
+                Self::read_node_header::<ValueTy>(reader, 5 /* 32 * 32 * 32 */, header, gd, background)?;
             let mut child_5 = HashMap::default();
 
             let mut root = Node5 {
@@ -596,7 +624,7 @@ impl<R: Read + Seek> VdbReader<R> {
             for idx in node_5.child_mask.iter_ones() {
                 let node_4 = Self::read_node_header::<ValueTy>(
                     reader, 4, /* 16 * 16 * 16 */
-                    header, gd,
+                    header, gd, background,
                 )?;
                 let mut child_4 = HashMap::default();
 
@@ -672,6 +700,7 @@ impl<R: Read + Seek> VdbReader<R> {
                         gd,
                         linear_dim,
                         value_mask.as_bitslice(),
+                        tree.background,
                     )?;
 
                     node_3.buffer = data;

@@ -225,13 +225,28 @@ pub(crate) fn read(
         return Err(err(path, "path", format!("{what} is too large")));
     }
     let dims = UVec3::new(extent.x as u32, extent.y as u32, extent.z as u32);
-    // Voxels no leaf or tile stores (and inactive ones) hold the grid's background value.
+    // Every voxel of the active box holds what the tree stores for it, active or not
+    // (OpenVDB's getValue, as its copyToDense gives): a leaf's voxel, a tile's value, else
+    // the grid's background.
     let background = grid.tree.background;
     let mut dense = vec![background; voxels as usize];
     let index = |p: I64Vec3| {
         let q = p - lo;
         (q.x as usize) + dims.x as usize * (q.y as usize + dims.y as usize * q.z as usize)
     };
+    for (p, size, v) in inactive_values(&grid.tree) {
+        // Clipped to the active box, which inactive values do not widen.
+        let (a, b) = (p.max(lo), (p + I64Vec3::splat(size - 1)).min(hi));
+        if a.cmpgt(b).any() {
+            continue;
+        }
+        for z in a.z..=b.z {
+            for y in a.y..=b.y {
+                let row = index(I64Vec3::new(a.x, y, z));
+                dense[row..=row + (b.x - a.x) as usize].fill(v);
+            }
+        }
+    }
     for (p, size, v) in cells {
         let p = p.as_i64vec3();
         if size == 1 {
@@ -303,4 +318,56 @@ pub(crate) fn read(
         None => note,
     });
     Ok(volume)
+}
+
+/// The tree's inactive tiles and leaf voxels that hold a value other than the background:
+/// origin, size in voxels, value. Files before format 222 store internal nodes' tile values
+/// for their tiles only; those are left out (their inactive tiles read as the background).
+fn inactive_values(tree: &vdb_rs::Tree<f32>) -> Vec<(I64Vec3, i64, f32)> {
+    use vdb_rs::{Index, Node};
+    let bg = tree.background;
+    // vdb-rs has its own glam: coordinates cross by component.
+    let at = |c: vdb_rs::GlobalCoord| I64Vec3::new(c.0.x.into(), c.0.y.into(), c.0.z.into());
+    let mut out: Vec<(I64Vec3, i64, f32)> = tree
+        .root_tiles
+        .iter()
+        .filter(|t| !t.2 && t.1 != bg)
+        .map(|&(o, v, _)| (I64Vec3::new(o.x.into(), o.y.into(), o.z.into()), 4096, v))
+        .collect();
+    for n5 in &tree.root_nodes {
+        if n5.data.len() == 1 << 15 {
+            for i in n5.child_mask.iter_zeros().filter(|&i| !n5.value_mask[i]) {
+                if n5.data[i] != bg {
+                    out.push((
+                        at(n5.offset_to_global_coord(Index(i as u32))),
+                        128,
+                        n5.data[i],
+                    ));
+                }
+            }
+        }
+        for n4 in n5.nodes.values() {
+            if n4.data.len() == 1 << 12 {
+                for i in n4.child_mask.iter_zeros().filter(|&i| !n4.value_mask[i]) {
+                    if n4.data[i] != bg {
+                        out.push((
+                            at(n4.offset_to_global_coord(Index(i as u32))),
+                            8,
+                            n4.data[i],
+                        ));
+                    }
+                }
+            }
+            for n3 in n4.nodes.values().filter(|n| n.buffer.len() == 512) {
+                for i in n3.value_mask.iter_zeros().filter(|&i| n3.buffer[i] != bg) {
+                    out.push((
+                        at(n3.offset_to_global_coord(Index(i as u32))),
+                        1,
+                        n3.buffer[i],
+                    ));
+                }
+            }
+        }
+    }
+    out
 }
