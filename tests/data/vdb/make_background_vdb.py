@@ -12,6 +12,8 @@ import numpy as np
 import pyopenvdb as vdb
 import os
 
+from dense_copy import dense_copy
+
 here = os.path.dirname(os.path.abspath(__file__))
 g = vdb.FloatGrid(0.25)
 g.name = "density"
@@ -27,15 +29,7 @@ for k in range(n):
 g.transform = vdb.createLinearTransform(voxelSize=0.1)
 vdb.write(os.path.join(here, "background.vdb"), grids=[g])
 
-lo, hi = g.evalActiveVoxelBoundingBox()
-dims = [hi[i] - lo[i] + 1 for i in range(3)]
-dense = np.zeros((dims[2], dims[1], dims[0]), dtype=np.float32)
-ca = g.getConstAccessor()
-for k in range(dims[2]):
-    for j in range(dims[1]):
-        for i in range(dims[0]):
-            dense[k, j, i] = ca.getValue((lo[0] + i, lo[1] + j, lo[2] + k))
-dense.astype("<f4").tofile(os.path.join(here, "background.raw"))
+dims, lo, dense = dense_copy(g, os.path.join(here, "background.raw"))
 print(f"dims {dims} first voxel {lo} background {g.background}")
 
 t = vdb.FloatGrid(0.0)

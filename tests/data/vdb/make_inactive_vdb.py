@@ -10,6 +10,8 @@ import numpy as np
 import pyopenvdb as vdb
 import os
 
+from dense_copy import dense_copy
+
 here = os.path.dirname(os.path.abspath(__file__))
 g = vdb.FloatGrid(0.0)
 g.name = "density"
@@ -29,14 +31,6 @@ g.fill((16, 16, 16), (23, 23, 23), 0.6, active=False)
 g.transform = vdb.createLinearTransform(voxelSize=0.1)
 vdb.write(os.path.join(here, "inactive.vdb"), grids=[g])
 
-lo, hi = g.evalActiveVoxelBoundingBox()
-dims = [hi[i] - lo[i] + 1 for i in range(3)]
-dense = np.zeros((dims[2], dims[1], dims[0]), dtype=np.float32)
-ca = g.getConstAccessor()
-for k in range(dims[2]):
-    for j in range(dims[1]):
-        for i in range(dims[0]):
-            dense[k, j, i] = ca.getValue((lo[0] + i, lo[1] + j, lo[2] + k))
-dense.astype("<f4").tofile(os.path.join(here, "inactive.raw"))
+dims, lo, dense = dense_copy(g, os.path.join(here, "inactive.raw"))
 print(f"dims {dims} first voxel {lo}; values: 0.3 x {int((dense == 0.3).sum())}, "
       f"0.6 x {int((dense == np.float32(0.6)).sum())}, active leaves {g.leafCount()}")
