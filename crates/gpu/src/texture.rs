@@ -16,7 +16,8 @@ pub fn bytes_per_texel(format: wgpu::TextureFormat) -> Option<u32> {
 pub enum VolumeTexel<'a> {
     R8(&'a [u8]),
     R16Unorm(&'a [u16]),
-    R16Float(Vec<half::f16>),
+    /// Converted on the way (owned), or an atlas already in half floats (borrowed).
+    R16Float(std::borrow::Cow<'a, [half::f16]>),
     R32Float(&'a [f32]),
 }
 

@@ -388,7 +388,7 @@ impl Atlas {
         match self {
             Atlas::U8(v) => VolumeTexel::R8(v),
             Atlas::U16(v) => VolumeTexel::R16Unorm(v),
-            Atlas::F16(v) => VolumeTexel::R16Float(v.clone()),
+            Atlas::F16(v) => VolumeTexel::R16Float(v.into()),
             Atlas::F32(v) => VolumeTexel::R32Float(v),
         }
     }
@@ -683,8 +683,8 @@ impl SceneGpu {
                 format: tex.format(),
                 bytes,
                 converted,
-                bricked: layout.as_ref().map(|l| BrickedUpload {
-                    brick: side.unwrap_or_default(),
+                bricked: layout.as_ref().zip(side).map(|(l, brick)| BrickedUpload {
+                    brick,
                     stored: l.stored,
                     total: l.count(),
                     dense_bytes,

@@ -1,5 +1,6 @@
-"""OpenVDB's own dense copy of a grid for the test files (make_background_vdb.py,
-make_inactive_vdb.py): getValue over the active bounding box, active or not."""
+"""OpenVDB's own dense copy of a grid for the test files (make_vdb.py,
+make_background_vdb.py, make_inactive_vdb.py): getValue over the active bounding box,
+active or not."""
 import numpy as np
 
 

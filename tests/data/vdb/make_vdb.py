@@ -16,6 +16,8 @@ import numpy as np
 import pyopenvdb as vdb
 import os
 
+from dense_copy import dense_copy
+
 here = os.path.dirname(os.path.abspath(__file__))
 n = 20
 z, y, x = np.mgrid[0:n, 0:n, 0:n].astype(np.float64)
@@ -41,15 +43,7 @@ h.saveFloatAsHalf = True
 vdb.write(os.path.join(here, "half.vdb"), grids=[h])
 
 # The dense copy over the active box.
-lo, hi = g.evalActiveVoxelBoundingBox()
-dims = [hi[i] - lo[i] + 1 for i in range(3)]
-dense = np.zeros((dims[2], dims[1], dims[0]), dtype=np.float32)
-acc = g.getConstAccessor()
-for k in range(dims[2]):
-    for j in range(dims[1]):
-        for i in range(dims[0]):
-            dense[k, j, i] = acc.getValue((lo[0] + i, lo[1] + j, lo[2] + k))
-dense.astype("<f4").tofile(os.path.join(here, "cloud.raw"))
+dims, lo, dense = dense_copy(g, os.path.join(here, "cloud.raw"))
 origin = [0.25 + 0.05 * lo[0], -0.5 + 0.05 * lo[1], 1.0 + 0.05 * lo[2]]
 with open(os.path.join(here, "cloud.txt"), "w") as f:
     f.write(f"dims {dims[0]} {dims[1]} {dims[2]}\norigin {origin[0]} {origin[1]} {origin[2]}\n")

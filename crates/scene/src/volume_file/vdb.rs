@@ -234,11 +234,12 @@ pub(crate) fn read(
         let q = p - lo;
         (q.x as usize) + dims.x as usize * (q.y as usize + dims.y as usize * q.z as usize)
     };
-    for (p, size, v) in inactive_values(&grid.tree) {
-        // Clipped to the active box, which inactive values do not widen.
+    // One box of `size` voxels from `p`, clipped to the active box (which inactive values do
+    // not widen; active cells lie inside it).
+    let mut fill = |p: I64Vec3, size: i64, v: f32| {
         let (a, b) = (p.max(lo), (p + I64Vec3::splat(size - 1)).min(hi));
         if a.cmpgt(b).any() {
-            continue;
+            return;
         }
         for z in a.z..=b.z {
             for y in a.y..=b.y {
@@ -246,19 +247,10 @@ pub(crate) fn read(
                 dense[row..=row + (b.x - a.x) as usize].fill(v);
             }
         }
-    }
+    };
+    for_each_inactive_value(&grid.tree, &mut fill);
     for (p, size, v) in cells {
-        let p = p.as_i64vec3();
-        if size == 1 {
-            dense[index(p)] = v;
-            continue;
-        }
-        for z in 0..i64::from(size) {
-            for y in 0..i64::from(size) {
-                let row = index(p + I64Vec3::new(0, y, z));
-                dense[row..row + size as usize].fill(v);
-            }
-        }
+        fill(p.as_i64vec3(), i64::from(size), v);
     }
     let (spacing, translation) = match &grid.transform {
         vdb_rs::Map::UniformScaleMap { voxel_size, .. } => (*voxel_size, [0.0; 3]),
@@ -320,29 +312,29 @@ pub(crate) fn read(
     Ok(volume)
 }
 
-/// The tree's inactive tiles and leaf voxels that hold a value other than the background:
-/// origin, size in voxels, value. Files before format 222 store internal nodes' tile values
-/// for their tiles only; those are left out (their inactive tiles read as the background).
-fn inactive_values(tree: &vdb_rs::Tree<f32>) -> Vec<(I64Vec3, i64, f32)> {
+/// Calls `f` with each of the tree's inactive tiles and leaf voxels that hold a value other
+/// than the background: origin, size in voxels, value. Files before format 222 store internal
+/// nodes' tile values for their tiles only; those are left out (their inactive tiles read as
+/// the background).
+fn for_each_inactive_value(tree: &vdb_rs::Tree<f32>, f: &mut impl FnMut(I64Vec3, i64, f32)) {
     use vdb_rs::{Index, Node};
     let bg = tree.background;
     // vdb-rs has its own glam: coordinates cross by component.
     let at = |c: vdb_rs::GlobalCoord| I64Vec3::new(c.0.x.into(), c.0.y.into(), c.0.z.into());
-    let mut out: Vec<(I64Vec3, i64, f32)> = tree
-        .root_tiles
-        .iter()
-        .filter(|t| !t.2 && t.1 != bg)
-        .map(|&(o, v, _)| (I64Vec3::new(o.x.into(), o.y.into(), o.z.into()), 4096, v))
-        .collect();
+    for &(o, v, active) in &tree.root_tiles {
+        if !active && v != bg {
+            f(I64Vec3::new(o.x.into(), o.y.into(), o.z.into()), 4096, v);
+        }
+    }
     for n5 in &tree.root_nodes {
         if n5.data.len() == 1 << 15 {
             for i in n5.child_mask.iter_zeros().filter(|&i| !n5.value_mask[i]) {
                 if n5.data[i] != bg {
-                    out.push((
+                    f(
                         at(n5.offset_to_global_coord(Index(i as u32))),
                         128,
                         n5.data[i],
-                    ));
+                    );
                 }
             }
         }
@@ -350,24 +342,23 @@ fn inactive_values(tree: &vdb_rs::Tree<f32>) -> Vec<(I64Vec3, i64, f32)> {
             if n4.data.len() == 1 << 12 {
                 for i in n4.child_mask.iter_zeros().filter(|&i| !n4.value_mask[i]) {
                     if n4.data[i] != bg {
-                        out.push((
+                        f(
                             at(n4.offset_to_global_coord(Index(i as u32))),
                             8,
                             n4.data[i],
-                        ));
+                        );
                     }
                 }
             }
             for n3 in n4.nodes.values().filter(|n| n.buffer.len() == 512) {
                 for i in n3.value_mask.iter_zeros().filter(|&i| n3.buffer[i] != bg) {
-                    out.push((
+                    f(
                         at(n3.offset_to_global_coord(Index(i as u32))),
                         1,
                         n3.buffer[i],
-                    ));
+                    );
                 }
             }
         }
     }
-    out
 }
