@@ -599,6 +599,67 @@ fn several_lights_add_and_match_the_reference() {
     assert_eq!(out.lights[0].members, vec![0, 1]);
 }
 
+/// `volume_hard.ron` without its light loop: one sweep per frame.
+const ONE_SWEEP: &str = r#"Pipeline(
+    name: "volume, hard shadows, one light",
+    buffers: {"light": (scale: 1.0, format: Rgba32Float), "eye": (format: Rgba32Float)},
+    frame: [
+        Node(name: "plan", pass: SlicePlanner(spacing: VoxelSpacing(1.0))),
+        Node(name: "regions", pass: RegionClassifier()),
+        Node(name: "light_seed", pass: LightSeed()),
+        Node(name: "slices", pass: SliceLoop(
+            per_slice: [
+                Node(name: "eye", pass: EyeComposite()),
+                Node(name: "light", pass: LightAttenuate()),
+            ],
+        )),
+        Node(name: "resolve", pass: Resolve(tonemap: Aces, exposure: 0.0)),
+    ],
+)"#;
+
+#[test]
+fn a_pipeline_without_a_light_loop_renders_one_light_and_refuses_two() {
+    let Some(gpu) = gpu() else { return };
+    let _g = gpu_lock();
+    let flat = PipelineFile::parse("one_sweep.ron", ONE_SWEEP).unwrap_or_else(|e| panic!("{e}"));
+    // One light: the same image as the light loop's, to the byte.
+    let looped = render(gpu, cloud_with(LEFT), &pipeline("volume_hard"), (64, 64));
+    let alone = render(gpu, cloud_with(LEFT), &flat, (64, 64));
+    assert_eq!(alone.display.as_raw(), looped.display.as_raw());
+    assert_eq!(looped.lights.len(), 1);
+    // Two lights that emit differently: refused, saying what to add.
+    let both = cloud_with(&format!("{LEFT}, {RIGHT}"));
+    let options = lightprop::RenderOptions {
+        size: (64, 64),
+        ..Default::default()
+    };
+    let Err(e) = lightprop::Renderer::new(gpu, both, &flat, options) else {
+        panic!("two lights without a light loop are refused");
+    };
+    let e = e.to_string();
+    for part in [
+        "one_sweep.ron",
+        "2 lights",
+        "LightLoop(per_light",
+        "LightSum",
+        "light_sum",
+    ] {
+        assert!(e.contains(part), "`{part}` not in: {e}");
+    }
+    // A flip blend outside the loop would be ignored: refused where it stands.
+    let stray = ONE_SWEEP.replace(
+        "        Node(name: \"light_seed\"",
+        "        Node(name: \"flip\", pass: FlipBlend(degrees: 6.0)),\n        Node(name: \"light_seed\"",
+    );
+    let e = PipelineFile::parse("stray_flip.ron", &stray)
+        .and_then(|p| lightprop::compile_pipeline(&p, (64, 64), &[]))
+        .expect_err("a flip blend outside a light loop is refused")
+        .to_string();
+    for part in ["stray_flip.ron:7:", "`flip`", "LightLoop"] {
+        assert!(e.contains(part), "`{part}` not in: {e}");
+    }
+}
+
 #[test]
 fn a_point_light_and_an_area_light_match_the_reference() {
     let Some(gpu) = gpu() else { return };

@@ -119,6 +119,10 @@ impl ParamPath {
                         "node `{node}` is the SliceLoop, whose carry and per-slice nodes are structure, not parameters; address a per-slice node instead (its nodes are {})",
                         quoted_list(nodes.iter().map(|(n, _)| n.as_str()))
                     )),
+                    Some("LightLoop") => Err(format!(
+                        "node `{node}` is the LightLoop, whose per-light nodes are structure, not parameters; address one of its nodes instead (the pipeline's nodes are {})",
+                        quoted_list(nodes.iter().map(|(n, _)| n.as_str()))
+                    )),
                     Some(kind) => {
                         if matches!(pass.kind, Kind::Atom) {
                             // `pass: Resolve` with no parentheses.
@@ -171,10 +175,13 @@ fn walk_list<'v>(text: &str, list: &'v Value, out: &mut Vec<(String, &'v Value)>
             continue;
         };
         out.push((name.to_owned(), &pass.value));
-        if pass.value.name(text) == Some("SliceLoop")
-            && let Some(per_slice) = pass.value.field("per_slice")
-        {
-            walk_list(text, &per_slice.value, out);
+        let inner = match pass.value.name(text) {
+            Some("SliceLoop") => pass.value.field("per_slice"),
+            Some("LightLoop") => pass.value.field("per_light"),
+            _ => None,
+        };
+        if let Some(inner) = inner {
+            walk_list(text, &inner.value, out);
         }
     }
 }

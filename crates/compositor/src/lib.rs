@@ -6,6 +6,8 @@
 //! - [`LightAttenuate`] (per slice): `T_next = T * exp(-sigma_t * D / |l.s|)` per light ray.
 //! - [`SurfaceShade`] (frame, mixed scenes): shades region-1 and region-3 surfaces in one
 //!   step after the slices and writes `eye_surfaces`.
+//! - [`LightSum`] (frame, in a `LightLoop`): adds each light sweep's eye buffer, weighted,
+//!   into the loop's sum.
 //! - [`Resolve`] (frame): background, exposure, tonemap; writes `output` (sRGB8) and `hdr`.
 //!
 //! No pass has a flag for a feature: with a `PolygonPrepass` in the pipeline (the `polygons`
@@ -17,12 +19,14 @@
 mod common;
 mod eye;
 mod light;
+mod light_sum;
 mod resolve;
 mod surface;
 
 pub use eye::{EyeComposite, EyeCompositeParams, OpaqueStop, skip_layout_entries};
 pub use light::{LightAttenuate, LightAttenuateParams, LightSeed, LightSeedParams};
-pub use resolve::{DisplayTransform, Resolve, ResolveParams};
+pub use light_sum::{LightSum, LightSumParams};
+pub use resolve::{Resolve, ResolveParams};
 pub use surface::{SurfaceShade, SurfaceShadeParams};
 
 /// WGSL files this crate owns, for [`lightprop_gpu::ShaderLibrary`].
@@ -56,6 +60,10 @@ pub const SHADERS: &[(&str, &str)] = &[
         include_str!("../../../shaders/compositor/eye_mixed.wgsl"),
     ),
     (
+        "compositor/light_sum.wgsl",
+        include_str!("../../../shaders/compositor/light_sum.wgsl"),
+    ),
+    (
         "compositor/surface_shade.wgsl",
         include_str!("../../../shaders/compositor/surface_shade.wgsl"),
     ),
@@ -73,5 +81,6 @@ pub fn register(registry: &mut lightprop_frame_graph::PassRegistry) {
         .add::<EyeComposite>()
         .add::<LightAttenuate>()
         .add::<SurfaceShade>()
+        .add::<LightSum>()
         .add::<Resolve>();
 }

@@ -2,7 +2,7 @@ use crate::common::{Formats, library};
 use bytemuck::{Pod, Zeroable};
 use lightprop_frame_graph::{
     BuildContext, ParamError, Pass, PassError, PassScope, PassType, PrepareContext, PreparedPass,
-    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle, UpdateContext,
+    RecordContext, ResourceDesc, SizeRule, Slot, TextureHandle,
 };
 use lightprop_kit::{self as kit, SceneHandles, Shader, begin_pass, texture_group, texture_layout};
 use lightprop_metrics::Tonemap;
@@ -42,19 +42,6 @@ impl ResolveParams {
     }
 }
 
-/// The display transform a `Resolve` node applies (frame data, a graph output): the renderer
-/// applies it on the CPU to the sum of several lights' radiance.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DisplayTransform {
-    pub tonemap: Tonemap,
-    /// Stops.
-    pub exposure: f32,
-}
-
-impl lightprop_frame_graph::Datum for DisplayTransform {
-    const PRODUCER: &'static str = "a Resolve node";
-}
-
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct ResolveUniform {
@@ -67,14 +54,15 @@ struct ResolveUniform {
 /// Composites the eye buffer over the background and writes the display image (`output`,
 /// sRGB-encoded RGBA8) and linear radiance (`hdr`, in the eye buffer's format), both the
 /// image's size. An eye buffer of another size (the eye class's `scale`: supersampling) is
-/// box-filtered to it, each eye texel weighted by the part of its area a pixel covers.
+/// box-filtered to it, each eye texel weighted by the part of its area a pixel covers. It is
+/// the frame's only tonemapper: a `LightLoop` sums the lights' radiance before it
+/// (`LightSum`), so every frame, however many lights, is tonemapped here once.
 pub struct Resolve {
     params: ResolveParams,
     formats: Formats,
 }
 
 struct ResolveGpu {
-    params: ResolveParams,
     pipeline: wgpu::RenderPipeline,
     layout: kit::GroupLayout,
     uniform: wgpu::Buffer,
@@ -112,7 +100,6 @@ impl Pass for Resolve {
             Slot::write("output", image(wgpu::TextureFormat::Rgba8Unorm)).sink(),
             // Linear radiance at the eye buffer's precision.
             Slot::write("hdr", image(self.formats.eye)).sink(),
-            Slot::produce::<DisplayTransform>("display").sink(),
         ]);
         slots
     }
@@ -157,7 +144,6 @@ impl Pass for Resolve {
         };
         let uniform = kit::params_buffer(ctx, "resolve params", bytemuck::bytes_of(&values));
         Ok(Box::new(ResolveGpu {
-            params: self.params.clone(),
             pipeline,
             layout,
             uniform,
@@ -170,13 +156,6 @@ impl Pass for Resolve {
 }
 
 impl PreparedPass for ResolveGpu {
-    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
-        ctx.put(DisplayTransform {
-            tonemap: self.params.tonemap,
-            exposure: self.params.exposure,
-        })
-    }
-
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let gpu = self;
         let inputs = texture_group(ctx, &gpu.layout, &[gpu.eye], Some(&gpu.uniform))?;

@@ -116,6 +116,16 @@ const PIPELINES: &[Pipelines] = &[
         boxes: false,
     },
     Pipelines {
+        pass: "LightSum",
+        shader: "compositor/light_sum.wgsl",
+        entries: &[("vs", "fs")],
+        per_slice: false,
+        textures: 1,
+        buffer: false,
+        alone: true,
+        boxes: false,
+    },
+    Pipelines {
         pass: "EyeComposite { stop }",
         shader: "compositor/eye_stop.wgsl",
         entries: &[("vs_stop", "fs_stop")],

@@ -10,6 +10,8 @@ pub(crate) struct StepInfo<'a> {
     pub levels: &'a [NodeLevel],
     /// The loop's steps (one slice), if there is a loop.
     pub loop_steps: Option<Lifetime>,
+    /// The light loop's steps (one sweep), if there is a light loop.
+    pub sweep_steps: Option<Lifetime>,
     /// The last step of the frame.
     pub last_step: usize,
 }
@@ -47,6 +49,20 @@ pub(crate) fn set_lifetimes(
                 last: steps.last_step,
                 ..l
             });
+        }
+        // Sweeps run the light loop's steps again: a value that crosses the loop's boundary
+        // (written before and read inside, or accumulated inside over the sweeps) must last
+        // the whole loop.
+        if let (Some(l), Some(whole)) = (lifetime, steps.sweep_steps) {
+            let inside = |s: usize| (whole.first..=whole.last).contains(&s);
+            let crosses = match res.writer {
+                Some(w) if inside(w) => accumulated[index],
+                Some(_) => res.readers.iter().any(|&r| inside(r)),
+                None => false,
+            };
+            if crosses {
+                lifetime = Some(l.union(whole));
+            }
         }
         res.lifetime = lifetime;
     }
@@ -133,6 +149,7 @@ mod tests {
         let steps = StepInfo {
             levels: &levels,
             loop_steps: None,
+            sweep_steps: None,
             last_step: 3,
         };
         let mut resources = vec![

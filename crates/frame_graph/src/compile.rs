@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use crate::alloc::{StepInfo, assign_physical, set_lifetimes};
 use crate::compiled::{
-    Binding, Carried, CarryRole, CompiledGraph, CompiledLoop, CompiledNode, CompiledResource,
-    Lifetime, OrderEntry, ResourceScope,
+    Binding, Carried, CarryRole, CompiledGraph, CompiledLights, CompiledLoop, CompiledNode,
+    CompiledResource, Lifetime, OrderEntry, ResourceScope,
 };
 use crate::draft::{Draft, DraftNode, NodeLevel};
 use crate::error::GraphError;
@@ -106,8 +106,10 @@ pub fn compile_keeping(
     let features = std::mem::take(&mut draft.features);
     let shaders = registry.shaders_for(&features);
     let mut pruned = draft.apply_prunes(requested_prunes, source)?;
+    check_sweep_splits(&draft)?;
     let writers = writers(&draft)?;
     let carries = check_carries(&draft, &writers)?;
+    check_sweep_carries(&draft, &writers, &carries)?;
     let kept = keep_set(&draft, &writers, &carries, source)?;
     check_reads(&draft, &writers, &kept)?;
     let order = order(&draft, &writers, &carries, source)?;
@@ -124,6 +126,7 @@ pub fn compile_keeping(
         nodes: Vec::new(),
         order: Vec::new(),
         slice_loop: None,
+        light_loop: None,
         resources: Vec::new(),
         physical: Vec::new(),
         pruned,
@@ -132,6 +135,62 @@ pub fn compile_keeping(
     };
     assemble(&mut graph, draft, &kept, &order, &carries, keep_alive);
     Ok(graph)
+}
+
+/// A node that splits light sweeps ([`crate::SweepSplit`]) outside the light loop would be
+/// ignored: refused, with where it belongs.
+fn check_sweep_splits(draft: &Draft) -> Result<(), GraphError> {
+    let splits = std::any::TypeId::of::<crate::data::SweepSplit>();
+    for i in draft.live() {
+        let node = &draft.nodes[i];
+        let produces = node
+            .writes()
+            .any(|b| matches!(b.desc, ResourceDesc::Data(d) if d.type_id == splits));
+        if produces && !(node.sweep && draft.live_lights().is_some()) {
+            return Err(GraphError::WrongScope {
+                location: node.location.clone(),
+                node: node.name.as_str().into(),
+                kind: node.kind.clone(),
+                message: "splits each light's sweep in two runs, which only a LightLoop runs: \
+                          move it into the pipeline's `LightLoop(per_light: [...])` list"
+                    .into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A slice loop inside the light loop consumes its carried states every sweep: a state
+/// written outside the light loop would reach the second sweep as the first one left it.
+fn check_sweep_carries(
+    draft: &Draft,
+    writers: &BTreeMap<String, usize>,
+    carries: &[(String, String)],
+) -> Result<(), GraphError> {
+    if draft.live_lights().is_none() || !draft.live_loop().is_some_and(|lp| lp.sweep) {
+        return Ok(());
+    }
+    for (state, _) in carries {
+        let Some(&w) = writers.get(state) else {
+            continue;
+        };
+        let node = &draft.nodes[w];
+        if !node.sweep {
+            return Err(GraphError::WrongScope {
+                location: node.location.clone(),
+                node: node.name.as_str().into(),
+                kind: node.kind.clone(),
+                message: format!(
+                    "writes `{state}`, which the slice loop inside the light loop carries and \
+                     so uses up in every sweep; written once before the loop, the second sweep \
+                     would start from what the first left: move this node into the \
+                     LightLoop's `per_light` list"
+                )
+                .into(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Fills `graph` with the kept nodes in order, their resources, lifetimes and physical
@@ -148,7 +207,15 @@ fn assemble(
     let mut steps: Vec<usize> = Vec::new();
     let mut entries: Vec<OrderEntry> = Vec::new();
     let mut loop_steps: Option<Lifetime> = None;
+    // The light loop's entries and steps (its units are contiguous in `order.frame`).
+    let mut sweep_entries: Option<std::ops::Range<usize>> = None;
+    let mut sweep_steps: Option<Lifetime> = None;
+    let in_sweep = |unit: &Unit| match *unit {
+        Unit::Node(i) => draft.nodes[i].sweep,
+        Unit::Loop => draft.live_loop().is_some_and(|lp| lp.sweep),
+    };
     for unit in &order.frame {
+        let (entries_before, steps_before) = (entries.len(), steps.len());
         match *unit {
             Unit::Node(i) if kept[i] => {
                 entries.push(OrderEntry::Node(steps.len()));
@@ -166,6 +233,15 @@ fn assemble(
                     entries.push(OrderEntry::SliceLoop);
                 }
             }
+        }
+        if draft.live_lights().is_some() && in_sweep(unit) && entries.len() > entries_before {
+            let e = sweep_entries.get_or_insert(entries_before..entries_before);
+            e.end = entries.len();
+            let s = sweep_steps.get_or_insert(Lifetime {
+                first: steps_before,
+                last: steps_before,
+            });
+            s.last = steps.len() - 1;
         }
     }
 
@@ -209,6 +285,7 @@ fn assemble(
     }
 
     let levels: Vec<NodeLevel> = steps.iter().map(|&i| draft.nodes[i].level).collect();
+    let sweeps: Vec<bool> = steps.iter().map(|&i| draft.nodes[i].sweep).collect();
     let carry_pairs: Vec<(usize, usize)> = carries
         .iter()
         .filter_map(|(state, next)| Some((*index.get(state)?, *index.get(next)?)))
@@ -242,6 +319,7 @@ fn assemble(
     let info = StepInfo {
         levels: &levels,
         loop_steps,
+        sweep_steps,
         last_step: steps.len().saturating_sub(1),
     };
     set_lifetimes(&mut resources, &accumulated, &carry_pairs, &info);
@@ -300,6 +378,24 @@ fn assemble(
         _ => None,
     };
 
+    let light_loop = match (draft.live_lights(), sweep_entries, sweep_steps) {
+        (Some(ll), Some(entries), Some(range)) => Some(CompiledLights {
+            name: ll.name.clone(),
+            location: ll.location.clone(),
+            entries,
+            steps: range,
+            sums: (0..resources.len())
+                .filter(|&r| {
+                    let res = &resources[r];
+                    res.writer.is_some_and(|w| sweeps[w])
+                        && accumulated[r]
+                        && (res.sink || res.readers.iter().any(|&s| !sweeps[s]))
+                })
+                .collect(),
+        }),
+        _ => None,
+    };
+
     let mut slots: Vec<Option<DraftNode>> = draft.nodes.into_iter().map(Some).collect();
     let nodes = steps
         .iter()
@@ -331,6 +427,7 @@ fn assemble(
     graph.nodes = nodes;
     graph.order = entries;
     graph.slice_loop = slice_loop;
+    graph.light_loop = light_loop;
     graph.resources = resources;
     graph.physical = physical;
 }

@@ -168,6 +168,22 @@ pub struct CompiledLoop {
     pub writes: Vec<usize>,
 }
 
+/// The light loop of a compiled graph: a run of frame-level entries executed once per sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompiledLights {
+    /// Loop node name.
+    pub name: String,
+    /// Its `name:` in the pipeline file.
+    pub location: Location,
+    /// The entries of `CompiledGraph::order()` it runs, `first..end`.
+    pub entries: std::ops::Range<usize>,
+    /// The steps of one sweep.
+    pub steps: Lifetime,
+    /// Resources accumulated over the sweeps (written inside with `Accumulate`, read after):
+    /// cleared once, before the first sweep.
+    pub sums: Vec<usize>,
+}
+
 /// One entry of the frame-level order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OrderEntry {
@@ -197,6 +213,7 @@ pub struct CompiledGraph {
     pub(crate) nodes: Vec<CompiledNode>,
     pub(crate) order: Vec<OrderEntry>,
     pub(crate) slice_loop: Option<CompiledLoop>,
+    pub(crate) light_loop: Option<CompiledLights>,
     pub(crate) resources: Vec<CompiledResource>,
     pub(crate) physical: Vec<PhysicalResource>,
     pub(crate) pruned: Vec<(String, PruneReason)>,
@@ -274,6 +291,11 @@ impl CompiledGraph {
             .iter()
             .flat_map(|lp| lp.nodes.iter().map(|&i| self.nodes[i].name.as_str()))
             .collect()
+    }
+
+    /// The light loop, if the pipeline has one.
+    pub fn light_loop(&self) -> Option<&CompiledLights> {
+        self.light_loop.as_ref()
     }
 
     /// The slice loop, if the pipeline has one that was kept.
@@ -355,7 +377,26 @@ impl fmt::Display for CompiledGraph {
             writeln!(f, "features: {}", features.join(", "))?;
         }
         writeln!(f, "order:")?;
-        for entry in &self.order {
+        for (e, entry) in self.order.iter().enumerate() {
+            if let Some(ll) = self.light_loop.as_ref().filter(|ll| ll.entries.start == e) {
+                let sums: Vec<&str> = ll
+                    .sums
+                    .iter()
+                    .map(|&r| self.resources[r].name.as_str())
+                    .collect();
+                writeln!(
+                    f,
+                    "    -  {:<24} LightLoop (steps {}..={} once per light sweep; sums {})",
+                    ll.name,
+                    ll.steps.first,
+                    ll.steps.last,
+                    if sums.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        sums.join(", ")
+                    }
+                )?;
+            }
             match *entry {
                 OrderEntry::Node(i) => {
                     let node = &self.nodes[i];

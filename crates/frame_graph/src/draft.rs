@@ -10,7 +10,9 @@ use std::collections::BTreeSet;
 use crate::pass::{BuildContext, Features, Pass, PassRegistry, PassScope};
 use crate::prune::PruneReason;
 use crate::resource::{Access, BaseSizes, PhysicalDesc, ResourceDesc, SizeRule};
-use crate::spec::{NodeSpec, PassBody, PipelineSpec, SLICE_LOOP, SliceLoopSpec, Source};
+use crate::spec::{
+    LIGHT_LOOP, LightLoopSpec, NodeSpec, PassBody, PipelineSpec, SLICE_LOOP, SliceLoopSpec, Source,
+};
 
 /// Which list a node is in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,6 +41,8 @@ pub(crate) struct DraftNode {
     pub kind: Box<str>,
     pub location: Location,
     pub level: NodeLevel,
+    /// Whether it is inside the light loop (runs once per light sweep).
+    pub sweep: bool,
     pub pass: Box<dyn Pass>,
     pub bindings: Vec<DraftBinding>,
     /// The reason of a requested prune that removed it.
@@ -67,6 +71,15 @@ pub(crate) struct DraftLoop {
     pub name: String,
     pub location: Location,
     pub carry: Vec<(String, String)>,
+    /// Whether the slice loop is inside the light loop.
+    pub sweep: bool,
+    pub removed: Option<String>,
+}
+
+/// The light loop: its nodes are the draft nodes with `sweep` set.
+pub(crate) struct DraftLights {
+    pub name: String,
+    pub location: Location,
     pub removed: Option<String>,
 }
 
@@ -74,6 +87,7 @@ pub(crate) struct DraftLoop {
 pub(crate) struct Draft {
     pub nodes: Vec<DraftNode>,
     pub slice_loop: Option<DraftLoop>,
+    pub light_loop: Option<DraftLights>,
     /// Formats replaced because the adapter cannot render them: target -> (asked, used).
     pub substituted: BTreeMap<String, (wgpu::TextureFormat, wgpu::TextureFormat)>,
     /// The features the nodes provide.
@@ -118,6 +132,7 @@ impl Draft {
         let mut draft = Draft {
             nodes: Vec::new(),
             slice_loop: None,
+            light_loop: None,
             substituted: BTreeMap::new(),
             features: features.clone(),
             seen: BTreeMap::new(),
@@ -125,10 +140,11 @@ impl Draft {
         for node in &spec.frame {
             let location = draft.locate(source, &node.name)?;
             match &node.pass {
-                PassBody::Loop(lp) => draft.add_loop(node, lp, location, &inputs)?,
+                PassBody::Loop(lp) => draft.add_loop(node, lp, location, false, &inputs)?,
+                PassBody::Lights(ll) => draft.add_lights(node, ll, location, &inputs)?,
                 PassBody::Call(_) => {
                     check_scope(node, &location, None, registry)?;
-                    let built = instantiate(node, location, NodeLevel::Frame, &inputs)?;
+                    let built = instantiate(node, location, NodeLevel::Frame, false, &inputs)?;
                     draft.nodes.push(built);
                 }
             }
@@ -247,12 +263,76 @@ impl Draft {
         Ok(())
     }
 
-    /// Adds the slice loop `node` and its per-slice nodes.
+    /// Adds the light loop `node` and the nodes it runs per sweep (frame nodes and a
+    /// `SliceLoop`).
+    fn add_lights(
+        &mut self,
+        node: &NodeSpec,
+        ll: &LightLoopSpec,
+        location: Location,
+        inputs: &Inputs<'_>,
+    ) -> Result<(), GraphError> {
+        if let Some(first) = &self.light_loop {
+            return Err(GraphError::WrongScope {
+                location,
+                node: node.name.as_str().into(),
+                kind: LIGHT_LOOP.into(),
+                message: format!(
+                    "is a second LightLoop (the first is `{}`); a pipeline has one light loop: \
+                     merge their per_light lists",
+                    first.name
+                )
+                .into(),
+            });
+        }
+        if let Some((slot, resource)) = node.bind.iter().next() {
+            return Err(GraphError::UnknownSlot {
+                location,
+                node: node.name.as_str().into(),
+                slot: slot.as_str().into(),
+                resource: resource.as_str().into(),
+                slots: vec!["(none: a LightLoop has no slots; bind its per-light nodes)".into()],
+            });
+        }
+        self.light_loop = Some(DraftLights {
+            name: node.name.clone(),
+            location,
+            removed: None,
+        });
+        for child in &ll.per_light {
+            let location = self.locate(inputs.source, &child.name)?;
+            match &child.pass {
+                PassBody::Loop(lp) => self.add_loop(child, lp, location, true, inputs)?,
+                PassBody::Lights(_) => {
+                    return Err(GraphError::WrongScope {
+                        location,
+                        node: child.name.as_str().into(),
+                        kind: LIGHT_LOOP.into(),
+                        message: format!(
+                            "is a LightLoop inside light loop `{}`; light loops do not nest: \
+                             move its per_light nodes into `{}`",
+                            node.name, node.name
+                        )
+                        .into(),
+                    });
+                }
+                PassBody::Call(_) => {
+                    check_scope(child, &location, None, inputs.registry)?;
+                    let built = instantiate(child, location, NodeLevel::Frame, true, inputs)?;
+                    self.nodes.push(built);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds the slice loop `node` and its per-slice nodes (`sweep`: inside the light loop).
     fn add_loop(
         &mut self,
         node: &NodeSpec,
         lp: &SliceLoopSpec,
         location: Location,
+        sweep: bool,
         inputs: &Inputs<'_>,
     ) -> Result<(), GraphError> {
         if let Some(first) = &self.slice_loop {
@@ -285,12 +365,13 @@ impl Draft {
                 .iter()
                 .map(|(s, n)| (s.clone(), n.clone()))
                 .collect(),
+            sweep,
             removed: None,
         });
         for child in &lp.per_slice {
             let location = self.locate(inputs.source, &child.name)?;
             check_scope(child, &location, Some(&node.name), inputs.registry)?;
-            let built = instantiate(child, location, NodeLevel::PerSlice, inputs)?;
+            let built = instantiate(child, location, NodeLevel::PerSlice, sweep, inputs)?;
             self.add_carries(&built)?;
             self.nodes.push(built);
         }
@@ -381,7 +462,27 @@ impl Draft {
             let requested = |reason: &str| PruneReason::Requested {
                 reason: reason.to_owned(),
             };
-            if let Some(lp) = self.slice_loop.as_mut().filter(|lp| &lp.name == name) {
+            if let Some(ll) = self.light_loop.as_mut().filter(|ll| &ll.name == name) {
+                if ll.removed.is_none() {
+                    ll.removed = Some(reason.clone());
+                    pruned.push((name.clone(), requested(reason)));
+                    let inner = format!("inside pruned light loop `{name}`: {reason}");
+                    if let Some(lp) = self
+                        .slice_loop
+                        .as_mut()
+                        .filter(|lp| lp.sweep && lp.removed.is_none())
+                    {
+                        lp.removed = Some(inner.clone());
+                        pruned.push((lp.name.clone(), requested(&inner)));
+                    }
+                    for node in self.nodes.iter_mut().filter(|n| n.sweep) {
+                        if node.removed.is_none() {
+                            node.removed = Some(inner.clone());
+                            pruned.push((node.name.clone(), requested(&inner)));
+                        }
+                    }
+                }
+            } else if let Some(lp) = self.slice_loop.as_mut().filter(|lp| &lp.name == name) {
                 if lp.removed.is_none() {
                     lp.removed = Some(reason.clone());
                     pruned.push((name.clone(), requested(reason)));
@@ -406,6 +507,7 @@ impl Draft {
                 let mut nodes: Vec<Box<str>> =
                     self.nodes.iter().map(|n| n.name.as_str().into()).collect();
                 nodes.extend(self.slice_loop.iter().map(|lp| lp.name.as_str().into()));
+                nodes.extend(self.light_loop.iter().map(|ll| ll.name.as_str().into()));
                 return Err(GraphError::UnknownPrune {
                     location: source.file_location(),
                     node: name.as_str().into(),
@@ -426,6 +528,11 @@ impl Draft {
     pub fn live_loop(&self) -> Option<&DraftLoop> {
         self.slice_loop.as_ref().filter(|lp| lp.removed.is_none())
     }
+
+    /// The light loop, unless a requested prune removed it.
+    pub fn live_lights(&self) -> Option<&DraftLights> {
+        self.light_loop.as_ref().filter(|ll| ll.removed.is_none())
+    }
 }
 
 /// The features the pipeline's nodes provide, each with its first provider, in file order.
@@ -438,12 +545,16 @@ fn features(spec: &PipelineSpec, source: &Source, registry: &PassRegistry) -> Fe
             }
         }
     };
-    for node in &spec.frame {
-        match &node.pass {
-            PassBody::Loop(lp) => lp.per_slice.iter().for_each(&mut add),
-            PassBody::Call(_) => add(node),
+    fn walk(nodes: &[NodeSpec], add: &mut dyn FnMut(&NodeSpec)) {
+        for node in nodes {
+            match &node.pass {
+                PassBody::Loop(lp) => walk(&lp.per_slice, add),
+                PassBody::Lights(ll) => walk(&ll.per_light, add),
+                PassBody::Call(_) => add(node),
+            }
         }
     }
+    walk(&spec.frame, &mut add);
     features
 }
 
@@ -469,6 +580,19 @@ fn check_scope(
 ) -> Result<(), GraphError> {
     let scope = match &node.pass {
         PassBody::Loop(_) => None,
+        PassBody::Lights(_) => {
+            let Some(outer) = in_loop else { return Ok(()) };
+            return Err(GraphError::WrongScope {
+                location: location.clone(),
+                node: node.name.as_str().into(),
+                kind: LIGHT_LOOP.into(),
+                message: format!(
+                    "is a LightLoop inside slice loop `{outer}`; the SliceLoop goes inside the \
+                     LightLoop's `per_light` list, not around it"
+                )
+                .into(),
+            });
+        }
         PassBody::Call(call) => match registry.scope(&call.kind) {
             Some(scope) => Some(scope),
             // Unknown kinds are reported when the node is built.
@@ -503,6 +627,7 @@ fn instantiate(
     node: &NodeSpec,
     location: Location,
     level: NodeLevel,
+    sweep: bool,
     inputs: &Inputs<'_>,
 ) -> Result<DraftNode, GraphError> {
     let PassBody::Call(call) = &node.pass else {
@@ -510,8 +635,10 @@ fn instantiate(
         return Err(GraphError::WrongScope {
             location,
             node: node.name.as_str().into(),
-            kind: SLICE_LOOP.into(),
-            message: "slice loops do not nest".into(),
+            kind: node.pass.kind().into(),
+            message: "loops do not nest this way: a SliceLoop may sit in a LightLoop's \
+                      `per_light` list, and nothing else nests"
+                .into(),
         });
     };
     let kind: Box<str> = call.kind.as_str().into();
@@ -580,6 +707,7 @@ fn instantiate(
         kind,
         location,
         level,
+        sweep,
         pass,
         bindings,
         removed: None,

@@ -5,13 +5,13 @@ use std::time::{Duration, Instant};
 
 use crate::compiled::{CompiledGraph, CompiledNode, OrderEntry, Phase};
 use crate::context::{Externals, RecordContext, SliceIndex, UpdateContext};
-use crate::data::{FrameData, SliceCount};
+use crate::data::{FrameData, SliceCount, SweepSplit, SweepStep, Sweeps};
 use crate::draft::NodeLevel;
 use crate::error::{GraphError, Location};
 use crate::pass::{Datum, PassError, PreparedPass};
 use crate::prepare::{ErrorScopes, GpuResource};
 use crate::resource::{Access, ResourceDesc};
-use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, TimingSource};
+use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, SweepTiming, TimingSource};
 
 /// Slices recorded per command buffer before it is submitted, to bound command memory.
 const SLICES_PER_SUBMIT: u32 = 64;
@@ -50,6 +50,11 @@ impl PreparedGraph {
     /// the per-slice nodes `SliceCount` times with ping-pong swaps (submitting every 64
     /// slices), waits for the GPU, and reports per-node times. `data` is the blackboard: the
     /// caller's inputs go in before, the nodes' products are there after.
+    ///
+    /// With a light loop, the nodes before it update and record once; then each run of a
+    /// sweep (`Sweeps` on the data) puts its inputs on the data, updates, records and submits
+    /// the loop's nodes, and the loop's sums (Accumulate resources read after it) collect every
+    /// run, cleared only before the first; the nodes after it run once at the end.
     pub fn execute(
         &mut self,
         device: &wgpu::Device,
@@ -59,15 +64,108 @@ impl PreparedGraph {
     ) -> Result<FrameReport, GraphError> {
         let started = Instant::now();
         self.check_externals(externals)?;
-        self.check_inputs(data)?;
-        let node_update_ms = self.update(device, queue, data)?;
-        let update_ms = node_update_ms.iter().sum::<f64>();
-        let slices = match &self.graph.slice_loop {
-            None => 0,
-            Some(lp) => match data.get::<SliceCount>() {
-                Some(count) => count.0,
+        let n = self.graph.nodes.len();
+        let lights = self.graph.light_loop.clone();
+        let sweeps = match &lights {
+            None => None,
+            Some(ll) => match data.get::<Sweeps>() {
+                Some(sweeps) => Some(sweeps.clone()),
                 None => {
                     return Err(GraphError::Pass {
+                        location: ll.location.clone(),
+                        node: ll.name.as_str().into(),
+                        kind: crate::spec::LIGHT_LOOP.into(),
+                        stage: "update",
+                        failure: crate::pass::PassErrorKind::MissingDatum,
+                        message: format!(
+                            "no Sweeps on the frame data: {} must supply what the light loop \
+                             iterates",
+                            Sweeps::PRODUCER
+                        )
+                        .into(),
+                    });
+                }
+            },
+        };
+        let count = sweeps.as_ref().map_or(1, |s| s.0.count());
+        let mut step = SweepStep {
+            sweep: 0,
+            count,
+            second: false,
+            weight: 1.0,
+        };
+        if let Some(sweeps) = &sweeps {
+            if count == 0 {
+                return Err(GraphError::Pass {
+                    location: lights.as_ref().map_or_else(
+                        || Location::in_file(&self.graph.file),
+                        |ll| ll.location.clone(),
+                    ),
+                    node: lights.as_ref().map_or("", |ll| ll.name.as_str()).into(),
+                    kind: crate::spec::LIGHT_LOOP.into(),
+                    stage: "update",
+                    failure: crate::pass::PassErrorKind::MissingDatum,
+                    message: "the light loop has no sweep to run (the scene has no light)".into(),
+                });
+            }
+            data.insert(step);
+            data.remove::<SweepSplit>();
+            sweeps.0.begin(&step, data);
+        }
+        self.check_inputs(data)?;
+        let (pre, body) = match &lights {
+            None => (0..n, n..n),
+            Some(ll) => (0..ll.steps.first, ll.steps.first..ll.steps.last + 1),
+        };
+        let post = body.end.max(pre.end)..n;
+        let entries = self.graph.order.len();
+        let body_entries = lights
+            .as_ref()
+            .map_or(entries..entries, |ll| ll.entries.clone());
+        let pre_entries = 0..body_entries.start.min(entries);
+        let post_entries = body_entries.end..entries;
+        let per_slice = self
+            .graph
+            .nodes
+            .iter()
+            .filter(|n| n.level == NodeLevel::PerSlice)
+            .count() as u64;
+
+        let PreparedGraph {
+            graph,
+            passes,
+            gpu,
+            timer,
+            last_slice_count,
+        } = self;
+        let graph: &CompiledGraph = graph;
+        let mut node_update_ms = vec![0.0; n];
+        update(
+            device,
+            queue,
+            graph,
+            passes,
+            data,
+            pre.clone(),
+            &mut node_update_ms,
+        )?;
+        if lights.is_none() {
+            update(
+                device,
+                queue,
+                graph,
+                passes,
+                data,
+                post.clone(),
+                &mut node_update_ms,
+            )?;
+        }
+        let slice_count = |data: &FrameData| -> Result<u32, GraphError> {
+            match &graph.slice_loop {
+                None => Ok(0),
+                Some(lp) => match data.get::<SliceCount>() {
+                    Some(count) => Ok(count.0),
+                    None => Err(GraphError::Pass {
                         location: lp.location.clone(),
                         node: lp.name.as_str().into(),
                         kind: crate::spec::SLICE_LOOP.into(),
@@ -78,45 +176,154 @@ impl PreparedGraph {
                             SliceCount::PRODUCER
                         )
                         .into(),
-                    });
-                }
-            },
+                    }),
+                },
+            }
         };
-        let data: &FrameData = data;
         let gpu_timing = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let capacity = self.query_capacity(slices);
+        // Slices are known per sweep only once it updates: reserve for the last frame's
+        // largest count (at least 2048) in every run.
+        let slices_estimate = if lights.is_some() {
+            (*last_slice_count).max(2048)
+        } else {
+            slice_count(data)?
+        };
+        let runs = if lights.is_some() {
+            2 * count as u64
+        } else {
+            1
+        };
+        let invocations = runs * ((n as u64 - per_slice) + per_slice * u64::from(slices_estimate));
+        let capacity = GpuTimer::capacity(
+            invocations,
+            runs * (u64::from(slices_estimate / SLICES_PER_SUBMIT) + 1),
+        );
         if gpu_timing {
-            self.timer.reserve(device, capacity);
+            timer.reserve(device, capacity);
         }
-        let file = Location::in_file(&self.graph.file);
+        let file = Location::in_file(&graph.file);
         let scopes = ErrorScopes::push(device);
         let mut run = Run {
             device,
             queue,
-            graph: &self.graph,
-            passes: &self.passes,
-            gpu: &self.gpu,
-            data,
+            graph,
+            gpu,
             externals,
-            queries: gpu_timing.then(|| self.timer.allocator(capacity)),
+            queries: gpu_timing.then(|| timer.allocator(capacity)),
             encoder: None,
             record: Duration::ZERO,
             wait: Duration::ZERO,
-            node_wall: vec![Duration::ZERO; self.graph.nodes.len()],
-            invocations: vec![0; self.graph.nodes.len()],
+            node_wall: vec![Duration::ZERO; n],
+            invocations: vec![0; n],
+            after_loop: false,
+            first_run: true,
+            sums: lights.as_ref().map_or_else(Vec::new, |ll| ll.sums.clone()),
         };
-        let ran = run.frame(slices);
+        let mut sweep_timings = Vec::new();
+        let mut last_slices = 0;
+        let ran = (|| -> Result<Vec<f64>, GraphError> {
+            let Some(sweeps) = &sweeps else {
+                let slices = slice_count(data)?;
+                last_slices = slices;
+                run.entries(passes, data, 0..entries, slices)?;
+                return run.finish();
+            };
+            let pre_slices = if graph.order[pre_entries.clone()].contains(&OrderEntry::SliceLoop) {
+                slice_count(data)?
+            } else {
+                0
+            };
+            run.entries(passes, data, pre_entries.clone(), pre_slices)?;
+            let slice_in_body = graph.slice_loop.as_ref().is_some_and(|_| {
+                graph.order[body_entries.clone()].contains(&OrderEntry::SliceLoop)
+            });
+            let before_body = run.after_loop;
+            let mut pending_second: Option<f32> = None;
+            loop {
+                let run_started = Instant::now();
+                if step.sweep > 0 || step.second {
+                    data.insert(step);
+                    if !step.second {
+                        data.remove::<SweepSplit>();
+                    }
+                    sweeps.0.begin(&step, data);
+                }
+                update(
+                    device,
+                    queue,
+                    graph,
+                    passes,
+                    data,
+                    body.clone(),
+                    &mut node_update_ms,
+                )?;
+                if !step.second {
+                    let split = data
+                        .get::<SweepSplit>()
+                        .and_then(|s| s.0)
+                        .filter(|w| *w < 1.0)
+                        .map(|w| w.clamp(0.0, 1.0));
+                    if let Some(w) = split {
+                        step.weight = w;
+                        data.insert(step);
+                    }
+                    pending_second = split.map(|w| 1.0 - w);
+                }
+                let slices = slice_count(data)?;
+                last_slices = slices;
+                if slice_in_body {
+                    run.after_loop = before_body;
+                }
+                run.entries(passes, data, body_entries.clone(), slices)?;
+                run.first_run = false;
+                run.submit_chunk();
+                run.wait_idle()?;
+                sweeps.0.end(&step, data);
+                sweep_timings.push(SweepTiming {
+                    sweep: step.sweep,
+                    second: step.second,
+                    weight: step.weight,
+                    slices,
+                    ms: run_started.elapsed().as_secs_f64() * 1e3,
+                });
+                step = match pending_second.take() {
+                    Some(rest) if !step.second => SweepStep {
+                        second: true,
+                        weight: rest,
+                        ..step
+                    },
+                    _ if step.sweep + 1 < count => SweepStep {
+                        sweep: step.sweep + 1,
+                        second: false,
+                        weight: 1.0,
+                        ..step
+                    },
+                    _ => break,
+                };
+            }
+            update(
+                device,
+                queue,
+                graph,
+                passes,
+                data,
+                post.clone(),
+                &mut node_update_ms,
+            )?;
+            run.entries(passes, data, post_entries.clone(), last_slices)?;
+            run.finish()
+        })();
         let captured = scopes.pop(&file, "executing the frame");
         let node_ms = ran?;
         captured?;
-        self.last_slice_count = slices;
+        *last_slice_count = last_slices;
 
+        let update_ms = node_update_ms.iter().sum::<f64>();
         let frame = started.elapsed();
         let frame_ms = frame.as_secs_f64() * 1e3;
         let record_ms = run.record.as_secs_f64() * 1e3;
         let wait_ms = run.wait.as_secs_f64() * 1e3;
-        let timings = self
-            .graph
+        let timings = graph
             .nodes
             .iter()
             .enumerate()
@@ -138,7 +345,8 @@ impl PreparedGraph {
             update_ms,
             record_ms,
             overhead_ms: (frame_ms - update_ms - record_ms - wait_ms).max(0.0),
-            memory_bytes: self.graph.memory_bytes(),
+            memory_bytes: graph.memory_bytes(),
+            sweeps: sweep_timings,
         })
     }
 
@@ -160,30 +368,6 @@ impl PreparedGraph {
             GpuResource::Texture { texture, .. } if !overwritten => Some(texture),
             _ => None,
         }
-    }
-
-    /// Calls every node's `update` in step order. Returns each node's milliseconds.
-    fn update(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        data: &mut FrameData,
-    ) -> Result<Vec<f64>, GraphError> {
-        let mut ms = Vec::with_capacity(self.graph.nodes.len());
-        for i in 0..self.graph.nodes.len() {
-            let started = Instant::now();
-            let mut ctx = UpdateContext {
-                device,
-                queue,
-                graph: &self.graph,
-                node: i,
-                data,
-            };
-            let updated = self.passes[i].update(&mut ctx);
-            updated.map_err(|e| pass_error(&self.graph.nodes[i], "update", e))?;
-            ms.push(started.elapsed().as_secs_f64() * 1e3);
-        }
-        Ok(ms)
     }
 
     /// Every `Slot::input` resource needs its value on the frame data.
@@ -241,19 +425,32 @@ impl PreparedGraph {
             .collect();
         (location, readers)
     }
+}
 
-    /// Timestamp queries one frame of `slices` slices may use.
-    fn query_capacity(&self, slices: u32) -> u32 {
-        let per_slice = self
-            .graph
-            .nodes
-            .iter()
-            .filter(|n| n.level == NodeLevel::PerSlice)
-            .count() as u64;
-        let frame = self.graph.nodes.len() as u64 - per_slice;
-        let invocations = frame + per_slice * u64::from(slices);
-        GpuTimer::capacity(invocations, u64::from(slices / SLICES_PER_SUBMIT) + 1)
+/// Calls the `update` of nodes `steps` in step order, adding each node's milliseconds.
+fn update(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    graph: &CompiledGraph,
+    passes: &mut [Box<dyn PreparedPass>],
+    data: &mut FrameData,
+    steps: std::ops::Range<usize>,
+    ms: &mut [f64],
+) -> Result<(), GraphError> {
+    for i in steps {
+        let started = Instant::now();
+        let mut ctx = UpdateContext {
+            device,
+            queue,
+            graph,
+            node: i,
+            data,
+        };
+        let updated = passes[i].update(&mut ctx);
+        updated.map_err(|e| pass_error(&graph.nodes[i], "update", e))?;
+        ms[i] += started.elapsed().as_secs_f64() * 1e3;
     }
+    Ok(())
 }
 
 /// The state of one `execute`.
@@ -261,9 +458,7 @@ struct Run<'a> {
     device: &'a wgpu::Device,
     queue: &'a wgpu::Queue,
     graph: &'a CompiledGraph,
-    passes: &'a [Box<dyn PreparedPass>],
     gpu: &'a [GpuResource],
-    data: &'a FrameData,
     externals: &'a Externals,
     /// Some with GPU timing: then all work goes into `encoder`, submitted in chunks.
     queries: Option<QueryAllocator<'a>>,
@@ -273,22 +468,33 @@ struct Run<'a> {
     wait: Duration,
     node_wall: Vec<Duration>,
     invocations: Vec<u32>,
+    /// Whether the slice loop has run (frame nodes after it see its carries' final state).
+    after_loop: bool,
+    /// Whether no run of the light loop has recorded yet (its sums are cleared then only).
+    first_run: bool,
+    /// The light loop's sums.
+    sums: Vec<usize>,
 }
 
 impl Run<'_> {
-    /// Runs the frame; returns milliseconds per node.
-    fn frame(&mut self, slices: u32) -> Result<Vec<f64>, GraphError> {
+    /// Records the order's entries `range` (a slice loop among them runs `slices` slices).
+    fn entries(
+        &mut self,
+        passes: &[Box<dyn PreparedPass>],
+        data: &FrameData,
+        range: std::ops::Range<usize>,
+        slices: u32,
+    ) -> Result<(), GraphError> {
         let graph = self.graph;
-        let mut after_loop = false;
-        for entry in &graph.order {
+        for entry in &graph.order[range] {
             match *entry {
                 OrderEntry::Node(i) => {
-                    let phase = if after_loop {
+                    let phase = if self.after_loop {
                         Phase::AfterLoop(slices)
                     } else {
                         Phase::BeforeLoop
                     };
-                    self.invoke(i, phase, None)?;
+                    self.invoke(passes, data, i, phase, None)?;
                 }
                 OrderEntry::SliceLoop => {
                     let Some(lp) = &graph.slice_loop else {
@@ -301,22 +507,24 @@ impl Run<'_> {
                             count: slices,
                         };
                         for &i in &lp.nodes {
-                            self.invoke(i, Phase::Slice(k), Some(slice))?;
+                            self.invoke(passes, data, i, Phase::Slice(k), Some(slice))?;
                         }
                         if (k + 1) % SLICES_PER_SUBMIT == 0 && k + 1 < slices {
                             self.submit_chunk();
                         }
                     }
-                    after_loop = true;
+                    self.after_loop = true;
                 }
             }
         }
-        self.finish()
+        Ok(())
     }
 
     /// Records one invocation of node `i`; with wall-clock timing, submits and waits for it.
     fn invoke(
         &mut self,
+        passes: &[Box<dyn PreparedPass>],
+        data: &FrameData,
         i: usize,
         phase: Phase,
         slice: Option<SliceIndex>,
@@ -332,8 +540,9 @@ impl Run<'_> {
                 .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
             None => own.insert(new_encoder(device, &node.name)),
         };
+        let skip: &[usize] = if self.first_run { &[] } else { &self.sums };
         if node.level == NodeLevel::Frame {
-            clear_accumulators(encoder, graph, gpu, node, phase);
+            clear_accumulators(encoder, graph, gpu, node, phase, skip);
         }
         let mut ctx = RecordContext {
             device,
@@ -344,12 +553,12 @@ impl Run<'_> {
             gpu,
             phase,
             slice,
-            data: self.data,
+            data,
             externals: self.externals,
             queries,
         };
         let recording = Instant::now();
-        let recorded = self.passes[i].record(&mut ctx);
+        let recorded = passes[i].record(&mut ctx);
         self.record += recording.elapsed();
         recorded.map_err(|e| pass_error(node, "record", e))?;
         self.invocations[i] += 1;
@@ -373,8 +582,9 @@ impl Run<'_> {
                 .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
             None => own.insert(new_encoder(device, "lightprop-frame-graph clear")),
         };
+        let skip: &[usize] = if self.first_run { &[] } else { &self.sums };
         for &i in nodes {
-            clear_accumulators(encoder, graph, gpu, &graph.nodes[i], Phase::Slice(0));
+            clear_accumulators(encoder, graph, gpu, &graph.nodes[i], Phase::Slice(0), skip);
         }
         if let Some(encoder) = own {
             self.submit(encoder);
@@ -454,18 +664,23 @@ fn new_encoder(device: &wgpu::Device, label: &str) -> wgpu::CommandEncoder {
     device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
 }
 
-/// Clears `node`'s Accumulate resources (as resolved in `phase`) to their clear colours.
+/// Clears `node`'s Accumulate resources (as resolved in `phase`) to their clear colours, all
+/// but those in `skip` (the light loop's sums after its first run).
 fn clear_accumulators(
     encoder: &mut wgpu::CommandEncoder,
     graph: &CompiledGraph,
     gpu: &[GpuResource],
     node: &CompiledNode,
     phase: Phase,
+    skip: &[usize],
 ) {
     for binding in &node.bindings {
         let Access::Accumulate { clear } = binding.access else {
             continue;
         };
+        if skip.contains(&binding.resource) {
+            continue;
+        }
         let Some(physical) = graph.physical_for(binding.resource, phase) else {
             continue;
         };

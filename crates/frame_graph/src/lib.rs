@@ -36,14 +36,14 @@ mod validate;
 
 pub use compile::{compile, compile_keeping};
 pub use compiled::{
-    Binding, Carried, CarryRole, CompiledGraph, CompiledLoop, CompiledNode, CompiledResource,
-    Lifetime, OrderEntry, PhysicalResource, ResourceScope,
+    Binding, Carried, CarryRole, CompiledGraph, CompiledLights, CompiledLoop, CompiledNode,
+    CompiledResource, Lifetime, OrderEntry, PhysicalResource, ResourceScope,
 };
 pub use context::{
     BufferHandle, External, ExternalHandle, ExternalLayouts, Externals, PrepareContext,
     RecordContext, SliceIndex, TextureHandle, UpdateContext,
 };
-pub use data::{FrameData, SliceCount};
+pub use data::{FrameData, SliceCount, SweepSource, SweepSplit, SweepStep, Sweeps};
 pub use draft::NodeLevel;
 pub use error::{GraphError, Location};
 pub use execute::PreparedGraph;
@@ -56,7 +56,7 @@ pub use resource::{
     Access, DataDesc, GraphConfig, PhysicalDesc, ResourceDesc, SizeRule, Slot, fallback_format,
 };
 pub use spec::{
-    BufferSpec, NodeSpec, PassBody, PassCall, PipelineSpec, SLICE_LOOP, SliceLoopSpec, Source,
-    TextureFormatSpec, load_pipeline, parse_pipeline,
+    BufferSpec, LIGHT_LOOP, LightLoopSpec, NodeSpec, PassBody, PassCall, PipelineSpec, SLICE_LOOP,
+    SliceLoopSpec, Source, TextureFormatSpec, load_pipeline, parse_pipeline,
 };
-pub use timing::{FrameReport, NodeTiming, TimingSource};
+pub use timing::{FrameReport, NodeTiming, SweepTiming, TimingSource};

@@ -100,12 +100,90 @@ pub(crate) fn order(
             .unwrap_or_else(|| ("slice loop".into(), source.file_location())),
     };
     let node_name = |&i: &usize| (draft.nodes[i].name.clone(), draft.nodes[i].location.clone());
-    let frame_order = toposort(&frame, None).map_err(|_| cycle_error(&frame, unit_name, source))?;
+    let frame_order = match draft.live_lights() {
+        None => toposort(&frame, None).map_err(|_| cycle_error(&frame, unit_name, source))?,
+        Some(ll) => {
+            let in_sweep = |unit: &Unit| match *unit {
+                Unit::Node(i) => draft.nodes[i].sweep,
+                Unit::Loop => draft.live_loop().is_some_and(|lp| lp.sweep),
+            };
+            let group_name = |group: &Group| match group {
+                Group::Sweep => (ll.name.clone(), ll.location.clone()),
+                Group::Unit(n) => unit_name(&frame[*n]),
+            };
+            sweep_order(&frame, in_sweep, group_name, unit_name, source)?
+        }
+    };
     let slice_order = toposort(&slice, None).map_err(|_| cycle_error(&slice, node_name, source))?;
     Ok(Order {
         frame: frame_order.into_iter().map(|n| frame[n]).collect(),
         per_slice: slice_order.into_iter().map(|n| slice[n]).collect(),
     })
+}
+
+/// A unit of the frame graph with the light loop's body contracted to one node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Group {
+    Unit(NodeIndex),
+    Sweep,
+}
+
+/// The frame order with the light loop's units (`in_sweep`) kept together: the frame graph
+/// with the body contracted to one node is sorted, then the body is sorted and put in its
+/// place. A node outside that both feeds the body and reads from it is a cycle through the
+/// loop.
+fn sweep_order(
+    frame: &DiGraph<Unit, String>,
+    in_sweep: impl Fn(&Unit) -> bool,
+    group_name: impl Fn(&Group) -> (String, Location),
+    unit_name: impl Fn(&Unit) -> (String, Location),
+    source: &Source,
+) -> Result<Vec<NodeIndex>, GraphError> {
+    let group = |n: NodeIndex| {
+        if in_sweep(&frame[n]) {
+            Group::Sweep
+        } else {
+            Group::Unit(n)
+        }
+    };
+    // Insert in name order (the frame graph's nodes already are), the body where its first
+    // unit is.
+    let mut outer: DiGraph<Group, String> = DiGraph::new();
+    let mut outer_index: HashMap<Group, NodeIndex> = HashMap::new();
+    let mut body: DiGraph<NodeIndex, String> = DiGraph::new();
+    let mut body_index: HashMap<NodeIndex, NodeIndex> = HashMap::new();
+    for n in frame.node_indices() {
+        let g = group(n);
+        outer_index.entry(g).or_insert_with(|| outer.add_node(g));
+        if g == Group::Sweep {
+            body_index.insert(n, body.add_node(n));
+        }
+    }
+    for edge in frame.edge_references() {
+        let (from, to) = (group(edge.source()), group(edge.target()));
+        if from == Group::Sweep && to == Group::Sweep {
+            body.add_edge(
+                body_index[&edge.source()],
+                body_index[&edge.target()],
+                edge.weight().clone(),
+            );
+        } else {
+            outer.add_edge(outer_index[&from], outer_index[&to], edge.weight().clone());
+        }
+    }
+    let outer_order =
+        toposort(&outer, None).map_err(|_| cycle_error(&outer, &group_name, source))?;
+    let describe_body = |n: &NodeIndex| unit_name(&frame[*n]);
+    let body_order =
+        toposort(&body, None).map_err(|_| cycle_error(&body, describe_body, source))?;
+    let mut order = Vec::with_capacity(frame.node_count());
+    for g in outer_order {
+        match outer[g] {
+            Group::Unit(n) => order.push(n),
+            Group::Sweep => order.extend(body_order.iter().map(|&b| body[b])),
+        }
+    }
+    Ok(order)
 }
 
 /// A `Cycle` error naming the nodes and resources of one cycle, starting at its first name.

@@ -12,7 +12,7 @@ use serde::de::DeserializeOwned;
 use crate::context::{PrepareContext, RecordContext, UpdateContext};
 use crate::error::{GraphError, Location};
 use crate::resource::Slot;
-use crate::spec::{BufferSpec, PassCall, SLICE_LOOP};
+use crate::spec::{BufferSpec, LIGHT_LOOP, PassCall, SLICE_LOOP};
 
 /// Where a pass kind may appear in a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -346,7 +346,7 @@ impl std::fmt::Debug for PassRegistry {
 }
 
 impl PassRegistry {
-    /// An empty registry (the built-in `SliceLoop` is always known).
+    /// An empty registry (the built-in `SliceLoop` and `LightLoop` are always known).
     pub fn new() -> Self {
         Self::default()
     }
@@ -359,7 +359,7 @@ impl PassRegistry {
     /// registry.
     pub fn add<T: PassType>(&mut self) -> &mut Self {
         assert!(
-            T::NAME != SLICE_LOOP && !self.kinds.contains_key(T::NAME),
+            T::NAME != SLICE_LOOP && T::NAME != LIGHT_LOOP && !self.kinds.contains_key(T::NAME),
             "pass kind `{}` is registered twice",
             T::NAME
         );
@@ -409,13 +409,19 @@ impl PassRegistry {
             "frame",
             "runs its per_slice nodes once per slice, ping-ponging the carried resources",
         ));
+        kinds.push((
+            LIGHT_LOOP,
+            "frame",
+            "runs its per_light nodes once per light sweep; what they accumulate and nodes \
+             after the loop read sums over the sweeps",
+        ));
         kinds.sort_by_key(|k| k.0);
         kinds
     }
 
-    /// Whether `name` is a registered kind (or the slice loop).
+    /// Whether `name` is a registered kind (or one of the loops).
     pub fn contains(&self, name: &str) -> bool {
-        name == SLICE_LOOP || self.kinds.contains_key(name)
+        name == SLICE_LOOP || name == LIGHT_LOOP || self.kinds.contains_key(name)
     }
 
     /// The features call `call` provides (none for unknown kinds or bad parameters).

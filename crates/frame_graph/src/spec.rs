@@ -1,4 +1,5 @@
-//! RON pipeline files: the serde model (`Pipeline(...)`, `Node(...)`, `SliceLoop(...)`) and parsing
+//! RON pipeline files: the serde model (`Pipeline(...)`, `Node(...)`, `SliceLoop(...)`,
+//! `LightLoop(...)`) and parsing
 //! with `file:line:col` positions, kept for errors found after parsing too.
 
 use lightprop_ron_span::Keyed;
@@ -42,6 +43,8 @@ pub enum PassBody {
     Call(PassCall),
     /// `SliceLoop(carry: {...}, per_slice: [...])`.
     Loop(SliceLoopSpec),
+    /// `LightLoop(per_light: [...])`.
+    Lights(LightLoopSpec),
 }
 
 impl PassBody {
@@ -50,12 +53,16 @@ impl PassBody {
         match self {
             PassBody::Call(call) => &call.kind,
             PassBody::Loop(_) => SLICE_LOOP,
+            PassBody::Lights(_) => LIGHT_LOOP,
         }
     }
 }
 
 /// The name of the graph's built-in loop kind.
 pub const SLICE_LOOP: &str = "SliceLoop";
+
+/// The name of the graph's built-in loop over light sweeps.
+pub const LIGHT_LOOP: &str = "LightLoop";
 
 /// A pass kind and the text of its parameters, kept unparsed until the registry knows the
 /// parameter type; positions point into the pipeline file.
@@ -110,6 +117,15 @@ pub struct SliceLoopSpec {
     pub carry: BTreeMap<String, String>,
     /// Nodes run once per slice; their order in the file does not matter.
     pub per_slice: Vec<NodeSpec>,
+}
+
+/// Parameters of the built-in `LightLoop`: the nodes run once per light sweep (frame nodes and
+/// the `SliceLoop`). What the loop iterates is frame data (`Sweeps`), supplied by the caller;
+/// a node inside that accumulates into a resource read after the loop sums the sweeps.
+#[derive(Clone, Debug)]
+pub struct LightLoopSpec {
+    /// Nodes run once per sweep; their order in the file does not matter.
+    pub per_light: Vec<NodeSpec>,
 }
 
 /// Texture formats a pipeline file may name (a subset of `wgpu::TextureFormat`).
@@ -340,6 +356,13 @@ struct RawLoop<'a> {
     per_slice: Vec<RawNode<'a>>,
 }
 
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLights<'a> {
+    #[serde(borrow)]
+    per_light: Vec<RawNode<'a>>,
+}
+
 /// Turns a ron error at `(line, col)` of `text` (which starts at `base` in the file) into a
 /// located parse error.
 fn parse_error(
@@ -433,6 +456,23 @@ impl<'a> Parser<'a> {
             PassBody::Loop(SliceLoopSpec {
                 carry: raw_loop.carry,
                 per_slice: self.nodes(raw_loop.per_slice)?,
+            })
+        } else if kind == LIGHT_LOOP {
+            if rest.is_empty() {
+                return Err(GraphError::Parse {
+                    location: Location {
+                        position: Some(position),
+                        ..Location::in_file(self.file)
+                    },
+                    node: Some(raw.name.as_str().into()),
+                    message: "a LightLoop needs `per_light: [...]`".into(),
+                });
+            }
+            let raw_lights: RawLights<'a> = ron_options()
+                .from_str(rest)
+                .map_err(|e| parse_error(self.file, self.text, params_position, &e))?;
+            PassBody::Lights(LightLoopSpec {
+                per_light: self.nodes(raw_lights.per_light)?,
             })
         } else {
             PassBody::Call(PassCall {

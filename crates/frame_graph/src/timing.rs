@@ -205,6 +205,21 @@ pub struct NodeTiming {
     pub invocations: u32,
 }
 
+/// One run of the light loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepTiming {
+    /// The sweep (`SweepStep::sweep`).
+    pub sweep: usize,
+    /// Whether it was the second run of a split sweep.
+    pub second: bool,
+    /// Its weight in the loop's sums.
+    pub weight: f32,
+    /// Slices its slice loop ran.
+    pub slices: u32,
+    /// Wall time of the run: its nodes' updates, recording, submission and the wait.
+    pub ms: f64,
+}
+
 /// What one `execute` measured.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameReport {
@@ -222,6 +237,8 @@ pub struct FrameReport {
     pub overhead_ms: f64,
     /// Memory of the graph's physical resources.
     pub memory_bytes: u64,
+    /// The light loop's runs, in order (empty without a light loop).
+    pub sweeps: Vec<SweepTiming>,
 }
 
 impl FrameReport {
@@ -233,6 +250,7 @@ impl FrameReport {
         self.record_ms += other.record_ms;
         self.overhead_ms += other.overhead_ms;
         self.memory_bytes = self.memory_bytes.max(other.memory_bytes);
+        self.sweeps.extend(other.sweeps.iter().cloned());
         for t in &other.timings {
             match self.timings.iter_mut().find(|m| m.node == t.node) {
                 Some(m) => {

@@ -113,6 +113,18 @@ pub enum RendererError {
         /// Which node first wrote a non-finite value, as found.
         origin: String,
     },
+    #[error(
+        "{file}: pipeline `{pipeline}` renders one light per frame, and the scene has {lights} \
+         lights that emit differently: put the nodes that run per light (all but Resolve) in \
+         `Node(name: \"lights\", pass: LightLoop(per_light: [...]))` with a `LightSum` node \
+         among them, and bind Resolve's `eye` to `light_sum` (pipelines/volume_hard.ron is an \
+         example)"
+    )]
+    NoLightLoop {
+        file: String,
+        pipeline: String,
+        lights: usize,
+    },
     #[error("pipeline `{pipeline}` produced no {what}: it needs a {node} node")]
     MissingOutput {
         pipeline: String,
@@ -356,7 +368,57 @@ fn compile_checked(
     let compiled = compile_for(pipeline, &config, &keep)?;
     check_graph(&compiled, &gpu.device.limits())?;
     check_supported(scene, &pipeline.spec.name, &compiled)?;
+    check_light_loop(&compiled, light_sweeps(&scene.lights).len())?;
     Ok(compiled)
+}
+
+/// A graph without a light loop renders one light sweep: refused for more.
+fn check_light_loop(graph: &CompiledGraph, sweeps: usize) -> Result<(), RendererError> {
+    if sweeps > 1 && graph.light_loop().is_none() {
+        return Err(RendererError::NoLightLoop {
+            file: graph.file().to_owned(),
+            pipeline: graph.name().to_owned(),
+            lights: sweeps,
+        });
+    }
+    Ok(())
+}
+
+/// What the light loop iterates: each sweep's scene inputs (one light; the ambient light in
+/// the first only), the second run of a flip blend in the other slice order. Keeps the first
+/// sweep's slicing and regions, which the render reports.
+struct LightSweeps {
+    inputs: Vec<SceneInputs>,
+    first: std::sync::Mutex<Option<(SlicePlan, RegionPlan)>>,
+}
+
+impl lightprop_frame_graph::SweepSource for LightSweeps {
+    fn count(&self) -> usize {
+        self.inputs.len()
+    }
+
+    fn begin(&self, step: &lightprop_frame_graph::SweepStep, data: &mut FrameData) {
+        use lightprop_slicing::SliceOrder;
+        let mut inputs = self.inputs[step.sweep].clone();
+        if step.second {
+            // The data still holds the first run's plan.
+            inputs.order = data.get::<SlicePlan>().map(|p| match p.order {
+                SliceOrder::FrontToBack => SliceOrder::BackToFront,
+                SliceOrder::BackToFront => SliceOrder::FrontToBack,
+            });
+        }
+        data.insert(inputs);
+    }
+
+    fn end(&self, step: &lightprop_frame_graph::SweepStep, data: &FrameData) {
+        if step.sweep == 0
+            && !step.second
+            && let (Some(plan), Ok(mut first)) = (data.get::<SlicePlan>(), self.first.lock())
+        {
+            let regions = data.get::<RegionPlan>().cloned().unwrap_or_default();
+            *first = Some((plan.clone(), regions));
+        }
+    }
 }
 
 fn compile_for(
@@ -546,13 +608,13 @@ impl Renderer {
         })
     }
 
-    /// The scene as sweep `i` renders it: its one light; the background and the ambient light
-    /// belong to the first sweep only, so that the sweeps' images add.
+    /// The scene as sweep `i` renders it: its one light; the ambient light belongs to the
+    /// first sweep only, so that the sweeps' radiance adds (Resolve puts the background
+    /// behind the sum once, `LightSum`).
     fn sweep_inputs(&self, i: usize) -> SceneInputs {
         let mut scene = self.inputs.scene.clone();
         scene.lights = vec![self.sweeps[i].0.clone()];
         if i > 0 {
-            scene.background = glam::Vec3::ZERO;
             scene.ambient = glam::Vec3::ZERO;
         }
         SceneInputs {
@@ -566,34 +628,25 @@ impl Renderer {
         }
     }
 
-    /// Runs the graph once for `inputs` and reads back the slice plan, regions and `hdr`.
-    fn execute_sweep(
-        &mut self,
-        gpu: &GpuContext,
-        inputs: SceneInputs,
-    ) -> Result<(HdrImage, FrameReport, SlicePlan, RegionPlan), RendererError> {
-        let (w, h) = self.options.size;
-        self.data.insert(inputs);
-        let report =
-            self.graph
-                .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
-        let plan =
+    /// Puts what the next frame iterates on the frame data: the light loop's sweeps (all of
+    /// them, or only `only`), or, without a light loop, the one sweep's inputs.
+    fn put_sweeps(&mut self, only: Option<usize>) -> Result<Arc<LightSweeps>, RendererError> {
+        check_light_loop(self.graph.graph(), self.sweeps.len())?;
+        let which: Vec<usize> = match only {
+            Some(i) => vec![i],
+            None => (0..self.sweeps.len()).collect(),
+        };
+        let sweeps = Arc::new(LightSweeps {
+            inputs: which.iter().map(|&i| self.sweep_inputs(i)).collect(),
+            first: std::sync::Mutex::new(None),
+        });
+        if self.graph.graph().light_loop().is_some() {
             self.data
-                .get::<SlicePlan>()
-                .cloned()
-                .ok_or_else(|| RendererError::MissingOutput {
-                    pipeline: self.pipeline.clone(),
-                    what: "slice plan",
-                    node: "SlicePlanner",
-                })?;
-        let regions = self.data.get::<RegionPlan>().cloned().unwrap_or_default();
-        let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
-            RendererError::Readback {
-                resource: "hdr".into(),
-                message: e.to_string(),
-            }
-        })?;
-        Ok((hdr, report, plan, regions))
+                .insert(lightprop_frame_graph::Sweeps(sweeps.clone()));
+        } else if let Some(inputs) = sweeps.inputs.first() {
+            self.data.insert(inputs.clone());
+        }
+        Ok(sweeps)
     }
 
     /// Render one frame: run the graph once per light sweep, add the radiance, read the
@@ -620,63 +673,59 @@ impl Renderer {
 
     fn render_frame(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
         let (w, h) = self.options.size;
-        let mut total: Option<(HdrImage, FrameReport, SlicePlan, RegionPlan)> = None;
-        let mut lights = Vec::with_capacity(self.sweeps.len());
-        // Whether the GPU's display image is not the image returned (several sweeps, or a
-        // flip blend): then the display transform is applied on the CPU.
-        let mut combined = self.sweeps.len() > 1;
-        for i in 0..self.sweeps.len() {
-            let inputs = self.sweep_inputs(i);
-            let (mut hdr, mut report, plan, regions) = self.execute_sweep(gpu, inputs)?;
-            // The flip blend: near v.l = 0 a FlipBlend node asks for the other slice order
-            // too and this render keeps `w` of the sum.
-            let flip = self
-                .data
-                .get::<lightprop_slicing::FlipWeight>()
-                .and_then(|f| f.0);
-            if let Some(w) = flip.filter(|w| *w < 1.0) {
-                let mut other = self.sweep_inputs(i);
-                other.order = Some(match plan.order {
-                    lightprop_slicing::SliceOrder::FrontToBack => {
-                        lightprop_slicing::SliceOrder::BackToFront
-                    }
-                    lightprop_slicing::SliceOrder::BackToFront => {
-                        lightprop_slicing::SliceOrder::FrontToBack
-                    }
-                });
-                let (second, second_report, _, _) = self.execute_sweep(gpu, other)?;
-                for (a, b) in hdr.data.iter_mut().zip(&second.data) {
-                    for c in 0..3 {
-                        a[c] = w * a[c] + (1.0 - w) * b[c];
-                    }
-                }
-                report.absorb(&second_report);
-                combined = true;
-            }
-            lights.push(LightCost {
-                members: self.sweeps[i].1.clone(),
-                description: describe_light(&self.sweeps[i].0),
-                frame_ms: report.frame_ms,
-                slices: regions.slices.len(),
-            });
-            match &mut total {
-                None => total = Some((hdr, report, plan, regions)),
-                Some((sum, sum_report, _, _)) => {
-                    for (a, b) in sum.data.iter_mut().zip(&hdr.data) {
-                        for c in 0..3 {
-                            a[c] += b[c];
-                        }
-                    }
-                    sum_report.absorb(&report);
-                }
-            }
-        }
-        let Some((hdr, report, plan, regions)) = total else {
+        if self.sweeps.is_empty() {
             return Err(RendererError::MissingOutput {
                 pipeline: self.pipeline.clone(),
                 what: "light sweep (the scene has no light)",
                 node: "SlicePlanner",
             });
+        }
+        let sweeps = self.put_sweeps(None)?;
+        let report =
+            self.graph
+                .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
+        let first = sweeps.first.lock().ok().and_then(|mut f| f.take());
+        let (plan, regions) = match first {
+            Some(first) => first,
+            None => (
+                self.data.get::<SlicePlan>().cloned().ok_or_else(|| {
+                    RendererError::MissingOutput {
+                        pipeline: self.pipeline.clone(),
+                        what: "slice plan",
+                        node: "SlicePlanner",
+                    }
+                })?,
+                self.data.get::<RegionPlan>().cloned().unwrap_or_default(),
+            ),
+        };
+        let hdr = HdrImage::from_rgba_f32(w, h, &self.read("hdr", gpu)?).map_err(|e| {
+            RendererError::Readback {
+                resource: "hdr".into(),
+                message: e.to_string(),
+            }
+        })?;
+        // Each light's cost: its runs (two in a flip blend) from the light loop's report.
+        let lights = if report.sweeps.is_empty() {
+            vec![LightCost {
+                members: self.sweeps[0].1.clone(),
+                description: describe_light(&self.sweeps[0].0),
+                frame_ms: report.frame_ms,
+                slices: regions.slices.len(),
+            }]
+        } else {
+            self.sweeps
+                .iter()
+                .enumerate()
+                .map(|(i, (light, members))| {
+                    let runs = || report.sweeps.iter().filter(move |s| s.sweep == i);
+                    LightCost {
+                        members: members.clone(),
+                        description: describe_light(light),
+                        frame_ms: runs().map(|s| s.ms).sum(),
+                        slices: runs().find(|s| !s.second).map_or(0, |s| s.slices as usize),
+                    }
+                })
+                .collect()
         };
         if let Some(bad) = hdr
             .data
@@ -711,32 +760,12 @@ impl Renderer {
             .data
             .get::<lightprop_soft_shadow::SoftShadowModel>()
             .map(|m| m.description.clone());
-        let bytes: Vec<u8> = if !combined {
-            self.read("output", gpu)?
-                .iter()
-                .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
-                .collect()
-        } else {
-            // The GPU display image is the last render's alone: apply the Resolve node's
-            // transform to the sum (or blend).
-            let t = self
-                .data
-                .get::<lightprop_compositor::DisplayTransform>()
-                .copied()
-                .ok_or_else(|| RendererError::MissingOutput {
-                    pipeline: self.pipeline.clone(),
-                    what: "display transform",
-                    node: "Resolve",
-                })?;
-            hdr.data
-                .iter()
-                .flat_map(|p| {
-                    let d = lightprop_metrics::tonemap_pixel(*p, t.tonemap, t.exposure);
-                    [d[0], d[1], d[2], 1.0]
-                })
-                .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
-                .collect()
-        };
+        // Resolve is the only tonemapper: the display image is its output.
+        let bytes: Vec<u8> = self
+            .read("output", gpu)?
+            .iter()
+            .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+            .collect();
         let display =
             image::RgbaImage::from_raw(w, h, bytes).ok_or_else(|| RendererError::Readback {
                 resource: "output".into(),
@@ -803,8 +832,7 @@ impl Renderer {
         let normal = std::mem::replace(&mut self.graph, probe);
         let found = (|| {
             for sweep in 0..self.sweeps.len() {
-                let inputs = self.sweep_inputs(sweep);
-                self.data.insert(inputs);
+                self.put_sweeps(Some(sweep))?;
                 self.graph
                     .execute(&gpu.device, &gpu.queue, &mut self.data, &self.externals)?;
                 for (_, node, resource) in &written {

@@ -100,7 +100,7 @@ pub mod features {
 }
 
 pub use planner::{
-    EYE_BUFFER, FlipBlend, FlipBlendParams, FlipWeight, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs,
+    EYE_BUFFER, FlipBlend, FlipBlendParams, LIGHT_BUFFER, SCATTER_BUFFER, SceneInputs,
     SlicePlanner, SlicePlannerParams, SlicedMeshes, eye_texture,
 };
 

@@ -4,7 +4,7 @@
 use glam::Vec3;
 use lightprop_frame_graph::{
     BuildContext, Datum, ParamError, Pass, PassError, PassErrorKind, PassScope, PassType,
-    PrepareContext, PreparedPass, RecordContext, Slot, UpdateContext,
+    PrepareContext, PreparedPass, RecordContext, Slot, SweepSplit, UpdateContext,
 };
 use lightprop_scene::{Aabb, Medium, Scene};
 use serde::Deserialize;
@@ -36,7 +36,7 @@ pub fn eye_texture(format: wgpu::TextureFormat) -> lightprop_frame_graph::Resour
 pub const SCATTER_BUFFER: &str = "scatter";
 
 /// The loaded scene, as the renderer hands it to the graph (an input on the frame data).
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct SceneInputs {
     pub scene: Scene,
     pub medium: std::sync::Arc<Medium>,
@@ -228,20 +228,12 @@ pub struct FlipBlendParams {
     pub degrees: f32,
 }
 
-/// This frame's weight in a flip blend (a `FlipBlend` node's): the rendered order keeps
-/// `weight` and the other order `1 - weight`; `None` outside the blend's band, where one
-/// order renders alone.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlipWeight(pub Option<f32>);
-
-impl Datum for FlipWeight {
-    const PRODUCER: &'static str = "a FlipBlend node";
-}
-
 /// The flip blend: within `degrees` of v.l = 0, where the slicing switches between front to
 /// back and back to front, the frame is rendered in both orders and blended with a smooth
 /// weight ([`flip_blend_weight`]), so the image does not jump as the light or camera crosses
-/// the flip; those frames cost two renders. The multiple-scattering pipelines carry one
+/// the flip; those frames cost two renders. It sits in the pipeline's `LightLoop` and splits
+/// each light's sweep ([`SweepSplit`]: this order keeps the weight, a second run in the other
+/// order the rest). The multiple-scattering pipelines carry one
 /// (their scattered light changes most at the flip); measured by `lightprop stability`
 /// (docs/stability.md).
 pub struct FlipBlend {
@@ -274,7 +266,7 @@ impl Pass for FlipBlend {
     fn slots(&self) -> Vec<Slot> {
         vec![
             Slot::consume::<SlicePlan>("slice_plan"),
-            Slot::produce::<FlipWeight>("flip_weight").sink(),
+            Slot::produce::<SweepSplit>("flip_weight").sink(),
         ]
     }
 
@@ -296,7 +288,7 @@ impl PreparedPass for FlipBlend {
                 1.0 - w
             }
         });
-        ctx.put(FlipWeight(weight))
+        ctx.put(SweepSplit(weight))
     }
 
     fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {

@@ -55,8 +55,10 @@ fn offset_of(text: &str, (line, col): (u32, u32)) -> Option<usize> {
 fn nodes<'a>(list: &'a [NodeSpec], out: &mut Vec<&'a NodeSpec>) {
     for n in list {
         out.push(n);
-        if let PassBody::Loop(l) = &n.pass {
-            nodes(&l.per_slice, out);
+        match &n.pass {
+            PassBody::Loop(l) => nodes(&l.per_slice, out),
+            PassBody::Lights(l) => nodes(&l.per_light, out),
+            PassBody::Call(_) => {}
         }
     }
 }

@@ -377,3 +377,125 @@ fn update_produces_the_slice_count_and_inputs_must_be_supplied() {
         assert!(report.update_ms >= 0.0 && report.update_ms <= report.frame_ms);
     }
 }
+
+/// Sweeps 2, 3 (split a quarter / three quarters, the second run one slice more) and 5 slices,
+/// each seeding its carried state; the sum is read after the loop.
+const LIGHTS: &str = r#"
+Pipeline(
+    name: "sum of light sweeps",
+    buffers: {"light": (size: (4, 4), format: Rgba16Float), "eye": (format: Rgba16Float)},
+    frame: [
+        Node(name: "resolve", pass: Resolve(), bind: {"light_next": "total"}),
+        Node(name: "lights", pass: LightLoop(
+            per_light: [
+                Node(name: "seed", pass: Seed()),
+                Node(name: "planner", pass: Planner()),
+                Node(name: "count", pass: Count()),
+                Node(name: "slices", pass: SliceLoop(
+                    carry: {"light_buffer": "light_next"},
+                    per_slice: [
+                        Node(name: "eye", pass: Accum()),
+                        Node(name: "add", pass: AddOne(), bind: {"light_out": "light_next"}),
+                    ],
+                )),
+                Node(name: "split", pass: Split()),
+                Node(name: "sum", pass: WeightedSum()),
+            ],
+        )),
+    ],
+)
+"#;
+
+#[test]
+fn a_light_loop_sums_its_sweeps_with_a_split_sweep_weighted() {
+    use crate::mock::Budgets;
+    use lightprop_frame_graph::Sweeps;
+    use std::sync::Arc;
+    for timestamps in [true, false] {
+        let Some((device, queue)) = device(timestamps) else {
+            return;
+        };
+        let (layouts, externals) = scene(&device, &queue);
+        let graph = compile_text(LIGHTS, &[]).expect("compiles");
+        let lights = graph.light_loop().expect("a light loop");
+        let order: Vec<&str> = graph.nodes().iter().map(|n| n.name.as_str()).collect();
+        let at = |name: &str| order.iter().position(|n| *n == name).unwrap();
+        assert!(
+            at("resolve") > lights.steps.last && at("seed") >= lights.steps.first,
+            "the loop's nodes run together, resolve after them: {order:?}"
+        );
+        // Seeded before the loop, the carried state would reach sweep 2 used up: refused.
+        let outside = LIGHTS
+            .replace("                Node(name: \"seed\", pass: Seed()),\n", "")
+            .replace(
+                "        Node(name: \"lights\"",
+                "        Node(name: \"seed\", pass: Seed()),\n        Node(name: \"lights\"",
+            );
+        match compile_text(&outside, &[]) {
+            Err(e @ GraphError::WrongScope { .. }) => {
+                assert_mentions(&e, &["`seed`", "light_buffer", "per_light"])
+            }
+            other => panic!("expected a WrongScope error, got {:?}", other.err()),
+        }
+        // Accumulated inside and read after: summed over the sweeps (the per-slice eye
+        // buffer too, which resolve reads).
+        assert_eq!(
+            lights
+                .sums
+                .iter()
+                .map(|&r| graph.resources()[r].name.as_str())
+                .collect::<Vec<_>>(),
+            ["eye_buffer", "total"]
+        );
+        let mut prepared = graph.prepare(&device, &queue, &layouts).expect("prepares");
+        let mut data = FrameData::new();
+        match prepared.execute(&device, &queue, &mut data, &externals) {
+            Err(
+                e @ GraphError::Pass {
+                    failure: PassErrorKind::MissingDatum,
+                    ..
+                },
+            ) => assert_mentions(&e, &["`lights`", "no Sweeps"]),
+            other => panic!("expected a missing Sweeps error, got {other:?}"),
+        }
+        data.insert(Sweeps(Arc::new(Budgets(vec![2, 3, 5]))));
+        // Twice: the sum is cleared once per frame, not carried into the next.
+        for _ in 0..2 {
+            let report = prepared
+                .execute(&device, &queue, &mut data, &externals)
+                .expect("executes");
+            let runs: Vec<(usize, bool, f32, u32)> = report
+                .sweeps
+                .iter()
+                .map(|s| (s.sweep, s.second, s.weight, s.slices))
+                .collect();
+            assert_eq!(
+                runs,
+                [
+                    (0, false, 1.0, 2),
+                    (1, false, 0.25, 3),
+                    (1, true, 0.75, 4),
+                    (2, false, 1.0, 5)
+                ]
+            );
+            let total = 2.0 + 0.25 * 3.0 + 0.75 * 4.0 + 5.0;
+            assert_eq!(value(&device, &queue, &prepared, "total"), total);
+            assert_eq!(
+                value(&device, &queue, &prepared, "output"),
+                total + 100.0,
+                "resolve runs once, after the loop, on the sum"
+            );
+            let calls = |name: &str| {
+                report
+                    .timings
+                    .iter()
+                    .find(|t| t.node == name)
+                    .map_or(0, |t| t.invocations)
+            };
+            assert_eq!(
+                (calls("seed"), calls("sum"), calls("add"), calls("resolve")),
+                (4, 4, 14, 1)
+            );
+        }
+    }
+}

@@ -1,12 +1,13 @@
 //! Mock pass kinds, one `PassType` each: generic passes whose reads and writes are parameters
 //! (for compile tests), small GPU passes (seed, add-one, accumulate, resolve, bump) for the
-//! execute tests, and frame-data passes (planner, count) that use `update`.
+//! execute tests, frame-data passes (planner, count) that use `update`, and a light loop's
+//! splitter and weighted sum.
 
 use lightprop_frame_graph::{
     BuildContext, CompiledGraph, Datum, ExternalHandle, GraphConfig, GraphError, Idle, ParamError,
     Pass, PassError, PassRegistry, PassScope, PassType, PrepareContext, PreparedPass,
-    RecordContext, ResourceDesc, SizeRule, SliceCount, Slot, Source, TextureFormatSpec,
-    TextureHandle, UpdateContext, compile_keeping, parse_pipeline,
+    RecordContext, ResourceDesc, SizeRule, SliceCount, Slot, Source, SweepSource, SweepSplit,
+    SweepStep, TextureFormatSpec, TextureHandle, UpdateContext, compile_keeping, parse_pipeline,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -24,7 +25,9 @@ pub fn registry() -> PassRegistry {
         .add::<Bump>()
         .add::<BadShader>()
         .add::<Planner>()
-        .add::<Count>();
+        .add::<Count>()
+        .add::<Split>()
+        .add::<WeightedSum>();
     registry
 }
 
@@ -310,6 +313,11 @@ fn add_one(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
 @fragment
 fn resolve(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
     return textureLoad(input, vec2<i32>(p.xy), 0) + scene.offset;
+}
+
+@fragment
+fn copy(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    return textureLoad(input, vec2<i32>(p.xy), 0);
 }
 
 @fragment
@@ -784,5 +792,164 @@ impl PreparedPass for Count {
 
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         ctx.get::<Plan>().map(|_| ())
+    }
+}
+
+/// A light loop's sweeps: sweep `k` plans `budgets[k]` slices, the second run of a split
+/// sweep one more.
+pub struct Budgets(pub Vec<u32>);
+
+impl SweepSource for Budgets {
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+
+    fn begin(&self, step: &SweepStep, data: &mut lightprop_frame_graph::FrameData) {
+        data.insert(Budget(self.0[step.sweep] + u32::from(step.second)));
+    }
+}
+
+/// Frame, in a light loop: splits sweep 1 (a quarter for its first run), no other.
+pub struct Split;
+
+impl PassType for Split {
+    const NAME: &'static str = "Split";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "splits sweep 1 at 0.25";
+    type Params = NoParams;
+
+    fn new(_: NoParams, _: &BuildContext<'_>) -> Result<Self, ParamError> {
+        Ok(Split)
+    }
+}
+
+impl Pass for Split {
+    fn slots(&self) -> Vec<Slot> {
+        vec![
+            Slot::input::<SweepStep>("sweep_step"),
+            Slot::produce::<SweepSplit>("split").sink(),
+        ]
+    }
+
+    fn prepare(&self, _: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        Ok(Box::new(Split))
+    }
+}
+
+impl PreparedPass for Split {
+    fn update(&mut self, ctx: &mut UpdateContext<'_>) -> Result<(), PassError> {
+        let sweep = ctx.get::<SweepStep>()?.sweep;
+        ctx.put(SweepSplit((sweep == 1).then_some(0.25)))
+    }
+
+    fn record(&self, _: &mut RecordContext<'_>) -> Result<(), PassError> {
+        Ok(())
+    }
+}
+
+/// GPU, frame, in a light loop: `total += weight * light_next` (blend constant), `total`
+/// accumulated (cleared to 0).
+pub struct WeightedSum {
+    slots: Vec<Slot>,
+}
+
+impl PassType for WeightedSum {
+    const NAME: &'static str = "WeightedSum";
+    const SCOPE: PassScope = PassScope::Frame;
+    const SUMMARY: &'static str = "total += weight * light_next";
+    type Params = NoParams;
+
+    fn new(_: NoParams, ctx: &BuildContext<'_>) -> Result<Self, ParamError> {
+        let light = light_desc(ctx);
+        Ok(WeightedSum {
+            slots: vec![
+                Slot::input::<SweepStep>("sweep_step"),
+                Slot::read("light_next", light),
+                Slot::accumulate("total", light, wgpu::Color::TRANSPARENT),
+            ],
+        })
+    }
+}
+
+impl Pass for WeightedSum {
+    fn slots(&self) -> Vec<Slot> {
+        self.slots.clone()
+    }
+
+    fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
+        let layout = ctx
+            .device()
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("mock input"),
+                entries: &[wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                }],
+            });
+        let format = ctx
+            .format("total")
+            .ok_or_else(|| PassError::new("no total"))?;
+        let add = wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::Constant,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        };
+        let blend = wgpu::BlendState {
+            color: add,
+            alpha: add,
+        };
+        Ok(Box::new(SumPrepared {
+            pipeline: pipeline(ctx, &[Some(&layout)], "copy", format, Some(blend)),
+            layout,
+            input: ctx.texture("light_next")?,
+            total: ctx.texture("total")?,
+        }))
+    }
+}
+
+struct SumPrepared {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    input: TextureHandle,
+    total: TextureHandle,
+}
+
+impl PreparedPass for SumPrepared {
+    fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
+        let w = f64::from(ctx.get::<SweepStep>()?.weight);
+        let input = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("mock input"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(ctx.view(self.input)?),
+            }],
+        });
+        let view = ctx.view(self.total)?;
+        let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
+        let mut pass = ctx
+            .encoder()
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(label),
+                color_attachments: &[Some(attachment(view, wgpu::LoadOp::Load))],
+                timestamp_writes,
+                ..Default::default()
+            });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &input, &[]);
+        pass.set_blend_constant(wgpu::Color {
+            r: w,
+            g: w,
+            b: w,
+            a: w,
+        });
+        pass.draw(0..3, 0..1);
+        Ok(())
     }
 }

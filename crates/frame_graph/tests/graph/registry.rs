@@ -28,7 +28,12 @@ fn lists_every_kind_with_scope_and_summary() {
     assert_eq!(find("Slice").1, "per slice");
     assert_eq!(find("AddOne").1, "per slice");
     assert_eq!(find("SliceLoop").1, "frame", "the built-in loop is listed");
-    assert_eq!(kinds.len(), 11, "ten mock kinds and the loop: {names:?}");
+    assert_eq!(find("LightLoop").1, "frame", "the light loop is listed");
+    assert_eq!(
+        kinds.len(),
+        14,
+        "twelve mock kinds and the two loops: {names:?}"
+    );
     assert!(registry.contains("SliceLoop") && registry.contains("Resolve"));
     assert!(!registry.contains("Bogus"));
     assert!(format!("{registry:?}").contains("\"Seed\""));
@@ -42,7 +47,7 @@ fn registering_a_kind_twice_panics() {
 }
 
 #[test]
-fn an_empty_registry_knows_only_the_loop() {
+fn an_empty_registry_knows_only_the_loops() {
     let text = r#"Pipeline(
     name: "empty",
     frame: [
@@ -62,7 +67,8 @@ fn an_empty_registry_knows_only_the_loop() {
     assert!(matches!(error, GraphError::UnknownPass { .. }), "{error}");
     let message = error.to_string();
     assert!(
-        message.starts_with("test.ron:4:34:") && message.ends_with("known passes are: SliceLoop"),
+        message.starts_with("test.ron:4:34:")
+            && message.ends_with("known passes are: LightLoop, SliceLoop"),
         "{message}"
     );
 }
