@@ -272,28 +272,8 @@ impl Draft {
         location: Location,
         inputs: &Inputs<'_>,
     ) -> Result<(), GraphError> {
-        if let Some(first) = &self.light_loop {
-            return Err(GraphError::WrongScope {
-                location,
-                node: node.name.as_str().into(),
-                kind: LIGHT_LOOP.into(),
-                message: format!(
-                    "is a second LightLoop (the first is `{}`); a pipeline has one light loop: \
-                     merge their per_light lists",
-                    first.name
-                )
-                .into(),
-            });
-        }
-        if let Some((slot, resource)) = node.bind.iter().next() {
-            return Err(GraphError::UnknownSlot {
-                location,
-                node: node.name.as_str().into(),
-                slot: slot.as_str().into(),
-                resource: resource.as_str().into(),
-                slots: vec!["(none: a LightLoop has no slots; bind its per-light nodes)".into()],
-            });
-        }
+        let first = self.light_loop.as_ref().map(|l| l.name.as_str());
+        check_loop(node, &location, (LIGHT_LOOP, "light", "per_light"), first)?;
         self.light_loop = Some(DraftLights {
             name: node.name.clone(),
             location,
@@ -335,28 +315,8 @@ impl Draft {
         sweep: bool,
         inputs: &Inputs<'_>,
     ) -> Result<(), GraphError> {
-        if let Some(first) = &self.slice_loop {
-            return Err(GraphError::WrongScope {
-                location,
-                node: node.name.as_str().into(),
-                kind: SLICE_LOOP.into(),
-                message: format!(
-                    "is a second SliceLoop (the first is `{}`); a pipeline has one slice loop: \
-                     merge their per_slice lists",
-                    first.name
-                )
-                .into(),
-            });
-        }
-        if let Some((slot, resource)) = node.bind.iter().next() {
-            return Err(GraphError::UnknownSlot {
-                location,
-                node: node.name.as_str().into(),
-                slot: slot.as_str().into(),
-                resource: resource.as_str().into(),
-                slots: vec!["(none: a SliceLoop has no slots; bind its per-slice nodes)".into()],
-            });
-        }
+        let first = self.slice_loop.as_ref().map(|l| l.name.as_str());
+        check_loop(node, &location, (SLICE_LOOP, "slice", "per_slice"), first)?;
         self.slice_loop = Some(DraftLoop {
             name: node.name.clone(),
             location,
@@ -556,6 +516,45 @@ fn features(spec: &PipelineSpec, source: &Source, registry: &PassRegistry) -> Fe
     }
     walk(&spec.frame, &mut add);
     features
+}
+
+/// A loop node of kind `what.0` (`what.1` its level, `what.2` its list) is refused when the
+/// pipeline has one already (`first`) or when it binds slots (a loop has none).
+fn check_loop(
+    node: &NodeSpec,
+    location: &Location,
+    what: (&str, &str, &str),
+    first: Option<&str>,
+) -> Result<(), GraphError> {
+    let (kind, level, list) = what;
+    if let Some(first) = first {
+        return Err(GraphError::WrongScope {
+            location: location.clone(),
+            node: node.name.as_str().into(),
+            kind: kind.into(),
+            message: format!(
+                "is a second {kind} (the first is `{first}`); a pipeline has one {level} loop: \
+                 merge their {list} lists"
+            )
+            .into(),
+        });
+    }
+    if let Some((slot, resource)) = node.bind.iter().next() {
+        return Err(GraphError::UnknownSlot {
+            location: location.clone(),
+            node: node.name.as_str().into(),
+            slot: slot.as_str().into(),
+            resource: resource.as_str().into(),
+            slots: vec![
+                format!(
+                    "(none: a {kind} has no slots; bind its {} nodes)",
+                    list.replace('_', "-")
+                )
+                .into(),
+            ],
+        });
+    }
+    Ok(())
 }
 
 /// Renames the bindings of `node` to `resource` of modify half `half` (`None`: the plain

@@ -71,19 +71,14 @@ impl PreparedGraph {
             Some(ll) => match data.get::<Sweeps>() {
                 Some(sweeps) => Some(sweeps.clone()),
                 None => {
-                    return Err(GraphError::Pass {
-                        location: ll.location.clone(),
-                        node: ll.name.as_str().into(),
-                        kind: crate::spec::LIGHT_LOOP.into(),
-                        stage: "update",
-                        failure: crate::pass::PassErrorKind::MissingDatum,
-                        message: format!(
+                    return Err(missing_datum(
+                        (&ll.location, &ll.name, crate::spec::LIGHT_LOOP),
+                        format!(
                             "no Sweeps on the frame data: {} must supply what the light loop \
                              iterates",
                             Sweeps::PRODUCER
-                        )
-                        .into(),
-                    });
+                        ),
+                    ));
                 }
             },
         };
@@ -94,19 +89,12 @@ impl PreparedGraph {
             second: false,
             weight: 1.0,
         };
-        if let Some(sweeps) = &sweeps {
+        if let (Some(sweeps), Some(ll)) = (&sweeps, &lights) {
             if count == 0 {
-                return Err(GraphError::Pass {
-                    location: lights.as_ref().map_or_else(
-                        || Location::in_file(&self.graph.file),
-                        |ll| ll.location.clone(),
-                    ),
-                    node: lights.as_ref().map_or("", |ll| ll.name.as_str()).into(),
-                    kind: crate::spec::LIGHT_LOOP.into(),
-                    stage: "update",
-                    failure: crate::pass::PassErrorKind::MissingDatum,
-                    message: "the light loop has no sweep to run (the scene has no light)".into(),
-                });
+                return Err(missing_datum(
+                    (&ll.location, &ll.name, crate::spec::LIGHT_LOOP),
+                    "the light loop has no sweep to run (the scene has no light)".into(),
+                ));
             }
             data.insert(step);
             data.remove::<SweepSplit>();
@@ -140,43 +128,27 @@ impl PreparedGraph {
         } = self;
         let graph: &CompiledGraph = graph;
         let mut node_update_ms = vec![0.0; n];
-        update(
-            device,
-            queue,
-            graph,
-            passes,
-            data,
-            pre.clone(),
-            &mut node_update_ms,
-        )?;
+        let update_steps =
+            |passes: &mut [Box<dyn PreparedPass>],
+             data: &mut FrameData,
+             steps: std::ops::Range<usize>,
+             ms: &mut [f64]| { update(device, queue, graph, passes, data, steps, ms) };
+        update_steps(passes, data, pre.clone(), &mut node_update_ms)?;
         if lights.is_none() {
-            update(
-                device,
-                queue,
-                graph,
-                passes,
-                data,
-                post.clone(),
-                &mut node_update_ms,
-            )?;
+            update_steps(passes, data, post.clone(), &mut node_update_ms)?;
         }
         let slice_count = |data: &FrameData| -> Result<u32, GraphError> {
             match &graph.slice_loop {
                 None => Ok(0),
                 Some(lp) => match data.get::<SliceCount>() {
                     Some(count) => Ok(count.0),
-                    None => Err(GraphError::Pass {
-                        location: lp.location.clone(),
-                        node: lp.name.as_str().into(),
-                        kind: crate::spec::SLICE_LOOP.into(),
-                        stage: "update",
-                        failure: crate::pass::PassErrorKind::MissingDatum,
-                        message: format!(
+                    None => Err(missing_datum(
+                        (&lp.location, &lp.name, crate::spec::SLICE_LOOP),
+                        format!(
                             "no SliceCount on the frame data: {} must produce it",
                             SliceCount::PRODUCER
-                        )
-                        .into(),
-                    }),
+                        ),
+                    )),
                 },
             }
         };
@@ -248,15 +220,7 @@ impl PreparedGraph {
                     }
                     sweeps.0.begin(&step, data);
                 }
-                update(
-                    device,
-                    queue,
-                    graph,
-                    passes,
-                    data,
-                    body.clone(),
-                    &mut node_update_ms,
-                )?;
+                update_steps(passes, data, body.clone(), &mut node_update_ms)?;
                 if !step.second {
                     let split = data
                         .get::<SweepSplit>()
@@ -301,15 +265,7 @@ impl PreparedGraph {
                     _ => break,
                 };
             }
-            update(
-                device,
-                queue,
-                graph,
-                passes,
-                data,
-                post.clone(),
-                &mut node_update_ms,
-            )?;
+            update_steps(passes, data, post.clone(), &mut node_update_ms)?;
             run.entries(passes, data, post_entries.clone(), last_slices)?;
             run.finish()
         })();
@@ -646,6 +602,18 @@ impl Run<'_> {
             context: "reading back timestamps".into(),
             message: message.into(),
         })
+    }
+}
+
+/// A loop's missing frame data, at update: `(location, node, kind)` name the loop.
+fn missing_datum(at: (&Location, &str, &str), message: String) -> GraphError {
+    GraphError::Pass {
+        location: at.0.clone(),
+        node: at.1.into(),
+        kind: at.2.into(),
+        stage: "update",
+        failure: crate::pass::PassErrorKind::MissingDatum,
+        message: message.into(),
     }
 }
 

@@ -370,6 +370,39 @@ fn pipeline(
     })
 }
 
+/// The layout of one unfilterable 2D texture input at binding 0.
+fn input_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("mock input"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        }],
+    })
+}
+
+/// A group of `layout` ([`input_layout`]) holding `input`'s view.
+fn input_group(
+    ctx: &RecordContext<'_>,
+    layout: &wgpu::BindGroupLayout,
+    input: TextureHandle,
+) -> Result<wgpu::BindGroup, PassError> {
+    Ok(ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("mock input"),
+        layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::TextureView(ctx.view(input)?),
+        }],
+    }))
+}
+
 fn attachment(
     view: &wgpu::TextureView,
     load: wgpu::LoadOp<wgpu::Color>,
@@ -516,21 +549,7 @@ impl<const K: u8> Pass for Offset<K> {
     }
 
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
-        let layout = ctx
-            .device()
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("mock input"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                }],
-            });
+        let layout = input_layout(ctx.device());
         let (input, output) = match K {
             ADD_ONE => (ctx.texture("light_buffer")?, "light_out"),
             RESOLVE => (ctx.texture("light_next")?, "output"),
@@ -568,14 +587,7 @@ impl<const K: u8> Pass for Offset<K> {
 impl PreparedPass for Prepared {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let prepared = self;
-        let input = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("mock input"),
-            layout: &prepared.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(ctx.view(prepared.input)?),
-            }],
-        });
+        let input = input_group(ctx, &prepared.layout, prepared.input)?;
         let scene = match prepared.scene {
             Some(handle) => Some(ctx.external_group(handle)?),
             None => None,
@@ -877,21 +889,7 @@ impl Pass for WeightedSum {
     }
 
     fn prepare(&self, ctx: &PrepareContext<'_>) -> Result<Box<dyn PreparedPass>, PassError> {
-        let layout = ctx
-            .device()
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("mock input"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                }],
-            });
+        let layout = input_layout(ctx.device());
         let format = ctx
             .format("total")
             .ok_or_else(|| PassError::new("no total"))?;
@@ -923,14 +921,7 @@ struct SumPrepared {
 impl PreparedPass for SumPrepared {
     fn record(&self, ctx: &mut RecordContext<'_>) -> Result<(), PassError> {
         let w = f64::from(ctx.get::<SweepStep>()?.weight);
-        let input = ctx.device().create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("mock input"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(ctx.view(self.input)?),
-            }],
-        });
+        let input = input_group(ctx, &self.layout, self.input)?;
         let view = ctx.view(self.total)?;
         let (label, timestamp_writes) = (ctx.node(), ctx.timestamp_writes());
         let mut pass = ctx
