@@ -232,3 +232,26 @@ fn the_check_catches_what_is_missing() {
         assert_eq!(check(&root, &index, present), None, "{present}");
     }
 }
+
+/// README.md's "Writing a pipeline" example compiles as the pipelines the project ships do.
+#[test]
+fn the_readme_pipeline_example_compiles() {
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let section = readme
+        .split("## Writing a pipeline")
+        .nth(1)
+        .expect("a `Writing a pipeline` section");
+    let example = section
+        .split("```ron\n")
+        .nth(1)
+        .and_then(|rest| rest.split("\n```").next())
+        .expect("a ```ron block in it");
+    let pipeline = lightprop::PipelineFile::parse("README.md", example)
+        .unwrap_or_else(|e| panic!("README.md's example: {e}"));
+    let graph = lightprop::compile_pipeline(&pipeline, (64, 64), &[])
+        .unwrap_or_else(|e| panic!("README.md's example: {e}"));
+    assert!(
+        graph.light_loop().is_some(),
+        "the example shows the light loop"
+    );
+}

@@ -41,23 +41,58 @@ impl CompiledGraph {
                 id("node", &node.name)
             )
         };
+        // The light loop's steps, if any: its frame nodes and the slice loop inside it are
+        // drawn in its cluster.
+        let in_lights = |step: usize| {
+            self.light_loop
+                .as_ref()
+                .is_some_and(|ll| (ll.steps.first..=ll.steps.last).contains(&step))
+        };
         for (i, node) in self.nodes.iter().enumerate() {
-            if node.level == NodeLevel::Frame {
+            if node.level == NodeLevel::Frame && !in_lights(i) {
                 node_line(out, "  ", i)?;
             }
         }
-        if let Some(lp) = &self.slice_loop {
-            writeln!(out, "  subgraph \"cluster_{}\" {{", escape(&lp.name))?;
+        let slice_cluster = |out: &mut String, indent: &str| -> std::fmt::Result {
+            let Some(lp) = &self.slice_loop else {
+                return Ok(());
+            };
+            writeln!(out, "{indent}subgraph \"cluster_{}\" {{", escape(&lp.name))?;
             writeln!(
                 out,
-                "    label=\"{} (SliceLoop, per slice)\";",
+                "{indent}  label=\"{} (SliceLoop, per slice)\";",
                 escape(&lp.name)
             )?;
-            writeln!(out, "    style=rounded;")?;
+            writeln!(out, "{indent}  style=rounded;")?;
             for &i in &lp.nodes {
-                node_line(out, "    ", i)?;
+                node_line(out, &format!("{indent}  "), i)?;
+            }
+            writeln!(out, "{indent}}}")
+        };
+        let slices_inside = self
+            .slice_loop
+            .as_ref()
+            .is_some_and(|lp| in_lights(lp.steps.first));
+        if let Some(ll) = &self.light_loop {
+            writeln!(out, "  subgraph \"cluster_{}\" {{", escape(&ll.name))?;
+            writeln!(
+                out,
+                "    label=\"{} (LightLoop, per light)\";",
+                escape(&ll.name)
+            )?;
+            writeln!(out, "    style=rounded;")?;
+            for (i, node) in self.nodes.iter().enumerate() {
+                if node.level == NodeLevel::Frame && in_lights(i) {
+                    node_line(out, "    ", i)?;
+                }
+            }
+            if slices_inside {
+                slice_cluster(out, "    ")?;
             }
             writeln!(out, "  }}")?;
+        }
+        if !slices_inside {
+            slice_cluster(out, "  ")?;
         }
         for res in &self.resources {
             if res.scope == ResourceScope::External {

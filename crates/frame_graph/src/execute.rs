@@ -26,6 +26,8 @@ pub struct PreparedGraph {
     pub(crate) timer: GpuTimer,
     /// Slices of the last execute: which ping-pong texture holds a carried resource's final value.
     pub(crate) last_slice_count: u32,
+    /// The most slices any run of the light loop ran so far (to size its timestamp queries).
+    pub(crate) most_sweep_slices: u32,
 }
 
 impl std::fmt::Debug for PreparedGraph {
@@ -125,6 +127,7 @@ impl PreparedGraph {
             gpu,
             timer,
             last_slice_count,
+            most_sweep_slices,
         } = self;
         let graph: &CompiledGraph = graph;
         let mut node_update_ms = vec![0.0; n];
@@ -153,10 +156,11 @@ impl PreparedGraph {
             }
         };
         let gpu_timing = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        // Slices are known per sweep only once it updates: reserve for the last frame's
-        // largest count (at least 2048) in every run.
+        // Slices are known per sweep only once it updates: reserve for the largest count any
+        // run has had (at least 2048) in every run. A run past it leaves the rest of its invocations untimed in
+        // that frame only: the next frames reserve for it.
         let slices_estimate = if lights.is_some() {
-            (*last_slice_count).max(2048)
+            (*most_sweep_slices).max(2048)
         } else {
             slice_count(data)?
         };
@@ -235,6 +239,7 @@ impl PreparedGraph {
                 }
                 let slices = slice_count(data)?;
                 last_slices = slices;
+                *most_sweep_slices = (*most_sweep_slices).max(slices);
                 if slice_in_body {
                     run.after_loop = before_body;
                 }

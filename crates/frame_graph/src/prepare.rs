@@ -102,6 +102,7 @@ impl CompiledGraph {
             gpu,
             timer: GpuTimer::default(),
             last_slice_count: 0,
+            most_sweep_slices: 0,
         })
     }
 

@@ -96,3 +96,44 @@ fn dot_is_well_formed() {
         assert!(declared.contains(node), "{node} undeclared:\n{dot}");
     }
 }
+
+#[test]
+fn a_light_loop_is_a_cluster_around_its_slice_loop() {
+    // The seed and the slice loop per light; the G-buffer once, before the loop.
+    let text = PIPELINE
+        .replace(
+            "        Node(name: \"seed\", pass: Frame(writes: [\"light_buffer\"])),\n",
+            "",
+        )
+        .replace(
+            "        Node(name: \"slices\"",
+            "        Node(name: \"lights\", pass: LightLoop(per_light: [\n        Node(name: \"seed\", pass: Frame(writes: [\"light_buffer\"])),\n        Node(name: \"slices\"",
+        )
+        .replace(
+            "        )),\n        Node(name: \"resolve\"",
+            "        )),\n        ])),\n        Node(name: \"resolve\"",
+        );
+    let graph = compile_text(&text, &[]).expect("compiles");
+    let dot = graph.to_dot();
+    let (mut depth, mut at) = (0i32, Vec::new());
+    for line in dot.lines() {
+        let (ids, bare) = split_quoted(line);
+        if bare.trim_start().starts_with("subgraph") {
+            at.push((ids[0].clone(), depth));
+        }
+        if bare.trim_start().starts_with("ID [") && ids[0] == "node:gbuffer" {
+            at.push((ids[0].clone(), depth));
+        }
+        depth += bare.matches('{').count() as i32 - bare.matches('}').count() as i32;
+    }
+    assert_eq!(depth, 0, "unbalanced braces:\n{dot}");
+    assert_eq!(
+        at,
+        [
+            ("node:gbuffer".to_owned(), 1),
+            ("cluster_lights".to_owned(), 1),
+            ("cluster_slices".to_owned(), 2)
+        ],
+        "the frame-once gbuffer outside, the slice loop inside the light loop:\n{dot}"
+    );
+}
