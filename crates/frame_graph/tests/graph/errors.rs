@@ -634,3 +634,41 @@ fn buffer_classes_scaled_of_each_other() {
     let e = error(&text, &[]);
     assert_mentions(&e, &["buffers.a", "in a cycle"]);
 }
+
+/// A node outside the light loop that reads what the loop writes and writes what it reads:
+/// the loop's nodes run together, so this is a cycle through the loop.
+#[test]
+fn a_cycle_through_the_light_loop() {
+    let text = r#"Pipeline(
+    name: "errors",
+    frame: [
+        Node(name: "lights", pass: LightLoop(
+            per_light: [
+                Node(name: "first", pass: Frame(writes: ["a"])),
+                Node(name: "second", pass: Frame(reads: ["b"], sinks: ["output"])),
+            ],
+        )),
+        Node(name: "between", pass: Frame(reads: ["a"], writes: ["b"])),
+    ],
+)
+"#;
+    let e = error(text, &[]);
+    assert!(matches!(e, GraphError::Cycle { .. }), "{e}");
+    assert_mentions(
+        &e,
+        &["test.ron:10:", "between -> lights -> between", "b, a"],
+    );
+    // Inside the loop the same three nodes are in order.
+    let inside = text
+        .replace(
+            "        Node(name: \"between\", pass: Frame(reads: [\"a\"], writes: [\"b\"])),\n",
+            "",
+        )
+        .replace(
+            "                Node(name: \"second\"",
+            "                Node(name: \"between\", pass: Frame(reads: [\"a\"], writes: [\"b\"])),\n                Node(name: \"second\"",
+        );
+    let graph = compile_text(&inside, &[]).expect("compiles");
+    let order: Vec<&str> = graph.nodes().iter().map(|n| n.name.as_str()).collect();
+    assert_eq!(order, ["first", "between", "second"]);
+}
