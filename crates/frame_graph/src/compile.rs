@@ -138,24 +138,36 @@ pub fn compile_keeping(
 }
 
 /// A node that splits light sweeps ([`crate::SweepSplit`]) outside the light loop would be
-/// ignored: refused, with where it belongs.
+/// ignored, and one that reads the loop's [`crate::SweepStep`] (`LightSum`) would find none:
+/// refused, with where they belong.
 fn check_sweep_splits(draft: &Draft) -> Result<(), GraphError> {
     let splits = std::any::TypeId::of::<crate::data::SweepSplit>();
+    let step = std::any::TypeId::of::<crate::data::SweepStep>();
     for i in draft.live() {
         let node = &draft.nodes[i];
+        if node.sweep && draft.live_lights().is_some() {
+            continue;
+        }
         let produces = node
             .writes()
             .any(|b| matches!(b.desc, ResourceDesc::Data(d) if d.type_id == splits));
-        if produces && !(node.sweep && draft.live_lights().is_some()) {
-            return Err(GraphError::WrongScope {
-                location: node.location.clone(),
-                node: node.name.as_str().into(),
-                kind: node.kind.clone(),
-                message: "splits each light's sweep in two runs, which only a LightLoop runs: \
-                          move it into the pipeline's `LightLoop(per_light: [...])` list"
-                    .into(),
-            });
-        }
+        let reads_step = node
+            .reads()
+            .any(|b| matches!(b.desc, ResourceDesc::Input(d) if d.type_id == step));
+        let what = match (produces, reads_step) {
+            (true, _) => "splits each light's sweep in two runs, which only a LightLoop runs",
+            (_, true) => "works on one light's sweep of a LightLoop (it reads its SweepStep)",
+            _ => continue,
+        };
+        return Err(GraphError::WrongScope {
+            location: node.location.clone(),
+            node: node.name.as_str().into(),
+            kind: node.kind.clone(),
+            message: format!(
+                "{what}: move it into the pipeline's `LightLoop(per_light: [...])` list"
+            )
+            .into(),
+        });
     }
     Ok(())
 }

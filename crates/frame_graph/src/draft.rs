@@ -274,6 +274,16 @@ impl Draft {
     ) -> Result<(), GraphError> {
         let first = self.light_loop.as_ref().map(|l| l.name.as_str());
         check_loop(node, &location, (LIGHT_LOOP, "light", "per_light"), first)?;
+        if ll.per_light.is_empty() {
+            return Err(GraphError::WrongScope {
+                location,
+                node: node.name.as_str().into(),
+                kind: LIGHT_LOOP.into(),
+                message: "has no nodes: put the nodes that run once per light in its \
+                          `per_light` list, or remove it"
+                    .into(),
+            });
+        }
         self.light_loop = Some(DraftLights {
             name: node.name.clone(),
             location,

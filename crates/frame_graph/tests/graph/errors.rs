@@ -672,3 +672,32 @@ fn a_cycle_through_the_light_loop() {
     let order: Vec<&str> = graph.nodes().iter().map(|n| n.name.as_str()).collect();
     assert_eq!(order, ["first", "between", "second"]);
 }
+
+/// A node that reads the light loop's `SweepStep` outside it would find none at execute, and a
+/// loop with no nodes is a mistake: both are refused at compile, where they stand.
+#[test]
+fn a_sweep_reader_outside_the_light_loop_and_an_empty_loop() {
+    let outside = r#"Pipeline(
+    name: "errors",
+    buffers: {"light": (size: (4, 4), format: Rgba16Float)},
+    frame: [
+        Node(name: "seed", pass: Seed()),
+        Node(name: "sum", pass: WeightedSum(), bind: {"light_next": "light_buffer"}),
+        Node(name: "resolve", pass: Frame(reads: ["total"], sinks: ["output"])),
+    ],
+)
+"#;
+    let e = error(outside, &[]);
+    assert!(matches!(e, GraphError::WrongScope { .. }), "{e}");
+    assert_mentions(
+        &e,
+        &[&at(outside, "sum"), "SweepStep", "LightLoop(per_light"],
+    );
+    let empty = pipeline(
+        "        Node(name: \"lights\", pass: LightLoop(per_light: [])),",
+        "",
+    );
+    let e = error(&empty, &[]);
+    assert!(matches!(e, GraphError::WrongScope { .. }), "{e}");
+    assert_mentions(&e, &[&at(&empty, "lights"), "has no nodes", "per_light"]);
+}
