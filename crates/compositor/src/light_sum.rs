@@ -70,23 +70,20 @@ impl Pass for LightSum {
             dst_factor: wgpu::BlendFactor::One,
             operation: wgpu::BlendOperation::Add,
         };
-        let pipeline = kit::render_pipeline(
+        // Groups 0 and 1 (the scene's) are declared by the shared vertex shader's include,
+        // not used: only the input group is bound.
+        let pipeline = kit::fullscreen_pipeline(
             ctx,
             &Shader::new(ctx, &library(), "compositor/light_sum.wgsl")?,
-            &kit::PipelineDesc {
-                entries: ("vs", "fs"),
-                layouts: &[Some(layout.get())],
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: Some(wgpu::BlendState {
-                        color: add,
-                        alpha: add,
-                    }),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-                depth: None,
-                constants: &[],
-            },
+            &[None, None, Some(layout.get())],
+            &[Some(wgpu::ColorTargetState {
+                format,
+                blend: Some(wgpu::BlendState {
+                    color: add,
+                    alpha: add,
+                }),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
         )?;
         Ok(Box::new(LightSumGpu {
             pipeline,
@@ -113,7 +110,7 @@ impl PreparedPass for LightSumGpu {
             timestamps,
         );
         pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &input, &[]);
+        pass.set_bind_group(2, &input, &[]);
         pass.set_blend_constant(wgpu::Color {
             r: f64::from(w),
             g: f64::from(w),

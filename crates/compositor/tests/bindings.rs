@@ -122,7 +122,7 @@ const PIPELINES: &[Pipelines] = &[
         per_slice: false,
         textures: 1,
         buffer: false,
-        alone: true,
+        alone: false,
         boxes: false,
     },
     Pipelines {

@@ -54,10 +54,9 @@ pub(crate) fn set_lifetimes(
         // (written before and read inside, or accumulated inside over the sweeps) must last
         // the whole loop.
         if let (Some(l), Some(whole)) = (lifetime, steps.sweep_steps) {
-            let inside = |s: usize| (whole.first..=whole.last).contains(&s);
             let crosses = match res.writer {
-                Some(w) if inside(w) => accumulated[index],
-                Some(_) => res.readers.iter().any(|&r| inside(r)),
+                Some(w) if whole.contains(w) => accumulated[index],
+                Some(_) => res.readers.iter().any(|&r| whole.contains(r)),
                 None => false,
             };
             if crosses {

@@ -179,7 +179,7 @@ fn check_sweep_carries(
     writers: &BTreeMap<String, usize>,
     carries: &[(String, String)],
 ) -> Result<(), GraphError> {
-    if draft.live_lights().is_none() || !draft.live_loop().is_some_and(|lp| lp.sweep) {
+    if draft.live_lights().is_none() || !Unit::Loop.in_sweep(draft) {
         return Ok(());
     }
     for (state, _) in carries {
@@ -222,10 +222,6 @@ fn assemble(
     // The light loop's entries and steps (its units are contiguous in `order.frame`).
     let mut sweep_entries: Option<std::ops::Range<usize>> = None;
     let mut sweep_steps: Option<Lifetime> = None;
-    let in_sweep = |unit: &Unit| match *unit {
-        Unit::Node(i) => draft.nodes[i].sweep,
-        Unit::Loop => draft.live_loop().is_some_and(|lp| lp.sweep),
-    };
     for unit in &order.frame {
         let (entries_before, steps_before) = (entries.len(), steps.len());
         match *unit {
@@ -246,7 +242,8 @@ fn assemble(
                 }
             }
         }
-        if draft.live_lights().is_some() && in_sweep(unit) && entries.len() > entries_before {
+        if draft.live_lights().is_some() && unit.in_sweep(&draft) && entries.len() > entries_before
+        {
             let e = sweep_entries.get_or_insert(entries_before..entries_before);
             e.end = entries.len();
             let s = sweep_steps.get_or_insert(Lifetime {
@@ -297,7 +294,6 @@ fn assemble(
     }
 
     let levels: Vec<NodeLevel> = steps.iter().map(|&i| draft.nodes[i].level).collect();
-    let sweeps: Vec<bool> = steps.iter().map(|&i| draft.nodes[i].sweep).collect();
     let carry_pairs: Vec<(usize, usize)> = carries
         .iter()
         .filter_map(|(state, next)| Some((*index.get(state)?, *index.get(next)?)))
@@ -399,9 +395,9 @@ fn assemble(
             sums: (0..resources.len())
                 .filter(|&r| {
                     let res = &resources[r];
-                    res.writer.is_some_and(|w| sweeps[w])
+                    res.writer.is_some_and(|w| range.contains(w))
                         && accumulated[r]
-                        && (res.sink || res.readers.iter().any(|&s| !sweeps[s]))
+                        && (res.sink || res.readers.iter().any(|&s| !range.contains(s)))
                 })
                 .collect(),
         }),

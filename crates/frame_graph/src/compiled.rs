@@ -71,6 +71,11 @@ pub struct Lifetime {
 }
 
 impl Lifetime {
+    /// Whether `step` lies in it.
+    pub fn contains(self, step: usize) -> bool {
+        (self.first..=self.last).contains(&step)
+    }
+
     /// The smallest lifetime covering both.
     pub fn union(self, other: Lifetime) -> Lifetime {
         Lifetime {

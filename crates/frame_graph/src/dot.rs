@@ -46,7 +46,7 @@ impl CompiledGraph {
         let in_lights = |step: usize| {
             self.light_loop
                 .as_ref()
-                .is_some_and(|ll| (ll.steps.first..=ll.steps.last).contains(&step))
+                .is_some_and(|ll| ll.steps.contains(step))
         };
         for (i, node) in self.nodes.iter().enumerate() {
             if node.level == NodeLevel::Frame && !in_lights(i) {

@@ -15,6 +15,9 @@ use crate::timing::{FrameReport, GpuTimer, NodeTiming, QueryAllocator, SweepTimi
 
 /// Slices recorded per command buffer before it is submitted, to bound command memory.
 const SLICES_PER_SUBMIT: u32 = 64;
+/// Slices per light-loop run that timestamp queries are reserved for at least: a run's count
+/// is known only once it updates (more, once seen, is reserved in later frames).
+const SWEEP_SLICES_RESERVED: u32 = 2048;
 const FRAME_LABEL: &str = "lightprop-frame-graph frame";
 
 /// A compiled graph with its GPU resources and prepared passes; executes frames.
@@ -65,10 +68,18 @@ impl PreparedGraph {
         externals: &Externals,
     ) -> Result<FrameReport, GraphError> {
         let started = Instant::now();
-        self.check_externals(externals)?;
-        let n = self.graph.nodes.len();
-        let lights = self.graph.light_loop.clone();
-        let sweeps = match &lights {
+        check_externals(&self.graph, externals)?;
+        let PreparedGraph {
+            ref graph,
+            ref mut passes,
+            ref gpu,
+            ref mut timer,
+            ref mut last_slice_count,
+            ref mut most_sweep_slices,
+        } = *self;
+        let n = graph.nodes.len();
+        let lights = graph.light_loop.as_ref();
+        let sweeps = match lights {
             None => None,
             Some(ll) => match data.get::<Sweeps>() {
                 Some(sweeps) => Some(sweeps.clone()),
@@ -91,55 +102,41 @@ impl PreparedGraph {
             second: false,
             weight: 1.0,
         };
-        if let (Some(sweeps), Some(ll)) = (&sweeps, &lights) {
+        // Puts run `step`'s inputs on the data (a second run keeps its first's split).
+        let begin_run = |sweeps: &Sweeps, step: &SweepStep, data: &mut FrameData| {
+            data.insert(*step);
+            if !step.second {
+                data.remove::<SweepSplit>();
+            }
+            sweeps.0.begin(step, data);
+        };
+        if let (Some(sweeps), Some(ll)) = (&sweeps, lights) {
             if count == 0 {
                 return Err(missing_datum(
                     (&ll.location, &ll.name, crate::spec::LIGHT_LOOP),
                     "the light loop has no sweep to run (the scene has no light)".into(),
                 ));
             }
-            data.insert(step);
-            data.remove::<SweepSplit>();
-            sweeps.0.begin(&step, data);
+            begin_run(sweeps, &step, data);
         }
-        self.check_inputs(data)?;
-        let (pre, body) = match &lights {
+        check_inputs(graph, data)?;
+        let (pre, body) = match lights {
             None => (0..n, n..n),
             Some(ll) => (0..ll.steps.first, ll.steps.first..ll.steps.last + 1),
         };
         let post = body.end.max(pre.end)..n;
-        let entries = self.graph.order.len();
-        let body_entries = lights
-            .as_ref()
-            .map_or(entries..entries, |ll| ll.entries.clone());
+        let entries = graph.order.len();
+        let body_entries = lights.map_or(entries..entries, |ll| ll.entries.clone());
         let pre_entries = 0..body_entries.start.min(entries);
         let post_entries = body_entries.end..entries;
-        let per_slice = self
-            .graph
-            .nodes
-            .iter()
-            .filter(|n| n.level == NodeLevel::PerSlice)
-            .count() as u64;
-
-        let PreparedGraph {
-            graph,
-            passes,
-            gpu,
-            timer,
-            last_slice_count,
-            most_sweep_slices,
-        } = self;
-        let graph: &CompiledGraph = graph;
         let mut node_update_ms = vec![0.0; n];
         let update_steps =
             |passes: &mut [Box<dyn PreparedPass>],
              data: &mut FrameData,
              steps: std::ops::Range<usize>,
              ms: &mut [f64]| { update(device, queue, graph, passes, data, steps, ms) };
-        update_steps(passes, data, pre.clone(), &mut node_update_ms)?;
-        if lights.is_none() {
-            update_steps(passes, data, post.clone(), &mut node_update_ms)?;
-        }
+        // Without a light loop `pre` is every node.
+        update_steps(passes, data, pre, &mut node_update_ms)?;
         let slice_count = |data: &FrameData| -> Result<u32, GraphError> {
             match &graph.slice_loop {
                 None => Ok(0),
@@ -156,24 +153,16 @@ impl PreparedGraph {
             }
         };
         let gpu_timing = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        // Slices are known per sweep only once it updates: reserve for the largest count any
-        // run has had (at least 2048) in every run. A run past it leaves the rest of its invocations untimed in
-        // that frame only: the next frames reserve for it.
-        let slices_estimate = if lights.is_some() {
-            (*most_sweep_slices).max(2048)
-        } else {
-            slice_count(data)?
+        // A run past the reserve leaves the rest of its invocations untimed in that frame only.
+        let capacity = match lights {
+            // Every sweep may run twice (a split).
+            Some(_) => query_capacity(
+                graph,
+                (*most_sweep_slices).max(SWEEP_SLICES_RESERVED),
+                2 * count as u64,
+            ),
+            None => query_capacity(graph, slice_count(data)?, 1),
         };
-        let runs = if lights.is_some() {
-            2 * count as u64
-        } else {
-            1
-        };
-        let invocations = runs * ((n as u64 - per_slice) + per_slice * u64::from(slices_estimate));
-        let capacity = GpuTimer::capacity(
-            invocations,
-            runs * (u64::from(slices_estimate / SLICES_PER_SUBMIT) + 1),
-        );
         if gpu_timing {
             timer.reserve(device, capacity);
         }
@@ -193,7 +182,7 @@ impl PreparedGraph {
             invocations: vec![0; n],
             after_loop: false,
             first_run: true,
-            sums: lights.as_ref().map_or_else(Vec::new, |ll| ll.sums.clone()),
+            sums: lights.map_or(&[], |ll| ll.sums.as_slice()),
         };
         let mut sweep_timings = Vec::new();
         let mut last_slices = 0;
@@ -210,19 +199,13 @@ impl PreparedGraph {
                 0
             };
             run.entries(passes, data, pre_entries.clone(), pre_slices)?;
-            let slice_in_body = graph.slice_loop.as_ref().is_some_and(|_| {
-                graph.order[body_entries.clone()].contains(&OrderEntry::SliceLoop)
-            });
+            let slice_in_body = graph.order[body_entries.clone()].contains(&OrderEntry::SliceLoop);
             let before_body = run.after_loop;
             let mut pending_second: Option<f32> = None;
             loop {
                 let run_started = Instant::now();
                 if step.sweep > 0 || step.second {
-                    data.insert(step);
-                    if !step.second {
-                        data.remove::<SweepSplit>();
-                    }
-                    sweeps.0.begin(&step, data);
+                    begin_run(sweeps, &step, data);
                 }
                 update_steps(passes, data, body.clone(), &mut node_update_ms)?;
                 if !step.second {
@@ -330,62 +313,77 @@ impl PreparedGraph {
             _ => None,
         }
     }
+}
 
-    /// Every `Slot::input` resource needs its value on the frame data.
-    fn check_inputs(&self, data: &FrameData) -> Result<(), GraphError> {
-        let graph = &self.graph;
-        for res in &graph.resources {
-            let ResourceDesc::Input(desc) = res.desc else {
-                continue;
-            };
-            if res.writer.is_none() && !data.contains(desc.type_id) {
-                let (location, readers) = self.readers(res);
-                return Err(GraphError::MissingInput {
-                    location,
-                    resource: res.name.as_str().into(),
-                    type_name: desc.short_name().into(),
-                    readers,
-                });
-            }
+/// Every `Slot::input` resource needs its value on the frame data.
+fn check_inputs(graph: &CompiledGraph, data: &FrameData) -> Result<(), GraphError> {
+    for res in &graph.resources {
+        let ResourceDesc::Input(desc) = res.desc else {
+            continue;
+        };
+        if res.writer.is_none() && !data.contains(desc.type_id) {
+            let (location, readers) = readers(graph, res);
+            return Err(GraphError::MissingInput {
+                location,
+                resource: res.name.as_str().into(),
+                type_name: desc.short_name().into(),
+                readers,
+            });
         }
-        Ok(())
     }
+    Ok(())
+}
 
-    /// Every External resource needs an entry in `externals`.
-    fn check_externals(&self, externals: &Externals) -> Result<(), GraphError> {
-        let graph = &self.graph;
-        for res in graph
-            .resources
-            .iter()
-            .filter(|r| r.desc == ResourceDesc::External)
-        {
-            if externals.get(&res.name).is_none() {
-                let (location, readers) = self.readers(res);
-                return Err(GraphError::MissingExternal {
-                    location,
-                    resource: res.name.as_str().into(),
-                    readers,
-                });
-            }
+/// Every External resource needs an entry in `externals`.
+fn check_externals(graph: &CompiledGraph, externals: &Externals) -> Result<(), GraphError> {
+    for res in graph
+        .resources
+        .iter()
+        .filter(|r| r.desc == ResourceDesc::External)
+    {
+        if externals.get(&res.name).is_none() {
+            let (location, readers) = readers(graph, res);
+            return Err(GraphError::MissingExternal {
+                location,
+                resource: res.name.as_str().into(),
+                readers,
+            });
         }
-        Ok(())
     }
+    Ok(())
+}
 
-    /// The first reader's location (the file without readers) and every reader's name, for
-    /// the errors about a resource the caller must supply.
-    fn readers(&self, res: &crate::compiled::CompiledResource) -> (Location, Vec<Box<str>>) {
-        let graph = &self.graph;
-        let location = res.readers.first().map_or_else(
-            || Location::in_file(&graph.file),
-            |&n| graph.nodes[n].location.clone(),
-        );
-        let readers = res
-            .readers
-            .iter()
-            .map(|&n| graph.nodes[n].name.as_str().into())
-            .collect();
-        (location, readers)
-    }
+/// The first reader's location (the file without readers) and every reader's name, for
+/// the errors about a resource the caller must supply.
+fn readers(
+    graph: &CompiledGraph,
+    res: &crate::compiled::CompiledResource,
+) -> (Location, Vec<Box<str>>) {
+    let location = res.readers.first().map_or_else(
+        || Location::in_file(&graph.file),
+        |&n| graph.nodes[n].location.clone(),
+    );
+    let readers = res
+        .readers
+        .iter()
+        .map(|&n| graph.nodes[n].name.as_str().into())
+        .collect();
+    (location, readers)
+}
+
+/// Timestamp queries `runs` runs of the graph's nodes may use, each with `slices` slices.
+fn query_capacity(graph: &CompiledGraph, slices: u32, runs: u64) -> u32 {
+    let per_slice = graph
+        .nodes
+        .iter()
+        .filter(|n| n.level == NodeLevel::PerSlice)
+        .count() as u64;
+    let frame = graph.nodes.len() as u64 - per_slice;
+    let invocations = runs * (frame + per_slice * u64::from(slices));
+    GpuTimer::capacity(
+        invocations,
+        runs * (u64::from(slices / SLICES_PER_SUBMIT) + 1),
+    )
 }
 
 /// Calls the `update` of nodes `steps` in step order, adding each node's milliseconds.
@@ -434,7 +432,7 @@ struct Run<'a> {
     /// Whether no run of the light loop has recorded yet (its sums are cleared then only).
     first_run: bool,
     /// The light loop's sums.
-    sums: Vec<usize>,
+    sums: &'a [usize],
 }
 
 impl Run<'_> {
@@ -501,7 +499,7 @@ impl Run<'_> {
                 .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
             None => own.insert(new_encoder(device, &node.name)),
         };
-        let skip: &[usize] = if self.first_run { &[] } else { &self.sums };
+        let skip: &[usize] = if self.first_run { &[] } else { self.sums };
         if node.level == NodeLevel::Frame {
             clear_accumulators(encoder, graph, gpu, node, phase, skip);
         }
@@ -543,7 +541,7 @@ impl Run<'_> {
                 .get_or_insert_with(|| new_encoder(device, FRAME_LABEL)),
             None => own.insert(new_encoder(device, "lightprop-frame-graph clear")),
         };
-        let skip: &[usize] = if self.first_run { &[] } else { &self.sums };
+        let skip: &[usize] = if self.first_run { &[] } else { self.sums };
         for &i in nodes {
             clear_accumulators(encoder, graph, gpu, &graph.nodes[i], Phase::Slice(0), skip);
         }

@@ -18,6 +18,16 @@ pub(crate) enum Unit {
     Loop,
 }
 
+impl Unit {
+    /// Whether the unit is inside the light loop (a node of its list, or the slice loop there).
+    pub(crate) fn in_sweep(&self, draft: &Draft) -> bool {
+        match *self {
+            Unit::Node(i) => draft.nodes[i].sweep,
+            Unit::Loop => draft.live_loop().is_some_and(|lp| lp.sweep),
+        }
+    }
+}
+
 /// Topological orders of the live nodes.
 pub(crate) struct Order {
     pub frame: Vec<Unit>,
@@ -103,10 +113,7 @@ pub(crate) fn order(
     let frame_order = match draft.live_lights() {
         None => toposort(&frame, None).map_err(|_| cycle_error(&frame, unit_name, source))?,
         Some(ll) => {
-            let in_sweep = |unit: &Unit| match *unit {
-                Unit::Node(i) => draft.nodes[i].sweep,
-                Unit::Loop => draft.live_loop().is_some_and(|lp| lp.sweep),
-            };
+            let in_sweep = |unit: &Unit| unit.in_sweep(draft);
             let group_name = |group: &Group| match group {
                 Group::Sweep => (ll.name.clone(), ll.location.clone()),
                 Group::Unit(n) => unit_name(&frame[*n]),

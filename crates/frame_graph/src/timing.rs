@@ -241,29 +241,6 @@ pub struct FrameReport {
     pub sweeps: Vec<SweepTiming>,
 }
 
-impl FrameReport {
-    /// Adds `other`, a further execution of the same graph in the same frame (one light's
-    /// sweep of several): times and invocations add per node, memory is the larger.
-    pub fn absorb(&mut self, other: &FrameReport) {
-        self.frame_ms += other.frame_ms;
-        self.update_ms += other.update_ms;
-        self.record_ms += other.record_ms;
-        self.overhead_ms += other.overhead_ms;
-        self.memory_bytes = self.memory_bytes.max(other.memory_bytes);
-        self.sweeps.extend(other.sweeps.iter().cloned());
-        for t in &other.timings {
-            match self.timings.iter_mut().find(|m| m.node == t.node) {
-                Some(m) => {
-                    m.gpu_ms += t.gpu_ms;
-                    m.update_ms += t.update_ms;
-                    m.invocations += t.invocations;
-                }
-                None => self.timings.push(t.clone()),
-            }
-        }
-    }
-}
-
 impl fmt::Display for FrameReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let source = match self.timing_source {

@@ -384,22 +384,39 @@ fn check_light_loop(graph: &CompiledGraph, sweeps: usize) -> Result<(), Renderer
     Ok(())
 }
 
-/// What the light loop iterates: each sweep's scene inputs (one light; the ambient light in
-/// the first only), the second run of a flip blend in the other slice order. Keeps the first
-/// sweep's slicing and regions, which the render reports.
+/// What the light loop iterates: the scene with each sweep's one light (the ambient light in
+/// the scene's first sweep only, so that the sweeps' radiance adds; Resolve puts the
+/// background behind the sum once, `LightSum`), the second run of a flip blend in the other
+/// slice order. Keeps the first sweep's slicing and regions, which the render reports.
 struct LightSweeps {
-    inputs: Vec<SceneInputs>,
+    /// The scene with all its lights.
+    base: SceneInputs,
+    /// Each sweep's light, and whether it is the scene's first sweep.
+    lights: Vec<(lightprop_scene::Light, bool)>,
     first: std::sync::Mutex<Option<(SlicePlan, RegionPlan)>>,
+}
+
+impl LightSweeps {
+    /// The scene as sweep `k` renders it.
+    fn inputs(&self, k: usize) -> SceneInputs {
+        let (light, first) = &self.lights[k];
+        let mut inputs = self.base.clone();
+        inputs.scene.lights = vec![light.clone()];
+        if !first {
+            inputs.scene.ambient = glam::Vec3::ZERO;
+        }
+        inputs
+    }
 }
 
 impl lightprop_frame_graph::SweepSource for LightSweeps {
     fn count(&self) -> usize {
-        self.inputs.len()
+        self.lights.len()
     }
 
     fn begin(&self, step: &lightprop_frame_graph::SweepStep, data: &mut FrameData) {
         use lightprop_slicing::SliceOrder;
-        let mut inputs = self.inputs[step.sweep].clone();
+        let mut inputs = self.inputs(step.sweep);
         if step.second {
             // The data still holds the first run's plan.
             inputs.order = data.get::<SlicePlan>().map(|p| match p.order {
@@ -608,26 +625,6 @@ impl Renderer {
         })
     }
 
-    /// The scene as sweep `i` renders it: its one light; the ambient light belongs to the
-    /// first sweep only, so that the sweeps' radiance adds (Resolve puts the background
-    /// behind the sum once, `LightSum`).
-    fn sweep_inputs(&self, i: usize) -> SceneInputs {
-        let mut scene = self.inputs.scene.clone();
-        scene.lights = vec![self.sweeps[i].0.clone()];
-        if i > 0 {
-            scene.ambient = glam::Vec3::ZERO;
-        }
-        SceneInputs {
-            scene,
-            medium: self.inputs.medium.clone(),
-            nonempty: self.inputs.nonempty,
-            mesh_bounds: self.inputs.mesh_bounds,
-            transparent_bounds: self.inputs.transparent_bounds,
-            strict: self.inputs.strict,
-            order: None,
-        }
-    }
-
     /// Puts what the next frame iterates on the frame data: the light loop's sweeps (all of
     /// them, or only `only`), or, without a light loop, the one sweep's inputs.
     fn put_sweeps(&mut self, only: Option<usize>) -> Result<Arc<LightSweeps>, RendererError> {
@@ -637,20 +634,24 @@ impl Renderer {
             None => (0..self.sweeps.len()).collect(),
         };
         let sweeps = Arc::new(LightSweeps {
-            inputs: which.iter().map(|&i| self.sweep_inputs(i)).collect(),
+            base: self.inputs.clone(),
+            lights: which
+                .iter()
+                .map(|&i| (self.sweeps[i].0.clone(), i == 0))
+                .collect(),
             first: std::sync::Mutex::new(None),
         });
         if self.graph.graph().light_loop().is_some() {
             self.data
                 .insert(lightprop_frame_graph::Sweeps(sweeps.clone()));
-        } else if let Some(inputs) = sweeps.inputs.first() {
-            self.data.insert(inputs.clone());
+        } else if !sweeps.lights.is_empty() {
+            self.data.insert(sweeps.inputs(0));
         }
         Ok(sweeps)
     }
 
-    /// Render one frame: run the graph once per light sweep, add the radiance, read the
-    /// outputs (the slicing and regions reported are the first light's). An image holding
+    /// Render one frame: execute the graph (its light loop renders each light's sweep and sums
+    /// them), read the outputs (the slicing and regions reported are the first light's). An image holding
     /// NaN or Inf is refused ([`RendererError::NonFinite`], naming the node that first wrote
     /// one), and a failure on a lost device says so ([`RendererError::DeviceLost`]).
     pub fn render(&mut self, gpu: &GpuContext) -> Result<RenderOutput, RendererError> {
