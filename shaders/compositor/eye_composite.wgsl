@@ -19,12 +19,12 @@ fn fs(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     if (abs(ds) < 1e-6) {
         discard;
     }
-    let t = (slice.z + slab_offset(pos.xy) - dot(s, ray.origin)) / ds;
+    let t = (slab_point_s(slice.z, frame.axis.w, pos.xy) - dot(s, ray.origin)) / ds;
     if (t <= 0.0) {
         discard;
     }
     let x = ray.origin + ray.dir * t;
-    let m = sample_medium(x);
+    let m = eye_slab_medium(ray, ds, slice.z, frame.axis.w, pos.xy);
     if (m.x <= 0.0) {
         discard;
     }

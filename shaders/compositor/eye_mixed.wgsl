@@ -43,16 +43,32 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     if (abs(ds) <= 1e-6) {
         discard;
     }
-    let t = (slice.z + slab_offset(pos.xy) - dot(s, ray.origin)) / ds;
-    if (!(t > 0.0 && t < t_surface)) {
+    // The slab [z - D/2, z + D/2] along the ray, and the fraction f of it in front of the
+    // surface: a surface inside the slab lets only that part composite in front of it (it
+    // composites at this slice), so the medium in front of it grows smoothly as the surface
+    // moves through the slab instead of a whole slab at once as it crosses the plane.
+    let o = dot(s, ray.origin);
+    let t0 = (slice.z - 0.5 * frame.axis.w - o) / ds;
+    let t1 = (slice.z + 0.5 * frame.axis.w - o) / ds;
+    let t_near = min(t0, t1);
+    let f = clamp((t_surface - t_near) / abs(t1 - t0), 0.0, 1.0);
+    if (f <= 0.0) {
+        discard;
+    }
+    // That part, which the eye enters at the light-near face front to back (at the far face
+    // back to front): its centre along s and its thickness.
+    let centre = slice.z - sign(ds) * 0.5 * frame.axis.w * (1.0 - f);
+    let len = frame.axis.w * f;
+    let t = (slab_point_s(centre, len, pos.xy) - o) / ds;
+    if (t <= 0.0) {
         discard;
     }
     let x = ray.origin + ray.dir * t;
-    let m = sample_medium(x);
+    let m = eye_slab_medium(ray, ds, centre, len, pos.xy);
     if (m.x <= 0.0) {
         discard;
     }
-    let alpha = 1.0 - exp(-m.x * frame.axis.w / abs(ds));
+    let alpha = 1.0 - exp(-m.x * frame.axis.w * f / abs(ds));
     let light = light_at(x);
     let uv = light_uv(x);
     let lb = light_buffer_lookup4(light_in, uv);
@@ -62,7 +78,7 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     let direct = lb.rgb * lb.a;
     let back = back_lookup(back_in, uv);
     let phased = light_phase_sum(direct, scattered, back, dot(light.dir, -ray.dir));
-    let lit = slab_lit(alpha, m.x, ds, abs(dot(light.dir, s)));
+    let lit = slab_lit_part(alpha, m.x, ds, abs(dot(light.dir, s)), f);
     var colour = m.yzw * (lit * light.irradiance * phased + alpha * frame.ambient.rgb);
     if (GRADIENT && medium.count.y != 0u) {
         let reaching = light.irradiance * (direct + scattered);
@@ -84,7 +100,8 @@ fn fs_window_depth(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
 }
 
 // The light's attenuation between this slab's light-near face and a surface at x (s.x = zs)
-// inside it, through the slab's medium sampled halfway along that stretch of the light ray.
+// inside it, through the slab's medium sampled halfway along that stretch of the light ray
+// (at the centres of slab_samples() strata of it).
 fn surface_in_slab(x: vec3f, zs: f32) -> f32 {
     if (!IN_SLAB) {
         return 1.0;
@@ -96,8 +113,12 @@ fn surface_in_slab(x: vec3f, zs: f32) -> f32 {
     let l = light_at(x).dir;
     let cos_l = max(abs(dot(l, frame.axis.xyz)), 1e-3);
     let path = depth / cos_l;
-    let m = sample_medium(x - l * (0.5 * path));
-    return exp(-m.x * path);
+    let k = slab_samples();
+    var sigma = 0.0;
+    for (var i = 0u; i < k; i++) {
+        sigma += sample_medium(x - l * ((f32(i) + 0.5) / f32(k) * path)).x;
+    }
+    return exp(-sigma / f32(k) * path);
 }
 
 // Drawn with vs_window: the window's tests (this slice's hi >= the surface's s.x, stencil not

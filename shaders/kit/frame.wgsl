@@ -3,7 +3,7 @@
 
 struct Frame {
     cam_pos: vec4f,      // w = 1 orthographic
-    cam_right: vec4f,    // scaled by half width
+    cam_right: vec4f,    // scaled by half width; w = medium samples per slab (slab_samples)
     cam_up: vec4f,       // scaled by half height
     cam_fwd: vec4f,      // w = 1 with jittered slab offsets (slab_offset)
     axis: vec4f,         // slice axis s, w = slab spacing D
@@ -292,15 +292,25 @@ fn one_minus_exp_over(x: f32) -> f32 {
 // The weight of the slab's lit in-scattering in place of its opacity 1 - e^-a (the comment on
 // IN_SLAB); `cos_l` is |l.s| at the sample.
 fn slab_lit(alpha: f32, sigma_t: f32, ds: f32, cos_l: f32) -> f32 {
+    return slab_lit_part(alpha, sigma_t, ds, cos_l, 1.0);
+}
+
+// slab_lit for the part of the slab the eye meets first, a fraction f of its thickness (the
+// part in front of an opaque surface inside the slab; `alpha` is that part's opacity
+// 1 - e^-(a f)). Front to back the eye enters at the light-near face, so the part spans light
+// depths 0 to b f: a f (1 - e^-(a+b) f) / ((a+b) f). Back to front it enters at the far face,
+// so the part spans b (1 - f) to b: e^-b a f (1 - e^-(a-b) f) / ((a-b) f). f = 1 is the
+// whole slab.
+fn slab_lit_part(alpha: f32, sigma_t: f32, ds: f32, cos_l: f32, f: f32) -> f32 {
     if (!IN_SLAB) {
         return alpha;
     }
     let a = sigma_t * frame.axis.w / max(abs(ds), 1e-6);
     let b = sigma_t * frame.axis.w / max(cos_l, 1e-3);
     if (frame.slices.z > 0.0) {
-        return a * one_minus_exp_over(a + b);
+        return a * f * one_minus_exp_over((a + b) * f);
     }
-    return a * exp(-b) * one_minus_exp_over(a - b);
+    return a * f * exp(-b) * one_minus_exp_over((a - b) * f);
 }
 
 // Volume i's texture (its grid, or its brick atlas) at texture coordinate uvw, filtered.
@@ -370,6 +380,76 @@ fn volume_at(v: u32, x: vec3f) -> vec4f {
 fn slab_offset(frag: vec2f) -> f32 {
     let ign = fract(52.9829189 * fract(dot(floor(frag), vec2f(0.06711056, 0.00583715))));
     return (ign - 0.5) * frame.cam_fwd.w * frame.axis.w;
+}
+
+// Samples of the medium per slab (SlicePlanner(slab_samples), frame.cam_right.w; at least 1).
+fn slab_samples() -> u32 {
+    return max(u32(frame.cam_right.w), 1u);
+}
+
+// Where along s (relative to the slab part's centre) sample i of k over a part `len` thick
+// lies: the centre of its stratum, moved by the jittered offset scaled to the stratum.
+fn stratum_offset(i: u32, k: u32, len: f32, frag: vec2f) -> f32 {
+    let n = f32(k);
+    return ((f32(i) + 0.5) / n - 0.5) * len + slab_offset(frag) * (len / frame.axis.w) / n;
+}
+
+// The medium of a slab part as one sample: mean extinction (x) of the strata samples at
+// `points` and their extinction-weighted albedo (yzw), as sample_medium gives for one.
+struct SlabSum {
+    sigma: f32,
+    weighted: vec3f,
+}
+
+fn slab_sum_add(acc: SlabSum, m: vec4f) -> SlabSum {
+    return SlabSum(acc.sigma + m.x, acc.weighted + m.yzw * m.x);
+}
+
+fn slab_sum_medium(acc: SlabSum, k: u32) -> vec4f {
+    if (acc.sigma <= 0.0) {
+        return vec4f(0.0);
+    }
+    return vec4f(acc.sigma / f32(k), acc.weighted / acc.sigma);
+}
+
+// Where along s the medium of the slab part [centre - len/2, centre + len/2] is sampled when
+// it is sampled once (slab_samples() = 1): its centre moved by the jittered offset, scaled to
+// the part. With more samples it is the point the light is looked up at.
+fn slab_point_s(centre: f32, len: f32, frag: vec2f) -> f32 {
+    return centre + slab_offset(frag) * (len / frame.axis.w) / f32(slab_samples());
+}
+
+// The medium of the slab part [centre - len/2, centre + len/2] along s on the eye ray: one
+// sample at slab_point_s, or the mean of slab_samples() stratified ones (those behind the eye
+// count as empty).
+fn eye_slab_medium(ray: Ray, ds: f32, centre: f32, len: f32, frag: vec2f) -> vec4f {
+    let o = dot(frame.axis.xyz, ray.origin);
+    let k = slab_samples();
+    if (k == 1u) {
+        return sample_medium(ray.origin + ray.dir * ((slab_point_s(centre, len, frag) - o) / ds));
+    }
+    var acc = SlabSum(0.0, vec3f(0.0));
+    for (var i = 0u; i < k; i++) {
+        let t = (centre + stratum_offset(i, k, len, frag) - o) / ds;
+        if (t > 0.0) {
+            acc = slab_sum_add(acc, sample_medium(ray.origin + ray.dir * t));
+        }
+    }
+    return slab_sum_medium(acc, k);
+}
+
+// The medium of the slab [centre - len/2, centre + len/2] along s on the light ray of texel
+// uv, as eye_slab_medium.
+fn light_slab_medium(uv: vec2f, centre: f32, len: f32, frag: vec2f) -> vec4f {
+    let k = slab_samples();
+    if (k == 1u) {
+        return sample_medium(light_ray_at(uv, slab_point_s(centre, len, frag)));
+    }
+    var acc = SlabSum(0.0, vec3f(0.0));
+    for (var i = 0u; i < k; i++) {
+        acc = slab_sum_add(acc, sample_medium(light_ray_at(uv, centre + stratum_offset(i, k, len, frag))));
+    }
+    return slab_sum_medium(acc, k);
 }
 
 // Extinction (x) and extinction-weighted albedo (yzw) of all volumes at x, as

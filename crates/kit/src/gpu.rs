@@ -15,7 +15,8 @@ pub const TF_TABLE_WIDTH: u32 = 4096;
 pub struct FrameUniforms {
     /// xyz camera position; w = 1 for orthographic.
     pub cam_pos: [f32; 4],
-    /// Camera right axis scaled by the image plane's half width.
+    /// Camera right axis scaled by the image plane's half width; w = medium samples per slab
+    /// (`SlicePlanner(slab_samples)`; 0 reads as 1).
     pub cam_right: [f32; 4],
     /// Camera up axis scaled by the image plane's half height.
     pub cam_up: [f32; 4],

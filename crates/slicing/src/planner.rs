@@ -80,8 +80,15 @@ pub enum SlicedMeshes {
     All,
 }
 
+/// The most medium samples a slab may take (`SlicePlanner(slab_samples)`).
+pub const MAX_SLAB_SAMPLES: u32 = 16;
+
+fn one_sample() -> u32 {
+    1
+}
+
 /// Parameters of `SlicePlanner`.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SlicePlannerParams {
     /// `VoxelSpacing(f)` (f voxels along the slice axis), `Count(n)` or `Spacing(d)` (world
@@ -97,6 +104,25 @@ pub struct SlicePlannerParams {
     /// banding) become fine noise. `frame.cam_fwd.w` carries it to the shaders.
     #[serde(default)]
     pub jitter: bool,
+    /// Medium samples per slab (default 1, at most [`MAX_SLAB_SAMPLES`]): the eye and light
+    /// passes sample the medium at the centres of this many equal strata of each slab along
+    /// the ray (jittered within their strata with `jitter`) and composite their mean, so a
+    /// layer thinner than the slice spacing is met by every ray instead of by the few whose
+    /// one sample falls in it, without the cost of more slices (more light-buffer passes).
+    /// `frame.cam_right.w` carries it to the shaders (`eye_slab_medium`).
+    #[serde(default = "one_sample")]
+    pub slab_samples: u32,
+}
+
+impl Default for SlicePlannerParams {
+    fn default() -> Self {
+        SlicePlannerParams {
+            spacing: SliceSpacing::default(),
+            meshes: SlicedMeshes::default(),
+            jitter: false,
+            slab_samples: one_sample(),
+        }
+    }
 }
 
 /// Plans each frame's slices from the scene and writes the frame constants.
@@ -157,6 +183,15 @@ impl PassType for SlicePlanner {
             }
             SliceSpacing::Count(_) => {}
         }
+        if !(1..=MAX_SLAB_SAMPLES).contains(&params.slab_samples) {
+            return Err(ParamError::new(
+                "slab_samples",
+                format!(
+                    "{} must be between 1 and {MAX_SLAB_SAMPLES}",
+                    params.slab_samples
+                ),
+            ));
+        }
         Ok(SlicePlanner { params })
     }
 }
@@ -209,6 +244,7 @@ impl PreparedPass for SlicePlanner {
         }
         let mut frame = crate::frame_uniforms(&inputs.scene, &plan, image, light_size);
         frame.cam_fwd[3] = if self.params.jitter { 1.0 } else { 0.0 };
+        frame.cam_right[3] = self.params.slab_samples as f32;
         let buffers = ctx.get::<GpuFrame>()?;
         ctx.queue()
             .write_buffer(&buffers.frame_buffer, 0, bytemuck::bytes_of(&frame));

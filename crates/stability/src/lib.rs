@@ -276,7 +276,7 @@ pub fn run(gpu: &GpuContext, opts: &StabilityOptions) -> Result<StabilityReport>
         (
             "banding",
             "Hard-edged and thin media: wood-grain banding",
-            "A homogeneous box lit obliquely, against slice count, without and with jittered slab offsets (`SlicePlanner(jitter: true)`): banding = RMS of the luminance error against a 1024-slice render, band-passed (3x3 box mean less 15x15 box mean: pixel noise and smooth bias go, bands stay), over the mean luminance, at 128x128. A slab thinner than the slice spacing: its brightness against the many-slice render.",
+            "A homogeneous box lit obliquely, against slice count, without and with jittered slab offsets (`SlicePlanner(jitter: true)`): banding = RMS of the luminance error against a 1024-slice render, band-passed (3x3 box mean less 15x15 box mean: pixel noise and smooth bias go, bands stay), over the mean luminance, at 128x128. A slab thinner than the slice spacing: its brightness and banding against the many-slice render, with one and with 4 medium samples per slab (`SlicePlanner(slab_samples: 4)`).",
             case_banding,
         ),
         (
@@ -1305,6 +1305,9 @@ fn case_albedo(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
 // ---------------------------------------------------------------------------------------
 // Banding and thin media
 
+/// Medium samples per slab of the thin-slab part of the banding case.
+const THIN_SAMPLES: u32 = 4;
+
 /// The banding case's image size: bands of 16 slices are some 6 pixels apart on the box.
 const BANDING_SIZE: (u32, u32) = (128, 128);
 
@@ -1399,17 +1402,17 @@ fn case_banding(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
         "Scene(camera: Perspective(eye: (1.4, 2.0, 2.6), target: (0, 0, 0), fov_y_deg: 40), lights: [Directional(direction: (-0.4, -1.0, -0.5), irradiance: (3, 3, 3))], volumes: [Volume(bounds: (min: (-1, -1, -1), max: (1, 1, 1)), data: Procedural((kind: Homogeneous, resolution: (8, 8, 8))), transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.9, 0.9))], density_scale: 0.05)), Volume(bounds: (min: (-1, -1, -1), max: (1, 1, 1)), data: Procedural((kind: Slab(axis: Y, from: 0.48, to: 0.52), resolution: (8, 128, 8))), transfer: (extinction: [(0.0, 0.0), (1.0, 1.0)], albedo: [(0.0, (0.9, 0.7, 0.5))], density_scale: 20.0))], ambient: (0.02, 0.02, 0.02), background: (0.05, 0.05, 0.08))",
         "thin slab",
     )?;
-    let render_thin = |count: u32, jitter: bool| -> Result<(HdrImage, f32)> {
+    let render_thin = |count: u32, jitter: bool, samples: u32| -> Result<(HdrImage, f32)> {
         let p = pipeline_with_planner(
             "volume_hard.ron",
-            &format!("spacing: Count({count}), jitter: {jitter}"),
+            &format!("spacing: Count({count}), jitter: {jitter}, slab_samples: {samples}"),
         )?;
         let out = ctx.render(&thin, &p)?;
         Ok((out.hdr, out.plan.spacing))
     };
-    let (thin_truth, _) = render_thin(truth_count, false)?;
-    let (off, d) = render_thin(12, false)?;
-    let (on, _) = render_thin(12, true)?;
+    let (thin_truth, _) = render_thin(truth_count, false, 1)?;
+    let (off, d) = render_thin(12, false, 1)?;
+    let (on, _) = render_thin(12, true, 1)?;
     let m = mean_luminance(&thin_truth);
     let (r0, r1) = (mean_luminance(&off) / m, mean_luminance(&on) / m);
     let (b0, b1) = (banding(&off, &thin_truth), banding(&on, &thin_truth));
@@ -1437,11 +1440,45 @@ fn case_banding(ctx: &Ctx<'_>, case: &mut Case) -> Result<()> {
         0.15,
         "a jittered slab samples the thin slab at a random depth, so on average every pixel sees it with its true weight; 15% for the 64x64 image's sampling",
     );
+    // The same slabs sampled in THIN_SAMPLES strata each (SlicePlanner(slab_samples)): the
+    // strata lie D / 4 = 0.07 apart, under the layer's thickness, so every ray meets it.
+    let (off4, _) = render_thin(12, false, THIN_SAMPLES)?;
+    let (on4, _) = render_thin(12, true, THIN_SAMPLES)?;
+    let (r4, r4j) = (mean_luminance(&off4) / m, mean_luminance(&on4) / m);
+    let (b4, b4j) = (banding(&off4, &thin_truth), banding(&on4, &thin_truth));
+    case.value("thin/samples", f64::from(THIN_SAMPLES));
+    case.value("thin/mean_ratio_samples", r4);
+    case.value("thin/mean_ratio_samples_jitter", r4j);
+    case.value("thin/banding_samples", b4);
+    case.value("thin/banding_samples_jitter", b4j);
+    case.note(format!(
+        "With {THIN_SAMPLES} medium samples per slab: mean luminance / {truth_count}-slice render {r4:.3} unjittered, {r4j:.3} jittered; banding {} and {}.",
+        fmt_num(b4),
+        fmt_num(b4j)
+    ));
+    case.check(
+        format!("thin slab, 12 slices: banding with {THIN_SAMPLES} samples per slab / with 1"),
+        b4 / b0,
+        Op::AtMost,
+        0.5,
+        "strata closer than the layer's thickness meet it on every ray, so the stripes of rays that miss it must go (half the banding at least); what remains is the slabs' light attenuation where the layer crosses a slab boundary",
+    );
+    case.check(
+        format!(
+            "thin slab, 12 slices, {THIN_SAMPLES} samples per slab, jittered: |mean luminance / many-slice render - 1|"
+        ),
+        (r4j - 1.0).abs(),
+        Op::AtMost,
+        0.05,
+        "every ray meets the layer, so the one-sample estimate's darkening (a sample in the layer takes the whole slab for it, and 1 - e^-tau is concave) must go: within 5%",
+    );
     ctx.picture(
         case,
         "thin_slab.png",
-        &[&off, &on, &thin_truth],
-        format!("Thin slab at 12 slices unjittered, jittered, and {truth_count} slices."),
+        &[&off, &on, &on4, &thin_truth],
+        format!(
+            "Thin slab at 12 slices unjittered, jittered, jittered with {THIN_SAMPLES} samples per slab, and {truth_count} slices."
+        ),
     )?;
     Ok(())
 }
