@@ -247,7 +247,7 @@ enum Command {
 #[derive(clap::Args)]
 struct PlanArgs {
     /// Scene file (RON).
-    #[arg(required_unless_present = "fit", conflicts_with = "fit")]
+    #[arg(required_unless_present_any = ["fit", "fit_gains"], conflicts_with_all = ["fit", "fit_gains"])]
     scene: Option<PathBuf>,
     /// Image size, WxH.
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
@@ -277,6 +277,10 @@ struct PlanArgs {
     /// sweep's scene files relative to the current folder; needs -o.
     #[arg(long, value_name = "RESULTS")]
     fit: Option<PathBuf>,
+    /// Fit what multiple scattering and soft shadows buy from this generalization-suite
+    /// report folder (its results.json and scenes/, e.g. docs/accuracy); needs -o.
+    #[arg(long, value_name = "REPORT", conflicts_with = "fit")]
+    fit_gains: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -443,7 +447,8 @@ fn make_plan(
     let medium = lightprop::scene::Medium::from_scene(&scene)?;
     let features = lightprop::planner::Features::of(&scene, &medium, request.size);
     let model = lightprop::planner::embedded_model();
-    let plan = lightprop::planner::plan(&scene, &features, &model, request)?;
+    let gains = lightprop::planner::embedded_gains();
+    let plan = lightprop::planner::plan(&scene, &features, &model, &gains, request)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {
@@ -453,6 +458,49 @@ fn make_plan(
 }
 
 fn plan_command(args: &PlanArgs) -> Result<()> {
+    if let Some(dir) = &args.fit_gains {
+        let Some(output) = &args.output else {
+            bail!(
+                "--fit-gains needs -o GAINS.json (the committed gains are crates/planner/src/gains.json)"
+            );
+        };
+        lightprop_io::check_output(output, args.force)?;
+        let path = dir.join("results.json");
+        let text = lightprop_io::read_text(&path, "generalization-suite report")
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let report: lightprop::accuracy::AccuracyReport =
+            serde_json::from_str(&text).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}:{}:{}: not a generalization-suite report: {e}",
+                    path.display(),
+                    e.line(),
+                    e.column()
+                )
+            })?;
+        let features = lightprop::planner::suite_features(&report, &dir.join("scenes"))
+            .map_err(anyhow::Error::msg)?;
+        let gains = lightprop::planner::fit_gains(&report, &features, &dir.display().to_string())
+            .map_err(anyhow::Error::msg)?;
+        lightprop_io::write_file(output, gains.to_json().as_bytes(), args.force)?;
+        for g in [&gains.single_gap, &gains.multiple, &gains.soft] {
+            println!(
+                "{}: ln ratio = {:.3} {:+.3} ln({}) {:+.3} [meshes]; {} scenes, rms {:.3}, leave-one-out {:.3} (mean alone {:.3}), side right on {}; time x{:.2}",
+                g.what,
+                g.intercept,
+                g.slope,
+                g.x,
+                g.meshes,
+                g.scenes,
+                g.rms_ln,
+                g.loo_rms_ln,
+                g.loo_rms_ln_mean,
+                g.loo_side_agrees,
+                g.time_ratio
+            );
+        }
+        println!("wrote {}", output.display());
+        return Ok(());
+    }
     if let Some(fit) = &args.fit {
         let Some(output) = &args.output else {
             bail!(

@@ -7,9 +7,13 @@
 //! cheapest within the error budget (or the most accurate within the time budget) wins.
 
 pub mod features;
+pub mod gains;
 pub mod model;
 
 pub use features::{Features, LightFeature, MediumFeatures};
+pub use gains::{
+    EMBEDDED_GAINS, GAINS_FORMAT, GainFit, Gains, embedded_gains, fit_gains, suite_features,
+};
 pub use model::{Config, ErrorFit, MODEL_FORMAT, Model, Sample, TimeFit};
 
 use lightprop_ablation::{ParamPath, Results};
@@ -117,6 +121,10 @@ pub struct Decision {
 pub struct Candidate {
     /// Its parameters.
     pub config: Config,
+    /// With multiple scattering.
+    pub multiple: bool,
+    /// With soft shadows.
+    pub soft: bool,
     /// Predicted frame ms.
     pub predicted_ms: f64,
     /// Predicted mean FLIP.
@@ -138,9 +146,13 @@ pub struct Plan {
     pub pipeline: &'static str,
     /// Its parameters.
     pub config: Config,
+    /// With multiple scattering.
+    pub multiple: bool,
+    /// With soft shadows.
+    pub soft: bool,
     /// Predicted frame ms.
     pub predicted_ms: f64,
-    /// Predicted mean FLIP.
+    /// Predicted mean FLIP against the physical truth.
     pub predicted_flip: f64,
     /// Each choice and why.
     pub decisions: Vec<Decision>,
@@ -188,11 +200,12 @@ fn pipeline_for(meshes: bool, multiple: bool, soft: bool) -> (&'static str, Opti
     }
 }
 
-/// Plans `scene` (with `features`) under `request` with `model`.
+/// Plans `scene` (with `features`) under `request` with `model` and the suite's `gains`.
 pub fn plan(
     scene: &Scene,
     features: &Features,
     model: &Model,
+    gains: &Gains,
     request: &Request,
 ) -> Result<Plan, PlanError> {
     let meshes = features.has_meshes();
@@ -210,102 +223,23 @@ pub fn plan(
         },
     });
     let tau = features.scattering_depth();
-    let multiple = match request.scattering {
-        Scattering::Single => {
-            decisions.push(Decision {
-                what: "scattering",
-                choice: "single".into(),
-                why: format!("asked (--scattering single); scattering optical depth {tau:.3}"),
-            });
-            false
-        }
-        Scattering::Multiple => {
-            decisions.push(Decision {
-                what: "scattering",
-                choice: "multiple".into(),
-                why: format!("asked (--scattering multiple); scattering optical depth {tau:.3}"),
-            });
-            true
-        }
-        Scattering::Auto => {
-            let m = tau >= MULTIPLE_SCATTERING_MIN_DEPTH;
-            decisions.push(Decision {
-                what: "scattering",
-                choice: if m { "multiple" } else { "single" }.into(),
-                why: format!(
-                    "scattering optical depth (albedo x extinction x depth along the light) {tau:.3} {} {MULTIPLE_SCATTERING_MIN_DEPTH}{}",
-                    if m { ">=" } else { "<" },
-                    if m {
-                        ""
-                    } else {
-                        ": multiple scattering pruned, little light scatters twice"
-                    }
-                ),
-            });
-            m
-        }
-    };
+    let thick = tau >= MULTIPLE_SCATTERING_MIN_DEPTH;
     let widest = features.largest_light_deg();
     let soft_candidate = widest >= SOFT_SHADOW_MIN_DEG;
-    let soft = match request.shadows {
-        Shadows::Hard => {
-            decisions.push(Decision {
-                what: "shadows",
-                choice: "hard".into(),
-                why: "asked (--shadows hard)".into(),
-            });
-            false
-        }
-        Shadows::Soft => {
-            decisions.push(Decision {
-                what: "shadows",
-                choice: "soft".into(),
-                why: if soft_candidate {
-                    format!("asked (--shadows soft); widest light {widest:.2} deg")
-                } else {
-                    "asked (--shadows soft); no light has extent, so it renders as hard shadows"
-                        .into()
-                },
-            });
-            true
-        }
-        Shadows::Auto => {
-            decisions.push(Decision {
-                what: "shadows",
-                choice: if soft_candidate { "soft" } else { "hard" }.into(),
-                why: if features.lights.iter().all(|l| l.angular_deg == 0.0) {
-                    format!(
-                        "{} light(s) without extent ({}): soft shadows pruned",
-                        features.lights.len(),
-                        features
-                            .lights
-                            .iter()
-                            .map(|l| l.kind)
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
-                } else if soft_candidate {
-                    format!(
-                        "an area light subtends {widest:.2} deg >= {SOFT_SHADOW_MIN_DEG}: its penumbrae show"
-                    )
-                } else {
-                    format!(
-                        "the widest area light subtends {widest:.2} deg < {SOFT_SHADOW_MIN_DEG}: soft shadows pruned"
-                    )
-                },
-            });
-            soft_candidate
-        }
+    // The variants the request and the rules leave: both where the feature is a candidate
+    // and the request is auto, and the budget then decides between them below.
+    let multiple_options: &[bool] = match request.scattering {
+        Scattering::Single => &[false],
+        Scattering::Multiple => &[true],
+        Scattering::Auto if thick => &[false, true],
+        Scattering::Auto => &[false],
     };
-    let (pipeline, note) = pipeline_for(meshes, multiple, soft);
-    decisions.push(Decision {
-        what: "pipeline",
-        choice: pipeline.to_owned(),
-        why: note.map_or_else(
-            || "the embedded pipeline with these passes".to_owned(),
-            str::to_owned,
-        ),
-    });
+    let soft_options: &[bool] = match request.shadows {
+        Shadows::Hard => &[false],
+        Shadows::Soft => &[true],
+        Shadows::Auto if soft_candidate => &[false, true],
+        Shadows::Auto => &[false],
+    };
 
     let class = if meshes {
         "scene-with-meshes"
@@ -316,25 +250,130 @@ pub fn plan(
     if model.time_fit(model::base_family(meshes)).is_none() {
         return Err(PlanError::NoModel(class));
     }
+    // Against the physical truth: where multiple scattering is a candidate, single
+    // scattering leaves out the light scattered more than once (the suite's single gap).
+    let gap = if thick {
+        gains.single_gap.ratio(tau, meshes)
+    } else {
+        1.0
+    };
+    let (m_ratio, s_ratio) = (
+        gains.multiple.ratio(tau, meshes),
+        gains.soft.ratio(widest, meshes),
+    );
     let mut candidates = Vec::new();
-    for (config, _) in &err.effects {
-        let pruned = (!meshes && config.eye_scale != 1.0)
-            .then(|| "no meshes, no hard edges: supersampling pruned".to_owned());
-        let predicted_ms = model
-            .predict_ms(features, config, request.size)
-            .ok_or(PlanError::NoModel(class))?;
-        let predicted_flip = model
-            .predict_flip(features, config)
-            .ok_or(PlanError::NoModel(class))?;
-        candidates.push(Candidate {
-            config: *config,
-            predicted_ms,
-            predicted_flip,
-            pruned,
-        });
+    for &multiple in multiple_options {
+        for &soft in soft_options {
+            // No embedded pipeline has both for volumes alone (pipeline_for); auto does not
+            // weigh the combination.
+            if !meshes && multiple && soft && multiple_options.len() + soft_options.len() > 2 {
+                continue;
+            }
+            for (config, _) in &err.effects {
+                let pruned = (!meshes && config.eye_scale != 1.0)
+                    .then(|| "no meshes, no hard edges: supersampling pruned".to_owned());
+                let base_ms = model
+                    .predict_ms(features, config, request.size)
+                    .ok_or(PlanError::NoModel(class))?;
+                let base_flip = model
+                    .predict_flip(features, config)
+                    .ok_or(PlanError::NoModel(class))?;
+                let (mut ms, mut flip) = (base_ms, base_flip * gap);
+                if multiple {
+                    ms *= gains.multiple.time_ratio;
+                    flip *= m_ratio;
+                }
+                if soft && soft_candidate {
+                    ms *= gains.soft.time_ratio;
+                    flip *= s_ratio;
+                }
+                candidates.push(Candidate {
+                    config: *config,
+                    multiple,
+                    soft,
+                    predicted_ms: ms,
+                    predicted_flip: flip,
+                    pruned,
+                });
+            }
+        }
     }
     let (chosen, why) = choose(&candidates, request).ok_or(PlanError::NoModel(class))?;
     let c = candidates[chosen].clone();
+    let (multiple, soft) = (c.multiple, c.soft);
+    // What a weighed feature is predicted to buy, and from what.
+    let weighed = |ratio: f64, g: &GainFit, against: &str| {
+        format!(
+            "predicted at {ratio:.2}x {against} for {:.1}x the time (fitted on {} suite scenes, leave-one-out rms {:.2} in ln, the mean alone {:.2}); the budget chose between them with the parameters",
+            g.time_ratio, g.scenes, g.loo_rms_ln, g.loo_rms_ln_mean
+        )
+    };
+    decisions.push(Decision {
+        what: "scattering",
+        choice: if multiple { "multiple" } else { "single" }.into(),
+        why: match request.scattering {
+            Scattering::Single => {
+                format!("asked (--scattering single); scattering optical depth {tau:.3}")
+            }
+            Scattering::Multiple => {
+                format!("asked (--scattering multiple); scattering optical depth {tau:.3}")
+            }
+            Scattering::Auto if thick => format!(
+                "scattering optical depth (albedo x extinction x depth along the light) {tau:.3} >= {MULTIPLE_SCATTERING_MIN_DEPTH}: multiple scattering is {}",
+                weighed(
+                    m_ratio,
+                    &gains.multiple,
+                    "single scattering's FLIP against full transport"
+                )
+            ),
+            Scattering::Auto => format!(
+                "scattering optical depth (albedo x extinction x depth along the light) {tau:.3} < {MULTIPLE_SCATTERING_MIN_DEPTH}: multiple scattering pruned, little light scatters twice"
+            ),
+        },
+    });
+    decisions.push(Decision {
+        what: "shadows",
+        choice: if soft { "soft" } else { "hard" }.into(),
+        why: match request.shadows {
+            Shadows::Hard => "asked (--shadows hard)".into(),
+            Shadows::Soft if soft_candidate => {
+                format!("asked (--shadows soft); widest light {widest:.2} deg")
+            }
+            Shadows::Soft => {
+                "asked (--shadows soft); no light has extent, so it renders as hard shadows".into()
+            }
+            Shadows::Auto if features.lights.iter().all(|l| l.angular_deg == 0.0) => format!(
+                "{} light(s) without extent ({}): soft shadows pruned",
+                features.lights.len(),
+                features
+                    .lights
+                    .iter()
+                    .map(|l| l.kind)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            Shadows::Auto if soft_candidate => format!(
+                "an area light subtends {widest:.2} deg >= {SOFT_SHADOW_MIN_DEG}: soft shadows are {}",
+                weighed(
+                    s_ratio,
+                    &gains.soft,
+                    "hard shadows' FLIP against the area-light truth"
+                )
+            ),
+            Shadows::Auto => format!(
+                "the widest area light subtends {widest:.2} deg < {SOFT_SHADOW_MIN_DEG}: soft shadows pruned"
+            ),
+        },
+    });
+    let (pipeline, note) = pipeline_for(meshes, multiple, soft);
+    decisions.push(Decision {
+        what: "pipeline",
+        choice: pipeline.to_owned(),
+        why: note.map_or_else(
+            || "the embedded pipeline with these passes".to_owned(),
+            str::to_owned,
+        ),
+    });
     decisions.push(Decision {
         what: "parameters",
         choice: format!(
@@ -345,16 +384,20 @@ pub fn plan(
         ),
         why,
     });
-    if multiple || soft {
-        decisions.push(Decision {
-            what: "prediction",
-            choice: "from the hard-shadow single-scattering family".into(),
-            why: format!(
-                "the planner's sweep measured {} only; {pipeline}'s extra passes cost more than predicted and its error is against another truth",
-                model::base_family(meshes)
-            ),
-        });
-    }
+    decisions.push(Decision {
+        what: "prediction",
+        choice: "against the physical truth".into(),
+        why: format!(
+            "the planner's sweep measured {} against single scattering; the suite's fitted ratios ({}) carry it to full transport{} and to the multiple-scattering and soft-shadow pipelines (their FLIP and time ratios)",
+            model::base_family(meshes),
+            gains.source,
+            if thick {
+                format!(" (single scattering predicted at {gap:.2}x its single-scattering FLIP)")
+            } else {
+                String::new()
+            }
+        ),
+    });
     let text = pipeline_text(pipeline, &c.config, scene, model)?;
     Ok(Plan {
         scene: scene.source_name.clone(),
@@ -362,6 +405,8 @@ pub fn plan(
         features: features.clone(),
         pipeline,
         config: c.config,
+        multiple,
+        soft,
         predicted_ms: c.predicted_ms,
         predicted_flip: c.predicted_flip,
         decisions,
@@ -555,14 +600,18 @@ impl Plan {
         let _ = writeln!(s, "candidates");
         let _ = writeln!(
             s,
-            "    {:>8} {:>6} {:>6} {:>12} {:>9}  pruned",
-            "spacing", "light", "eye", "predicted ms", "FLIP"
+            "    {:<10} {:<7} {:>8} {:>6} {:>6} {:>12} {:>9}  pruned",
+            "scattering", "shadows", "spacing", "light", "eye", "predicted ms", "FLIP"
         );
         for c in &self.candidates {
-            let mark = if c.config == self.config { "*" } else { " " };
+            let chosen =
+                c.config == self.config && c.multiple == self.multiple && c.soft == self.soft;
+            let mark = if chosen { "*" } else { " " };
             let _ = writeln!(
                 s,
-                "  {mark} {:>8} {:>6} {:>6} {:>12.1} {:>9.4}  {}",
+                "  {mark} {:<10} {:<7} {:>8} {:>6} {:>6} {:>12.1} {:>9.4}  {}",
+                if c.multiple { "multiple" } else { "single" },
+                if c.soft { "soft" } else { "hard" },
                 fmt_num(c.config.spacing),
                 fmt_num(c.config.light_scale),
                 fmt_num(c.config.eye_scale),

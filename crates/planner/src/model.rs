@@ -205,7 +205,7 @@ pub fn light_texels(size: (u32, u32), scale: f64) -> f64 {
 
 /// Solves the square system `a x = b` by Gaussian elimination with partial pivoting; `None`
 /// when it is singular.
-fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+pub(crate) fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     for col in 0..N {
         let p = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[p][col].abs() < 1e-12 {

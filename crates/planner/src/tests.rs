@@ -40,7 +40,81 @@ const CUBE: &str = "Mesh(source: Box(size: (0.3, 0.3, 0.3)), transform: (transla
 fn planned(s: &Scene, request: &Request) -> Plan {
     let medium = Medium::from_scene(s).expect("medium");
     let features = Features::of(s, &medium, request.size);
-    plan(s, &features, &embedded_model(), request).expect("plans")
+    plan(s, &features, &embedded_model(), &embedded_gains(), request).expect("plans")
+}
+
+#[test]
+fn the_embedded_gains_are_the_fit_of_the_committed_suite() {
+    let dir = root().join("docs/accuracy");
+    let text =
+        std::fs::read_to_string(dir.join("results.json")).expect("docs/accuracy/results.json");
+    let report: lightprop_accuracy::AccuracyReport =
+        serde_json::from_str(&text).expect("the suite's report reads");
+    let features = suite_features(&report, &dir.join("scenes")).expect("the suite's scenes load");
+    let fitted = fit_gains(&report, &features, "docs/accuracy").expect("fits");
+    let fitted = Gains::parse(&fitted.to_json(), "the fit").expect("the fit's JSON reads");
+    assert_eq!(
+        fitted,
+        embedded_gains(),
+        "crates/planner/src/gains.json is stale: regenerate it with `lightprop plan --fit-gains docs/accuracy -o crates/planner/src/gains.json --force`"
+    );
+}
+
+/// Gains whose multiple-scattering and soft-shadow ratios are constants.
+fn gains_with(multiple: f64, soft: f64) -> Gains {
+    let mut g = embedded_gains();
+    g.single_gap.slope = 0.0;
+    g.single_gap.meshes = 0.0;
+    g.single_gap.intercept = 2f64.ln();
+    for (fit, ratio) in [(&mut g.multiple, multiple), (&mut g.soft, soft)] {
+        fit.intercept = ratio.ln();
+        fit.slope = 0.0;
+        fit.meshes = 0.0;
+        fit.time_ratio = 3.0;
+    }
+    g
+}
+
+fn planned_with(s: &Scene, gains: &Gains, error_budget: f64) -> Plan {
+    let medium = Medium::from_scene(s).expect("medium");
+    let request = Request {
+        error_budget: Some(error_budget),
+        ..Request::new((64, 64))
+    };
+    let features = Features::of(s, &medium, request.size);
+    plan(s, &features, &embedded_model(), gains, &request).expect("plans")
+}
+
+#[test]
+fn auto_turns_a_feature_on_only_where_it_pays_under_the_budget() {
+    let thick = procedural(10.0, 0.9, SUN, "");
+    // Half the error for 3x the time: taken where single scattering cannot meet the budget,
+    // not where it can (it is cheaper).
+    let p = planned_with(&thick, &gains_with(0.5, 1.0), 1e-4);
+    assert_eq!(p.pipeline, "volume_multiple.ron", "{}", p.table());
+    let p = planned_with(&thick, &gains_with(0.5, 1.0), 0.9);
+    assert_eq!(p.pipeline, "volume_hard.ron", "{}", p.table());
+    // No gain: never worth its time.
+    let p = planned_with(&thick, &gains_with(1.0, 1.0), 1e-4);
+    assert_eq!(p.pipeline, "volume_hard.ron", "{}", p.table());
+    // Single scattering's predicted FLIP carries the single gap against full transport.
+    let c = p
+        .candidates
+        .iter()
+        .find(|c| !c.multiple && c.config == p.config)
+        .expect("the single candidate");
+    let base = embedded_model()
+        .predict_flip(&p.features, &p.config)
+        .expect("predicted");
+    assert!((c.predicted_flip / base - 2.0).abs() < 1e-9, "{c:?}");
+
+    let lit = procedural(1.0, 0.1, AREA, CUBE);
+    let p = planned_with(&lit, &gains_with(1.0, 0.5), 1e-4);
+    assert_eq!(p.pipeline, "mixed_soft.ron", "{}", p.table());
+    let p = planned_with(&lit, &gains_with(1.0, 1.0), 1e-4);
+    assert_eq!(p.pipeline, "mixed_hard.ron", "{}", p.table());
+    let p = planned_with(&lit, &gains_with(1.0, 0.5), 0.9);
+    assert_eq!(p.pipeline, "mixed_hard.ron", "{}", p.table());
 }
 
 #[test]
@@ -79,9 +153,25 @@ fn low_albedo_times_depth_gets_single_scattering_and_high_gets_multiple() {
     assert!(thin.features.scattering_depth() < MULTIPLE_SCATTERING_MIN_DEPTH);
     assert_eq!(thin.pipeline, "volume_hard.ron");
     // albedo 0.9 x extinction 10 x 0.8: 7.
+    assert!(thin.candidates.iter().all(|c| !c.multiple));
+    // Above it, both are weighed (the budget chooses; see the test below).
     let thick = planned(&procedural(10.0, 0.9, SUN, ""), &Request::new((64, 64)));
     assert!(thick.features.scattering_depth() > MULTIPLE_SCATTERING_MIN_DEPTH);
-    assert_eq!(thick.pipeline, "volume_multiple.ron");
+    for m in [false, true] {
+        assert!(
+            thick
+                .candidates
+                .iter()
+                .any(|c| c.multiple == m && c.pruned.is_none())
+        );
+    }
+    let why = &thick
+        .decisions
+        .iter()
+        .find(|d| d.what == "scattering")
+        .expect("a scattering decision")
+        .why;
+    assert!(why.contains("leave-one-out"), "{why}");
     // Asking for single scattering keeps it.
     let asked = planned(
         &procedural(10.0, 0.9, SUN, ""),
@@ -109,12 +199,36 @@ fn point_and_directional_lights_get_hard_shadows() {
 }
 
 #[test]
-fn an_area_light_with_meshes_keeps_soft_shadows() {
+fn an_area_light_with_meshes_weighs_soft_shadows() {
     let s = procedural(1.0, 0.1, AREA, CUBE);
     let p = planned(&s, &Request::new((64, 64)));
     assert!(p.features.largest_light_deg() >= SOFT_SHADOW_MIN_DEG);
-    assert_eq!(p.pipeline, "mixed_soft.ron");
-    assert!(p.text.contains("SoftShadows"));
+    for soft in [false, true] {
+        assert!(
+            p.candidates
+                .iter()
+                .any(|c| c.soft == soft && c.pruned.is_none())
+        );
+    }
+    assert_eq!(p.text.contains("SoftShadows"), p.soft);
+    assert_eq!(
+        p.pipeline,
+        if p.soft {
+            "mixed_soft.ron"
+        } else {
+            "mixed_hard.ron"
+        }
+    );
+    // Soft shadows when asked.
+    let soft = planned(
+        &s,
+        &Request {
+            shadows: Shadows::Soft,
+            ..Request::new((64, 64))
+        },
+    );
+    assert_eq!(soft.pipeline, "mixed_soft.ron");
+    assert!(soft.text.contains("SoftShadows"));
     // Meshes: supersampling stays a candidate.
     assert!(
         p.candidates
@@ -157,6 +271,8 @@ fn candidate(ms: f64, flip: f64) -> Candidate {
             light_scale: 1.0,
             eye_scale: 1.0,
         },
+        multiple: false,
+        soft: false,
         predicted_ms: ms,
         predicted_flip: flip,
         pruned: None,
@@ -264,7 +380,7 @@ fn leave_one_out_choices_are_within_ten_percent_of_the_pareto_time() {
                 shadows: Shadows::Hard,
                 ..Request::new(results.settings.size)
             };
-            let p = plan(&s, f, &model, &request).expect("plans");
+            let p = plan(&s, f, &model, &embedded_gains(), &request).expect("plans");
             assert_eq!(p.pipeline, format!("{family}.ron"));
             let chosen = own
                 .iter()
