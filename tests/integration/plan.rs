@@ -151,6 +151,45 @@ fn plan_fit_needs_an_output_and_a_results_folder() {
 }
 
 #[test]
+fn plan_fit_gains_needs_an_output_and_writes_the_committed_gains() {
+    let r = lightprop()
+        .args(["plan", "--fit-gains", "docs/accuracy"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("-o GAINS.json"));
+    let dir = temp_dir("fit-gains");
+    // A folder without a suite report: named, with the file it looked for.
+    let r = lightprop()
+        .args(["plan", "--fit-gains"])
+        .arg(&dir)
+        .arg("-o")
+        .arg(dir.join("gains.json"))
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("results.json"), "{err}");
+    assert!(!dir.join("gains.json").exists());
+    // From the committed report: the committed gains, byte for byte.
+    let out = dir.join("gains.json");
+    let r = lightprop()
+        .args(["plan", "--fit-gains", "docs/accuracy", "-o"])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("leave-one-out"));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        std::fs::read_to_string(root().join("crates/planner/src/gains.json")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn render_auto_prints_the_plan_and_renders_with_it() {
     if gpu().is_none() {
         return;
