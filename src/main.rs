@@ -465,21 +465,7 @@ fn plan_command(args: &PlanArgs) -> Result<()> {
             );
         };
         lightprop_io::check_output(output, args.force)?;
-        let path = dir.join("results.json");
-        let text = lightprop_io::read_text(&path, "generalization-suite report")
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let report: lightprop::accuracy::AccuracyReport =
-            serde_json::from_str(&text).map_err(|e| {
-                anyhow::anyhow!(
-                    "{}:{}:{}: not a generalization-suite report: {e}",
-                    path.display(),
-                    e.line(),
-                    e.column()
-                )
-            })?;
-        let features = lightprop::planner::suite_features(&report, &dir.join("scenes"))
-            .map_err(anyhow::Error::msg)?;
-        let gains = lightprop::planner::fit_gains(&report, &features, &dir.display().to_string())
+        let gains = lightprop::planner::fit_suite(dir, &dir.display().to_string())
             .map_err(anyhow::Error::msg)?;
         lightprop_io::write_file(output, gains.to_json().as_bytes(), args.force)?;
         for g in [&gains.single_gap, &gains.multiple, &gains.soft] {

@@ -48,10 +48,9 @@ fn fs_medium(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     // composites at this slice), so the medium in front of it grows smoothly as the surface
     // moves through the slab instead of a whole slab at once as it crosses the plane.
     let o = dot(s, ray.origin);
-    let t0 = (slice.z - 0.5 * frame.axis.w - o) / ds;
-    let t1 = (slice.z + 0.5 * frame.axis.w - o) / ds;
-    let t_near = min(t0, t1);
-    let f = clamp((t_surface - t_near) / abs(t1 - t0), 0.0, 1.0);
+    // Where the ray enters the slab (its eye-near face), and f over the slab's D / |ds|.
+    let t_near = (slice.z - sign(ds) * 0.5 * frame.axis.w - o) / ds;
+    let f = clamp((t_surface - t_near) * abs(ds) / frame.axis.w, 0.0, 1.0);
     if (f <= 0.0) {
         discard;
     }

@@ -18,7 +18,7 @@
 fn attenuated(pos: vec4f) -> vec3f {
     let t = textureLoad(light_in, vec2i(pos.xy), 0).rgb;
     let uv = pos.xy * frame.light_size.zw;
-    let m = light_slab_medium(uv, slice.z, frame.axis.w, pos.xy);
+    let m = light_slab_medium(uv, pos.xy);
     let cos_l = max(abs(dot(light_ray_dir(uv), frame.axis.xyz)), 1e-3);
     return t * exp(-m.x * frame.axis.w / cos_l);
 }

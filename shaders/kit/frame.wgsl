@@ -387,15 +387,9 @@ fn slab_samples() -> u32 {
     return max(u32(frame.cam_right.w), 1u);
 }
 
-// Where along s (relative to the slab part's centre) sample i of k over a part `len` thick
-// lies: the centre of its stratum, moved by the jittered offset scaled to the stratum.
-fn stratum_offset(i: u32, k: u32, len: f32, frag: vec2f) -> f32 {
-    let n = f32(k);
-    return ((f32(i) + 0.5) / n - 0.5) * len + slab_offset(frag) * (len / frame.axis.w) / n;
-}
-
-// The medium of a slab part as one sample: mean extinction (x) of the strata samples at
-// `points` and their extinction-weighted albedo (yzw), as sample_medium gives for one.
+// The medium of a slab part as one sample, summed over its strata samples: their extinction
+// and extinction-weighted albedo; slab_sum_medium gives the mean extinction (x) and the
+// weighted albedo (yzw), as sample_medium gives for one.
 struct SlabSum {
     sigma: f32,
     weighted: vec3f,
@@ -414,9 +408,15 @@ fn slab_sum_medium(acc: SlabSum, k: u32) -> vec4f {
 
 // Where along s the medium of the slab part [centre - len/2, centre + len/2] is sampled when
 // it is sampled once (slab_samples() = 1): its centre moved by the jittered offset, scaled to
-// the part. With more samples it is the point the light is looked up at.
+// the part. With k samples the offset is scaled to one stratum, sample i lies at this plus
+// stratum_step(i, k, len), and this is the point the light is looked up at.
 fn slab_point_s(centre: f32, len: f32, frag: vec2f) -> f32 {
     return centre + slab_offset(frag) * (len / frame.axis.w) / f32(slab_samples());
+}
+
+// From slab_point_s to the centre of stratum i of k over a part `len` thick.
+fn stratum_step(i: u32, k: u32, len: f32) -> f32 {
+    return ((f32(i) + 0.5) / f32(k) - 0.5) * len;
 }
 
 // The medium of the slab part [centre - len/2, centre + len/2] along s on the eye ray: one
@@ -424,13 +424,14 @@ fn slab_point_s(centre: f32, len: f32, frag: vec2f) -> f32 {
 // count as empty).
 fn eye_slab_medium(ray: Ray, ds: f32, centre: f32, len: f32, frag: vec2f) -> vec4f {
     let o = dot(frame.axis.xyz, ray.origin);
+    let p = slab_point_s(centre, len, frag);
     let k = slab_samples();
     if (k == 1u) {
-        return sample_medium(ray.origin + ray.dir * ((slab_point_s(centre, len, frag) - o) / ds));
+        return sample_medium(ray.origin + ray.dir * ((p - o) / ds));
     }
     var acc = SlabSum(0.0, vec3f(0.0));
     for (var i = 0u; i < k; i++) {
-        let t = (centre + stratum_offset(i, k, len, frag) - o) / ds;
+        let t = (p + stratum_step(i, k, len) - o) / ds;
         if (t > 0.0) {
             acc = slab_sum_add(acc, sample_medium(ray.origin + ray.dir * t));
         }
@@ -438,16 +439,16 @@ fn eye_slab_medium(ray: Ray, ds: f32, centre: f32, len: f32, frag: vec2f) -> vec
     return slab_sum_medium(acc, k);
 }
 
-// The medium of the slab [centre - len/2, centre + len/2] along s on the light ray of texel
-// uv, as eye_slab_medium.
-fn light_slab_medium(uv: vec2f, centre: f32, len: f32, frag: vec2f) -> vec4f {
+// The medium of this slice's slab along s on the light ray of texel uv, as eye_slab_medium.
+fn light_slab_medium(uv: vec2f, frag: vec2f) -> vec4f {
+    let p = slab_point_s(slice.z, frame.axis.w, frag);
     let k = slab_samples();
     if (k == 1u) {
-        return sample_medium(light_ray_at(uv, slab_point_s(centre, len, frag)));
+        return sample_medium(light_ray_at(uv, p));
     }
     var acc = SlabSum(0.0, vec3f(0.0));
     for (var i = 0u; i < k; i++) {
-        acc = slab_sum_add(acc, sample_medium(light_ray_at(uv, centre + stratum_offset(i, k, len, frag))));
+        acc = slab_sum_add(acc, sample_medium(light_ray_at(uv, p + stratum_step(i, k, frame.axis.w))));
     }
     return slab_sum_medium(acc, k);
 }

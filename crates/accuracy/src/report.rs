@@ -362,12 +362,31 @@ fn charts(report: &AccuracyReport, dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The file of a report folder that holds every number.
+pub const RESULTS_JSON: &str = "results.json";
+
 /// Writes `report.md`, `results.json` and `charts/` into `dir` (which `prepare_output` has
 /// checked), each file atomically.
 pub fn write(report: &AccuracyReport, dir: &Path) -> Result<()> {
     charts(report, &dir.join("charts")).context("writing the charts")?;
     let json = serde_json::to_string_pretty(report).context("results as JSON")?;
-    lightprop_io::write_file(&dir.join("results.json"), json.as_bytes(), true)?;
+    lightprop_io::write_file(&dir.join(RESULTS_JSON), json.as_bytes(), true)?;
     lightprop_io::write_file(&dir.join("report.md"), markdown(report).as_bytes(), true)?;
     Ok(())
+}
+
+/// Reads back the `results.json` that [`write`] put in `dir`; errors name the file (and the
+/// line and column of bad JSON).
+pub fn read(dir: &Path) -> Result<AccuracyReport> {
+    let path = dir.join(RESULTS_JSON);
+    let text = lightprop_io::read_text(&path, "generalization-suite report")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}:{}:{}: not a generalization-suite report: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        )
+    })
 }

@@ -18,7 +18,7 @@
 //! ratio of the feature's pipeline over the plain one.
 
 use crate::features::Features;
-use crate::model::solve;
+use crate::model::{check_format, pretty_json, read_json, solve};
 use lightprop_accuracy::{AccuracyReport, Feature, Row};
 use lightprop_scene::{Medium, Scene};
 use serde::{Deserialize, Serialize};
@@ -203,6 +203,14 @@ pub fn suite_features(
     Ok(out)
 }
 
+/// Fits the gains from the suite report in folder `dir` (its results.json and scenes/),
+/// recording `source` as where they came from.
+pub fn fit_suite(dir: &Path, source: &str) -> Result<Gains, String> {
+    let report = lightprop_accuracy::report::read(dir).map_err(|e| format!("{e:#}"))?;
+    let features = suite_features(&report, &dir.join("scenes"))?;
+    fit_gains(&report, &features, source)
+}
+
 /// Fits the gains from a suite `report` whose scenes' features are `features`.
 pub fn fit_gains(
     report: &AccuracyReport,
@@ -282,27 +290,14 @@ pub fn fit_gains(
 impl Gains {
     /// Parses a gains file's text.
     pub fn parse(text: &str, file: &str) -> Result<Gains, String> {
-        let g: Gains = serde_json::from_str(text).map_err(|e| {
-            format!(
-                "{file}:{}:{}: not a lightprop planner gains file: {e}",
-                e.line(),
-                e.column()
-            )
-        })?;
-        if g.format != GAINS_FORMAT {
-            return Err(format!(
-                "{file}: planner gains format {} (this lightprop reads {GAINS_FORMAT}); refit it with `lightprop plan --fit-gains`",
-                g.format
-            ));
-        }
+        let g: Gains = read_json(text, file, "planner gains file")?;
+        check_format(file, "planner gains", g.format, GAINS_FORMAT, "--fit-gains")?;
         Ok(g)
     }
 
     /// The gains' JSON text.
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        pretty_json(self)
     }
 }
 

@@ -12,7 +12,8 @@ pub mod model;
 
 pub use features::{Features, LightFeature, MediumFeatures};
 pub use gains::{
-    EMBEDDED_GAINS, GAINS_FORMAT, GainFit, Gains, embedded_gains, fit_gains, suite_features,
+    EMBEDDED_GAINS, GAINS_FORMAT, GainFit, Gains, embedded_gains, fit_gains, fit_suite,
+    suite_features,
 };
 pub use model::{Config, ErrorFit, MODEL_FORMAT, Model, Sample, TimeFit};
 
@@ -261,23 +262,30 @@ pub fn plan(
         gains.multiple.ratio(tau, meshes),
         gains.soft.ratio(widest, meshes),
     );
+    // The sweep model's prediction of each configuration, which every variant scales.
+    let base: Vec<(Config, f64, f64)> = err
+        .effects
+        .iter()
+        .map(|(config, _)| {
+            let ms = model.predict_ms(features, config, request.size);
+            let flip = model.predict_flip(features, config);
+            ms.zip(flip)
+                .map(|(ms, flip)| (*config, ms, flip))
+                .ok_or(PlanError::NoModel(class))
+        })
+        .collect::<Result<_, _>>()?;
+    // No embedded pipeline has both for volumes alone (pipeline_for): auto, weighing either,
+    // does not weigh the combination (asked for both, it renders with the note).
+    let weighing = multiple_options.len() > 1 || soft_options.len() > 1;
     let mut candidates = Vec::new();
     for &multiple in multiple_options {
         for &soft in soft_options {
-            // No embedded pipeline has both for volumes alone (pipeline_for); auto does not
-            // weigh the combination.
-            if !meshes && multiple && soft && multiple_options.len() + soft_options.len() > 2 {
+            if !meshes && multiple && soft && weighing {
                 continue;
             }
-            for (config, _) in &err.effects {
+            for &(config, base_ms, base_flip) in &base {
                 let pruned = (!meshes && config.eye_scale != 1.0)
                     .then(|| "no meshes, no hard edges: supersampling pruned".to_owned());
-                let base_ms = model
-                    .predict_ms(features, config, request.size)
-                    .ok_or(PlanError::NoModel(class))?;
-                let base_flip = model
-                    .predict_flip(features, config)
-                    .ok_or(PlanError::NoModel(class))?;
                 let (mut ms, mut flip) = (base_ms, base_flip * gap);
                 if multiple {
                     ms *= gains.multiple.time_ratio;
@@ -288,7 +296,7 @@ pub fn plan(
                     flip *= s_ratio;
                 }
                 candidates.push(Candidate {
-                    config: *config,
+                    config,
                     multiple,
                     soft,
                     predicted_ms: ms,

@@ -176,6 +176,45 @@ pub struct Model {
     pub error: Vec<ErrorFit>,
 }
 
+/// A planner file's JSON (`what`: "planner model"), its errors at `file`'s line and column.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+    what: &str,
+) -> Result<T, String> {
+    serde_json::from_str(text).map_err(|e| {
+        format!(
+            "{file}:{}:{}: not a lightprop {what}: {e}",
+            e.line(),
+            e.column()
+        )
+    })
+}
+
+/// Refuses a planner file of another layout than this build reads; `flag` refits it.
+pub(crate) fn check_format(
+    file: &str,
+    what: &str,
+    format: u32,
+    reads: u32,
+    flag: &str,
+) -> Result<(), String> {
+    if format == reads {
+        Ok(())
+    } else {
+        Err(format!(
+            "{file}: {what} format {format} (this lightprop reads {reads}); refit it with `lightprop plan {flag}`"
+        ))
+    }
+}
+
+/// A planner file's text: pretty JSON with a final newline.
+pub(crate) fn pretty_json<T: Serialize>(value: &T) -> String {
+    let mut s = serde_json::to_string_pretty(value).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
 /// The family whose measurements stand for a pipeline: `volume_*` pipelines are timed as
 /// `volume_hard`, `mixed_*` ones as `mixed_hard`.
 pub fn base_family(meshes: bool) -> &'static str {
@@ -409,27 +448,14 @@ impl Model {
 
     /// Parses a model file's text.
     pub fn parse(text: &str, file: &str) -> Result<Model, String> {
-        let m: Model = serde_json::from_str(text).map_err(|e| {
-            format!(
-                "{file}:{}:{}: not a lightprop planner model: {e}",
-                e.line(),
-                e.column()
-            )
-        })?;
-        if m.format != MODEL_FORMAT {
-            return Err(format!(
-                "{file}: planner model format {} (this lightprop reads {MODEL_FORMAT}); refit it with `lightprop plan --fit`",
-                m.format
-            ));
-        }
+        let m: Model = read_json(text, file, "planner model")?;
+        check_format(file, "planner model", m.format, MODEL_FORMAT, "--fit")?;
         Ok(m)
     }
 
     /// The model's JSON text.
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        pretty_json(self)
     }
 
     /// The time model of `family`.

@@ -45,13 +45,8 @@ fn planned(s: &Scene, request: &Request) -> Plan {
 
 #[test]
 fn the_embedded_gains_are_the_fit_of_the_committed_suite() {
-    let dir = root().join("docs/accuracy");
-    let text =
-        std::fs::read_to_string(dir.join("results.json")).expect("docs/accuracy/results.json");
-    let report: lightprop_accuracy::AccuracyReport =
-        serde_json::from_str(&text).expect("the suite's report reads");
-    let features = suite_features(&report, &dir.join("scenes")).expect("the suite's scenes load");
-    let fitted = fit_gains(&report, &features, "docs/accuracy").expect("fits");
+    let fitted = fit_suite(&root().join("docs/accuracy"), "docs/accuracy")
+        .expect("the suite reads and fits");
     let fitted = Gains::parse(&fitted.to_json(), "the fit").expect("the fit's JSON reads");
     assert_eq!(
         fitted,
